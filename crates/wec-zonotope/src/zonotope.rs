@@ -1,0 +1,380 @@
+//! The available wrench zonotope in H-representation by hyperplane shifting (thesis 3.5-3.11),
+//! generalised to per-cable tension limits and an external wrench.
+//!
+//! For the unit normal `c` of the hyperplane spanned by `n - 1` independent columns `s_j` of `S`,
+//! the two parallel supporting hyperplanes of `{S tau + w_ext : tau_min <= tau <= tau_max}` are
+//! `c.w <= delta+` and `-c.w <= delta-` with (derived from 3.7-3.10)
+//!
+//! `delta+ = c.(S tau_min + w_ext) + sum_i max(0,  c.s_i) (tau_max_i - tau_min_i)`,
+//! `delta- = -c.(S tau_min + w_ext) + sum_i max(0, -c.s_i) (tau_max_i - tau_min_i)`.
+
+use nalgebra::DMatrixView;
+
+use crate::error::{Input, WecError};
+use crate::linalg::unit_normal;
+use crate::simplex::BoundedSimplex;
+use crate::{MAX_CABLES, MAX_DOF, validate};
+
+/// Columns whose relative distance to a face hyperplane is below this lie in the face.
+pub(crate) const PLANE_TOL: f64 = 1e-9;
+/// Maximum number of face pairs: C(12, 5).
+pub const MAX_FACE_PAIRS: usize = 792;
+
+/// Shape of the computed zonotope.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ZonotopeStatus {
+    /// `compute` has not succeeded yet.
+    NotComputed,
+    /// The generators span the wrench space: the H-representation is complete.
+    FullDimensional,
+    /// The effective generators (cables with a nonzero column and a nonzero tension range)
+    /// span only `rank < n` dimensions: the zonotope is flat, the H-representation holds only
+    /// the hyperplanes found (possibly none) and the WEC/margin answers use the exact LP fallback.
+    Degenerate {
+        /// Numerical rank of the effective generators.
+        rank: usize,
+    },
+}
+
+/// Number of `k`-subsets of `m` items.
+pub const fn binomial(m: usize, k: usize) -> usize {
+    if k > m {
+        return 0;
+    }
+    let mut r = 1usize;
+    let mut i = 0;
+    while i < k {
+        r = r * (m - i) / (i + 1);
+        i += 1;
+    }
+    r
+}
+
+/// Preallocated workspace computing the H-representation `N w <= delta` (3.6) of the available
+/// wrench set for a fixed size (n wrench components, m cables).
+///
+/// Built once with [`WrenchZonotope::new`] (the only allocating call); [`WrenchZonotope::compute`]
+/// and every query after it do not allocate, lock or panic.
+#[derive(Debug, Clone)]
+pub struct WrenchZonotope {
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    /// Column-major copy of S (stride n).
+    pub(crate) s: [f64; MAX_DOF * MAX_CABLES],
+    pub(crate) norms: [f64; MAX_CABLES],
+    pub(crate) lo: [f64; MAX_CABLES],
+    pub(crate) hi: [f64; MAX_CABLES],
+    pub(crate) w_ext: [f64; MAX_DOF],
+    pub(crate) effective: [bool; MAX_CABLES],
+    pub(crate) normals: Vec<[f64; MAX_DOF]>,
+    pub(crate) delta_plus: Vec<f64>,
+    pub(crate) delta_minus: Vec<f64>,
+    pub(crate) generators: Vec<u16>,
+    coplanar: Vec<bool>,
+    pub(crate) n_faces: usize,
+    pub(crate) status: ZonotopeStatus,
+    /// `sum_i ||s_i|| max(|tau_min_i|, |tau_max_i|) + ||w_ext||` (N): the wrench scale.
+    pub(crate) scale: f64,
+    pub(crate) simplex: BoundedSimplex,
+}
+
+impl WrenchZonotope {
+    /// Builds a workspace for `n` wrench components (2..=6) and `m` cables (n..=12).
+    /// Allocates the face storage (at most C(m, n-1) face pairs).
+    pub fn new(n: usize, m: usize) -> Result<Self, WecError> {
+        validate::size(n, m)?;
+        let cap = binomial(m, n - 1);
+        Ok(Self {
+            n,
+            m,
+            s: [0.0; MAX_DOF * MAX_CABLES],
+            norms: [0.0; MAX_CABLES],
+            lo: [0.0; MAX_CABLES],
+            hi: [0.0; MAX_CABLES],
+            w_ext: [0.0; MAX_DOF],
+            effective: [false; MAX_CABLES],
+            normals: vec![[0.0; MAX_DOF]; cap],
+            delta_plus: vec![0.0; cap],
+            delta_minus: vec![0.0; cap],
+            generators: vec![0; cap],
+            coplanar: vec![false; cap],
+            n_faces: 0,
+            status: ZonotopeStatus::NotComputed,
+            scale: 0.0,
+            simplex: BoundedSimplex::default(),
+        })
+    }
+
+    /// Wrench-space dimension n.
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
+    /// Number of cables m.
+    pub fn n_cables(&self) -> usize {
+        self.m
+    }
+
+    /// Status of the last [`compute`](Self::compute).
+    pub fn status(&self) -> ZonotopeStatus {
+        self.status
+    }
+
+    /// Computes the H-representation for structure matrix `s` (n x m, any strides), per-cable
+    /// bounds `tau_min`/`tau_max` (N) and an optional external wrench `w_ext` (N, N m; gravity,
+    /// payload), eqs. (3.6)-(3.11) with the offsets above. Rank-deficient (n-1)-subsets are
+    /// skipped (relative volume < 1e-9), duplicate normals from coplanar generators are removed,
+    /// zero-width tension ranges and zero columns are fixed contributions, not generators.
+    /// Does not allocate.
+    pub fn compute(
+        &mut self,
+        s: DMatrixView<'_, f64>,
+        tau_min: &[f64],
+        tau_max: &[f64],
+        w_ext: Option<&[f64]>,
+    ) -> Result<ZonotopeStatus, WecError> {
+        let (n, m) = (self.n, self.m);
+        self.status = ZonotopeStatus::NotComputed;
+        validate::structure(&s, n, m)?;
+        validate::bounds(tau_min, tau_max, m)?;
+        self.w_ext = [0.0; MAX_DOF];
+        if let Some(w) = w_ext {
+            validate::vector(w, n, Input::ExternalWrench)?;
+            self.w_ext[..n].copy_from_slice(w);
+        }
+        let mut scale = self.w_ext[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+        for c in 0..m {
+            let mut nn = 0.0;
+            for r in 0..n {
+                let v = s[(r, c)];
+                self.s[c * n + r] = v;
+                nn += v * v;
+            }
+            self.norms[c] = nn.sqrt();
+            self.lo[c] = tau_min[c];
+            self.hi[c] = tau_max[c];
+            self.effective[c] = self.norms[c] > 0.0 && tau_max[c] > tau_min[c];
+            scale += self.norms[c] * tau_min[c].abs().max(tau_max[c].abs());
+        }
+        self.scale = scale.max(f64::MIN_POSITIVE);
+        let full = match n {
+            2 => self.faces::<2>(),
+            3 => self.faces::<3>(),
+            4 => self.faces::<4>(),
+            5 => self.faces::<5>(),
+            _ => self.faces::<6>(),
+        };
+        self.status = if full {
+            ZonotopeStatus::FullDimensional
+        } else {
+            ZonotopeStatus::Degenerate { rank: self.effective_rank() }
+        };
+        Ok(self.status)
+    }
+
+    /// Enumerates the (n-1)-subsets of effective generators; returns whether the generators
+    /// span the whole wrench space.
+    fn faces<const N: usize>(&mut self) -> bool {
+        let (m, k) = (self.m, N - 1);
+        let mut eff = [0usize; MAX_CABLES];
+        let mut me = 0;
+        for c in 0..m {
+            if self.effective[c] {
+                eff[me] = c;
+                me += 1;
+            }
+        }
+        self.n_faces = 0;
+        if me < k {
+            return false;
+        }
+        let mut full = false;
+        let mut idx = [0usize; MAX_DOF];
+        for (t, v) in idx.iter_mut().enumerate().take(k) {
+            *v = t;
+        }
+        let mut cols = [[0.0; N]; MAX_DOF];
+        let mut norms = [0.0; MAX_DOF];
+        loop {
+            let mut mask = 0u16;
+            for t in 0..k {
+                let c = eff[idx[t]];
+                cols[t].copy_from_slice(&self.s[c * N..c * N + N]);
+                norms[t] = self.norms[c];
+                mask |= 1 << c;
+            }
+            if let Some(nrm) = unit_normal::<N>(&cols, &norms) {
+                full |= self.store_face::<N>(&nrm, mask);
+            }
+            // next combination in lexicographic order
+            let mut t = k;
+            loop {
+                if t == 0 {
+                    return full;
+                }
+                t -= 1;
+                if idx[t] < me - k + t {
+                    break;
+                }
+            }
+            idx[t] += 1;
+            for u in t + 1..k {
+                idx[u] = idx[u - 1] + 1;
+            }
+        }
+    }
+
+    /// Computes the offsets of one face pair and stores it unless it duplicates an earlier one.
+    /// Returns whether some generator lies off the hyperplane.
+    #[inline]
+    fn store_face<const N: usize>(&mut self, c: &[f64; N], mask: u16) -> bool {
+        let mut cw = 0.0;
+        for r in 0..N {
+            cw += c[r] * self.w_ext[r];
+        }
+        let (mut dp, mut dm) = (cw, -cw);
+        let (mut copl, mut off) = (false, false);
+        for i in 0..self.m {
+            if mask & (1 << i) != 0 {
+                continue;
+            }
+            let col = &self.s[i * N..i * N + N];
+            let mut p = 0.0;
+            for r in 0..N {
+                p += c[r] * col[r];
+            }
+            if p > 0.0 {
+                dp += p * self.hi[i];
+                dm -= p * self.lo[i];
+            } else {
+                dp += p * self.lo[i];
+                dm -= p * self.hi[i];
+            }
+            if self.effective[i] {
+                if p.abs() <= PLANE_TOL * self.norms[i] {
+                    copl = true;
+                } else {
+                    off = true;
+                }
+            }
+        }
+        if copl {
+            for f in 0..self.n_faces {
+                if self.coplanar[f] {
+                    let dot: f64 = (0..N).map(|r| self.normals[f][r] * c[r]).sum();
+                    if dot.abs() >= 1.0 - 1e-12 {
+                        return off;
+                    }
+                }
+            }
+        }
+        let f = self.n_faces;
+        if f < self.normals.len() {
+            self.normals[f][..N].copy_from_slice(c);
+            self.delta_plus[f] = dp;
+            self.delta_minus[f] = dm;
+            self.generators[f] = mask;
+            self.coplanar[f] = copl;
+            self.n_faces += 1;
+        }
+        off
+    }
+
+    /// Numerical rank of the effective generators (Gram-Schmidt, relative tolerance 1e-9).
+    fn effective_rank(&self) -> usize {
+        let n = self.n;
+        let mut basis = [[0.0; MAX_DOF]; MAX_DOF];
+        let mut rank = 0;
+        for c in 0..self.m {
+            if !self.effective[c] || rank == n {
+                continue;
+            }
+            let mut v = [0.0; MAX_DOF];
+            v[..n].copy_from_slice(&self.s[c * n..c * n + n]);
+            for _ in 0..2 {
+                for b in basis.iter().take(rank) {
+                    let dot: f64 = (0..n).map(|r| b[r] * v[r]).sum();
+                    for r in 0..n {
+                        v[r] -= dot * b[r];
+                    }
+                }
+            }
+            let nrm = v[..n].iter().map(|x| x * x).sum::<f64>().sqrt();
+            if nrm > 1e-9 * self.norms[c] {
+                for r in 0..n {
+                    basis[rank][r] = v[r] / nrm;
+                }
+                rank += 1;
+            }
+        }
+        rank
+    }
+
+    /// Number of face pairs F; the H-representation has 2F half-spaces.
+    pub fn n_face_pairs(&self) -> usize {
+        self.n_faces
+    }
+
+    /// Number of half-spaces 2F of the H-representation (rows of N in 3.11).
+    pub fn n_half_spaces(&self) -> usize {
+        2 * self.n_faces
+    }
+
+    /// Half-space `k` (0..2F) in the layout of (3.11): rows `0..F` are `n_k . w <= delta+_k`,
+    /// rows `F..2F` are `-n_k . w <= delta-_k`. Writes the unit outward normal into
+    /// `normal_out[..n]` and returns `delta_k` (N), or `None` for `k >= 2F`.
+    pub fn half_space(&self, k: usize, normal_out: &mut [f64]) -> Option<f64> {
+        let (f, sign) = self.split_index(k)?;
+        let n = self.n;
+        for (o, v) in normal_out.iter_mut().zip(&self.normals[f][..n]) {
+            *o = sign * v;
+        }
+        Some(if sign > 0.0 { self.delta_plus[f] } else { self.delta_minus[f] })
+    }
+
+    /// Cables whose columns span half-space `k` (bit i set = cable i), the (n-1)-subset of the
+    /// generalised cross product (3.11).
+    pub fn face_generators(&self, k: usize) -> Option<u16> {
+        self.split_index(k).map(|(f, _)| self.generators[f])
+    }
+
+    pub(crate) fn split_index(&self, k: usize) -> Option<(usize, f64)> {
+        if k < self.n_faces {
+            Some((k, 1.0))
+        } else if k < 2 * self.n_faces {
+            Some((k - self.n_faces, -1.0))
+        } else {
+            None
+        }
+    }
+
+    /// Writes N (2F x n, row-major) and delta (2F) in the layout of (3.11); returns 2F.
+    /// Errors when the buffers are shorter than `2F * n` and `2F`.
+    pub fn h_rep_into(&self, n_out: &mut [f64], delta_out: &mut [f64]) -> Result<usize, WecError> {
+        let (n, rows) = (self.n, 2 * self.n_faces);
+        if n_out.len() < rows * n {
+            return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: rows * n, got: n_out.len() });
+        }
+        if delta_out.len() < rows {
+            return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: rows, got: delta_out.len() });
+        }
+        for k in 0..rows {
+            if let Some(d) = self.half_space(k, &mut n_out[k * n..(k + 1) * n]) {
+                delta_out[k] = d;
+            }
+        }
+        Ok(rows)
+    }
+
+    pub(crate) fn column(&self, i: usize) -> &[f64] {
+        &self.s[i * self.n..(i + 1) * self.n]
+    }
+
+    pub(crate) fn require_computed(&self) -> Result<(), WecError> {
+        if self.status == ZonotopeStatus::NotComputed {
+            return Err(WecError::NotComputed);
+        }
+        Ok(())
+    }
+}
