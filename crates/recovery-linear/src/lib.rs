@@ -1,2 +1,21 @@
-//! Linear recovery after a cable failure: connecting path and straight-line braking driven by the WEC.
+//! Linear recovery after a cable failure: connecting path and straight-line
+//! braking driven by the WEC (thesis chapter 4, sections 6.2 and 7.1).
+//!
+//! After a cable breaks, the platform is first steered so that its velocity
+//! points at a precomputed safe point (the *connecting path*, LP (4.2) planar /
+//! (4.7) spatial, solved exactly by [`boxlp`]), then braked along that straight
+//! line with the on-line WEC along the velocity (4.3.2, 6.2 phase 2) and held in
+//! static equilibrium inside the residual workspace.
 #![forbid(unsafe_code)]
+
+pub mod boxlp;
+mod basis_enum;
+mod knapsack;
+pub mod reference;
+
+pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
+
+/// Fixed capacity of cables (same value as `cdpr_model::MAX_CABLES`).
+pub const MAX_CABLES: usize = 12;
+/// Fixed capacity of degrees of freedom (same value as `cdpr_model::MAX_DOF`).
+pub const MAX_DOF: usize = 6;
