@@ -10,10 +10,20 @@
 
 pub mod boxlp;
 mod basis_enum;
+pub mod error;
+pub mod frames;
+pub mod kinematics;
 mod knapsack;
+pub mod planner;
+pub mod quadrant;
 pub mod reference;
+pub mod settings;
 
 pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
+pub use error::RecoveryError;
+pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
+pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
+pub use settings::{ConnectingPathMethod, RecoverySettings};
 
 /// Fixed capacity of cables (same value as `cdpr_model::MAX_CABLES`).
 pub const MAX_CABLES: usize = 12;

@@ -1,0 +1,563 @@
+//! The on-line planner: one [`LinearRecovery::step`] per control cycle
+//! (thesis 4.2.2-4.3.2, flow chart of 6.2 / Fig. 6.11).
+//!
+//! 1. **Start** (first cycle): if a force opposing the velocity is exertable
+//!    (WEC along `v` has `lambda_min < 0`, test D of 7.1) go straight to braking;
+//!    else run the connecting path.
+//! 2. **Connecting path**: the exact LP (4.2)/(4.7), or the quadrant rule of 6.2,
+//!    until `|v_t| < v_t*` (or the next cycle would reverse `v_t`).
+//! 3. **Straight line**: WEC along `d = v/|v|` (or towards the safe point at
+//!    rest): force `lambda d` with `lambda = clamp(-m|v|/T_b, lambda_min,
+//!    lambda_max)`, i.e. the maximum braking force inside the residual
+//!    workspace and the minimum force along `d` (towards the safe point) outside.
+//! 4. **Hold**: below the rest speed inside the residual workspace, a feasible
+//!    tension distribution (wec-zonotope) for a small PD demand around the rest point.
+//!
+//! Every commanded tension lies in `[tau_min, min(tau_max, cap)]`; broken cables
+//! are commanded exactly 0. After [`LinearRecovery::new`], `step` does not
+//! allocate, lock or panic.
+
+use crate::boxlp::{BoxLp, LpStatus};
+use crate::error::RecoveryError;
+use crate::frames::{cross, dot, norm, path_frame, perpendicular_pair, unit};
+use crate::kinematics::Geometry;
+use crate::quadrant::{QuadrantInput, quadrant_rule};
+use crate::settings::{ConnectingPathMethod, RecoverySettings};
+use crate::{MAX_CABLES, MAX_DOF};
+use cdpr_model::{MotionType, Robot};
+use nalgebra::DMatrixView;
+use wec_zonotope::{DistributionStatus, TensionDistributor};
+
+/// Platform state: generalised pose and velocity (`dof` entries used; see the
+/// contract: planar point `[x, y]`, spatial rigid `[x, y, z, rx, ry, rz]`; for
+/// rigid bodies the angular velocity is in world, rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlatformState {
+    /// Pose (m, rad).
+    pub pose: [f64; MAX_DOF],
+    /// Velocity (m/s, rad/s).
+    pub twist: [f64; MAX_DOF],
+}
+
+impl PlatformState {
+    /// From slices of length `dof`.
+    pub fn from_slices(pose: &[f64], twist: &[f64]) -> Result<Self, RecoveryError> {
+        if pose.len() > MAX_DOF || twist.len() != pose.len() {
+            return Err(RecoveryError::SizeMismatch { input: "twist", found: twist.len(), required: pose.len() });
+        }
+        let mut s = Self::default();
+        s.pose[..pose.len()].copy_from_slice(pose);
+        s.twist[..twist.len()].copy_from_slice(twist);
+        Ok(s)
+    }
+}
+
+/// Phase of the recovery commanded in this cycle (the outcome, a status).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Steering the velocity towards the safe point (LP (4.2)/(4.7) or quadrant rule).
+    ConnectingPath,
+    /// Braking / approaching along the straight line (on-line WEC along `v`).
+    StraightLine,
+    /// At rest inside the residual workspace: static hold.
+    Hold,
+    /// No feasible tensions for this cycle's problem: fallback tensions (still
+    /// inside the limits) were commanded; the next cycle retries.
+    Infeasible,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Start,
+    Connecting,
+    Straight,
+    Hold,
+}
+
+/// Diagnostics of the last cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// Tangential velocity `v_t` (m/s).
+    pub v_t_m_s: f64,
+    /// Radial velocity `v_r` (m/s).
+    pub v_r_m_s: f64,
+    /// Distance to the safe point (m).
+    pub distance_m: f64,
+    /// WEC along the straight-line direction: `lambda_min` (N), NaN if not computed.
+    pub lambda_min_n: f64,
+    /// WEC along the straight-line direction: `lambda_max` (N), NaN if not computed.
+    pub lambda_max_n: f64,
+    /// Commanded force along the straight line (N), NaN outside that phase.
+    pub lambda_cmd_n: f64,
+    /// Whether static equilibrium is feasible at this pose (residual workspace).
+    pub in_residual_workspace: bool,
+}
+
+/// The linear recovery planner for one failure scenario (broken cables).
+#[derive(Debug, Clone)]
+pub struct LinearRecovery {
+    geom: Geometry,
+    settings: RecoverySettings,
+    broken: [bool; MAX_CABLES],
+    active: [usize; MAX_CABLES],
+    n_active: usize,
+    lo: [f64; MAX_CABLES],
+    hi: [f64; MAX_CABLES],
+    mode: Mode,
+    hold_point: [f64; 3],
+    speed_at_failure: f64,
+    distributor: TensionDistributor,
+    s: [[f64; MAX_CABLES]; MAX_DOF],
+    w: [f64; MAX_DOF],
+    report: StepReport,
+}
+
+struct Line {
+    lmin: f64,
+    lmax: f64,
+    tmin: [f64; MAX_CABLES],
+    tmax: [f64; MAX_CABLES],
+}
+
+impl LinearRecovery {
+    /// Planner for `robot` with the cables `broken` (indices from 0) failed.
+    /// Allocates its workspaces here, never in [`Self::step`].
+    pub fn new(robot: &Robot, broken: &[usize], settings: RecoverySettings) -> Result<Self, RecoveryError> {
+        settings.validate()?;
+        let geom = Geometry::from_robot(robot);
+        let m = geom.m;
+        let mut is_broken = [false; MAX_CABLES];
+        for &b in broken {
+            if b >= m {
+                return Err(RecoveryError::CableIndex { index: b, n_cables: m });
+            }
+            is_broken[b] = true;
+        }
+        let mut active = [0usize; MAX_CABLES];
+        let mut n_active = 0;
+        let mut lo = [0.0; MAX_CABLES];
+        let mut hi = [0.0; MAX_CABLES];
+        for (i, c) in robot.cables().iter().enumerate().take(m) {
+            if is_broken[i] {
+                continue;
+            }
+            active[n_active] = i;
+            n_active += 1;
+            lo[i] = c.tension_min_n;
+            hi[i] = settings.tension_max_after_failure_n.map_or(c.tension_max_n, |cap| c.tension_max_n.min(cap));
+            if hi[i] < lo[i] {
+                return Err(RecoveryError::Setting {
+                    setting: "tension_max_after_failure_n",
+                    rule: "must not be below a cable's tension_min_n",
+                });
+            }
+        }
+        let nb = m - n_active;
+        if n_active < 2 || nb == 0 {
+            return Err(RecoveryError::TooFewCables { broken: nb, remaining: n_active, dof: geom.dof });
+        }
+        if matches!(settings.method, ConnectingPathMethod::QuadrantRule { .. }) && !geom.motion.is_planar() {
+            return Err(RecoveryError::Setting { setting: "method", rule: "the quadrant rule is for planar robots" });
+        }
+        let distributor = TensionDistributor::new(geom.dof, m)?;
+        Ok(Self {
+            geom,
+            settings,
+            broken: is_broken,
+            active,
+            n_active,
+            lo,
+            hi,
+            mode: Mode::Start,
+            hold_point: [0.0; 3],
+            speed_at_failure: 0.0,
+            distributor,
+            s: [[0.0; MAX_CABLES]; MAX_DOF],
+            w: [0.0; MAX_DOF],
+            report: StepReport::default(),
+        })
+    }
+
+    /// After-failure lower tension limits, all cables (N; 0 for broken ones).
+    #[must_use]
+    pub fn tension_min_n(&self) -> &[f64] {
+        &self.lo[..self.geom.m]
+    }
+
+    /// After-failure upper tension limits, all cables (N; 0 for broken ones).
+    #[must_use]
+    pub fn tension_max_n(&self) -> &[f64] {
+        &self.hi[..self.geom.m]
+    }
+
+    /// Whether cable `i` is broken in this scenario.
+    #[must_use]
+    pub fn is_broken(&self, i: usize) -> bool {
+        self.broken.get(i).copied().unwrap_or(false)
+    }
+
+    /// Diagnostics of the last [`Self::step`].
+    #[must_use]
+    pub fn report(&self) -> &StepReport {
+        &self.report
+    }
+
+    /// Settings in use.
+    #[must_use]
+    pub fn settings(&self) -> &RecoverySettings {
+        &self.settings
+    }
+
+    /// Restarts the recovery (next step is the failure instant).
+    pub fn reset(&mut self) {
+        self.mode = Mode::Start;
+    }
+
+    /// One control cycle: writes the commanded tensions of all `m` cables (N)
+    /// into `tensions_out` and returns the phase. Allocation-free, no panics.
+    pub fn step(&mut self, state: &PlatformState, tensions_out: &mut [f64]) -> Result<Phase, RecoveryError> {
+        let m = self.geom.m;
+        let dof = self.geom.dof;
+        if tensions_out.len() != m {
+            return Err(RecoveryError::SizeMismatch { input: "tensions_out", found: tensions_out.len(), required: m });
+        }
+        if !state.pose[..dof].iter().chain(state.twist[..dof].iter()).all(|v| v.is_finite()) {
+            return Err(RecoveryError::NonFinite { input: "state" });
+        }
+        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
+            return Err(RecoveryError::NonFinite { input: "state.pose (attachment at an anchor)" });
+        }
+        let planar = self.geom.motion.is_planar();
+        let p = self.geom.position(&state.pose);
+        let v = if planar { [state.twist[0], state.twist[1], 0.0] } else { [state.twist[0], state.twist[1], state.twist[2]] };
+        let speed = norm(&v);
+        let mut sp = self.settings.safe_point_in_world_m;
+        if planar {
+            sp[2] = 0.0;
+        }
+        let frame = path_frame(&p, &v, &sp, planar);
+        self.report = StepReport { lambda_min_n: f64::NAN, lambda_max_n: f64::NAN, lambda_cmd_n: f64::NAN, ..StepReport::default() };
+        if let Some(f) = &frame {
+            self.report.v_t_m_s = f.v_t;
+            self.report.v_r_m_s = f.v_r;
+            self.report.distance_m = f.distance_m;
+        }
+        let moment = self.moment_demand(state);
+        let mass = self.geom.mass_kg;
+
+        if self.mode == Mode::Start {
+            self.speed_at_failure = speed;
+            self.mode = Mode::Connecting;
+            if let Some(d) = unit(&v, 1e-9) {
+                if let Some(line) = self.line_wec(&d, &moment) {
+                    if line.lmin < 0.0 {
+                        self.mode = Mode::Straight; // a braking force exists (test D)
+                    }
+                }
+            } else {
+                self.mode = Mode::Straight;
+            }
+        }
+        if self.mode == Mode::Connecting {
+            match &frame {
+                Some(f) if f.v_t.abs() >= self.settings.v_t_threshold_m_s => {}
+                _ => self.mode = Mode::Straight,
+            }
+        }
+        if self.mode == Mode::Connecting {
+            if let Some(f) = frame {
+                let (ok, phase) = self.connecting(&f, &v, &moment, tensions_out);
+                if ok {
+                    // would the next cycle reverse v_t? then start the straight line now
+                    let a_t = self.force_along(&f.t, tensions_out) / mass;
+                    let v_t_next = f.v_t + a_t * self.settings.cycle_s;
+                    if v_t_next * f.v_t > 0.0 {
+                        return Ok(phase);
+                    }
+                    self.mode = Mode::Straight;
+                } else {
+                    return Ok(Phase::Infeasible);
+                }
+            }
+        }
+        // straight line / hold need the residual-workspace test
+        let inside = self.static_feasible(&moment);
+        self.report.in_residual_workspace = inside;
+        if self.mode == Mode::Straight && speed < self.settings.rest_speed_m_s && inside {
+            self.mode = Mode::Hold;
+            self.hold_point = p;
+        }
+        if self.mode == Mode::Hold {
+            return Ok(self.hold(&p, &v, &moment, tensions_out));
+        }
+        // straight line
+        let dir = match unit(&v, 1e-6) {
+            Some(d) => d,
+            None => match frame {
+                Some(f) => f.r,
+                None => {
+                    // at the safe point and nearly at rest but not inside: hold attempt
+                    return Ok(self.hold(&p, &v, &moment, tensions_out));
+                }
+            },
+        };
+        let Some(line) = self.line_wec(&dir, &moment) else {
+            self.fallback(tensions_out);
+            return Ok(Phase::Infeasible);
+        };
+        let target = -mass * speed / self.settings.brake_time_constant_s;
+        let lambda = target.clamp(line.lmin, line.lmax);
+        self.report.lambda_min_n = line.lmin;
+        self.report.lambda_max_n = line.lmax;
+        self.report.lambda_cmd_n = lambda;
+        let span = line.lmax - line.lmin;
+        let a = if span > 1e-12 { (lambda - line.lmin) / span } else { 0.0 };
+        for t in tensions_out.iter_mut() {
+            *t = 0.0;
+        }
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            let t = line.tmin[k] + a * (line.tmax[k] - line.tmin[k]);
+            tensions_out[i] = t.clamp(self.lo[i], self.hi[i]);
+        }
+        Ok(Phase::StraightLine)
+    }
+
+    /// Moment demand for rigid bodies (angular damping), zero otherwise.
+    fn moment_demand(&self, st: &PlatformState) -> [f64; 3] {
+        let kd = self.settings.attitude_kd_1_s;
+        match self.geom.motion {
+            MotionType::PlanarRigidBody => [-kd * self.geom.inertia_kg_m2[2][2] * st.twist[2], 0.0, 0.0],
+            MotionType::SpatialRigidBody => {
+                let r = self.geom.rotation(&st.pose);
+                let w = [st.twist[3], st.twist[4], st.twist[5]];
+                // I_world = R I R^T
+                let ii = &self.geom.inertia_kg_m2;
+                let mut iw = [[0.0; 3]; 3];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        let mut s = 0.0;
+                        for c in 0..3 {
+                            for d in 0..3 {
+                                s += r[a][c] * ii[c][d] * r[b][d];
+                            }
+                        }
+                        iw[a][b] = s;
+                    }
+                }
+                let iwv = [dot(&iw[0], &w), dot(&iw[1], &w), dot(&iw[2], &w)];
+                let gyro = cross(&w, &iwv);
+                [-kd * iwv[0] + gyro[0], -kd * iwv[1] + gyro[1], -kd * iwv[2] + gyro[2]]
+            }
+            _ => [0.0; 3],
+        }
+    }
+
+    fn n_moment(&self) -> usize {
+        self.geom.dof - self.geom.n_force()
+    }
+
+    /// Row `dir^T S_f` over the active cables and `dir^T w_f`.
+    fn force_row(&self, dir: &[f64; 3]) -> ([f64; MAX_CABLES], f64) {
+        let nf = self.geom.n_force();
+        let mut row = [0.0; MAX_CABLES];
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            row[k] = (0..nf).map(|r| dir[r] * self.s[r][i]).sum();
+        }
+        let w = (0..nf).map(|r| dir[r] * self.w[r]).sum();
+        (row, w)
+    }
+
+    /// Cable force along `dir` plus the external force along `dir` (N), all-cable tensions.
+    fn force_along(&self, dir: &[f64; 3], tau: &[f64]) -> f64 {
+        let nf = self.geom.n_force();
+        let mut f = 0.0;
+        for r in 0..nf {
+            let mut s = self.w[r];
+            for (i, t) in tau.iter().enumerate().take(self.geom.m) {
+                s += self.s[r][i] * t;
+            }
+            f += dir[r] * s;
+        }
+        f
+    }
+
+    fn base_lp(&self, moment: &[f64; 3]) -> BoxLp {
+        let mut lp = BoxLp::with_vars(self.n_active);
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            lp.lo[k] = self.lo[i];
+            lp.hi[k] = self.hi[i];
+        }
+        let nf = self.geom.n_force();
+        for j in 0..self.n_moment() {
+            let r = nf + j;
+            let mut row = [0.0; MAX_CABLES];
+            for k in 0..self.n_active {
+                row[k] = self.s[r][self.active[k]];
+            }
+            lp.push_eq(&row[..self.n_active], moment[j] - self.w[r]);
+        }
+        lp
+    }
+
+    fn scatter(&self, x: &[f64; MAX_CABLES], out: &mut [f64]) {
+        for t in out.iter_mut() {
+            *t = 0.0;
+        }
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            out[i] = x[k].clamp(self.lo[i], self.hi[i]);
+        }
+    }
+
+    fn fallback(&self, out: &mut [f64]) {
+        for (i, t) in out.iter_mut().enumerate() {
+            *t = if self.broken[i] { 0.0 } else { self.lo[i] };
+        }
+    }
+
+    /// Connecting-path tensions; `(feasible, phase)`.
+    fn connecting(&mut self, f: &crate::frames::PathFrame, v: &[f64; 3], moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
+        if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.settings.method {
+            let mut units = [[0.0; 3]; MAX_CABLES];
+            let mut tmin = [0.0; MAX_CABLES];
+            let mut tmax = [0.0; MAX_CABLES];
+            for k in 0..self.n_active {
+                let i = self.active[k];
+                units[k] = [self.s[0][i], self.s[1][i], 0.0];
+                tmin[k] = self.lo[i];
+                tmax[k] = self.hi[i];
+            }
+            let g = self.geom.gravity_m_s2;
+            let inp = QuadrantInput {
+                unit_vectors: &units[..self.n_active],
+                tau_min: &tmin[..self.n_active],
+                tau_max: &tmax[..self.n_active],
+                weight_n: [self.geom.mass_kg * g[0], self.geom.mass_kg * g[1], 0.0],
+                d: f.r,
+                o: f.t,
+                v_o: f.v_t,
+                speed_at_failure_m_s: self.speed_at_failure,
+                v_max_m_s,
+            };
+            let mut x = [0.0; MAX_CABLES];
+            let _ = quadrant_rule(&inp, &mut x[..self.n_active]);
+            let _ = v;
+            self.scatter(&x, out);
+            return (true, Phase::ConnectingPath);
+        }
+        let mut lp = self.base_lp(moment);
+        let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
+        let (trow, _) = self.force_row(&f.t);
+        for k in 0..self.n_active {
+            lp.c[k] = -sgn * trow[k];
+        }
+        if !self.geom.motion.is_planar() {
+            let (zrow, zw) = self.force_row(&f.z);
+            lp.push_eq(&zrow[..self.n_active], -zw); // motion plane (4.7)
+        }
+        let (rrow, rw) = self.force_row(&f.r);
+        lp.has_ineq = true;
+        lp.g_ineq = rrow;
+        lp.h_ineq = -rw; // r^T (S tau + w_ext) >= 0
+        let sol = lp.solve();
+        if sol.status == LpStatus::Optimal {
+            self.scatter(&sol.x, out);
+            return (true, Phase::ConnectingPath);
+        }
+        // fallback: maximal braking without the radial constraint, else lower bounds
+        lp.has_ineq = false;
+        let sol = lp.solve();
+        if sol.status == LpStatus::Optimal {
+            self.scatter(&sol.x, out);
+        } else {
+            self.fallback(out);
+        }
+        (false, Phase::Infeasible)
+    }
+
+    /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
+    fn line_wec(&self, d: &[f64; 3], moment: &[f64; 3]) -> Option<Line> {
+        let mut lp = self.base_lp(moment);
+        if self.geom.motion.is_planar() {
+            let e = [-d[1], d[0], 0.0];
+            let (row, w) = self.force_row(&e);
+            lp.push_eq(&row[..self.n_active], -w);
+        } else {
+            let (e1, e2) = perpendicular_pair(d);
+            let (row, w) = self.force_row(&e1);
+            lp.push_eq(&row[..self.n_active], -w);
+            let (row, w) = self.force_row(&e2);
+            lp.push_eq(&row[..self.n_active], -w);
+        }
+        let (drow, dw) = self.force_row(d);
+        for k in 0..self.n_active {
+            lp.c[k] = drow[k];
+        }
+        let smax = lp.solve();
+        if smax.status != LpStatus::Optimal {
+            return None;
+        }
+        for k in 0..self.n_active {
+            lp.c[k] = -drow[k];
+        }
+        let smin = lp.solve();
+        if smin.status != LpStatus::Optimal {
+            return None;
+        }
+        let val = |x: &[f64; MAX_CABLES]| (0..self.n_active).map(|k| drow[k] * x[k]).sum::<f64>() + dw;
+        Some(Line { lmin: val(&smin.x), lmax: val(&smax.x), tmin: smin.x, tmax: smax.x })
+    }
+
+    /// Static equilibrium feasible at the current pose (residual workspace membership).
+    fn static_feasible(&self, moment: &[f64; 3]) -> bool {
+        let mut lp = self.base_lp(moment);
+        for r in 0..self.geom.n_force() {
+            let mut e = [0.0; 3];
+            e[r] = 1.0;
+            let (row, w) = self.force_row(&e);
+            lp.push_eq(&row[..self.n_active], -w);
+        }
+        lp.solve().status == LpStatus::Optimal
+    }
+
+    fn hold(&mut self, p: &[f64; 3], v: &[f64; 3], moment: &[f64; 3], out: &mut [f64]) -> Phase {
+        let (m, dof, nf) = (self.geom.m, self.geom.dof, self.geom.n_force());
+        let mut buf = [0.0; MAX_DOF * MAX_CABLES];
+        for c in 0..m {
+            for r in 0..dof {
+                buf[c * dof + r] = self.s[r][c];
+            }
+        }
+        let s = DMatrixView::from_slice(&buf[..dof * m], dof, m);
+        let (kp, kd, mass) = (self.settings.hold_kp_1_s2, self.settings.hold_kd_1_s, self.geom.mass_kg);
+        let mut w_req = [0.0; MAX_DOF];
+        for r in 0..nf {
+            w_req[r] = mass * (-kp * (p[r] - self.hold_point[r]) - kd * v[r]);
+        }
+        for j in 0..(dof - nf) {
+            w_req[nf + j] = moment[j];
+        }
+        let mut tau = [0.0; MAX_CABLES];
+        for scale in [1.0, 0.0] {
+            for r in 0..nf {
+                w_req[r] *= scale;
+            }
+            let res = self.distributor.distribute(s, &self.lo[..m], &self.hi[..m], &w_req[..dof], Some(&self.w[..dof]), &mut tau[..m]);
+            if let Ok(r) = res {
+                if r.status == DistributionStatus::Feasible {
+                    for i in 0..m {
+                        out[i] = if self.broken[i] { 0.0 } else { tau[i].clamp(self.lo[i], self.hi[i]) };
+                    }
+                    return Phase::Hold;
+                }
+            }
+        }
+        // not holdable here: keep braking along the straight line next cycle
+        self.mode = Mode::Straight;
+        self.fallback(out);
+        Phase::Infeasible
+    }
+}
