@@ -70,6 +70,7 @@ pub enum Phase {
 enum Mode {
     Start,
     Connecting,
+    Brake,
     Straight,
     Hold,
 }
@@ -245,66 +246,74 @@ impl LinearRecovery {
         let moment = self.moment_demand(state);
         let mass = self.geom.mass_kg;
 
+        let inside = self.static_feasible(&moment);
+        self.report.in_residual_workspace = inside;
+        let rest = self.settings.rest_speed_m_s;
+        let vt_star = self.settings.v_t_threshold_m_s;
         if self.mode == Mode::Start {
             self.speed_at_failure = speed;
             self.mode = Mode::Connecting;
-            if let Some(d) = unit(&v, 1e-9) {
-                if let Some(line) = self.line_wec(&d, &moment) {
-                    if line.lmin < 0.0 {
-                        self.mode = Mode::Straight; // a braking force exists (test D)
+            match unit(&v, 1e-9) {
+                Some(d) if speed >= rest => {
+                    if self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0) {
+                        self.mode = Mode::Brake; // a braking force exists (6.2 phase 1, test D)
                     }
                 }
-            } else {
-                self.mode = Mode::Straight;
-            }
-        }
-        if self.mode == Mode::Connecting {
-            match &frame {
-                Some(f) if f.v_t.abs() >= self.settings.v_t_threshold_m_s => {}
                 _ => self.mode = Mode::Straight,
             }
         }
-        if self.mode == Mode::Connecting {
-            if let Some(f) = frame {
-                let (ok, phase) = self.connecting(&f, &v, &moment, tensions_out);
-                if ok {
-                    // would the next cycle reverse v_t? then start the straight line now
-                    let a_t = self.force_along(&f.t, tensions_out) / mass;
-                    let v_t_next = f.v_t + a_t * self.settings.cycle_s;
-                    if v_t_next * f.v_t > 0.0 {
-                        return Ok(phase);
-                    }
-                    self.mode = Mode::Straight;
-                } else {
-                    return Ok(Phase::Infeasible);
-                }
+        // transitions
+        if self.mode == Mode::Brake && speed < rest {
+            self.mode = Mode::Straight;
+        }
+        if self.mode == Mode::Connecting && frame.is_none_or(|f| f.v_t.abs() < vt_star) {
+            self.mode = Mode::Straight;
+        }
+        if self.mode == Mode::Straight && speed >= rest && !inside {
+            // outside the residual workspace the straight line must aim at the safe point
+            if frame.is_some_and(|f| f.v_t.abs() > 10.0 * vt_star || f.v_r < 0.0) {
+                self.mode = Mode::Connecting;
             }
         }
-        // straight line / hold need the residual-workspace test
-        let inside = self.static_feasible(&moment);
-        self.report.in_residual_workspace = inside;
-        if self.mode == Mode::Straight && speed < self.settings.rest_speed_m_s && inside {
+        if matches!(self.mode, Mode::Straight | Mode::Brake) && speed < rest && inside {
             self.mode = Mode::Hold;
             self.hold_point = p;
+        }
+        if self.mode == Mode::Connecting {
+            if let Some(f) = frame {
+                let (ok, phase) = self.connecting(&f, &moment, tensions_out);
+                if !ok {
+                    return Ok(Phase::Infeasible);
+                }
+                // would the next cycle reverse v_t? then the straight line starts next cycle
+                let a_t = self.force_along(&f.t, tensions_out) / mass;
+                let v_t_next = f.v_t + a_t * self.settings.cycle_s;
+                if f.v_t.abs() >= vt_star && v_t_next * f.v_t <= 0.0 {
+                    self.mode = Mode::Straight;
+                }
+                return Ok(phase);
+            }
+            self.mode = Mode::Straight;
         }
         if self.mode == Mode::Hold {
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         }
-        // straight line
-        let dir = match unit(&v, 1e-6) {
-            Some(d) => d,
-            None => match frame {
-                Some(f) => f.r,
-                None => {
-                    // at the safe point and nearly at rest but not inside: hold attempt
-                    return Ok(self.hold(&p, &v, &moment, tensions_out));
-                }
-            },
+        // straight line (or the initial braking): along v, or towards the safe point at rest
+        let dir = if speed >= rest {
+            unit(&v, 1e-12)
+        } else {
+            frame.map(|f| f.r)
+        };
+        let Some(dir) = dir else {
+            return Ok(self.hold(&p, &v, &moment, tensions_out));
         };
         let Some(line) = self.line_wec(&dir, &moment) else {
             self.fallback(tensions_out);
             return Ok(Phase::Infeasible);
         };
+        if self.mode == Mode::Brake && line.lmin >= 0.0 {
+            self.mode = Mode::Connecting; // braking no longer possible: steer instead
+        }
         let target = -mass * speed / self.settings.brake_time_constant_s;
         let lambda = target.clamp(line.lmin, line.lmax);
         self.report.lambda_min_n = line.lmin;
@@ -419,7 +428,7 @@ impl LinearRecovery {
     }
 
     /// Connecting-path tensions; `(feasible, phase)`.
-    fn connecting(&mut self, f: &crate::frames::PathFrame, v: &[f64; 3], moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
+    fn connecting(&mut self, f: &crate::frames::PathFrame, moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
         if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.settings.method {
             let mut units = [[0.0; 3]; MAX_CABLES];
             let mut tmin = [0.0; MAX_CABLES];
@@ -444,21 +453,22 @@ impl LinearRecovery {
             };
             let mut x = [0.0; MAX_CABLES];
             let _ = quadrant_rule(&inp, &mut x[..self.n_active]);
-            let _ = v;
             self.scatter(&x, out);
             return (true, Phase::ConnectingPath);
         }
         let mut lp = self.base_lp(moment);
         let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
         let (trow, _) = self.force_row(&f.t);
+        let (rrow, rw) = self.force_row(&f.r);
+        let radial = f.v_t.abs() < self.settings.v_t_threshold_m_s;
         for k in 0..self.n_active {
-            lp.c[k] = -sgn * trow[k];
+            // (4.2)/(4.7): maximise -sgn(v_t) f_t; moving straight away (v_t ~ 0, v_r < 0): maximise f_r
+            lp.c[k] = if radial { rrow[k] } else { -sgn * trow[k] };
         }
         if !self.geom.motion.is_planar() {
             let (zrow, zw) = self.force_row(&f.z);
             lp.push_eq(&zrow[..self.n_active], -zw); // motion plane (4.7)
         }
-        let (rrow, rw) = self.force_row(&f.r);
         lp.has_ineq = true;
         lp.g_ineq = rrow;
         lp.h_ineq = -rw; // r^T (S tau + w_ext) >= 0
