@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 pub mod errors;
 mod convert;
 mod robot;
+mod wec;
 
 /// The native module `cdpr_guard._native`.
 #[pymodule]
@@ -19,5 +20,6 @@ pub fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     m.add_class::<robot::Robot>()?;
+    wec::register(m)?;
     Ok(())
 }
