@@ -5,7 +5,7 @@
 //! ```text
 //! maximise    c^T tau
 //! subject to  A tau = b          (k_eq <= MAX_DOF rows)
-//!             g^T tau >= h       (at most one inequality)
+//!             h <= g^T tau <= h_hi   (at most one range row; h_hi may be +inf)
 //!             lo <= tau <= hi    (per-variable box)
 //! ```
 //!
@@ -16,14 +16,15 @@
 //! # Method and optimality argument
 //!
 //! 1. **Inequality dropped.** Solve the equality-constrained box LP. If its
-//!    optimum satisfies `g^T tau >= h` it is optimal for the full problem (it is
-//!    optimal for a relaxation and feasible).
-//! 2. **Inequality active.** Otherwise some optimum of the full problem has
-//!    `g^T tau = h`: if an optimum `tau*` had `g^T tau* > h`, it would be a local,
-//!    hence global, optimum of the (convex) relaxation; the segment from `tau*` to
-//!    the relaxed optimum (which violates the inequality) consists of relaxation
-//!    optima and crosses `g^T tau = h`, so an optimum with the inequality active
-//!    exists. Solve again with the inequality as an extra equality row.
+//!    optimum satisfies `h <= g^T tau <= h_hi` it is optimal for the full problem
+//!    (it is optimal for a relaxation and feasible).
+//! 2. **Violated side active.** Otherwise, say `g^T tau < h` (the upper side is
+//!    symmetric), some optimum of the full problem has `g^T tau = h`: if an
+//!    optimum `tau*` had `g^T tau* > h`, it would be a local, hence global,
+//!    optimum of the (convex) relaxation; the segment from `tau*` to the relaxed
+//!    optimum (which violates the inequality) consists of relaxation optima and
+//!    crosses `g^T tau = h`, so an optimum with that side active exists. Solve
+//!    again with the violated side as an extra equality row.
 //!
 //! Each equality-constrained box LP is solved without pivoting iterations:
 //!
@@ -89,8 +90,10 @@ pub struct BoxLp {
     pub has_ineq: bool,
     /// Inequality row `g`.
     pub g_ineq: [f64; MAX_CABLES],
-    /// Inequality right-hand side `h`.
+    /// Inequality lower side `h`.
     pub h_ineq: f64,
+    /// Inequality upper side `h_hi` (`f64::INFINITY`: one-sided).
+    pub h_ineq_hi: f64,
 }
 
 impl Default for BoxLp {
@@ -106,6 +109,7 @@ impl Default for BoxLp {
             has_ineq: false,
             g_ineq: [0.0; MAX_CABLES],
             h_ineq: 0.0,
+            h_ineq_hi: f64::INFINITY,
         }
     }
 }
@@ -170,9 +174,16 @@ impl BoxLp {
         if ok && self.has_ineq {
             let gx: f64 = (0..n).map(|i| self.g_ineq[i] * x[i]).sum();
             let tol = feas_tol(n, &self.g_ineq, &self.lo, &self.hi);
-            if gx < self.h_ineq - tol {
+            let side = if gx < self.h_ineq - tol {
+                Some(self.h_ineq)
+            } else if gx > self.h_ineq_hi + tol {
+                Some(self.h_ineq_hi)
+            } else {
+                None
+            };
+            if let Some(h) = side {
                 rows[k] = self.g_ineq;
-                rhs[k] = self.h_ineq;
+                rhs[k] = h;
                 ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k + 1, &mut x);
                 ineq_active = true;
             }

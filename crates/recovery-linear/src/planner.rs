@@ -92,6 +92,9 @@ pub struct StepReport {
     pub lambda_cmd_n: f64,
     /// Whether static equilibrium is feasible at this pose (residual workspace).
     pub in_residual_workspace: bool,
+    /// The quadrant rule's tensions pushed away from the safe point (`f_r < 0`,
+    /// condition 1 of 6.2 violated with the weight included) and the exact LP was used.
+    pub quadrant_rule_overridden: bool,
 }
 
 /// The linear recovery planner for one failure scenario (broken cables).
@@ -283,6 +286,7 @@ impl LinearRecovery {
             if let Some(f) = frame {
                 let (ok, phase) = self.connecting(&f, &moment, tensions_out);
                 if !ok {
+                    self.fallback_brake(&v, frame.as_ref(), tensions_out);
                     return Ok(Phase::Infeasible);
                 }
                 // would the next cycle reverse v_t? then the straight line starts next cycle
@@ -308,7 +312,14 @@ impl LinearRecovery {
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         };
         let Some(line) = self.line_wec(&dir, &moment) else {
-            self.fallback(tensions_out);
+            // no force along the line is exertable: steer with the LP, else maximum deceleration
+            if let Some(f) = frame {
+                if self.connecting(&f, &moment, tensions_out).0 {
+                    self.mode = Mode::Connecting;
+                    return Ok(Phase::ConnectingPath);
+                }
+            }
+            self.fallback_brake(&v, frame.as_ref(), tensions_out);
             return Ok(Phase::Infeasible);
         };
         if self.mode == Mode::Brake && line.lmin >= 0.0 {
@@ -421,6 +432,34 @@ impl LinearRecovery {
         }
     }
 
+    /// Always-feasible fallback: the box-only LP maximising the deceleration
+    /// `-v^T S_f tau` (or the force towards the safe point when at rest).
+    fn fallback_brake(&self, v: &[f64; 3], frame: Option<&crate::frames::PathFrame>, out: &mut [f64]) {
+        let dir = match (unit(v, 1e-12), frame) {
+            (Some(d), _) if norm(v) >= self.settings.rest_speed_m_s => [-d[0], -d[1], -d[2]],
+            (_, Some(f)) => f.r,
+            (Some(d), None) => [-d[0], -d[1], -d[2]],
+            (None, None) => {
+                self.fallback(out);
+                return;
+            }
+        };
+        let (row, _) = self.force_row(&dir);
+        let mut lp = BoxLp::with_vars(self.n_active);
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            lp.lo[k] = self.lo[i];
+            lp.hi[k] = self.hi[i];
+            lp.c[k] = row[k];
+        }
+        let sol = lp.solve();
+        if sol.status == LpStatus::Optimal {
+            self.scatter(&sol.x, out);
+        } else {
+            self.fallback(out);
+        }
+    }
+
     fn fallback(&self, out: &mut [f64]) {
         for (i, t) in out.iter_mut().enumerate() {
             *t = if self.broken[i] { 0.0 } else { self.lo[i] };
@@ -454,16 +493,21 @@ impl LinearRecovery {
             let mut x = [0.0; MAX_CABLES];
             let _ = quadrant_rule(&inp, &mut x[..self.n_active]);
             self.scatter(&x, out);
-            return (true, Phase::ConnectingPath);
+            // condition 1 of 6.2 (f_d > 0, with the weight): if the rule violates it, use the LP
+            if self.force_along(&f.r, out) >= 0.0 {
+                return (true, Phase::ConnectingPath);
+            }
+            self.report.quadrant_rule_overridden = true;
         }
         let mut lp = self.base_lp(moment);
         let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
         let (trow, _) = self.force_row(&f.t);
         let (rrow, rw) = self.force_row(&f.r);
         let radial = f.v_t.abs() < self.settings.v_t_threshold_m_s;
+        let sgn_r = if f.v_r >= 0.0 { 1.0 } else { -1.0 };
         for k in 0..self.n_active {
             // (4.2)/(4.7): maximise -sgn(v_t) f_t; moving straight away (v_t ~ 0, v_r < 0): maximise f_r
-            lp.c[k] = if radial { rrow[k] } else { -sgn * trow[k] };
+            lp.c[k] = if radial { -sgn_r * rrow[k] } else { -sgn * trow[k] };
         }
         if !self.geom.motion.is_planar() {
             let (zrow, zw) = self.force_row(&f.z);
@@ -472,6 +516,15 @@ impl LinearRecovery {
         lp.has_ineq = true;
         lp.g_ineq = rrow;
         lp.h_ineq = -rw; // r^T (S tau + w_ext) >= 0
+        if let Some(cap) = self.settings.radial_force_max_n {
+            lp.h_ineq_hi = cap - rw;
+            let sol = lp.solve();
+            if sol.status == LpStatus::Optimal {
+                self.scatter(&sol.x, out);
+                return (true, Phase::ConnectingPath);
+            }
+            lp.h_ineq_hi = f64::INFINITY;
+        }
         let sol = lp.solve();
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);

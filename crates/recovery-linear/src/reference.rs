@@ -15,7 +15,7 @@ use clarabel::solver::{
 pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
     let n = lp.n;
     let k = lp.k_eq;
-    let ni = usize::from(lp.has_ineq);
+    let ni = usize::from(lp.has_ineq) * if lp.h_ineq_hi.is_finite() { 2 } else { 1 };
     let m = k + ni + 2 * n;
     // dense rows, then CSC
     let mut dense = vec![vec![0.0; n]; m];
@@ -29,6 +29,10 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
             dense[k][j] = -lp.g_ineq[j];
         }
         b[k] = -lp.h_ineq;
+        if ni == 2 {
+            dense[k + 1][..n].copy_from_slice(&lp.g_ineq[..n]);
+            b[k + 1] = lp.h_ineq_hi;
+        }
     }
     let o = k + ni;
     for j in 0..n {
@@ -73,7 +77,7 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
             let objective = (0..n).map(|i| lp.c[i] * x[i]).sum();
             let ineq_active = lp.has_ineq && {
                 let gx: f64 = (0..n).map(|i| lp.g_ineq[i] * x[i]).sum();
-                gx - lp.h_ineq < 1e-6
+                gx - lp.h_ineq < 1e-6 || lp.h_ineq_hi - gx < 1e-6
             };
             Some(LpSolution {
                 status: LpStatus::Optimal,

@@ -38,6 +38,11 @@ pub struct RecoverySettings {
     pub hold_kd_1_s: f64,
     /// Rigid bodies: angular damping gain (1/s) of the moment rows kept as equalities.
     pub attitude_kd_1_s: f64,
+    /// Optional cap on the net force towards the safe point during the connecting
+    /// path (N): LP (4.2)/(4.7) with `0 <= f_r <= cap` instead of `f_r >= 0`.
+    /// `None` (default) is the thesis LP; a cap keeps light, strong robots from
+    /// gaining radial speed while the tangential velocity is braked.
+    pub radial_force_max_n: Option<f64>,
     /// Connecting-path method.
     pub method: ConnectingPathMethod,
 }
@@ -56,6 +61,7 @@ impl RecoverySettings {
             hold_kp_1_s2: 100.0,
             hold_kd_1_s: 20.0,
             attitude_kd_1_s: 10.0,
+            radial_force_max_n: None,
             method: ConnectingPathMethod::ExactLp,
         }
     }
@@ -82,6 +88,11 @@ impl RecoverySettings {
         if let Some(t) = self.tension_max_after_failure_n {
             if !pos(t) {
                 return Err(RecoveryError::Setting { setting: "tension_max_after_failure_n", rule: "must be finite and > 0" });
+            }
+        }
+        if let Some(t) = self.radial_force_max_n {
+            if !pos(t) {
+                return Err(RecoveryError::Setting { setting: "radial_force_max_n", rule: "must be finite and > 0" });
             }
         }
         if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.method {

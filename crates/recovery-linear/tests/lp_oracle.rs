@@ -34,6 +34,9 @@ fn random_lp(rng: &mut ChaCha8Rng, n: usize, k: usize, ineq: bool, feasible: boo
         }
         let gx: f64 = (0..n).map(|j| lp.g_ineq[j] * x0[j]).sum();
         lp.h_ineq = gx - rng.random_range(0.0..1.0);
+        if rng.random_bool(0.5) {
+            lp.h_ineq_hi = gx + rng.random_range(0.0..0.5); // range row
+        }
     }
     lp
 }
@@ -49,6 +52,7 @@ fn check_feasible(lp: &BoxLp, x: &[f64; 12]) {
     if lp.has_ineq {
         let gx: f64 = (0..lp.n).map(|j| lp.g_ineq[j] * x[j]).sum();
         assert!(gx >= lp.h_ineq - 1e-7, "inequality: {gx} < {}", lp.h_ineq);
+        assert!(gx <= lp.h_ineq_hi + 1e-7, "inequality: {gx} > {}", lp.h_ineq_hi);
     }
 }
 
