@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 
 pub mod errors;
 mod convert;
+mod ellipse;
 mod robot;
 mod wec;
 
@@ -21,5 +22,6 @@ pub fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<robot::Robot>()?;
     wec::register(m)?;
+    ellipse::register(m)?;
     Ok(())
 }

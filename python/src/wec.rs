@@ -191,7 +191,12 @@ pub struct PyMarginResult {
 #[pymethods]
 impl PyMarginResult {
     fn __repr__(&self) -> String {
-        format!("MarginResult(status={:?}, margin={}, feasible={})", self.status, self.margin, self.feasible)
+        format!(
+            "MarginResult(status={:?}, margin={}, feasible={})",
+            self.status,
+            self.margin,
+            if self.feasible { "True" } else { "False" }
+        )
     }
 }
 
