@@ -14,15 +14,21 @@ pub mod error;
 pub mod frames;
 pub mod kinematics;
 mod knapsack;
+pub mod motion_law;
+pub mod offline;
 pub mod planner;
 pub mod quadrant;
 pub mod reference;
+pub mod sectors;
 pub mod settings;
 
 pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
 pub use error::RecoveryError;
 pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
 pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
+pub use motion_law::{LawStatus, StraightLaw, plan_straight_law};
+pub use offline::{ResidualWorkspace, SafePoint, Scenario, ScenarioAnalyzer, failure_scenarios};
+pub use sectors::{Sector, SectorTable};
 pub use settings::{ConnectingPathMethod, RecoverySettings};
 
 /// Fixed capacity of cables (same value as `cdpr_model::MAX_CABLES`).

@@ -258,7 +258,7 @@ impl LinearRecovery {
             self.mode = Mode::Connecting;
             match unit(&v, 1e-9) {
                 Some(d) if speed >= rest => {
-                    if self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0) {
+                    if self.settings.brake_first_if_possible && self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0) {
                         self.mode = Mode::Brake; // a braking force exists (6.2 phase 1, test D)
                     }
                 }
@@ -341,6 +341,18 @@ impl LinearRecovery {
             tensions_out[i] = t.clamp(self.lo[i], self.hi[i]);
         }
         Ok(Phase::StraightLine)
+    }
+
+    /// WEC along the force direction `d` (unit, world) at `state`'s pose with the
+    /// after-failure limits: `(lambda_min, lambda_max)` in N, `None` if no force
+    /// along `d` is exertable. Allocation-free.
+    pub fn wec_along(&mut self, state: &PlatformState, d: &[f64; 3]) -> Option<(f64, f64)> {
+        let dof = self.geom.dof;
+        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
+            return None;
+        }
+        let moment = self.moment_demand(state);
+        self.line_wec(d, &moment).map(|l| (l.lmin, l.lmax))
     }
 
     /// Moment demand for rigid bodies (angular damping), zero otherwise.

@@ -43,6 +43,10 @@ pub struct RecoverySettings {
     /// `None` (default) is the thesis LP; a cap keeps light, strong robots from
     /// gaining radial speed while the tangential velocity is braked.
     pub radial_force_max_n: Option<f64>,
+    /// 6.2 phase 1: brake at once when a force opposing the velocity exists at
+    /// the failure instant (test D of 7.1). `false` is the chapter-4 flow
+    /// (connecting path first).
+    pub brake_first_if_possible: bool,
     /// Connecting-path method.
     pub method: ConnectingPathMethod,
 }
@@ -62,6 +66,7 @@ impl RecoverySettings {
             hold_kd_1_s: 20.0,
             attitude_kd_1_s: 10.0,
             radial_force_max_n: None,
+            brake_first_if_possible: true,
             method: ConnectingPathMethod::ExactLp,
         }
     }
