@@ -478,6 +478,48 @@ impl LinearRecovery {
         }
     }
 
+    /// The connecting-path LP (4.2) planar / (4.7) spatial at `f` (without the optional radial cap).
+    fn build_cp_lp(&self, f: &crate::frames::PathFrame, moment: &[f64; 3]) -> BoxLp {
+        let mut lp = self.base_lp(moment);
+        let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
+        let (trow, _) = self.force_row(&f.t);
+        let (rrow, rw) = self.force_row(&f.r);
+        let radial = f.v_t.abs() < self.settings.v_t_threshold_m_s;
+        let sgn_r = if f.v_r >= 0.0 { 1.0 } else { -1.0 };
+        for k in 0..self.n_active {
+            // (4.2)/(4.7): maximise -sgn(v_t) f_t; moving straight away (v_t ~ 0, v_r < 0): maximise f_r
+            lp.c[k] = if radial { -sgn_r * rrow[k] } else { -sgn * trow[k] };
+        }
+        if !self.geom.motion.is_planar() {
+            let (zrow, zw) = self.force_row(&f.z);
+            lp.push_eq(&zrow[..self.n_active], -zw); // motion plane (4.7)
+        }
+        lp.has_ineq = true;
+        lp.g_ineq = rrow;
+        lp.h_ineq = -rw; // r^T (S tau + w_ext) >= 0
+        lp
+    }
+
+    /// The connecting-path LP (4.2)/(4.7) this planner would solve at `state`
+    /// (variables: the intact cables in index order), e.g. to compare with a
+    /// reference solver. `None` at the safe point. Allocation-free.
+    pub fn connecting_path_lp(&mut self, state: &PlatformState) -> Option<BoxLp> {
+        let dof = self.geom.dof;
+        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
+            return None;
+        }
+        let planar = self.geom.motion.is_planar();
+        let p = self.geom.position(&state.pose);
+        let v = if planar { [state.twist[0], state.twist[1], 0.0] } else { [state.twist[0], state.twist[1], state.twist[2]] };
+        let mut sp = self.settings.safe_point_in_world_m;
+        if planar {
+            sp[2] = 0.0;
+        }
+        let f = path_frame(&p, &v, &sp, planar)?;
+        let moment = self.moment_demand(state);
+        Some(self.build_cp_lp(&f, &moment))
+    }
+
     /// Connecting-path tensions; `(feasible, phase)`.
     fn connecting(&mut self, f: &crate::frames::PathFrame, moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
         if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.settings.method {
@@ -511,23 +553,8 @@ impl LinearRecovery {
             }
             self.report.quadrant_rule_overridden = true;
         }
-        let mut lp = self.base_lp(moment);
-        let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
-        let (trow, _) = self.force_row(&f.t);
-        let (rrow, rw) = self.force_row(&f.r);
-        let radial = f.v_t.abs() < self.settings.v_t_threshold_m_s;
-        let sgn_r = if f.v_r >= 0.0 { 1.0 } else { -1.0 };
-        for k in 0..self.n_active {
-            // (4.2)/(4.7): maximise -sgn(v_t) f_t; moving straight away (v_t ~ 0, v_r < 0): maximise f_r
-            lp.c[k] = if radial { -sgn_r * rrow[k] } else { -sgn * trow[k] };
-        }
-        if !self.geom.motion.is_planar() {
-            let (zrow, zw) = self.force_row(&f.z);
-            lp.push_eq(&zrow[..self.n_active], -zw); // motion plane (4.7)
-        }
-        lp.has_ineq = true;
-        lp.g_ineq = rrow;
-        lp.h_ineq = -rw; // r^T (S tau + w_ext) >= 0
+        let mut lp = self.build_cp_lp(f, moment);
+        let rw = self.force_row(&f.r).1;
         if let Some(cap) = self.settings.radial_force_max_n {
             lp.h_ineq_hi = cap - rw;
             let sol = lp.solve();
