@@ -56,7 +56,11 @@ impl TensionDistributor {
     /// Creates the workspace (n = 2..=6, m = n..=12).
     pub fn new(n: usize, m: usize) -> Result<Self, WecError> {
         validate::size(n, m)?;
-        Ok(Self { n, m, simplex: BoundedSimplex::default() })
+        Ok(Self {
+            n,
+            m,
+            simplex: BoundedSimplex::default(),
+        })
     }
 
     /// Writes into `tau_out` (length m, N) a tension vector with `S tau = w_req - w_ext` inside
@@ -76,7 +80,11 @@ impl TensionDistributor {
         validate::bounds(tau_min, tau_max, m)?;
         validate::vector(w_req, n, Input::RequiredWrench)?;
         if tau_out.len() != m {
-            return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: m, got: tau_out.len() });
+            return Err(WecError::SizeMismatch {
+                input: Input::OutputBuffer,
+                expected: m,
+                got: tau_out.len(),
+            });
         }
         let mut b = [0.0; MAX_DOF];
         b[..n].copy_from_slice(w_req);
@@ -96,12 +104,14 @@ impl TensionDistributor {
         let mut active = [true; MAX_CABLES];
         let mut iterations = 0;
         let mut have_eq = false;
+        let mut tau_eq = [0.0; MAX_CABLES];
         loop {
             let n_active = active[..m].iter().filter(|a| **a).count();
             if n_active < n || !closed_form(&sc, n, m, &active, tau_min, tau_max, &b, &mut tau) {
                 break;
             }
             have_eq = true;
+            tau_eq = tau;
             // most violating active cable
             let mut worst = None;
             let mut worst_v = 0.0;
@@ -117,8 +127,16 @@ impl TensionDistributor {
             }
             let Some(i) = worst else {
                 tau_out.copy_from_slice(&tau[..m]);
-                let method = if iterations == 0 { DistributionMethod::ClosedForm } else { DistributionMethod::ImprovedClosedForm };
-                return Ok(DistributionResult { status: DistributionStatus::Feasible, method, iterations });
+                let method = if iterations == 0 {
+                    DistributionMethod::ClosedForm
+                } else {
+                    DistributionMethod::ImprovedClosedForm
+                };
+                return Ok(DistributionResult {
+                    status: DistributionStatus::Feasible,
+                    method,
+                    iterations,
+                });
             };
             tau[i] = tau[i].clamp(tau_min[i], tau_max[i]);
             active[i] = false;
@@ -126,17 +144,31 @@ impl TensionDistributor {
         }
         // Exact fallback: phase-1 bounded simplex.
         let mut x = [0.0; MAX_CABLES];
-        let out = self.simplex.solve(n, m, |r, i| sc[i * n + r], &b[..n], tau_min, tau_max, None, &mut x[..m]);
+        let out = self.simplex.solve(
+            n,
+            m,
+            |r, i| sc[i * n + r],
+            &b[..n],
+            tau_min,
+            tau_max,
+            None,
+            &mut x[..m],
+        );
         if out != LpOutcome::Optimal {
             for (o, (lo, hi)) in tau_out.iter_mut().zip(tau_min.iter().zip(tau_max)) {
                 *o = 0.5 * (lo + hi);
             }
-            return Ok(DistributionResult { status: DistributionStatus::Infeasible, method: DistributionMethod::ExactFallback, iterations });
+            return Ok(DistributionResult {
+                status: DistributionStatus::Infeasible,
+                method: DistributionMethod::ExactFallback,
+                iterations,
+            });
         }
         if have_eq {
             // Blend towards the last closed-form solution (also an exact solution of the
             // equality) as far as the bounds allow.
             let mut alpha = 1.0_f64;
+            let tau = tau_eq;
             for i in 0..m {
                 let dlt = tau[i] - x[i];
                 if dlt > 0.0 {
@@ -151,7 +183,11 @@ impl TensionDistributor {
             }
         }
         tau_out.copy_from_slice(&x[..m]);
-        Ok(DistributionResult { status: DistributionStatus::Feasible, method: DistributionMethod::ExactFallback, iterations })
+        Ok(DistributionResult {
+            status: DistributionStatus::Feasible,
+            method: DistributionMethod::ExactFallback,
+            iterations,
+        })
     }
 }
 
@@ -173,7 +209,11 @@ fn closed_form(
     let mut g = [[0.0; MAX_DOF]; MAX_DOF];
     for i in 0..m {
         let col = &sc[i * n..(i + 1) * n];
-        let t = if active[i] { 0.5 * (lo[i] + hi[i]) } else { tau[i] };
+        let t = if active[i] {
+            0.5 * (lo[i] + hi[i])
+        } else {
+            tau[i]
+        };
         for k in 0..n {
             r[k] -= col[k] * t;
         }

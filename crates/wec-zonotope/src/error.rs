@@ -29,7 +29,9 @@ pub enum Input {
 #[non_exhaustive]
 pub enum WecError {
     /// The workspace size is outside `n = 2..=6`, `m = n..=12`.
-    #[error("unsupported size: n = {dof} wrench dimensions, m = {cables} cables (need 2 <= n <= 6, n <= m <= 12)")]
+    #[error(
+        "unsupported size: n = {dof} wrench dimensions, m = {cables} cables (need 2 <= n <= 6, n <= m <= 12)"
+    )]
     UnsupportedSize {
         /// Requested wrench-space dimension.
         dof: usize,

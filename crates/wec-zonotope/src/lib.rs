@@ -16,7 +16,7 @@
 //! use wec_zonotope::{WrenchZonotope, WecStatus};
 //! // Planar point mass at (0.5, 0.3) m, anchors on the corners of a 2 m square (thesis ex. 2).
 //! let p = [0.5, 0.3];
-//! let anchors = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+//! let anchors: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
 //! let s = DMatrix::from_fn(2, 4, |r, c| {
 //!     let (dx, dy) = (anchors[c][0] - p[0], anchors[c][1] - p[1]);
 //!     [dx, dy][r] / dx.hypot(dy)
@@ -30,6 +30,10 @@
 //! # Ok::<(), wec_zonotope::WecError>(())
 //! ```
 #![forbid(unsafe_code)]
+// Dense small-matrix kernels index several fixed arrays in lockstep; iterator chains obscure them.
+#![allow(clippy::needless_range_loop)]
+// `!(a >= b)` is deliberate: it is also true for NaN, which must take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod distribution;
 mod error;
@@ -44,7 +48,9 @@ mod zonotope;
 
 use nalgebra::DMatrixView;
 
-pub use distribution::{DistributionMethod, DistributionResult, DistributionStatus, TensionDistributor};
+pub use distribution::{
+    DistributionMethod, DistributionResult, DistributionStatus, TensionDistributor,
+};
 pub use error::{Input, WecError};
 pub use lp::ClarabelWec;
 pub use map::{GridAxis, WorkspaceMap, WorkspacePoint, workspace_map};

@@ -98,7 +98,12 @@ pub(crate) fn unit_normal<const N: usize>(cols: &[[f64; N]], norms: &[f64]) -> O
 /// Least-squares solution of `A x = b` for `A` given as `q` columns of length `n`
 /// (`q <= n <= MAX_DOF`), by Householder QR. Returns `None` when `A` is numerically rank
 /// deficient (a diagonal of R below `1e-12` times the column scale).
-pub(crate) fn least_squares(cols: &[[f64; MAX_DOF]], q: usize, n: usize, b: &[f64]) -> Option<[f64; MAX_DOF]> {
+pub(crate) fn least_squares(
+    cols: &[[f64; MAX_DOF]],
+    q: usize,
+    n: usize,
+    b: &[f64],
+) -> Option<[f64; MAX_DOF]> {
     let mut a = [[0.0; MAX_DOF]; MAX_DOF];
     let mut scale = 0.0_f64;
     for j in 0..q {

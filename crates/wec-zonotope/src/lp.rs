@@ -3,7 +3,9 @@
 //! property tests and the baseline of the benches. Allocates on every call (off-line use only).
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
@@ -25,12 +27,26 @@ impl ClarabelWec {
     /// Creates the baseline for n wrench components and m cables.
     pub fn new(n: usize, m: usize) -> Result<Self, WecError> {
         validate::size(n, m)?;
-        Ok(Self { n, m, tolerance: 1e-10 })
+        Ok(Self {
+            n,
+            m,
+            tolerance: 1e-10,
+        })
     }
 
     /// Solves one LP; `sign = 1` maximises lambda. Returns lambda and the tensions, or `None`
     /// when Clarabel reports (almost) primal infeasibility or fails.
-    fn extreme(&self, s: &DMatrixView<'_, f64>, lo: &[f64], hi: &[f64], w_ext: &[f64], d: &[f64], sign: f64, tau: &mut [f64]) -> Option<f64> {
+    #[allow(clippy::too_many_arguments)]
+    fn extreme(
+        &self,
+        s: &DMatrixView<'_, f64>,
+        lo: &[f64],
+        hi: &[f64],
+        w_ext: &[f64],
+        d: &[f64],
+        sign: f64,
+        tau: &mut [f64],
+    ) -> Option<f64> {
         let (n, m) = (self.n, self.m);
         let nv = m + 1;
         let rows = n + 2 * m;
@@ -66,7 +82,10 @@ impl ClarabelWec {
         b.extend(w_ext.iter().map(|v| -v));
         b.extend_from_slice(hi);
         b.extend(lo.iter().map(|v| -v));
-        let cones = [SupportedConeT::ZeroConeT(n), SupportedConeT::NonnegativeConeT(2 * m)];
+        let cones = [
+            SupportedConeT::ZeroConeT(n),
+            SupportedConeT::NonnegativeConeT(2 * m),
+        ];
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .tol_gap_abs(self.tolerance)
@@ -106,13 +125,19 @@ impl WecSolver for ClarabelWec {
         validate::vector(w, n, Input::ExternalWrench)?;
         for buf in [&*tau_at_max, &*tau_at_min] {
             if buf.len() != m {
-                return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: m, got: buf.len() });
+                return Err(WecError::SizeMismatch {
+                    input: Input::OutputBuffer,
+                    expected: m,
+                    got: buf.len(),
+                });
             }
         }
         let up = self.extreme(&s, tau_min, tau_max, w, d, 1.0, tau_at_max);
         let lo = self.extreme(&s, tau_min, tau_max, w, d, -1.0, tau_at_min);
         let (status, lambda_min, lambda_max, tensions) = match (lo, up) {
-            (Some(l), Some(u)) if l <= 0.0 && u >= 0.0 => (WecStatus::Feasible, l, u, TensionStatus::Found),
+            (Some(l), Some(u)) if l <= 0.0 && u >= 0.0 => {
+                (WecStatus::Feasible, l, u, TensionStatus::Found)
+            }
             (Some(l), Some(u)) => (WecStatus::OriginOutside, l, u, TensionStatus::Found),
             _ => (WecStatus::Infeasible, 0.0, 0.0, TensionStatus::NotFound),
         };

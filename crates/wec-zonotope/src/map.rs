@@ -26,7 +26,11 @@ pub struct GridAxis {
 
 impl GridAxis {
     fn value(&self, i: usize) -> f64 {
-        if self.steps <= 1 { self.min } else { self.min + (self.max - self.min) * i as f64 / (self.steps - 1) as f64 }
+        if self.steps <= 1 {
+            self.min
+        } else {
+            self.min + (self.max - self.min) * i as f64 / (self.steps - 1) as f64
+        }
     }
 }
 
@@ -82,10 +86,18 @@ where
     validate::size(n, m)?;
     validate::bounds(tau_min, tau_max, m)?;
     if axes.len() > MAX_DOF || axes.is_empty() {
-        return Err(WecError::SizeMismatch { input: crate::Input::SubspaceMask, expected: n, got: axes.len() });
+        return Err(WecError::SizeMismatch {
+            input: crate::Input::SubspaceMask,
+            expected: n,
+            got: axes.len(),
+        });
     }
     let total: usize = axes.iter().map(|a| a.steps.max(1)).product();
-    let bar = if show_progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+    let bar = if show_progress {
+        ProgressBar::new(total as u64)
+    } else {
+        ProgressBar::hidden()
+    };
     if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} poses ({eta})") {
         bar.set_style(style);
     }
@@ -102,18 +114,41 @@ where
                     pose[k] = axis.value(rem % steps);
                     rem /= steps;
                 }
-                let point = evaluate(z, &pose[..axes.len()], tau_min, tau_max, w_req, required_margin, &model);
+                let point = evaluate(
+                    z,
+                    &pose[..axes.len()],
+                    tau_min,
+                    tau_max,
+                    w_req,
+                    required_margin,
+                    &model,
+                );
                 bar.inc(1);
-                WorkspacePoint { pose, feasible: point.0, margin: point.1 }
+                WorkspacePoint {
+                    pose,
+                    feasible: point.0,
+                    margin: point.1,
+                }
             },
         )
         .collect();
     bar.finish_and_clear();
-    Ok(WorkspaceMap { axes: axes.to_vec(), points })
+    Ok(WorkspaceMap {
+        axes: axes.to_vec(),
+        points,
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
-fn evaluate<F>(z: &mut WrenchZonotope, pose: &[f64], lo: &[f64], hi: &[f64], w_req: Option<&[f64]>, required: f64, model: &F) -> (bool, f64)
+fn evaluate<F>(
+    z: &mut WrenchZonotope,
+    pose: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    w_req: Option<&[f64]>,
+    required: f64,
+    model: &F,
+) -> (bool, f64)
 where
     F: Fn(&[f64]) -> Option<(DMatrix<f64>, Vec<f64>)>,
 {

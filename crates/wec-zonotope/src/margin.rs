@@ -51,11 +51,19 @@ impl WrenchZonotope {
     /// in every force direction. For the slice `{w : w_r = w_req_r, r not selected}`, each
     /// half-space gives the distance `(delta_k - N_k . w_req) / |N_k restricted to mask|`.
     /// Does not allocate.
-    pub fn capacity_margin_subspace(&mut self, w_req: Option<&[f64]>, mask: &[bool]) -> Result<MarginResult, WecError> {
+    pub fn capacity_margin_subspace(
+        &mut self,
+        w_req: Option<&[f64]>,
+        mask: &[bool],
+    ) -> Result<MarginResult, WecError> {
         self.require_computed()?;
         let n = self.n;
         if mask.len() != n {
-            return Err(WecError::SizeMismatch { input: Input::SubspaceMask, expected: n, got: mask.len() });
+            return Err(WecError::SizeMismatch {
+                input: Input::SubspaceMask,
+                expected: n,
+                got: mask.len(),
+            });
         }
         let mut w = [0.0; MAX_DOF];
         if let Some(v) = w_req {
@@ -64,14 +72,25 @@ impl WrenchZonotope {
         }
         if let ZonotopeStatus::Degenerate { .. } = self.status {
             let feasible = self.exertable(&w);
-            return Ok(MarginResult { status: MarginStatus::Degenerate { feasible }, margin: 0.0, face: None });
+            return Ok(MarginResult {
+                status: MarginStatus::Degenerate { feasible },
+                margin: 0.0,
+                face: None,
+            });
         }
         let mut best = f64::INFINITY;
         let mut face = None;
         for k in 0..2 * self.n_faces {
-            let (f, sign) = (k % self.n_faces.max(1), if k < self.n_faces { 1.0 } else { -1.0 });
+            let (f, sign) = (
+                k % self.n_faces.max(1),
+                if k < self.n_faces { 1.0 } else { -1.0 },
+            );
             let c = &self.normals[f];
-            let delta = if sign > 0.0 { self.delta_plus[f] } else { self.delta_minus[f] };
+            let delta = if sign > 0.0 {
+                self.delta_plus[f]
+            } else {
+                self.delta_minus[f]
+            };
             let mut cw = 0.0;
             let mut sub = 0.0;
             for r in 0..n {
@@ -93,8 +112,16 @@ impl WrenchZonotope {
                 face = Some(k);
             }
         }
-        let status = if best >= 0.0 { MarginStatus::Inside } else { MarginStatus::Outside };
-        Ok(MarginResult { status, margin: if best.is_finite() { best } else { 0.0 }, face })
+        let status = if best >= 0.0 {
+            MarginStatus::Inside
+        } else {
+            MarginStatus::Outside
+        };
+        Ok(MarginResult {
+            status,
+            margin: if best.is_finite() { best } else { 0.0 },
+            face,
+        })
     }
 
     /// Membership: is `w_req` (None = origin, static equilibrium) in `{S tau + w_ext}`? Uses the
@@ -118,6 +145,15 @@ impl WrenchZonotope {
         let s = &self.s;
         let (lo, hi) = (self.lo, self.hi);
         let mut x = [0.0; MAX_CABLES];
-        self.simplex.solve(n, m, |r, i| s[i * n + r], &b[..n], &lo[..m], &hi[..m], None, &mut x[..m]) == LpOutcome::Optimal
+        self.simplex.solve(
+            n,
+            m,
+            |r, i| s[i * n + r],
+            &b[..n],
+            &lo[..m],
+            &hi[..m],
+            None,
+            &mut x[..m],
+        ) == LpOutcome::Optimal
     }
 }

@@ -232,7 +232,11 @@ impl BoundedSimplex {
                 Some(r) => {
                     let out = self.basis[r];
                     let alpha = self.t[r][j] * s;
-                    self.x[out] = if alpha > 0.0 { self.lo[out] } else { self.hi[out] };
+                    self.x[out] = if alpha > 0.0 {
+                        self.lo[out]
+                    } else {
+                        self.hi[out]
+                    };
                     if out >= q {
                         self.hi[out] = 0.0;
                         self.x[out] = 0.0;
@@ -285,7 +289,16 @@ mod tests {
         let mut s = BoundedSimplex::default();
         let a = |_i: usize, _j: usize| 1.0;
         let mut x = [0.0; 3];
-        let out = s.solve(1, 3, a, &[3.0], &[0.0; 3], &[2.0; 3], Some(&[-1.0, -2.0, 0.0]), &mut x);
+        let out = s.solve(
+            1,
+            3,
+            a,
+            &[3.0],
+            &[0.0; 3],
+            &[2.0; 3],
+            Some(&[-1.0, -2.0, 0.0]),
+            &mut x,
+        );
         assert_eq!(out, LpOutcome::Optimal);
         assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] - 2.0).abs() < 1e-12 && x[2].abs() < 1e-12);
     }
@@ -298,7 +311,16 @@ mod tests {
         let out = s.solve(1, 2, |_, _| 1.0, &[5.0], &[0.0; 2], &[2.0; 2], None, &mut x);
         assert_eq!(out, LpOutcome::Infeasible);
         // Two identical rows x0 + x1 = 3: feasible, redundant.
-        let out = s.solve(2, 2, |_, _| 1.0, &[3.0, 3.0], &[0.0; 2], &[2.0; 2], None, &mut x);
+        let out = s.solve(
+            2,
+            2,
+            |_, _| 1.0,
+            &[3.0, 3.0],
+            &[0.0; 2],
+            &[2.0; 2],
+            None,
+            &mut x,
+        );
         assert_eq!(out, LpOutcome::Optimal);
         assert!((x[0] + x[1] - 3.0).abs() < 1e-12);
         assert!(x.iter().all(|v| (0.0..=2.0).contains(v)));

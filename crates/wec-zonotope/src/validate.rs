@@ -7,7 +7,11 @@ use crate::error::{Input, WecError};
 /// Checks that `v` has length `len` and only finite values.
 pub(crate) fn vector(v: &[f64], len: usize, input: Input) -> Result<(), WecError> {
     if v.len() != len {
-        return Err(WecError::SizeMismatch { input, expected: len, got: v.len() });
+        return Err(WecError::SizeMismatch {
+            input,
+            expected: len,
+            got: v.len(),
+        });
     }
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(WecError::NonFinite { input, index }),
@@ -27,7 +31,10 @@ pub(crate) fn structure(s: &DMatrixView<'_, f64>, n: usize, m: usize) -> Result<
     for c in 0..m {
         for r in 0..n {
             if !s[(r, c)].is_finite() {
-                return Err(WecError::NonFinite { input: Input::StructureMatrix, index: c * n + r });
+                return Err(WecError::NonFinite {
+                    input: Input::StructureMatrix,
+                    index: c * n + r,
+                });
             }
         }
     }
@@ -40,7 +47,11 @@ pub(crate) fn bounds(tau_min: &[f64], tau_max: &[f64], m: usize) -> Result<(), W
     vector(tau_max, m, Input::TensionMax)?;
     for (cable, (&lo, &hi)) in tau_min.iter().zip(tau_max).enumerate() {
         if lo > hi {
-            return Err(WecError::BoundsInverted { cable, min_n: lo, max_n: hi });
+            return Err(WecError::BoundsInverted {
+                cable,
+                min_n: lo,
+                max_n: hi,
+            });
         }
     }
     Ok(())

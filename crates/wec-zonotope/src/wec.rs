@@ -120,7 +120,12 @@ impl WrenchZonotope {
         Ok(self.finish(Some((lo, up)), fmin, fmax))
     }
 
-    fn finish(&self, range: Option<(f64, f64)>, fmin: Option<usize>, fmax: Option<usize>) -> WecResult {
+    fn finish(
+        &self,
+        range: Option<(f64, f64)>,
+        fmin: Option<usize>,
+        fmax: Option<usize>,
+    ) -> WecResult {
         let (status, lambda_min, lambda_max) = match range {
             None => (WecStatus::Infeasible, 0.0, 0.0),
             Some((lo, up)) if lo <= 0.0 && up >= 0.0 => (WecStatus::Feasible, lo, up),
@@ -152,10 +157,18 @@ impl WrenchZonotope {
         let m = self.m;
         let out = crate::error::Input::OutputBuffer;
         if tau_at_max.len() != m {
-            return Err(WecError::SizeMismatch { input: out, expected: m, got: tau_at_max.len() });
+            return Err(WecError::SizeMismatch {
+                input: out,
+                expected: m,
+                got: tau_at_max.len(),
+            });
         }
         if tau_at_min.len() != m {
-            return Err(WecError::SizeMismatch { input: out, expected: m, got: tau_at_min.len() });
+            return Err(WecError::SizeMismatch {
+                input: out,
+                expected: m,
+                got: tau_at_min.len(),
+            });
         }
         let mut res = self.wec(d)?;
         if res.status == WecStatus::Infeasible {
@@ -164,7 +177,10 @@ impl WrenchZonotope {
         }
         let mut ok = true;
         let mut tau = [0.0; MAX_CABLES];
-        for (lambda, face, out) in [(res.lambda_max, res.face_max, &mut *tau_at_max), (res.lambda_min, res.face_min, &mut *tau_at_min)] {
+        for (lambda, face, out) in [
+            (res.lambda_max, res.face_max, &mut *tau_at_max),
+            (res.lambda_min, res.face_min, &mut *tau_at_min),
+        ] {
             let found = match face {
                 Some(k) => self.face_tensions(k, lambda, d, &mut tau),
                 None => false,
@@ -172,12 +188,22 @@ impl WrenchZonotope {
             ok &= found;
             out.copy_from_slice(&tau[..m]);
         }
-        res.tensions = if ok { TensionStatus::Found } else { TensionStatus::NotFound };
+        res.tensions = if ok {
+            TensionStatus::Found
+        } else {
+            TensionStatus::NotFound
+        };
         Ok(res)
     }
 
     /// Tensions on half-space `k` at `w = lambda d` (3.15)-(3.17).
-    fn face_tensions(&mut self, k: usize, lambda: f64, d: &[f64], tau: &mut [f64; MAX_CABLES]) -> bool {
+    fn face_tensions(
+        &mut self,
+        k: usize,
+        lambda: f64,
+        d: &[f64],
+        tau: &mut [f64; MAX_CABLES],
+    ) -> bool {
         let Some((f, sign)) = self.split_index(k) else {
             return false;
         };
@@ -192,13 +218,18 @@ impl WrenchZonotope {
         for i in 0..m {
             let col = self.column(i);
             let p: f64 = sign * (0..n).map(|r| self.normals[f][r] * col[r]).sum::<f64>();
-            let is_free = mask & (1 << i) != 0 || (self.effective[i] && p.abs() <= PLANE_TOL * self.norms[i]);
+            let is_free =
+                mask & (1 << i) != 0 || (self.effective[i] && p.abs() <= PLANE_TOL * self.norms[i]);
             if is_free {
                 free[nfree] = i;
                 nfree += 1;
                 continue;
             }
-            tau[i] = if self.effective[i] && p > 0.0 { self.hi[i] } else { self.lo[i] };
+            tau[i] = if self.effective[i] && p > 0.0 {
+                self.hi[i]
+            } else {
+                self.lo[i]
+            };
             for r in 0..n {
                 target[r] -= col[r] * tau[i];
             }
@@ -229,7 +260,9 @@ impl WrenchZonotope {
         }
         let s = &self.s;
         let a = |r: usize, t: usize| s[free[t] * n + r];
-        let out = self.simplex.solve(n, nfree, a, &target[..n], &lo, &hi, None, &mut x);
+        let out = self
+            .simplex
+            .solve(n, nfree, a, &target[..n], &lo, &hi, None, &mut x);
         if out != LpOutcome::Optimal {
             return false;
         }
@@ -240,7 +273,12 @@ impl WrenchZonotope {
     }
 
     /// Fallback: any bounded tau with `S tau = lambda d - w_ext` (exact bounded simplex).
-    fn fixed_lambda_tensions(&mut self, lambda: f64, d: &[f64], tau: &mut [f64; MAX_CABLES]) -> bool {
+    fn fixed_lambda_tensions(
+        &mut self,
+        lambda: f64,
+        d: &[f64],
+        tau: &mut [f64; MAX_CABLES],
+    ) -> bool {
         let (n, m) = (self.n, self.m);
         let mut target = [0.0; MAX_DOF];
         for r in 0..n {
@@ -249,16 +287,34 @@ impl WrenchZonotope {
         let s = &self.s;
         let a = |r: usize, i: usize| s[i * n + r];
         let (lo, hi) = (self.lo, self.hi);
-        self.simplex.solve(n, m, a, &target[..n], &lo[..m], &hi[..m], None, &mut tau[..m]) == LpOutcome::Optimal
+        self.simplex.solve(
+            n,
+            m,
+            a,
+            &target[..n],
+            &lo[..m],
+            &hi[..m],
+            None,
+            &mut tau[..m],
+        ) == LpOutcome::Optimal
     }
 
     /// Exact LP (3.2) by the bounded simplex: `sign = 1` maximises lambda, `-1` minimises.
     /// Variables `[tau; lambda]`, lambda boxed by the wrench scale (no feasible point lies beyond).
-    pub(crate) fn lp_extreme(&mut self, d: &[f64], sign: f64, tau: &mut [f64; MAX_CABLES]) -> Option<f64> {
+    pub(crate) fn lp_extreme(
+        &mut self,
+        d: &[f64],
+        sign: f64,
+        tau: &mut [f64; MAX_CABLES],
+    ) -> Option<f64> {
         let (n, m) = (self.n, self.m);
         let dn = d.iter().map(|v| v * v).sum::<f64>().sqrt();
         let bound = 2.0 * self.scale / dn + 1.0;
-        let (mut lo, mut hi, mut cost) = ([0.0; MAX_CABLES + 1], [0.0; MAX_CABLES + 1], [0.0; MAX_CABLES + 1]);
+        let (mut lo, mut hi, mut cost) = (
+            [0.0; MAX_CABLES + 1],
+            [0.0; MAX_CABLES + 1],
+            [0.0; MAX_CABLES + 1],
+        );
         lo[..m].copy_from_slice(&self.lo[..m]);
         hi[..m].copy_from_slice(&self.hi[..m]);
         lo[m] = -bound;
@@ -271,7 +327,16 @@ impl WrenchZonotope {
         let s = &self.s;
         let a = |r: usize, j: usize| if j < m { s[j * n + r] } else { -d[r] };
         let mut x = [0.0; MAX_CABLES + 1];
-        let out = self.simplex.solve(n, m + 1, a, &b[..n], &lo[..=m], &hi[..=m], Some(&cost[..=m]), &mut x);
+        let out = self.simplex.solve(
+            n,
+            m + 1,
+            a,
+            &b[..n],
+            &lo[..=m],
+            &hi[..=m],
+            Some(&cost[..=m]),
+            &mut x,
+        );
         if out != LpOutcome::Optimal {
             return None;
         }

@@ -168,7 +168,9 @@ impl WrenchZonotope {
         self.status = if full {
             ZonotopeStatus::FullDimensional
         } else {
-            ZonotopeStatus::Degenerate { rank: self.effective_rank() }
+            ZonotopeStatus::Degenerate {
+                rank: self.effective_rank(),
+            }
         };
         Ok(self.status)
     }
@@ -330,7 +332,11 @@ impl WrenchZonotope {
         for (o, v) in normal_out.iter_mut().zip(&self.normals[f][..n]) {
             *o = sign * v;
         }
-        Some(if sign > 0.0 { self.delta_plus[f] } else { self.delta_minus[f] })
+        Some(if sign > 0.0 {
+            self.delta_plus[f]
+        } else {
+            self.delta_minus[f]
+        })
     }
 
     /// Cables whose columns span half-space `k` (bit i set = cable i), the (n-1)-subset of the
@@ -354,10 +360,18 @@ impl WrenchZonotope {
     pub fn h_rep_into(&self, n_out: &mut [f64], delta_out: &mut [f64]) -> Result<usize, WecError> {
         let (n, rows) = (self.n, 2 * self.n_faces);
         if n_out.len() < rows * n {
-            return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: rows * n, got: n_out.len() });
+            return Err(WecError::SizeMismatch {
+                input: Input::OutputBuffer,
+                expected: rows * n,
+                got: n_out.len(),
+            });
         }
         if delta_out.len() < rows {
-            return Err(WecError::SizeMismatch { input: Input::OutputBuffer, expected: rows, got: delta_out.len() });
+            return Err(WecError::SizeMismatch {
+                input: Input::OutputBuffer,
+                expected: rows,
+                got: delta_out.len(),
+            });
         }
         for k in 0..rows {
             if let Some(d) = self.half_space(k, &mut n_out[k * n..(k + 1) * n]) {
