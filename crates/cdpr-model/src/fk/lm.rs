@@ -1,0 +1,201 @@
+//! Least-squares forward kinematics (Levenberg-Marquardt) for redundant
+//! robots and rigid bodies: minimise sum_i (L_i(x) - L_i,meas)^2 over the
+//! active cables. The residual Jacobian w.r.t. a twist increment is
+//! `dL/dx = -S^T` (see [`crate::kinematics`]); steps update the pose with
+//! [`crate::rotation::apply_twist`]. Allocation-free after construction.
+
+use super::closed::FkStatus;
+use crate::error::{ModelError, check_slice};
+use crate::kinematics::Kinematics;
+use crate::linalg::solve_in_place;
+use crate::robot::Robot;
+use crate::rotation::apply_twist;
+use crate::{MAX_CABLES, MAX_DOF};
+
+/// Tuning of the LM iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmOptions {
+    /// Maximum iterations.
+    pub max_iterations: usize,
+    /// Stop when the step norm (m / rad) falls below this.
+    pub step_tolerance: f64,
+    /// Stop when the RMS length residual (m) falls below this.
+    pub residual_tolerance_m: f64,
+    /// Initial damping factor lambda.
+    pub initial_lambda: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 50,
+            step_tolerance: 1e-12,
+            residual_tolerance_m: 1e-12,
+            initial_lambda: 1e-3,
+        }
+    }
+}
+
+/// Result of a least-squares solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmReport {
+    /// `Solved` (converged), `NotConverged`, `Degenerate` (singular normal
+    /// equations / fewer active cables than DOF).
+    pub status: FkStatus,
+    /// Iterations used.
+    pub iterations: usize,
+    /// RMS of the length residuals over the active cables at the solution, m.
+    pub residual_rms_m: f64,
+}
+
+/// Preallocated Levenberg-Marquardt forward-kinematics solver.
+#[derive(Debug, Clone)]
+pub struct LmSolver {
+    ik: Kinematics,
+    trial: Kinematics,
+    options: LmOptions,
+}
+
+impl LmSolver {
+    /// Allocate for `robot` with default options.
+    pub fn new(robot: &Robot) -> Self {
+        Self::with_options(robot, LmOptions::default())
+    }
+    /// Allocate with explicit options.
+    pub fn with_options(robot: &Robot, options: LmOptions) -> Self {
+        Self {
+            ik: Kinematics::new(robot),
+            trial: Kinematics::new(robot),
+            options,
+        }
+    }
+
+    /// Kinematics at the last solution (lengths, S).
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.ik
+    }
+
+    /// Solve for the pose from `lengths_m` (length m) using the cables whose
+    /// bit is set in `active` (bit i = cable i), starting from `x0` (warm
+    /// start, length dof). Writes the pose into `x_out`. Real-time safe.
+    pub fn solve(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        x0: &[f64],
+        x_out: &mut [f64],
+    ) -> Result<LmReport, ModelError> {
+        let n = self.ik.dof();
+        let m = self.ik.n_cables();
+        check_slice("lengths_m", lengths_m, m)?;
+        check_slice("x0", x0, n)?;
+        if x_out.len() != n {
+            return Err(ModelError::SizeMismatch {
+                input: "x_out",
+                found: x_out.len(),
+                required: n,
+            });
+        }
+        let active = active & ((1u16 << m) - 1);
+        let n_active = active.count_ones() as usize;
+        x_out.copy_from_slice(x0);
+        self.ik.update(x0)?;
+        let mut cost = cost_of(&self.ik, lengths_m, active);
+        let rms = |c: f64| (c / n_active.max(1) as f64).sqrt();
+        if n_active < n {
+            return Ok(LmReport {
+                status: FkStatus::Degenerate,
+                iterations: 0,
+                residual_rms_m: rms(cost),
+            });
+        }
+        let mut lambda = self.options.initial_lambda;
+        let mut cand = [0.0; MAX_DOF];
+        for it in 0..self.options.max_iterations {
+            if rms(cost) < self.options.residual_tolerance_m {
+                return Ok(report(FkStatus::Solved, it, rms(cost)));
+            }
+            // normal equations: (A + lambda diag A) d = g with A = S_a S_a^T, g = S_a r
+            // (residual r_i = L_i - L_meas; dr/dd = -s_i^T, so J_r^T J_r = S S^T, -J_r^T r = S r)
+            let mut a = [[0.0; MAX_DOF]; MAX_DOF];
+            let mut g = [0.0; MAX_DOF];
+            for i in 0..m {
+                if active & (1 << i) == 0 {
+                    continue;
+                }
+                let s = self.ik.structure_column(i);
+                let r = self.ik.lengths_m()[i] - lengths_m[i];
+                for p in 0..n {
+                    g[p] += s[p] * r;
+                    for q in 0..n {
+                        a[p][q] += s[p] * s[q];
+                    }
+                }
+            }
+            let mut improved = false;
+            for _ in 0..12 {
+                let mut aa = a;
+                for (p, row) in aa.iter_mut().enumerate().take(n) {
+                    row[p] += lambda * (a[p][p] + 1e-12);
+                }
+                let mut d = g;
+                if !solve_in_place(&mut aa, &mut d, n) {
+                    lambda *= 10.0;
+                    continue;
+                }
+                apply_twist(self.ik.motion(), x_out, &d[..n], &mut cand[..n]);
+                if self.trial.update(&cand[..n]).is_err() {
+                    lambda *= 10.0;
+                    continue;
+                }
+                let c_new = cost_of(&self.trial, lengths_m, active);
+                if c_new < cost {
+                    let step: f64 = d[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+                    x_out.copy_from_slice(&cand[..n]);
+                    std::mem::swap(&mut self.ik, &mut self.trial);
+                    cost = c_new;
+                    lambda = (lambda * 0.3).max(1e-12);
+                    improved = true;
+                    if step < self.options.step_tolerance {
+                        return Ok(report(FkStatus::Solved, it + 1, rms(cost)));
+                    }
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                // no descent possible: at a (local) minimum of the cost
+                let status = if lambda > 1e10 && rms(cost) > 1e-6 {
+                    FkStatus::NotConverged
+                } else {
+                    FkStatus::Solved
+                };
+                return Ok(report(status, it + 1, rms(cost)));
+            }
+        }
+        Ok(report(
+            FkStatus::NotConverged,
+            self.options.max_iterations,
+            rms(cost),
+        ))
+    }
+}
+
+fn report(status: FkStatus, iterations: usize, residual_rms_m: f64) -> LmReport {
+    LmReport {
+        status,
+        iterations,
+        residual_rms_m,
+    }
+}
+
+fn cost_of(ik: &Kinematics, lengths_m: &[f64], active: u16) -> f64 {
+    let mut c = 0.0;
+    for i in 0..ik.n_cables().min(MAX_CABLES) {
+        if active & (1 << i) != 0 {
+            let r = ik.lengths_m()[i] - lengths_m[i];
+            c += r * r;
+        }
+    }
+    c
+}

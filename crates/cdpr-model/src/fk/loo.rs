@@ -1,0 +1,106 @@
+//! Leave-one-out forward kinematics: the break-consistency check of thesis
+//! ch. 1.1. For each cable k, the pose is solved from all the other cables
+//! and the length of cable k predicted at that pose is compared with its
+//! measured length. A healthy, taut cable gives a residual near zero; a
+//! broken or slack cable (whose winch no longer measures the geometric
+//! length) stands out, while the other leave-one-out solutions are
+//! corrupted by it.
+
+use super::closed::{FkStatus, closed_form_fk};
+use super::lm::LmSolver;
+use crate::error::{ModelError, check_slice};
+use crate::kinematics::Kinematics;
+use crate::robot::Robot;
+use crate::{MAX_CABLES, MAX_DOF};
+use nalgebra::Vector3;
+
+/// Result of a leave-one-out evaluation (fixed capacity, cables numbered from 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaveOneOut {
+    /// Number of cables m.
+    pub n_cables: usize,
+    /// `residual_m[k] = L_k(x_hat_k) - L_k,meas`, x_hat_k solved without cable k, m.
+    pub residual_m: [f64; MAX_CABLES],
+    /// FK status of each leave-one-out solve.
+    pub status: [FkStatus; MAX_CABLES],
+    /// Pose solved without cable k (first dof entries).
+    pub pose: [[f64; MAX_DOF]; MAX_CABLES],
+}
+
+impl LeaveOneOut {
+    /// Cable with the largest |residual| among the solved ones, and that residual.
+    pub fn worst(&self) -> Option<(usize, f64)> {
+        (0..self.n_cables)
+            .filter(|&k| matches!(self.status[k], FkStatus::Solved | FkStatus::Ambiguous))
+            .map(|k| (k, self.residual_m[k]))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    }
+}
+
+/// Preallocated leave-one-out solver. Uses the closed form when the
+/// remaining cables are exactly DOF point-mass cables, LM (warm-started from
+/// the hint) otherwise. Real-time safe after construction; the LM path costs
+/// m least-squares solves.
+#[derive(Debug, Clone)]
+pub struct LeaveOneOutSolver {
+    robot: Robot,
+    lm: LmSolver,
+    ik: Kinematics,
+}
+
+impl LeaveOneOutSolver {
+    /// Allocate for `robot` (clones the description once).
+    pub fn new(robot: &Robot) -> Self {
+        Self {
+            robot: robot.clone(),
+            lm: LmSolver::new(robot),
+            ik: Kinematics::new(robot),
+        }
+    }
+
+    /// Evaluate with measured lengths (length m) and a pose hint (length
+    /// dof, e.g. the previous estimate). Robots with m - 1 < dof cables give
+    /// `Degenerate` statuses.
+    pub fn evaluate(&mut self, lengths_m: &[f64], hint: &[f64]) -> Result<LeaveOneOut, ModelError> {
+        let m = self.robot.n_cables();
+        let n = self.robot.dof();
+        check_slice("lengths_m", lengths_m, m)?;
+        check_slice("hint", hint, n)?;
+        let mut out = LeaveOneOut {
+            n_cables: m,
+            residual_m: [f64::NAN; MAX_CABLES],
+            status: [FkStatus::Degenerate; MAX_CABLES],
+            pose: [[0.0; MAX_DOF]; MAX_CABLES],
+        };
+        if m < n + 1 {
+            return Ok(out);
+        }
+        let closed = !self.robot.motion().is_rigid() && m == n + 1;
+        let all: u16 = ((1u32 << m) - 1) as u16;
+        for k in 0..m {
+            let mut x = [0.0; MAX_DOF];
+            let status = if closed {
+                let mut idx = [0usize; MAX_DOF];
+                let mut c = 0;
+                for i in (0..m).filter(|&i| i != k) {
+                    idx[c] = i;
+                    c += 1;
+                }
+                let h = Vector3::new(hint[0], hint[1], if n == 3 { hint[2] } else { 0.0 });
+                let r = closed_form_fk(&self.robot, &idx[..n], lengths_m, Some(&h));
+                x[..n].copy_from_slice(&r.position_in_world.as_slice()[..n]);
+                r.status
+            } else {
+                self.lm
+                    .solve(lengths_m, all & !(1 << k), hint, &mut x[..n])?
+                    .status
+            };
+            if self.ik.update(&x[..n]).is_ok() {
+                out.residual_m[k] = self.ik.lengths_m()[k] - lengths_m[k];
+            }
+            out.status[k] = status;
+            out.pose[k] = x;
+        }
+        Ok(out)
+    }
+}

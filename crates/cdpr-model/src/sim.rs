@@ -1,0 +1,444 @@
+//! Forward simulator: platform (point mass or rigid body), torque-controlled
+//! winches with inertia and viscous damping, unilateral elastic cables.
+//! Fixed-step RK4; `step` is real-time safe (no allocation).
+//!
+//! Model, cable i (numbered from 0):
+//! * unwound length `L_u,i = L_rest,i - r_i beta_i` (beta as in 2.2a);
+//! * stretch `e_i = L_i - L_u,i` with `L_i` the geometric length (2.1);
+//! * tension `tau_i = max(0, EA_i e_i / L_u,i + d_i e_dot_i / L_u,i)` if
+//!   `e_i > 0` and the cable is intact, else 0 (a cable cannot push; a broken
+//!   cable carries nothing);
+//! * winch: `T_i = i_i beta_dd_i + c_i beta_dot_i + r_i f_i` (2.10 / 6.25),
+//!   with `f_i = tau_i + EA_i e_i^2 / (2 L_u,i^2)` the exact drum-side force of
+//!   the strain energy `EA e^2 / (2 L_u)` (differs from tau_i by the factor
+//!   `1 + strain / 2`; this keeps the undamped model exactly conservative);
+//! * platform: `m a = sum tau_i u_i + m g`, `I_w omega_dot + omega x I_w omega
+//!   = sum r_i x tau_i u_i` (world frame), orientation as a unit quaternion.
+//! A broken cable's winch keeps receiving its torque: `T = I beta_dd + C beta_dot`.
+
+use crate::MAX_CABLES;
+use crate::error::{ModelError, check_slice};
+use crate::kinematics::{Jacobian, Kinematics, check_out};
+use crate::robot::{MotionType, Robot};
+use crate::rotation::vector_from_rotation;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+/// Simulator settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimParams {
+    /// Fixed RK4 step, s.
+    pub dt_s: f64,
+    /// Multiplies every winch viscous damping c_i (1 = as configured, 0 = off).
+    pub winch_damping_scale: f64,
+    /// Multiplies every cable axial damping (1 = as configured, 0 = off).
+    pub cable_damping_scale: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            dt_s: 1e-4,
+            winch_damping_scale: 1.0,
+            cable_damping_scale: 1.0,
+        }
+    }
+}
+
+// state layout: p(3) q(4) v(3) w(3) beta(12) beta_dot(12)
+const P: usize = 0;
+const Q: usize = 3;
+const V: usize = 7;
+const W: usize = 10;
+const B: usize = 13;
+const BD: usize = B + MAX_CABLES;
+const NS: usize = BD + MAX_CABLES;
+type State = [f64; NS];
+
+#[derive(Debug, Clone, Copy)]
+struct CableParams {
+    anchor: Vector3<f64>,
+    attach: Vector3<f64>,
+    r: f64,
+    inertia: f64,
+    damping: f64,
+    ea: f64,
+    axial_d: f64,
+}
+
+/// Forward simulator of one robot. See the module docs for the model.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    motion: MotionType,
+    m: usize,
+    mass: f64,
+    inertia_p: Matrix3<f64>,
+    gravity: Vector3<f64>,
+    cables: [CableParams; MAX_CABLES],
+    rest: [f64; MAX_CABLES],
+    initial_lengths: [f64; MAX_CABLES],
+    broken: [bool; MAX_CABLES],
+    torque: [f64; MAX_CABLES],
+    params: SimParams,
+    x: State,
+    t: f64,
+    tension: [f64; MAX_CABLES],
+    length: [f64; MAX_CABLES],
+}
+
+impl Simulator {
+    /// Start at pose `x0` with twist `xi0` (lengths dof) and cables pre-stretched so
+    /// that their tensions at `x0` equal `initial_tensions_n` (length m, >= 0). Winch
+    /// angles start at 0, winch rates at `J xi0`; the torques start as the holding
+    /// torques `r_i tau_i`.
+    pub fn new(
+        robot: &Robot,
+        x0: &[f64],
+        xi0: &[f64],
+        initial_tensions_n: &[f64],
+        params: SimParams,
+    ) -> Result<Self, ModelError> {
+        let m = robot.n_cables();
+        let n = robot.dof();
+        check_slice("x0", x0, n)?;
+        check_slice("xi0", xi0, n)?;
+        check_slice("initial_tensions_n", initial_tensions_n, m)?;
+        if initial_tensions_n.iter().any(|t| *t < 0.0) {
+            return Err(ModelError::OutOfRange {
+                input: "initial_tensions_n",
+                rule: "tensions must be >= 0",
+            });
+        }
+        if !(params.dt_s > 0.0 && params.dt_s.is_finite()) {
+            return Err(ModelError::OutOfRange {
+                input: "dt_s",
+                rule: "must be > 0",
+            });
+        }
+        let mut ik = Kinematics::new(robot);
+        ik.update(x0)?;
+        let mut jac = Jacobian::new(robot);
+        jac.update(&ik, xi0)?;
+        let zero = CableParams {
+            anchor: Vector3::zeros(),
+            attach: Vector3::zeros(),
+            r: 1.0,
+            inertia: 1.0,
+            damping: 0.0,
+            ea: 1.0,
+            axial_d: 0.0,
+        };
+        let mut cables = [zero; MAX_CABLES];
+        let mut rest = [0.0; MAX_CABLES];
+        let mut initial_lengths = [0.0; MAX_CABLES];
+        let mut torque = [0.0; MAX_CABLES];
+        let mut x: State = [0.0; NS];
+        for (i, c) in robot.cables().iter().enumerate() {
+            cables[i] = CableParams {
+                anchor: c.anchor_in_world,
+                attach: c.attachment_in_platform,
+                r: c.drum_radius_m,
+                inertia: c.winch_inertia_kg_m2,
+                damping: c.winch_damping_nm_s_per_rad * params.winch_damping_scale,
+                ea: c.axial_stiffness_n,
+                axial_d: c.axial_damping_n_s * params.cable_damping_scale,
+            };
+            let l = ik.lengths_m()[i];
+            initial_lengths[i] = l;
+            // tau = EA (L - Lu) / Lu  =>  Lu = L / (1 + tau / EA)
+            rest[i] = l / (1.0 + initial_tensions_n[i] / c.axial_stiffness_n);
+            torque[i] = c.drum_radius_m * initial_tensions_n[i];
+            x[BD + i] = (0..n).map(|k| jac.j(i, k) * xi0[k]).sum();
+        }
+        let rot = ik.rotation();
+        let q = UnitQuaternion::from_matrix(rot);
+        let p = pos3(robot.motion(), x0);
+        let (v, w) = crate::kinematics::split_twist(robot.motion(), xi0);
+        x[P..P + 3].copy_from_slice(p.as_slice());
+        x[Q..Q + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        x[V..V + 3].copy_from_slice(v.as_slice());
+        x[W..W + 3].copy_from_slice(w.as_slice());
+        let mut sim = Self {
+            motion: robot.motion(),
+            m,
+            mass: robot.mass_kg(),
+            inertia_p: robot.inertia_in_platform_kg_m2(),
+            gravity: robot.gravity_in_world_m_s2(),
+            cables,
+            rest,
+            initial_lengths,
+            broken: [false; MAX_CABLES],
+            torque,
+            params,
+            x,
+            t: 0.0,
+            tension: [0.0; MAX_CABLES],
+            length: [0.0; MAX_CABLES],
+        };
+        sim.refresh_outputs();
+        Ok(sim)
+    }
+
+    /// Set the motor torques T_i (N m, length m), held over the following steps.
+    /// Positive torque winds the cable in. Real-time safe.
+    pub fn set_torques(&mut self, torques_nm: &[f64]) -> Result<(), ModelError> {
+        check_slice("torques_nm", torques_nm, self.m)?;
+        self.torque[..self.m].copy_from_slice(torques_nm);
+        Ok(())
+    }
+
+    /// Cut cable i now: it carries zero tension from here on; its winch runs free
+    /// under its motor torque.
+    pub fn cut_cable(&mut self, i: usize) -> Result<(), ModelError> {
+        if i >= self.m {
+            return Err(ModelError::CableIndex {
+                index: i,
+                n_cables: self.m,
+            });
+        }
+        self.broken[i] = true;
+        self.refresh_outputs();
+        Ok(())
+    }
+
+    /// True if cable i has been cut (false for out-of-range indices).
+    pub fn is_broken(&self, i: usize) -> bool {
+        i < self.m && self.broken[i]
+    }
+
+    /// Advance one RK4 step of `dt_s`. Real-time safe.
+    pub fn step(&mut self) {
+        let h = self.params.dt_s;
+        let x0 = self.x;
+        let k1 = self.deriv(&x0);
+        let k2 = self.deriv(&axpy(&x0, 0.5 * h, &k1));
+        let k3 = self.deriv(&axpy(&x0, 0.5 * h, &k2));
+        let k4 = self.deriv(&axpy(&x0, h, &k3));
+        for k in 0..NS {
+            self.x[k] = x0[k] + h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]);
+        }
+        // renormalise the quaternion
+        let qn = (Q..Q + 4)
+            .map(|k| self.x[k] * self.x[k])
+            .sum::<f64>()
+            .sqrt();
+        if qn > 0.0 {
+            for k in Q..Q + 4 {
+                self.x[k] /= qn;
+            }
+        }
+        self.t += h;
+        self.refresh_outputs();
+    }
+
+    /// Advance `n` steps.
+    pub fn run_steps(&mut self, n: usize) {
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.t
+    }
+    /// Step size, s.
+    pub fn dt_s(&self) -> f64 {
+        self.params.dt_s
+    }
+    /// True cable tensions at the current state, N.
+    pub fn tensions_n(&self) -> &[f64] {
+        &self.tension[..self.m]
+    }
+    /// Geometric cable lengths at the current state, m.
+    pub fn cable_lengths_m(&self) -> &[f64] {
+        &self.length[..self.m]
+    }
+    /// Geometric cable lengths at t = 0 (the `L_i0` of (2.2a) for encoder-based lengths), m.
+    pub fn initial_lengths_m(&self) -> &[f64] {
+        &self.initial_lengths[..self.m]
+    }
+    /// Winch angles beta_i (0 at start, positive = wound in), rad.
+    pub fn winch_angles_rad(&self) -> &[f64] {
+        &self.x[B..B + self.m]
+    }
+    /// Winch rates beta_dot_i, rad/s.
+    pub fn winch_rates_rad_s(&self) -> &[f64] {
+        &self.x[BD..BD + self.m]
+    }
+    /// Motor torques currently applied, N m.
+    pub fn torques_nm(&self) -> &[f64] {
+        &self.torque[..self.m]
+    }
+
+    /// Pose in the generalised coordinates of [`MotionType`] into `out` (length dof).
+    pub fn pose(&self, out: &mut [f64]) -> Result<(), ModelError> {
+        check_out("out", out, self.motion.dof())?;
+        let q = self.quat();
+        match self.motion {
+            MotionType::PlanarPointMass => out.copy_from_slice(&self.x[P..P + 2]),
+            MotionType::SpatialPointMass => out.copy_from_slice(&self.x[P..P + 3]),
+            MotionType::PlanarRigidBody => {
+                out[..2].copy_from_slice(&self.x[P..P + 2]);
+                out[2] = 2.0 * q.k.atan2(q.w);
+            }
+            MotionType::SpatialRigidBody => {
+                out[..3].copy_from_slice(&self.x[P..P + 3]);
+                let th = vector_from_rotation(&q.to_rotation_matrix().into_inner());
+                out[3..6].copy_from_slice(th.as_slice());
+            }
+        }
+        Ok(())
+    }
+
+    /// Twist (see [`MotionType`]) into `out` (length dof).
+    pub fn twist(&self, out: &mut [f64]) -> Result<(), ModelError> {
+        check_out("out", out, self.motion.dof())?;
+        match self.motion {
+            MotionType::PlanarPointMass => out.copy_from_slice(&self.x[V..V + 2]),
+            MotionType::SpatialPointMass => out.copy_from_slice(&self.x[V..V + 3]),
+            MotionType::PlanarRigidBody => {
+                out[..2].copy_from_slice(&self.x[V..V + 2]);
+                out[2] = self.x[W + 2];
+            }
+            MotionType::SpatialRigidBody => out.copy_from_slice(&self.x[V..V + 6]),
+        }
+        Ok(())
+    }
+
+    /// Total mechanical energy, J: platform and winch kinetic energy, gravity
+    /// potential (`-m g . p`) and cable strain energy (`EA e^2 / (2 L_u)`).
+    pub fn energy_j(&self) -> f64 {
+        let x = &self.x;
+        let v = Vector3::new(x[V], x[V + 1], x[V + 2]);
+        let w = Vector3::new(x[W], x[W + 1], x[W + 2]);
+        let p = Vector3::new(x[P], x[P + 1], x[P + 2]);
+        let r = self.quat().to_rotation_matrix().into_inner();
+        let iw = r * self.inertia_p * r.transpose();
+        let mut e = 0.5 * self.mass * v.norm_squared() + 0.5 * w.dot(&(iw * w))
+            - self.mass * self.gravity.dot(&p);
+        for i in 0..self.m {
+            let c = &self.cables[i];
+            e += 0.5 * c.inertia * x[BD + i] * x[BD + i];
+            if !self.broken[i] {
+                let lu = self.unwound(x, i);
+                let s = self.length[i] - lu;
+                if s > 0.0 {
+                    e += c.ea * s * s / (2.0 * lu);
+                }
+            }
+        }
+        e
+    }
+
+    fn quat(&self) -> UnitQuaternion<f64> {
+        let x = &self.x;
+        UnitQuaternion::new_unchecked(Quaternion::new(x[Q], x[Q + 1], x[Q + 2], x[Q + 3]))
+    }
+
+    fn unwound(&self, x: &State, i: usize) -> f64 {
+        (self.rest[i] - self.cables[i].r * x[B + i]).max(1e-9)
+    }
+
+    fn refresh_outputs(&mut self) {
+        let x = self.x;
+        let mut f = [0.0; MAX_CABLES];
+        let _ = self.cable_forces(&x, &mut f);
+    }
+
+    /// Tensions (into self.tension / self.length) and drum forces `f` at state `x`;
+    /// returns (force, moment) on the platform.
+    fn cable_forces(
+        &mut self,
+        x: &State,
+        f: &mut [f64; MAX_CABLES],
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let p = Vector3::new(x[P], x[P + 1], x[P + 2]);
+        let v = Vector3::new(x[V], x[V + 1], x[V + 2]);
+        let w = Vector3::new(x[W], x[W + 1], x[W + 2]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(x[Q], x[Q + 1], x[Q + 2], x[Q + 3]));
+        let rot = q.to_rotation_matrix().into_inner();
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        for i in 0..self.m {
+            let c = self.cables[i];
+            let rho = rot * c.attach;
+            let s = c.anchor - p - rho;
+            let l = s.norm();
+            self.length[i] = l;
+            f[i] = 0.0;
+            self.tension[i] = 0.0;
+            if self.broken[i] || l <= 1e-12 {
+                continue;
+            }
+            let u = s / l;
+            let lu = self.unwound(x, i);
+            let e = l - lu;
+            if e <= 0.0 {
+                continue;
+            }
+            let ldot = -u.dot(&(v + w.cross(&rho)));
+            let edot = ldot + c.r * x[BD + i];
+            let tau = (c.ea * e / lu + c.axial_d * edot / lu).max(0.0);
+            self.tension[i] = tau;
+            f[i] = tau + c.ea * e * e / (2.0 * lu * lu);
+            force += u * tau;
+            moment += rho.cross(&(u * tau));
+        }
+        (force, moment)
+    }
+
+    fn deriv(&mut self, x: &State) -> State {
+        let mut d: State = [0.0; NS];
+        let mut f = [0.0; MAX_CABLES];
+        let (force, moment) = self.cable_forces(x, &mut f);
+        let mut a = force / self.mass + self.gravity;
+        let w = Vector3::new(x[W], x[W + 1], x[W + 2]);
+        let q = Quaternion::new(x[Q], x[Q + 1], x[Q + 2], x[Q + 3]);
+        let mut wdot = Vector3::zeros();
+        match self.motion {
+            MotionType::PlanarPointMass => a.z = 0.0,
+            MotionType::SpatialPointMass => {}
+            MotionType::PlanarRigidBody => {
+                a.z = 0.0;
+                wdot.z = moment.z / self.inertia_p[(2, 2)];
+            }
+            MotionType::SpatialRigidBody => {
+                let rot = UnitQuaternion::new_unchecked(q)
+                    .to_rotation_matrix()
+                    .into_inner();
+                let iw = rot * self.inertia_p * rot.transpose();
+                let rhs = moment - w.cross(&(iw * w));
+                if let Some(inv) = iw.try_inverse() {
+                    wdot = inv * rhs;
+                }
+            }
+        }
+        d[P..P + 3].copy_from_slice(&x[V..V + 3]);
+        let qd = Quaternion::new(0.0, w.x, w.y, w.z) * q * 0.5;
+        d[Q..Q + 4].copy_from_slice(&[qd.w, qd.i, qd.j, qd.k]);
+        d[V..V + 3].copy_from_slice(a.as_slice());
+        d[W..W + 3].copy_from_slice(wdot.as_slice());
+        for i in 0..self.m {
+            let c = self.cables[i];
+            d[B + i] = x[BD + i];
+            d[BD + i] = (self.torque[i] - c.damping * x[BD + i] - c.r * f[i]) / c.inertia;
+        }
+        d
+    }
+}
+
+fn axpy(x: &State, h: f64, k: &State) -> State {
+    let mut out = *x;
+    for i in 0..NS {
+        out[i] += h * k[i];
+    }
+    out
+}
+
+fn pos3(motion: MotionType, x: &[f64]) -> Vector3<f64> {
+    if motion.point_dim() == 2 {
+        Vector3::new(x[0], x[1], 0.0)
+    } else {
+        Vector3::new(x[0], x[1], x[2])
+    }
+}
