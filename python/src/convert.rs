@@ -170,14 +170,3 @@ pub(crate) fn array2<'py>(py: Python<'py>, nrows: usize, ncols: usize, row_major
     Ok(PyArray2::from_owned_array(py, a))
 }
 
-/// A 2-D float64 numpy array (C order) from a nalgebra matrix.
-pub(crate) fn matrix_to_py<'py>(py: Python<'py>, m: &DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let (r, c) = m.shape();
-    let mut v = Vec::with_capacity(r * c);
-    for i in 0..r {
-        for j in 0..c {
-            v.push(m[(i, j)]);
-        }
-    }
-    array2(py, r, c, v)
-}

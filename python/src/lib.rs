@@ -12,7 +12,9 @@ use pyo3::prelude::*;
 pub mod errors;
 mod convert;
 mod ellipse;
+mod linear;
 mod robot;
+mod sim;
 mod wec;
 
 /// The native module `cdpr_guard._native`.
@@ -23,5 +25,6 @@ pub fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Robot>()?;
     wec::register(m)?;
     ellipse::register(m)?;
+    linear::register(m)?;
     Ok(())
 }
