@@ -23,17 +23,35 @@ pub struct LeaveOneOut {
     pub residual_m: [f64; MAX_CABLES],
     /// FK status of each leave-one-out solve.
     pub status: [FkStatus; MAX_CABLES],
+    /// RMS length misfit of the other cables at the pose solved without cable k, m
+    /// (always ~0 when m = dof + 1: the remaining system is square).
+    pub fit_rms_m: [f64; MAX_CABLES],
     /// Pose solved without cable k (first dof entries).
     pub pose: [[f64; MAX_DOF]; MAX_CABLES],
 }
 
 impl LeaveOneOut {
-    /// Cable with the largest |residual| among the solved ones, and that residual.
-    pub fn worst(&self) -> Option<(usize, f64)> {
+    /// Largest |residual| over the solved leave-one-out cases, m: the detection
+    /// statistic (any inconsistent cable makes it non-zero).
+    pub fn max_abs_residual_m(&self) -> f64 {
         (0..self.n_cables)
             .filter(|&k| matches!(self.status[k], FkStatus::Solved | FkStatus::Ambiguous))
+            .map(|k| self.residual_m[k].abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Isolation: the cable whose removal leaves the most consistent set (smallest
+    /// `fit_rms_m`), with its residual. Needs m >= dof + 2 (with m = dof + 1 every
+    /// remaining set is square and fits exactly, so a single bad cable can be
+    /// detected but not isolated): returns `None` then.
+    pub fn isolate(&self, dof: usize) -> Option<(usize, f64)> {
+        if self.n_cables < dof + 2 {
+            return None;
+        }
+        (0..self.n_cables)
+            .filter(|&k| matches!(self.status[k], FkStatus::Solved | FkStatus::Ambiguous))
+            .min_by(|&a, &b| self.fit_rms_m[a].total_cmp(&self.fit_rms_m[b]))
             .map(|k| (k, self.residual_m[k]))
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
     }
 }
 
@@ -70,6 +88,7 @@ impl LeaveOneOutSolver {
             n_cables: m,
             residual_m: [f64::NAN; MAX_CABLES],
             status: [FkStatus::Degenerate; MAX_CABLES],
+            fit_rms_m: [f64::NAN; MAX_CABLES],
             pose: [[0.0; MAX_DOF]; MAX_CABLES],
         };
         if m < n + 1 {
@@ -79,6 +98,7 @@ impl LeaveOneOutSolver {
         let all: u16 = ((1u32 << m) - 1) as u16;
         for k in 0..m {
             let mut x = [0.0; MAX_DOF];
+            let mut fit = 0.0;
             let status = if closed {
                 let mut idx = [0usize; MAX_DOF];
                 let mut c = 0;
@@ -91,14 +111,17 @@ impl LeaveOneOutSolver {
                 x[..n].copy_from_slice(&r.position_in_world.as_slice()[..n]);
                 r.status
             } else {
-                self.lm
-                    .solve(lengths_m, all & !(1 << k), hint, &mut x[..n])?
-                    .status
+                let rep = self
+                    .lm
+                    .solve(lengths_m, all & !(1 << k), hint, &mut x[..n])?;
+                fit = rep.residual_rms_m;
+                rep.status
             };
             if self.ik.update(&x[..n]).is_ok() {
                 out.residual_m[k] = self.ik.lengths_m()[k] - lengths_m[k];
             }
             out.status[k] = status;
+            out.fit_rms_m[k] = fit;
             out.pose[k] = x;
         }
         Ok(out)
