@@ -89,7 +89,7 @@ impl Simulator {
     /// Start at pose `x0` with twist `xi0` (lengths dof) and cables pre-stretched so
     /// that their tensions at `x0` equal `initial_tensions_n` (length m, >= 0). Winch
     /// angles start at 0, winch rates at `J xi0`; the torques start as the holding
-    /// torques `r_i tau_i`.
+    /// torques `r_i f_i` (`= r_i tau_i (1 + strain / 2)`, see the module docs).
     pub fn new(
         robot: &Robot,
         x0: &[f64],
@@ -146,7 +146,10 @@ impl Simulator {
             initial_lengths[i] = l;
             // tau = EA (L - Lu) / Lu  =>  Lu = L / (1 + tau / EA)
             rest[i] = l / (1.0 + initial_tensions_n[i] / c.axial_stiffness_n);
-            torque[i] = c.drum_radius_m * initial_tensions_n[i];
+            // holding torque: r_i f_i with the exact drum-side force (module docs)
+            let e = l - rest[i];
+            torque[i] = c.drum_radius_m
+                * (initial_tensions_n[i] + c.axial_stiffness_n * e * e / (2.0 * rest[i] * rest[i]));
             x[BD + i] = (0..n).map(|k| jac.j(i, k) * xi0[k]).sum();
         }
         let rot = ik.rotation();

@@ -1,0 +1,175 @@
+//! The per-cycle calls do not allocate after construction: a counting global
+//! allocator (per thread) wraps the system allocator, each hot call runs in a
+//! loop after a warm-up, and the count must not move.
+#![allow(unsafe_code)]
+
+mod common;
+use cdpr_model::dynamics::{Dynamics, all_cables};
+use cdpr_model::fk::{LeaveOneOutSolver, LmSolver, closed_form_fk};
+use cdpr_model::kinematics::{Jacobian, Kinematics};
+use cdpr_model::sim::{SimParams, Simulator};
+use cdpr_model::tension::distribute_tensions;
+use common::robot;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: every method forwards to the system allocator unchanged; the only
+// extra work is incrementing a const-initialised thread-local counter, which
+// does not allocate and cannot re-enter the allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(Cell::get)
+}
+
+/// Run `f` 3 times as warm-up, then 200 times counting allocations.
+fn assert_no_alloc(what: &str, mut f: impl FnMut(usize)) {
+    for k in 0..3 {
+        f(k);
+    }
+    let before = allocations();
+    for k in 0..200 {
+        f(k);
+    }
+    assert_eq!(allocations() - before, 0, "{what} allocated");
+}
+
+#[test]
+fn counting_allocator_counts() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    drop(v);
+    assert!(allocations() > before);
+}
+
+#[test]
+fn ik_structure_matrix_and_jacobian_do_not_allocate() {
+    for name in common::ALL {
+        let r = robot(name);
+        let mut ik = Kinematics::new(&r);
+        let mut jac = Jacobian::new(&r);
+        let x0 = r.home_pose().to_vec();
+        let mut x = x0.clone();
+        let xi = vec![0.1; r.dof()];
+        let mut acc = 0.0;
+        assert_no_alloc("IK + S", |k| {
+            x[0] = x0[0] + 1e-4 * k as f64;
+            ik.update(&x).unwrap();
+            let s = ik.structure_matrix();
+            acc += s[(0, 0)] + ik.lengths_m()[0];
+        });
+        assert_no_alloc("J, J_dot", |_| {
+            jac.update(&ik, &xi).unwrap();
+            acc += jac.jacobian()[(0, 0)] + jac.jacobian_dot()[(0, 0)];
+        });
+        std::hint::black_box(acc);
+    }
+}
+
+#[test]
+fn fk_does_not_allocate() {
+    let r = robot("spatial_cube_4");
+    let mut ik = Kinematics::new(&r);
+    ik.update(&[0.7, -1.1, -1.2]).unwrap();
+    let l = ik.lengths_m().to_vec();
+    let mut acc = 0.0;
+    assert_no_alloc("closed-form FK", |_| {
+        acc += closed_form_fk(&r, &[0, 1, 2], &l, None).position_in_world.x;
+    });
+    let r = robot("ipanema_8");
+    let mut ik = Kinematics::new(&r);
+    let x = [0.1, -0.1, 1.4, 0.05, -0.02, 0.1];
+    ik.update(&x).unwrap();
+    let l = ik.lengths_m().to_vec();
+    let mut lm = LmSolver::new(&r);
+    let mut out = [0.0; 6];
+    let x0 = r.home_pose().to_vec();
+    assert_no_alloc("LM FK", |_| {
+        lm.solve(&l, 0xff, &x0, &mut out).unwrap();
+    });
+    let mut loo = LeaveOneOutSolver::new(&r);
+    assert_no_alloc("leave-one-out FK", |_| {
+        acc += loo.evaluate(&l, &x).unwrap().residual_m[0];
+    });
+    std::hint::black_box(acc);
+}
+
+#[test]
+fn dynamics_tension_estimate_and_distribution_do_not_allocate() {
+    for name in ["prototype_2dof", "ipanema_8"] {
+        let r = robot(name);
+        let n = r.dof();
+        let m = r.n_cables();
+        let mut dy = Dynamics::new(&r);
+        let x = r.home_pose().to_vec();
+        let xi = vec![0.1; n];
+        let xdd = vec![0.2; n];
+        let mut tau = vec![0.0; m];
+        let mut tq = vec![0.0; m];
+        let fixed = vec![0.0; m];
+        assert_no_alloc("tension estimate (6.42)", |_| {
+            dy.estimate_tensions(&x, &xi, &xdd, &mut tau).unwrap();
+        });
+        assert_no_alloc("inverse dynamics", |_| {
+            dy.inverse_dynamics(&x, &xi, &xdd, all_cables(m), &fixed, &mut tau, &mut tq)
+                .unwrap();
+        });
+        let mut ik = Kinematics::new(&r);
+        ik.update(&x).unwrap();
+        let mut w = vec![0.0; n];
+        w[r.motion().point_dim() - 1] = 9.81 * r.mass_kg();
+        assert_no_alloc("tension distribution", |_| {
+            distribute_tensions(&r, &ik, &w, &mut tau).unwrap();
+        });
+    }
+}
+
+#[test]
+fn simulator_step_does_not_allocate() {
+    for name in ["prototype_2dof", "planar_rigid_4", "ipanema_8"] {
+        let r = robot(name);
+        let x = r.home_pose().to_vec();
+        let mut sim = Simulator::new(
+            &r,
+            &x,
+            &vec![0.0; r.dof()],
+            &vec![30.0; r.n_cables()],
+            SimParams::default(),
+        )
+        .unwrap();
+        let tq = sim.torques_nm().to_vec();
+        let mut pose = vec![0.0; r.dof()];
+        assert_no_alloc("sim step", |k| {
+            sim.set_torques(&tq).unwrap();
+            sim.step();
+            sim.pose(&mut pose).unwrap();
+            if k == 100 {
+                sim.cut_cable(0).unwrap();
+            }
+        });
+    }
+}
