@@ -1,2 +1,72 @@
-//! The cdpr-guard daemon: break detection, recovery selection and execution over iceoryx2, with an MCAP flight recorder.
+//! The cdpr-guard supervisor: a pure, allocation-free state machine that turns encoder samples
+//! of a cable-driven parallel robot into tension/torque commands, detects and names a broken
+//! cable, selects and executes a recovery, and monitors readiness; plus the adapters around it
+//! (MCAP flight recorder, iceoryx2 daemon, demo and inspect commands of the `cdpr-guard` binary).
+//!
+//! One cycle of [`Supervisor::step`]: (1) validate the frame, (2) estimate the state, (3) detect,
+//! (4) run the mode machine, (5) select a recovery on the break cycle, (6) execute, (7) assess
+//! readiness. See `docs/safety.md` for the requirements and the tests that prove them.
+//!
+//! ```
+//! use supervisor::{CycleInput, CycleOutput, Supervisor, SupervisorConfig, RecoveryPlanners};
+//! # let robot = supervisor::params_example();
+//! let mut sup = Supervisor::new(robot, SupervisorConfig::default(), &[], RecoveryPlanners::none()).unwrap();
+//! let mut out = CycleOutput::default();
+//! let status = sup.step(&CycleInput::EMPTY, 1_000_000, &mut out);
+//! assert_eq!(status.mode, supervisor::Mode::Disarmed);
+//! assert!(out.command.tension_n.iter().all(|t| t.is_finite()));
+//! ```
 #![forbid(unsafe_code)]
+
+pub mod core;
+pub mod detect;
+pub mod error;
+pub mod exec;
+pub mod frame;
+pub mod kin;
+pub mod model;
+pub mod record;
+pub mod recorder;
+pub mod output;
+pub mod params;
+pub mod plan;
+pub mod readiness;
+pub mod recovery;
+pub mod validate;
+
+#[cfg(test)]
+mod testutil;
+
+pub use crate::core::{StepStatus, Supervisor};
+pub use error::SupervisorError;
+pub use frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
+pub use output::{Command, CommandMode, Counters, CycleOutput, Mode, PlanKind, Readiness, Status};
+pub use params::{CableParams, MAX_CABLES, RobotParams, SupervisorConfig};
+pub use recovery::RecoveryPlanners;
+
+/// A small planar 3-cable robot for documentation examples.
+#[doc(hidden)]
+pub fn params_example() -> RobotParams {
+    let mut cables = [CableParams::ZERO; MAX_CABLES];
+    for (i, a) in [[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, -1.0, 0.0]].iter().enumerate() {
+        cables[i] = CableParams {
+            anchor_eff_in_world_m: *a,
+            tension_min_n: 1.0,
+            tension_max_n: 100.0,
+            drum_radius_m: 0.02,
+            winch_inertia_kg_m2: 1e-4,
+            winch_damping_nm_s_per_rad: 1e-4,
+            length_at_zero_angle_m: 1.0,
+        };
+    }
+    RobotParams {
+        planar: true,
+        n_cables: 3,
+        cables,
+        mass_kg: 1.0,
+        gravity_in_world_m_s2: [0.0, -9.81, 0.0],
+        box_min_in_world_m: [-1.0, -1.0, 0.0],
+        box_max_in_world_m: [1.0, 1.0, 0.0],
+        config_hash: 1,
+    }
+}

@@ -1,0 +1,493 @@
+//! The pure supervisor core: `Supervisor::step(input, now_ns, out)`.
+//!
+//! No I/O, no wall clock (time is injected as `now_ns`), no locks, no allocation after
+//! construction, no panics; every cycle writes a finite command on every branch.
+
+use nalgebra::Vector3;
+
+use crate::detect::{DetectInput, Detector};
+use crate::error::SupervisorError;
+use crate::exec::{Bounds, distribute, winch_torque};
+use crate::frame::{CycleInput, OperatorRequest, Sample};
+use crate::kin::{CableGeometry, CableMask, fk_ls, full_mask, ik, in_mask, length_accel, velocity_ls};
+use crate::output::{Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind};
+use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
+use crate::plan::{Plan, fallback_target};
+use crate::readiness;
+use crate::recovery::RecoveryPlanners;
+use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
+
+/// Maximum number of safe points kept by the core.
+pub const MAX_SAFE_POINTS: usize = 16;
+
+/// Summary of one step for the caller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepStatus {
+    /// Mode after the step.
+    pub mode: Mode,
+    /// `true` when a sample was accepted this cycle.
+    pub accepted: bool,
+    /// Rejection reason of this cycle's sample, if any.
+    pub rejection: Option<Rejection>,
+}
+
+/// The supervisor state machine.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    robot: RobotParams,
+    cfg: SupervisorConfig,
+    bounds: Bounds,
+    degraded: Bounds,
+    safe_points: [Vector3<f64>; MAX_SAFE_POINTS],
+    n_safe: usize,
+    planners: RecoveryPlanners,
+    mode: Mode,
+    hold_latched: bool,
+    seq: SeqTracker,
+    detector: Detector,
+    counters: Counters,
+    cycles_since_valid: u32,
+    consecutive_invalid: u32,
+    last_sample: Sample,
+    has_estimate: bool,
+    p: Vector3<f64>,
+    v: Vector3<f64>,
+    geom: CableGeometry,
+    broken: CableMask,
+    detected: Option<usize>,
+    plan: Plan,
+    plan_start_ns: u64,
+    rest_count: u32,
+    last_now_ns: u64,
+    last_command: Command,
+}
+
+impl Supervisor {
+    /// Builds the core for `robot`; all memory is allocated here.
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidParameter`] when the robot parameters are unusable.
+    pub fn new(
+        robot: RobotParams,
+        cfg: SupervisorConfig,
+        safe_points: &[[f64; 3]],
+        planners: RecoveryPlanners,
+    ) -> Result<Self, SupervisorError> {
+        robot.validate()?;
+        let mut sp = [Vector3::zeros(); MAX_SAFE_POINTS];
+        let n_safe = safe_points.len().min(MAX_SAFE_POINTS);
+        for (dst, src) in sp.iter_mut().zip(safe_points) {
+            *dst = Vector3::from(*src);
+        }
+        Ok(Self {
+            bounds: Bounds::from_robot(&robot, 0.0),
+            degraded: Bounds::from_robot(&robot, cfg.degraded_margin),
+            robot,
+            cfg,
+            safe_points: sp,
+            n_safe,
+            planners,
+            mode: Mode::Disarmed,
+            hold_latched: false,
+            seq: SeqTracker::default(),
+            detector: Detector::default(),
+            counters: Counters::default(),
+            cycles_since_valid: u32::MAX / 2,
+            consecutive_invalid: 0,
+            last_sample: Sample::ZERO,
+            has_estimate: false,
+            p: Vector3::zeros(),
+            v: Vector3::zeros(),
+            geom: CableGeometry::default(),
+            broken: 0,
+            detected: None,
+            plan: Plan::hold(Vector3::zeros(), PlanKind::None),
+            plan_start_ns: 0,
+            rest_count: 0,
+            last_now_ns: 0,
+            last_command: Command::ZERO,
+        })
+    }
+
+    /// Current mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Robot parameters in use.
+    pub fn robot(&self) -> &RobotParams {
+        &self.robot
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Adds deadline misses observed by the adapter (wall time is not visible to the core).
+    pub fn note_deadline_misses(&mut self, n: u64) {
+        self.counters.deadline_misses += n;
+    }
+
+    /// The executing plan (kind `None` in nominal flight).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    fn set_mode(&mut self, m: Mode, ev: &mut Events) {
+        if m != self.mode {
+            if !ev.mode_changed {
+                ev.previous_mode = self.mode;
+            }
+            ev.mode_changed = true;
+            self.mode = m;
+        }
+    }
+
+    fn handle_request(&mut self, r: OperatorRequest, ev: &mut Events) {
+        match (r, self.mode) {
+            (OperatorRequest::Arm, Mode::Disarmed)
+                if !self.hold_latched && self.has_estimate && self.cycles_since_valid == 0 =>
+            {
+                self.detector.reset_history();
+                self.set_mode(Mode::Monitor, ev);
+            }
+            (OperatorRequest::Disarm, Mode::Monitor) => self.set_mode(Mode::Disarmed, ev),
+            (OperatorRequest::Rearm, Mode::Hold(_) | Mode::SafeStop) => {
+                // Latched: Disarmed keeps commanding Hold at the current point (no motion).
+                self.hold_latched = true;
+                self.plan = Plan::hold(self.p, self.plan.kind);
+                self.set_mode(Mode::Disarmed, ev);
+            }
+            (OperatorRequest::Arm, Mode::Disarmed) if self.hold_latched && self.broken == 0 => {
+                // an explicit arm after a latched hold clears the latch only when no cable is broken
+                if self.has_estimate && self.cycles_since_valid == 0 {
+                    self.hold_latched = false;
+                    self.detector.reset_history();
+                    self.set_mode(Mode::Monitor, ev);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn to_safe_stop(&mut self, ev: &mut Events) {
+        if !matches!(self.mode, Mode::Disarmed) || self.hold_latched {
+            if self.mode != Mode::SafeStop {
+                self.plan = Plan::hold(self.p, self.plan.kind);
+            }
+            self.set_mode(Mode::SafeStop, ev);
+        }
+    }
+
+    /// Validation stage: returns the accepted sample, if any.
+    fn validate(&mut self, input: &CycleInput, now_ns: u64, ev: &mut Events) -> Option<Sample> {
+        let (s, chk) = input.sample?;
+        let n = self.robot.n_cables;
+        if let Err(r) = check_content(&s, chk, n, self.robot.config_hash, &self.cfg) {
+            self.counters.invalid_samples += 1;
+            self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
+            ev.rejection = Some(r);
+            return None;
+        }
+        match self.seq.classify(s.session_id, s.seq) {
+            SeqVerdict::DuplicateOrOld => {
+                self.counters.duplicates += 1;
+                ev.rejection = Some(Rejection::DuplicateOrOld);
+                return None;
+            }
+            SeqVerdict::NewSession => {
+                self.counters.session_changes += 1;
+                self.detector.reset_history();
+                self.has_estimate = false;
+                match self.mode {
+                    Mode::Monitor => self.set_mode(Mode::Disarmed, ev),
+                    Mode::Recovery(_) | Mode::Hold(_) => self.to_safe_stop(ev),
+                    _ => {}
+                }
+            }
+            SeqVerdict::InOrder { gap } => {
+                if s.t_mono_ns < self.seq.last_t_ns() {
+                    self.counters.invalid_samples += 1;
+                    self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
+                    ev.rejection = Some(Rejection::TimeBackwards);
+                    return None;
+                }
+                self.counters.gaps += gap;
+            }
+            SeqVerdict::First => {}
+        }
+        if now_ns.saturating_sub(s.t_mono_ns) > self.cfg.max_sample_age_ns {
+            self.counters.invalid_samples += 1;
+            self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
+            ev.rejection = Some(Rejection::TooOld);
+            return None;
+        }
+        self.seq.accept(s.session_id, s.seq, s.t_mono_ns);
+        self.consecutive_invalid = 0;
+        Some(s)
+    }
+
+    /// Estimation stage: lengths from angles, FK (LS), velocity via the Jacobian.
+    fn estimate(&mut self, s: &Sample, lengths: &mut [f64; MAX_CABLES], rates: &mut [f64; MAX_CABLES]) -> f64 {
+        let n = self.robot.n_cables;
+        for i in 0..n {
+            let c = &self.robot.cables[i];
+            lengths[i] = c.length_at_zero_angle_m - c.drum_radius_m * s.angle_rad[i];
+            rates[i] = -c.drum_radius_m * s.rate_rad_s[i];
+        }
+        let trusted = full_mask(n) & !self.broken;
+        let start = if self.has_estimate { self.p } else { self.initial_guess() };
+        let iters = if self.has_estimate { 4 } else { 40 };
+        let fk = fk_ls(&self.robot, lengths, trusted, &start, iters);
+        if fk.ok {
+            self.p = fk.position_m;
+            ik(&self.robot, &self.p, &mut self.geom);
+            if let Some(v) = velocity_ls(&self.robot, &self.geom, rates, trusted) {
+                self.v = v;
+            }
+            self.has_estimate = true;
+        }
+        fk.rms_residual_m
+    }
+
+    fn initial_guess(&self) -> Vector3<f64> {
+        let mut c = Vector3::zeros();
+        for k in 0..self.robot.dof() {
+            c[k] = 0.5 * (self.robot.box_min_in_world_m[k] + self.robot.box_max_in_world_m[k]);
+        }
+        c
+    }
+
+    fn select_plan(&mut self, failed: usize, now_ns: u64) {
+        let healthy = full_mask(self.robot.n_cables) & !self.broken;
+        let (p_f, v_f) = (self.p, self.v);
+        self.plan_start_ns = now_ns;
+        if let Some(plan) = self.planners.plan(&self.robot, failed, healthy, &p_f, &v_f) {
+            self.plan = plan;
+            return;
+        }
+        let (target, _holdable) = fallback_target(
+            &self.robot,
+            healthy,
+            &self.degraded,
+            &p_f,
+            &v_f,
+            self.cfg.brake_time_constant_s,
+            &self.safe_points[..self.n_safe],
+        );
+        self.plan = Plan::approach(p_f, v_f, target, self.cfg.brake_time_constant_s, PlanKind::Fallback);
+    }
+
+    /// One control cycle. See the crate docs for the stages.
+    pub fn step(&mut self, input: &CycleInput, now_ns: u64, out: &mut CycleOutput) -> StepStatus {
+        let mut ev = Events {
+            previous_mode: self.mode,
+            ..Events::default()
+        };
+        self.counters.cycles += 1;
+        let dt_s = (now_ns.saturating_sub(self.last_now_ns)) as f64 * 1e-9;
+        self.last_now_ns = now_ns;
+
+        // (1) validate
+        let accepted = self.validate(input, now_ns, &mut ev);
+        let mut lengths = [0.0; MAX_CABLES];
+        let mut rates = [0.0; MAX_CABLES];
+        let mut fk_res = f64::NAN;
+        if let Some(s) = &accepted {
+            self.cycles_since_valid = 0;
+            // (2) estimate
+            fk_res = self.estimate(s, &mut lengths, &mut rates);
+            self.last_sample = *s;
+        } else {
+            self.cycles_since_valid = self.cycles_since_valid.saturating_add(1);
+            self.counters.missed_samples += 1;
+            if self.has_estimate && dt_s > 0.0 && dt_s < 0.1 {
+                self.p += self.v * dt_s; // dead reckoning between samples
+            }
+            if self.cycles_since_valid > self.cfg.stale_cycles {
+                self.detector.reset_history();
+            }
+        }
+        self.handle_request(input.request, &mut ev);
+
+        // liveness and input-health transitions
+        let stale = self.cycles_since_valid > self.cfg.stale_cycles;
+        if !input.drive_alive || stale || self.consecutive_invalid > self.cfg.invalid_limit {
+            self.to_safe_stop(&mut ev);
+        }
+
+        // (3) detect
+        if let (Some(s), true) = (&accepted, self.has_estimate) {
+            let d = DetectInput {
+                sample: s,
+                lengths_m: &lengths,
+                length_rate_m_s: &rates,
+                geom: &self.geom,
+                position_m: &self.p,
+                broken: self.broken,
+            };
+            let found = self.detector.step(&self.robot, &self.cfg, &d, &mut out.residuals);
+            // (4) mode machine on a break
+            if let Some(i) = found {
+                match self.mode {
+                    Mode::Monitor => {
+                        self.broken |= 1u16 << i;
+                        self.detected = Some(i);
+                        ev.break_detected = Some(i);
+                        // (5) select the recovery on the break cycle
+                        self.select_plan(i, now_ns);
+                        ev.plan_selected = true;
+                        self.rest_count = 0;
+                        self.set_mode(Mode::Recovery(i), &mut ev);
+                    }
+                    Mode::Recovery(_) | Mode::Hold(_) => {
+                        // second break: most conservative branch
+                        self.broken |= 1u16 << i;
+                        ev.break_detected = Some(i);
+                        self.to_safe_stop(&mut ev);
+                    }
+                    _ => {}
+                }
+            }
+        } else {
+            out.residuals.n_cables = self.robot.n_cables;
+        }
+
+        // rest detection ends the recovery
+        if let Mode::Recovery(i) = self.mode {
+            let t = (now_ns.saturating_sub(self.plan_start_ns)) as f64 * 1e-9;
+            if self.v.norm() < self.cfg.rest_speed_m_s && t >= self.plan.settle_time_s().min(30.0) {
+                self.rest_count += 1;
+            } else {
+                self.rest_count = 0;
+            }
+            if self.rest_count >= self.cfg.rest_cycles {
+                self.plan = Plan::hold(self.plan.target_m, self.plan.kind);
+                self.plan_start_ns = now_ns;
+                self.hold_latched = true;
+                self.set_mode(Mode::Hold(i), &mut ev);
+            }
+        }
+
+        // (6) execution
+        self.execute(now_ns, out);
+
+        // (7) readiness in nominal flight
+        if self.mode == Mode::Monitor && self.has_estimate {
+            let planners = &self.planners;
+            let robot = &self.robot;
+            let (p, v) = (self.p, self.v);
+            readiness::assess(
+                robot,
+                &self.cfg,
+                &self.degraded,
+                &p,
+                &v,
+                |j| planners.vf_max(robot, j, &p),
+                &mut out.status.readiness,
+            );
+        }
+
+        self.counters.commands_sent += 1;
+        out.status.mode = self.mode;
+        out.status.detected_cable = self.detected;
+        out.status.plan_kind = self.plan.kind;
+        out.status.alarm = self.plan.kind == PlanKind::Fallback
+            || self.mode == Mode::SafeStop
+            || (self.mode == Mode::Monitor && out.status.readiness.warn_unrecoverable);
+        out.estimate.fresh = accepted.is_some();
+        out.estimate.position_m = self.p.into();
+        out.estimate.velocity_m_s = self.v.into();
+        out.estimate.fk_residual_m = fk_res;
+        out.events = ev;
+        out.counters = self.counters;
+        StepStatus {
+            mode: self.mode,
+            accepted: accepted.is_some(),
+            rejection: ev.rejection,
+        }
+    }
+
+    fn execute(&mut self, now_ns: u64, out: &mut CycleOutput) {
+        let n = self.robot.n_cables;
+        let cmd_mode = self.mode.command_mode(self.hold_latched);
+        let mut cmd = Command {
+            mode: cmd_mode,
+            answers_seq: self.last_sample.seq,
+            n_cables: n,
+            ..Command::ZERO
+        };
+        out.reference_m = [f64::NAN; 3];
+        let active_plan = matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_) | Mode::SafeStop)
+            || (self.mode == Mode::Disarmed && self.hold_latched);
+        let bounds = if self.broken != 0 { self.degraded } else { self.bounds };
+        let healthy = full_mask(n) & !self.broken;
+        if self.has_estimate {
+            let reference = if active_plan {
+                let t = (now_ns.saturating_sub(self.plan_start_ns)) as f64 * 1e-9;
+                let r = self.plan.sample(t);
+                out.reference_m = r.p.into();
+                r
+            } else {
+                crate::plan::Reference {
+                    p: self.p,
+                    v: self.v,
+                    a: Vector3::zeros(),
+                }
+            };
+            let g = Vector3::from(self.robot.gravity_in_world_m_s2);
+            let mut a_cmd = reference.a
+                + (reference.p - self.p) * self.cfg.kp_per_s2
+                + (reference.v - self.v) * self.cfg.kd_per_s;
+            if self.robot.planar {
+                a_cmd.z = 0.0;
+            }
+            let f = (a_cmd - g) * self.robot.mass_kg;
+            let mut tau = [0.0; MAX_CABLES];
+            distribute(&self.robot, &self.geom, healthy, &bounds, &f, &mut tau);
+            for i in 0..n {
+                let beta_d = self.last_sample.rate_rad_s[i];
+                if in_mask(healthy, i) {
+                    let ldd = length_accel(&self.geom.unit[i], self.geom.length_m[i], &self.v, &a_cmd);
+                    cmd.tension_n[i] = tau[i];
+                    cmd.torque_nm[i] = winch_torque(&self.robot, i, tau[i], ldd, beta_d);
+                } else {
+                    // broken cable: no tension; brake the free drum (decelerate in ~50 ms)
+                    let c = &self.robot.cables[i];
+                    cmd.tension_n[i] = 0.0;
+                    cmd.torque_nm[i] = -(c.winch_inertia_kg_m2 / 0.05) * beta_d;
+                }
+            }
+        } else {
+            // no estimate: repeat the last command's tensions clamped to bounds
+            for i in 0..n {
+                cmd.tension_n[i] = if in_mask(healthy, i) {
+                    self.last_command.tension_n[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
+                } else {
+                    0.0
+                };
+                cmd.torque_nm[i] = self.robot.cables[i].drum_radius_m * cmd.tension_n[i];
+            }
+        }
+        if cmd_mode == CommandMode::Monitor && !self.has_estimate {
+            cmd.tension_n = [0.0; MAX_CABLES];
+            cmd.torque_nm = [0.0; MAX_CABLES];
+        }
+        sanitize(&mut cmd, &bounds, healthy);
+        self.last_command = cmd;
+        out.command = cmd;
+    }
+}
+
+/// Last line of defence: replaces any non-finite value (cannot happen by construction).
+fn sanitize(cmd: &mut Command, bounds: &Bounds, healthy: CableMask) {
+    for i in 0..cmd.n_cables {
+        if !cmd.tension_n[i].is_finite() {
+            cmd.tension_n[i] = if in_mask(healthy, i) { bounds.lo_n[i] } else { 0.0 };
+        }
+        if !cmd.torque_nm[i].is_finite() {
+            cmd.torque_nm[i] = 0.0;
+        }
+    }
+}

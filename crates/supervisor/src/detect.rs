@@ -1,0 +1,152 @@
+//! Stage 3: break detection and isolation.
+//!
+//! Per cable, three residuals:
+//! 1. tension estimated from the winch model (thesis 2.10) with the measured motor torque and the
+//!    pulley rate and its finite-difference acceleration: `tau_hat = (T - I beta_dd - C beta_d) / r`.
+//!    A broken cable carries no tension, so the motor torque goes into accelerating the drum
+//!    (winch over-speed) and `tau_hat` collapses to ~0. A measured tension (when present) is used
+//!    the same way (measured-tension drop);
+//! 2. length-rate residual against the velocity estimated from the other cables;
+//! 3. leave-one-out FK residual (redundancy >= 2): the fit without the broken cable is consistent,
+//!    all others are not.
+//!
+//! A cable votes when its tension estimate (or measurement) is below
+//! `max(slack_fraction * tension_min_n, slack_floor_n)`, or when it is the unique consistent
+//! leave-one-out exclusion while the full fit is inconsistent. `debounce_cycles` consecutive votes
+//! declare `Break(i)`.
+
+use nalgebra::Vector3;
+
+use crate::frame::Sample;
+use crate::kin::{CableGeometry, CableMask, fk_ls, full_mask, in_mask, velocity_ls};
+use crate::output::Residuals;
+use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
+
+/// Detector state (debounce counters, previous rates).
+#[derive(Debug, Clone, Copy)]
+pub struct Detector {
+    prev_rate_rad_s: [f64; MAX_CABLES],
+    prev_t_ns: u64,
+    has_prev: bool,
+    votes: [u32; MAX_CABLES],
+}
+
+impl Default for Detector {
+    fn default() -> Self {
+        Self {
+            prev_rate_rad_s: [0.0; MAX_CABLES],
+            prev_t_ns: 0,
+            has_prev: false,
+            votes: [0; MAX_CABLES],
+        }
+    }
+}
+
+/// Inputs of one detection step (already validated and estimated).
+pub struct DetectInput<'a> {
+    /// The accepted sample.
+    pub sample: &'a Sample,
+    /// Measured lengths, m.
+    pub lengths_m: &'a [f64; MAX_CABLES],
+    /// Measured length rates, m/s.
+    pub length_rate_m_s: &'a [f64; MAX_CABLES],
+    /// Geometry at the current estimate.
+    pub geom: &'a CableGeometry,
+    /// Current position estimate, m.
+    pub position_m: &'a Vector3<f64>,
+    /// Cables already known broken (excluded from voting).
+    pub broken: CableMask,
+}
+
+impl Detector {
+    /// Forgets the rate history (new session, after a gap of stale cycles).
+    pub fn reset_history(&mut self) {
+        self.has_prev = false;
+        self.votes = [0; MAX_CABLES];
+    }
+
+    /// Runs one detection step, fills `res` and returns the cable declared broken this cycle.
+    pub fn step(
+        &mut self,
+        robot: &RobotParams,
+        cfg: &SupervisorConfig,
+        d: &DetectInput<'_>,
+        res: &mut Residuals,
+    ) -> Option<usize> {
+        let n = robot.n_cables;
+        res.n_cables = n;
+        let s = d.sample;
+        let dt = (s.t_mono_ns.saturating_sub(self.prev_t_ns)) as f64 * 1e-9;
+        let accel_ok = self.has_prev && dt > 1e-6 && dt < 0.05;
+        let all = full_mask(n);
+        let active = all & !d.broken;
+        // full fit over the still-trusted cables
+        let full = fk_ls(robot, d.lengths_m, active, d.position_m, 3);
+        let redundancy = (active.count_ones() as usize).saturating_sub(robot.dof());
+        let mut best_loo = (usize::MAX, f64::INFINITY, 0usize);
+        for i in 0..n {
+            let c = &robot.cables[i];
+            let beta_dd = if accel_ok {
+                (s.rate_rad_s[i] - self.prev_rate_rad_s[i]) / dt
+            } else {
+                0.0
+            };
+            let tau_hat = (s.torque_nm[i]
+                - c.winch_inertia_kg_m2 * beta_dd
+                - c.winch_damping_nm_s_per_rad * s.rate_rad_s[i])
+                / c.drum_radius_m;
+            res.tension_est_n[i] = tau_hat;
+            let mask_wo = active & !(1u16 << i);
+            res.rate_residual_m_s[i] = match velocity_ls(robot, d.geom, d.length_rate_m_s, mask_wo) {
+                Some(v) if in_mask(active, i) => d.length_rate_m_s[i] + d.geom.unit[i].dot(&v),
+                _ => f64::NAN,
+            };
+            res.loo_residual_m[i] = if redundancy >= 2 && in_mask(active, i) {
+                let r = fk_ls(robot, d.lengths_m, mask_wo, d.position_m, 3).rms_residual_m;
+                if r < best_loo.1 {
+                    best_loo = (i, r, best_loo.2);
+                }
+                if r < cfg.loo_residual_m * 0.25 {
+                    best_loo.2 += 1;
+                }
+                r
+            } else {
+                f64::NAN
+            };
+        }
+        // unique consistent exclusion while the full fit is inconsistent
+        let loo_vote = if redundancy >= 2
+            && full.rms_residual_m > cfg.loo_residual_m
+            && best_loo.2 == 1
+        {
+            Some(best_loo.0)
+        } else {
+            None
+        };
+        let mut declared: Option<(usize, f64)> = None;
+        for i in 0..n {
+            if !in_mask(active, i) {
+                self.votes[i] = 0;
+                continue;
+            }
+            let c = &robot.cables[i];
+            let thr = (cfg.slack_fraction * c.tension_min_n).max(cfg.slack_floor_n);
+            let tau_hat = res.tension_est_n[i];
+            let measured = s.tension_n[i];
+            let slack = (accel_ok && tau_hat < thr) || (measured.is_finite() && measured < thr);
+            let vote = slack || loo_vote == Some(i);
+            self.votes[i] = if vote { self.votes[i].saturating_add(1) } else { 0 };
+            if self.votes[i] >= cfg.debounce_cycles {
+                let score = tau_hat / thr;
+                if declared.is_none_or(|(_, best)| score < best) {
+                    declared = Some((i, score));
+                }
+            }
+        }
+        res.votes = self.votes;
+        self.prev_rate_rad_s = s.rate_rad_s;
+        self.prev_t_ns = s.t_mono_ns;
+        self.has_prev = true;
+        declared.map(|(i, _)| i)
+    }
+}

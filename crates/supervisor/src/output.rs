@@ -1,0 +1,238 @@
+//! What the core writes every cycle: the command for the drive, the published status and the
+//! diagnostics the flight recorder copies (estimate, residuals, events). All `Copy`.
+
+use crate::params::MAX_CABLES;
+
+/// Command mode on the wire (`TensionCommand.mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CommandMode {
+    /// The drive flies its own controller; tensions are advisory (zero).
+    #[default]
+    Monitor,
+    /// The drive applies the commanded tensions/torques (recovery in progress).
+    Recovery,
+    /// The drive applies the commanded holding tensions/torques.
+    Hold,
+    /// The drive performs its local stop; commanded tensions are the best hold available.
+    SafeStop,
+}
+
+/// Supervisor mode (the state machine, `docs/safety.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Not supervising; passes control to the drive. After a latched fault it holds position.
+    #[default]
+    Disarmed,
+    /// Nominal flight under supervision: detection and readiness active.
+    Monitor,
+    /// Executing a recovery after the break of the named cable.
+    Recovery(usize),
+    /// At rest after the recovery of the named cable; holding.
+    Hold(usize),
+    /// Stale/invalid input, dead drive, second break or lost plan: ask for the local stop.
+    SafeStop,
+}
+
+impl Mode {
+    /// The command mode that goes on the wire for this supervisor mode.
+    pub fn command_mode(self, hold_latched: bool) -> CommandMode {
+        match self {
+            Mode::Disarmed if hold_latched => CommandMode::Hold,
+            Mode::Disarmed | Mode::Monitor => CommandMode::Monitor,
+            Mode::Recovery(_) => CommandMode::Recovery,
+            Mode::Hold(_) => CommandMode::Hold,
+            Mode::SafeStop => CommandMode::SafeStop,
+        }
+    }
+
+    /// Short name used in logs and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Disarmed => "Disarmed",
+            Mode::Monitor => "Monitor",
+            Mode::Recovery(_) => "Recovery",
+            Mode::Hold(_) => "Hold",
+            Mode::SafeStop => "SafeStop",
+        }
+    }
+
+    /// The cable named by the mode, if any.
+    pub fn cable(self) -> Option<usize> {
+        match self {
+            Mode::Recovery(i) | Mode::Hold(i) => Some(i),
+            _ => None,
+        }
+    }
+}
+
+/// Which recovery branch is executing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlanKind {
+    /// No plan (nominal flight).
+    #[default]
+    None,
+    /// Elliptical (periodic) trajectory, thesis chapter 5.
+    Ellipse,
+    /// Linear trajectory to a safe point, thesis chapter 4.
+    Linear,
+    /// Best braking then hold with feasible tensions (alarm raised).
+    Fallback,
+}
+
+impl PlanKind {
+    /// Name as written in `summary.json` (`"ellipse"`, `"linear"`, `"fallback"`, `"none"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanKind::None => "none",
+            PlanKind::Ellipse => "ellipse",
+            PlanKind::Linear => "linear",
+            PlanKind::Fallback => "fallback",
+        }
+    }
+}
+
+/// The command for the drive (wire `TensionCommand`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// Command mode.
+    pub mode: CommandMode,
+    /// Sequence number of the sample this command answers (0 before the first sample).
+    pub answers_seq: u64,
+    /// Number of cables.
+    pub n_cables: usize,
+    /// Commanded cable tensions, N (finite; within bounds for healthy cables, 0 for broken ones).
+    pub tension_n: [f64; MAX_CABLES],
+    /// Feed-forward motor torques from the winch model T = I beta_dd + C beta_d + r tau (2.10), N m.
+    pub torque_nm: [f64; MAX_CABLES],
+}
+
+impl Command {
+    /// All-zero Monitor command.
+    pub const ZERO: Command = Command {
+        mode: CommandMode::Monitor,
+        answers_seq: 0,
+        n_cables: 0,
+        tension_n: [0.0; MAX_CABLES],
+        torque_nm: [0.0; MAX_CABLES],
+    };
+}
+
+/// Counters kept by the core (monotonic over a daemon run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// Cycles stepped.
+    pub cycles: u64,
+    /// Samples rejected as invalid (CRC, layout, config hash, non-finite, out of range).
+    pub invalid_samples: u64,
+    /// Missing sequence numbers (sum of gap sizes).
+    pub gaps: u64,
+    /// Duplicate or old frames ignored.
+    pub duplicates: u64,
+    /// Cycles without a fresh valid sample.
+    pub missed_samples: u64,
+    /// New drive sessions seen after the first.
+    pub session_changes: u64,
+    /// Commands produced (one per cycle).
+    pub commands_sent: u64,
+    /// Deadline misses reported by the adapter (the core cannot see wall time).
+    pub deadline_misses: u64,
+}
+
+/// Per-cable readiness: if this cable broke now, would a recovery be feasible?
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Readiness {
+    /// Number of entries used.
+    pub n_cables: usize,
+    /// Best branch available per cable if it broke now.
+    pub branch: [PlanKind; MAX_CABLES],
+    /// Static-hold tension margin with the remaining cables (fraction of the tension range,
+    /// negative when the current point is outside the after-failure static workspace).
+    pub hold_margin: [f64; MAX_CABLES],
+    /// Ellipse v_f,max at the current point, m/s (NaN when not computed / not applicable).
+    pub vf_max_m_s: [f64; MAX_CABLES],
+    /// `true` when at least one cable has no recovery (warning raised).
+    pub warn_unrecoverable: bool,
+}
+
+/// Published status (wire `SupervisorStatus`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Status {
+    /// Current mode.
+    pub mode: Mode,
+    /// Cable named by the detector (first break).
+    pub detected_cable: Option<usize>,
+    /// Executing plan kind.
+    pub plan_kind: PlanKind,
+    /// Readiness monitor output.
+    pub readiness: Readiness,
+    /// Alarm raised (fallback engaged, unrecoverable state, fault).
+    pub alarm: bool,
+}
+
+/// Platform state estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Estimate {
+    /// `true` when the estimate comes from a valid sample this cycle.
+    pub fresh: bool,
+    /// Position in the world frame, m.
+    pub position_m: [f64; 3],
+    /// Velocity in the world frame, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// RMS length residual of the full FK fit, m.
+    pub fk_residual_m: f64,
+}
+
+/// Per-cable detector residuals of this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Residuals {
+    /// Number of entries used.
+    pub n_cables: usize,
+    /// Cable tension estimated from the winch model (2.10) with the measured torque and rates, N.
+    pub tension_est_n: [f64; MAX_CABLES],
+    /// Length-rate residual against the leave-one-out velocity estimate, m/s.
+    pub rate_residual_m_s: [f64; MAX_CABLES],
+    /// RMS leave-one-out FK residual with cable i excluded, m (NaN when not redundant enough).
+    pub loo_residual_m: [f64; MAX_CABLES],
+    /// Debounce counters.
+    pub votes: [u32; MAX_CABLES],
+}
+
+/// Event flags raised this cycle (for the recorder's mode-change / alarm channel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Events {
+    /// The mode changed this cycle (from `previous_mode`).
+    pub mode_changed: bool,
+    /// Mode before this cycle.
+    pub previous_mode: Mode,
+    /// A break was declared this cycle.
+    pub break_detected: Option<usize>,
+    /// A plan was selected this cycle.
+    pub plan_selected: bool,
+    /// Why the sample was rejected this cycle, if it was.
+    pub rejection: Option<crate::validate::Rejection>,
+}
+
+/// Everything the core writes in one cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CycleOutput {
+    /// Command for the drive.
+    pub command: Command,
+    /// Published status.
+    pub status: Status,
+    /// State estimate.
+    pub estimate: Estimate,
+    /// Detector residuals.
+    pub residuals: Residuals,
+    /// Events of this cycle.
+    pub events: Events,
+    /// Counters after this cycle.
+    pub counters: Counters,
+    /// Reference position of the executing plan, m (NaN when none).
+    pub reference_m: [f64; 3],
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Self::ZERO
+    }
+}

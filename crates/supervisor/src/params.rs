@@ -1,0 +1,186 @@
+//! Fixed-capacity robot parameters and supervisor tuning used by the real-time core.
+//!
+//! The core never touches a `cdpr_model::Robot` on the hot path: at construction the
+//! validated robot is copied into [`RobotParams`] (plain arrays, `Copy`), so every cycle
+//! reads stack data only.
+
+use crate::error::SupervisorError;
+
+/// Maximum number of cables (same as `cdpr_model::MAX_CABLES`).
+pub const MAX_CABLES: usize = 12;
+
+/// Per-cable parameters copied from the validated robot description.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CableParams {
+    /// Effective anchor point in the world frame, m: `anchor_in_world - attachment_in_platform`
+    /// (a point-mass platform translates only, so the attachment offset folds into the anchor).
+    pub anchor_eff_in_world_m: [f64; 3],
+    /// Lower tension bound, N.
+    pub tension_min_n: f64,
+    /// Upper tension bound, N.
+    pub tension_max_n: f64,
+    /// Drum radius r, m (thesis 2.10).
+    pub drum_radius_m: f64,
+    /// Winch inertia I_m, kg m^2 (thesis 2.10).
+    pub winch_inertia_kg_m2: f64,
+    /// Winch viscous damping C_m, N m s / rad (thesis 2.10).
+    pub winch_damping_nm_s_per_rad: f64,
+    /// Cable length at pulley angle zero, m: `L = L0 - r * beta` (thesis 2.10, beta = (L0 - L)/r).
+    pub length_at_zero_angle_m: f64,
+}
+
+impl CableParams {
+    /// A zeroed placeholder used to fill unused slots of fixed arrays.
+    pub const ZERO: CableParams = CableParams {
+        anchor_eff_in_world_m: [0.0; 3],
+        tension_min_n: 0.0,
+        tension_max_n: 0.0,
+        drum_radius_m: 1.0,
+        winch_inertia_kg_m2: 0.0,
+        winch_damping_nm_s_per_rad: 0.0,
+        length_at_zero_angle_m: 0.0,
+    };
+}
+
+/// Robot parameters in fixed capacity (point-mass platforms: planar 2 DOF or spatial 3 DOF).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotParams {
+    /// `true` for a planar robot moving in the world x-y plane (z fixed at 0).
+    pub planar: bool,
+    /// Number of cables m.
+    pub n_cables: usize,
+    /// Cables in config order (first `n_cables` slots used).
+    pub cables: [CableParams; MAX_CABLES],
+    /// Platform mass, kg.
+    pub mass_kg: f64,
+    /// Gravity in the world frame, m/s^2.
+    pub gravity_in_world_m_s2: [f64; 3],
+    /// Collision box minimum corner in the world frame, m.
+    pub box_min_in_world_m: [f64; 3],
+    /// Collision box maximum corner in the world frame, m.
+    pub box_max_in_world_m: [f64; 3],
+    /// Stable hash of the robot description (stamped on every wire frame).
+    pub config_hash: u64,
+}
+
+impl RobotParams {
+    /// Degrees of freedom of the point-mass platform (2 planar, 3 spatial).
+    pub fn dof(&self) -> usize {
+        if self.planar { 2 } else { 3 }
+    }
+
+    /// Checks that the parameters are usable by the core (finite, positive radii, bounds ordered).
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidParameter`] naming the field and cable.
+    pub fn validate(&self) -> Result<(), SupervisorError> {
+        if self.n_cables < self.dof() || self.n_cables > MAX_CABLES {
+            return Err(SupervisorError::InvalidParameter {
+                field: "n_cables",
+                cable: None,
+                value: self.n_cables as f64,
+            });
+        }
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return Err(SupervisorError::InvalidParameter {
+                field: "mass_kg",
+                cable: None,
+                value: self.mass_kg,
+            });
+        }
+        for (i, c) in self.cables[..self.n_cables].iter().enumerate() {
+            let checks: [(&'static str, f64, bool); 5] = [
+                ("drum_radius_m", c.drum_radius_m, c.drum_radius_m > 0.0),
+                ("tension_min_n", c.tension_min_n, c.tension_min_n >= 0.0),
+                (
+                    "tension_max_n",
+                    c.tension_max_n,
+                    c.tension_max_n > c.tension_min_n,
+                ),
+                (
+                    "winch_inertia_kg_m2",
+                    c.winch_inertia_kg_m2,
+                    c.winch_inertia_kg_m2 >= 0.0,
+                ),
+                (
+                    "length_at_zero_angle_m",
+                    c.length_at_zero_angle_m,
+                    c.length_at_zero_angle_m.is_finite(),
+                ),
+            ];
+            for (field, value, ok) in checks {
+                if !(ok && value.is_finite()) {
+                    return Err(SupervisorError::InvalidParameter {
+                        field,
+                        cable: Some(i),
+                        value,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Tuning of the supervisor core. Defaults are the values calibrated by the nominal-run
+/// tests (see `docs/safety.md`); every field is a tuning knob, never geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupervisorConfig {
+    /// Nominal cycle period, ns (1 kHz default).
+    pub cycle_ns: u64,
+    /// No valid sample for more than this many cycles -> stale (SUP-REQ-004).
+    pub stale_cycles: u32,
+    /// Consecutive invalid samples that force `SafeStop` (SUP-REQ-003).
+    pub invalid_limit: u32,
+    /// A sample whose drive timestamp lags `now` by more than this is stale on arrival, ns.
+    pub max_sample_age_ns: u64,
+    /// Slack threshold as a fraction of `tension_min_n`: an estimated tension below
+    /// `slack_fraction * tension_min_n` votes for a break (SUP-REQ-006).
+    pub slack_fraction: f64,
+    /// Absolute slack threshold floor, N (the vote needs tension below
+    /// `max(slack_fraction * tension_min_n, slack_floor_n)`).
+    pub slack_floor_n: f64,
+    /// Consecutive voting cycles before `Break(i)` is declared (debounce).
+    pub debounce_cycles: u32,
+    /// Leave-one-out FK residual threshold, m (redundancy >= 2 only).
+    pub loo_residual_m: f64,
+    /// Largest plausible pulley rate, rad/s (range check).
+    pub max_rate_rad_s: f64,
+    /// Largest plausible motor torque, N m (range check).
+    pub max_torque_nm: f64,
+    /// Task-space proportional gain, 1/s^2.
+    pub kp_per_s2: f64,
+    /// Task-space derivative gain, 1/s.
+    pub kd_per_s: f64,
+    /// Platform speed below which it counts as at rest, m/s.
+    pub rest_speed_m_s: f64,
+    /// Consecutive at-rest cycles before `Recovery` -> `Hold`.
+    pub rest_cycles: u32,
+    /// Time constant of the fallback braking profile, s.
+    pub brake_time_constant_s: f64,
+    /// Tension margin kept from the bounds after a break (degraded state is stricter), fraction of the range.
+    pub degraded_margin: f64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self {
+            cycle_ns: 1_000_000,
+            stale_cycles: 20,
+            invalid_limit: 20,
+            max_sample_age_ns: 50_000_000,
+            slack_fraction: 0.35,
+            slack_floor_n: 0.5,
+            debounce_cycles: 2,
+            loo_residual_m: 0.02,
+            max_rate_rad_s: 2_000.0,
+            max_torque_nm: 1.0e5,
+            kp_per_s2: 25.0,
+            kd_per_s: 10.0,
+            rest_speed_m_s: 0.02,
+            rest_cycles: 200,
+            brake_time_constant_s: 0.4,
+            degraded_margin: 0.02,
+        }
+    }
+}

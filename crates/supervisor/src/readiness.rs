@@ -1,0 +1,50 @@
+//! Stage 7: readiness monitor. In nominal flight, for each cable: if it broke now, would a
+//! recovery be feasible? Computed from the static-hold margin of the remaining cables at the
+//! current point and the braking stop point (linear residual capacity), and the ellipse
+//! `v_f,max` when an ellipse capability is configured. Allocation-free.
+
+use nalgebra::Vector3;
+
+use crate::exec::Bounds;
+use crate::kin::full_mask;
+use crate::output::{PlanKind, Readiness};
+use crate::params::{RobotParams, SupervisorConfig};
+use crate::plan::{box_scale, clamp_to_box, hold_margin};
+
+/// Fills `out` for the platform at `p` moving with `v`.
+///
+/// `vf_max` gives, per failed cable, the ellipse planner's maximum failure speed at `p`
+/// (m/s, NaN when the ellipse branch is not available for that cable).
+pub fn assess(
+    robot: &RobotParams,
+    cfg: &SupervisorConfig,
+    bounds: &Bounds,
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    vf_max: impl Fn(usize) -> f64,
+    out: &mut Readiness,
+) {
+    let n = robot.n_cables;
+    out.n_cables = n;
+    out.warn_unrecoverable = false;
+    let stop = clamp_to_box(robot, &(p + v * cfg.brake_time_constant_s), 0.05 * box_scale(robot));
+    for j in 0..n {
+        let healthy = full_mask(n) & !(1u16 << j);
+        let here = hold_margin(robot, healthy, bounds, p);
+        let there = hold_margin(robot, healthy, bounds, &stop);
+        let margin = here.max(there);
+        out.hold_margin[j] = margin;
+        let vmax = vf_max(j);
+        out.vf_max_m_s[j] = vmax;
+        out.branch[j] = if vmax.is_finite() && v.norm() <= vmax {
+            PlanKind::Ellipse
+        } else if margin >= 0.0 {
+            PlanKind::Linear
+        } else {
+            PlanKind::Fallback
+        };
+        if out.branch[j] == PlanKind::Fallback {
+            out.warn_unrecoverable = true;
+        }
+    }
+}
