@@ -14,6 +14,7 @@
 //!   `1 + strain / 2`; this keeps the undamped model exactly conservative);
 //! * platform: `m a = sum tau_i u_i + m g`, `I_w omega_dot + omega x I_w omega
 //!   = sum r_i x tau_i u_i` (world frame), orientation as a unit quaternion.
+//!
 //! A broken cable's winch keeps receiving its torque: `T = I beta_dd + C beta_dot`.
 
 use crate::MAX_CABLES;

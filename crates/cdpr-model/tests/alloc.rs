@@ -1,6 +1,8 @@
 //! The per-cycle calls do not allocate after construction: a counting global
 //! allocator (per thread) wraps the system allocator, each hot call runs in a
 //! loop after a warm-up, and the count must not move.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 #![allow(unsafe_code)]
 
 mod common;

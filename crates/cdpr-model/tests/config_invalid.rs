@@ -1,4 +1,6 @@
 //! Each invalid robot description fails with a typed error naming its field path.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 
 use cdpr_model::{ConfigError, Robot};
 

@@ -1,6 +1,8 @@
 //! Dynamics: M_eq / N against the platform and pulley equations, inverse
 //! dynamics against the thesis' explicit 2x2 formulas (6.5, 6.33, 6.42),
 //! static tension distribution, leave-one-out residuals.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 
 mod common;
 use cdpr_model::dynamics::{Dynamics, TensionStatus, all_cables};
@@ -227,4 +229,23 @@ fn leave_one_out_flags_the_inconsistent_cable() {
             assert_eq!(res.isolate(r.dof()), None);
         }
     }
+}
+
+/// The CLI report lists lengths, S, J and feasible static tensions; an
+/// unreachable equilibrium is reported as such.
+#[test]
+fn pose_report_renders_kinematics_and_static_tensions() {
+    let r = robot("prototype_2dof");
+    let text = cdpr_model::report::pose_report(&r, &[0.65, 0.85]).unwrap();
+    assert!(text.contains("structure matrix S (2 x 3)"));
+    assert!(text.contains("Jacobian J"));
+    assert!(text.contains("static tensions"));
+    assert!(!text.contains("no feasible"));
+    // cable 0 length at SP: |(0.65 - 0.43, 0.85 - 1.13)|
+    let l0 = (0.22f64 * 0.22 + 0.28 * 0.28).sqrt();
+    assert!(text.contains(&format!("{l0:.5}")), "{text}");
+    // far right and low: the two upper cables cannot hold the weight within 20 N
+    let text = cdpr_model::report::pose_report(&robot("prototype_2dof"), &[0.9, 1.09]).unwrap();
+    assert!(text.contains("no feasible static tensions"), "{text}");
+    assert!(cdpr_model::report::pose_report(&r, &[0.65]).is_err());
 }

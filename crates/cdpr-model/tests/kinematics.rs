@@ -1,6 +1,8 @@
 //! Kinematics properties: IK then FK returns the pose, J against finite
 //! differences of the pulley angles, J_dot against finite differences of J,
 //! S tau against the wrench summed from first principles.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 
 mod common;
 use cdpr_model::fk::{FkStatus, LmSolver, closed_form_fk};
@@ -164,7 +166,7 @@ proptest! {
             let mut mo = Vector3::zeros();
             for (i, c) in r.cables().iter().enumerate() {
                 let b = p + rot * c.attachment_in_platform;
-                let dir = (c.anchor_in_world - b).normalize();
+                let dir = (c.anchor_in_world - b).try_normalize(1e-12).unwrap();
                 f += dir * t[i];
                 mo += (b - p).cross(&(dir * t[i]));
             }
@@ -197,8 +199,7 @@ fn prototype_matches_thesis_formulas_at_sp() {
     jac.update(&ik, &[0.0, 0.0]).unwrap();
     let rr = 0.03825;
     for (i, (ax, ay)) in [(0.43, 1.13), (0.865, 1.13)].into_iter().enumerate() {
-        let l = ((xp - ax) * (xp - ax) + (yp - ay) * (yp - ay)) as f64;
-        let l = l.sqrt();
+        let l = ((xp - ax) * (xp - ax) + (yp - ay) * (yp - ay)).sqrt();
         assert!((ik.lengths_m()[i] - l).abs() < 1e-12);
         let phi = (ay - yp).atan2(ax - xp);
         let s = ik.structure_matrix();

@@ -1,5 +1,7 @@
 //! Simulator against analytic solutions: free fall, pendulum period, energy
 //! balance without damping, static equilibrium, broken-cable winch spin-up.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 
 mod common;
 use cdpr_model::Robot;

@@ -101,10 +101,8 @@ impl LeaveOneOutSolver {
             let mut fit = 0.0;
             let status = if closed {
                 let mut idx = [0usize; MAX_DOF];
-                let mut c = 0;
-                for i in (0..m).filter(|&i| i != k) {
+                for (c, i) in (0..m).filter(|&i| i != k).enumerate() {
                     idx[c] = i;
-                    c += 1;
                 }
                 let h = Vector3::new(hint[0], hint[1], if n == 3 { hint[2] } else { 0.0 });
                 let r = closed_form_fk(&self.robot, &idx[..n], lengths_m, Some(&h));

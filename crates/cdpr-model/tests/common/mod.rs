@@ -1,4 +1,6 @@
 //! Shared helpers for the integration tests.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::cast_lossless, clippy::float_cmp)]
 #![allow(dead_code)]
 
 use cdpr_model::Robot;
