@@ -1,9 +1,5 @@
 //! `EllipsePlanner` and `EllipsePlan` (recovery-ellipse), built from a `Robot`.
-//!
-//! The adapter [`geometry`] (written here, not in recovery-ellipse) maps a validated
-//! `cdpr_model::Robot` and a broken cable onto `EllipseGeometry`: anchors padded to 4,
-//! `g = |gravity|` (which must point along -z spatial / -y planar), the tension window
-//! `[max_i tension_min_i, min_i tension_max_i]` over the intact cables, the collision box.
+//! The robot is mapped onto `EllipseGeometry` by [`crate::adapters::ellipse_geometry`].
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -20,49 +16,9 @@ fn plan_err(e: &EllipseError) -> PyErr {
     PlanError::new_err(e.to_string())
 }
 
-/// `EllipseGeometry` of `robot` after `broken_cable` breaks (binding-side adapter).
+/// `EllipseGeometry` of `robot` after `broken_cable` breaks (see [`crate::adapters`]).
 pub(crate) fn geometry(robot: &cdpr_model::Robot, broken_cable: usize) -> PyResult<EllipseGeometry> {
-    let n = robot.n_cables();
-    let planar = robot.motion().is_planar();
-    let required = if planar { 3 } else { 4 };
-    if robot.motion().is_rigid() || n != required {
-        return Err(plan_err(&EllipseError::UnsupportedCableCount {
-            n_cables: n,
-            required,
-            motion: robot.motion().as_str(),
-        }));
-    }
-    if broken_cable >= n {
-        return Err(plan_err(&EllipseError::BrokenCableOutOfRange { index: broken_cable, n_cables: n }));
-    }
-    let g = robot.gravity_in_world_m_s2();
-    let vertical = if planar { 1 } else { 2 };
-    let g_mag = g.norm();
-    let ok = g_mag > 0.0 && (0..3).all(|k| if k == vertical { g[k] < 0.0 } else { g[k] == 0.0 });
-    if !ok {
-        return Err(plan_err(&EllipseError::GravityNotVertical { gravity_m_s2: [g[0], g[1], g[2]] }));
-    }
-    let mut anchors = [[0.0; 3]; 4];
-    let cables = robot.cables();
-    for (a, c) in anchors.iter_mut().zip(cables) {
-        *a = [c.anchor_in_world[0], c.anchor_in_world[1], c.anchor_in_world[2]];
-    }
-    let intact = cables.iter().enumerate().filter(|(i, _)| *i != broken_cable).map(|(_, c)| c);
-    let tension_min_n = intact.clone().map(|c| c.tension_min_n).fold(f64::NEG_INFINITY, f64::max);
-    let tension_max_n = intact.map(|c| c.tension_max_n).fold(f64::INFINITY, f64::min);
-    let b = robot.collision_box();
-    Ok(EllipseGeometry {
-        anchors_in_world: anchors,
-        n_cables: n,
-        broken_cable,
-        planar,
-        mass_kg: robot.mass_kg(),
-        g_m_s2: g_mag,
-        tension_min_n,
-        tension_max_n,
-        box_min_in_world: [b.min_in_world[0], b.min_in_world[1], b.min_in_world[2]],
-        box_max_in_world: [b.max_in_world[0], b.max_in_world[1], b.max_in_world[2]],
-    })
+    crate::adapters::ellipse_geometry(robot, broken_cable).map_err(|e| plan_err(&e))
 }
 
 /// A position or velocity of the point mass in world: `dof` values (2 planar, 3 spatial), padded to 3.

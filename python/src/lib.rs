@@ -9,6 +9,7 @@
 
 use pyo3::prelude::*;
 
+pub mod adapters;
 pub mod errors;
 mod convert;
 mod ellipse;

@@ -33,19 +33,6 @@ fn broken_list(obj: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
     })
 }
 
-/// The default safe point: the robot's safe point named `sp_cable<i>_broken` if present
-/// (the convention of configs/robots), else the first safe point, else the box centre.
-pub(crate) fn default_safe_point(robot: &cdpr_model::Robot, broken: &[usize]) -> [f64; 3] {
-    let pts = robot.safe_points();
-    let want = broken.first().map(|i| format!("sp_cable{i}_broken"));
-    let p = pts
-        .iter()
-        .find(|p| Some(&p.name) == want.as_ref())
-        .or_else(|| pts.first())
-        .map_or_else(|| robot.collision_box().center(), |p| p.position_in_world);
-    [p[0], p[1], p[2]]
-}
-
 /// Linear recovery planner (thesis ch. 4, 6.2, 7.1) for one failure scenario.
 #[pyclass(module = "cdpr_guard", name = "LinearRecovery")]
 pub struct LinearRecovery {
@@ -96,7 +83,7 @@ impl LinearRecovery {
                 p[..v.len()].copy_from_slice(&v);
                 p
             }
-            None => default_safe_point(r, &broken),
+            None => crate::adapters::default_safe_point(r, &broken),
         };
         let mut set = RecoverySettings::new(sp);
         set.tension_max_after_failure_n = tension_max_after;
