@@ -71,3 +71,40 @@ fn example2_with_the_thesis_rotated_frame_gives_the_same_answer() {
     let r = z.wec(&[1.0, 0.0]).unwrap();
     assert!((r.lambda_max - 61.7).abs() < 0.1 && (r.lambda_min - -34.5).abs() < 0.1);
 }
+
+/// Thesis example 1 (suspended, Fig. 3.4-3.5): anchors A(-1, 1, 0), B(0, 1, 0), C(1, -1, 0) m,
+/// d = z, tau in [5, 35] N; printed w_max = 16 N, w_min = -12 N, tau_max = [35, 13, 20.5] N,
+/// tau_min = [13.5, 5, 7.9] N. The pose and the mass are not printed. With m = n every wrench
+/// has one tension vector, and tau_max = 2.6 tau_min forces w_ext along z: 2.6 w_min - w_max =
+/// 1.6 w_z gives w_z = -29.5 N, i.e. a 3 kg end effector (the mass of ch. 4). Fitting the
+/// pose to the printed tensions (least squares, outside this test) gives
+/// P = (-0.4564, 0.6929, -0.8075) m. This test checks that at that pose and with m g = 3 * 9.81 N
+/// the geometric method reproduces every printed value to its printed precision, i.e. that the
+/// printed numbers are mutually consistent with (3.12)-(3.17); the pose is an inferred input.
+#[test]
+fn example1_is_consistent_with_a_3_kg_end_effector() {
+    let anchors = [[-1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [1.0, -1.0, 0.0]];
+    let p = [-0.4564, 0.6929, -0.8075];
+    let s = DMatrix::from_fn(3, 3, |r, c| {
+        let v: Vec<f64> = (0..3).map(|k| anchors[c][k] - p[k]).collect();
+        v[r] / (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    });
+    let w_ext = [0.0, 0.0, -3.0 * 9.81];
+    let mut z = WrenchZonotope::new(3, 3).unwrap();
+    z.compute(s.as_view(), &[5.0; 3], &[35.0; 3], Some(&w_ext))
+        .unwrap();
+    // m = n: a parallelepiped, 3 face pairs
+    assert_eq!(z.n_face_pairs(), 3);
+    let (mut tmax, mut tmin) = ([0.0; 3], [0.0; 3]);
+    let r = z
+        .wec_with_tensions(&[0.0, 0.0, 1.0], &mut tmax, &mut tmin)
+        .unwrap();
+    assert_eq!(r.status, WecStatus::Feasible);
+    assert!((r.lambda_max - 16.0).abs() < 0.5, "{r:?}");
+    assert!((r.lambda_min - -12.0).abs() < 0.5, "{r:?}");
+    let (emax, emin) = ([35.0, 13.0, 20.5], [13.5, 5.0, 7.9]);
+    for i in 0..3 {
+        assert!((tmax[i] - emax[i]).abs() < 0.06, "{tmax:?}");
+        assert!((tmin[i] - emin[i]).abs() < 0.06, "{tmin:?}");
+    }
+}
