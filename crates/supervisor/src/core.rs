@@ -236,11 +236,16 @@ impl Supervisor {
             lengths[i] = c.length_at_zero_angle_m - c.drum_radius_m * s.angle_rad[i];
             rates[i] = -c.drum_radius_m * s.rate_rad_s[i];
         }
-        let trusted = full_mask(n) & !self.broken;
+        let mut trusted = full_mask(n) & !self.broken;
+        if (trusted.count_ones() as usize) < self.robot.dof() {
+            // fewer trusted cables than DOF (second break): use every cable rather than none
+            trusted = full_mask(n);
+        }
         let start = if self.has_estimate { self.p } else { self.initial_guess() };
         let iters = if self.has_estimate { 4 } else { 40 };
         let fk = fk_ls(&self.robot, lengths, trusted, &start, iters);
-        if fk.ok {
+        let jump_ok = !self.has_estimate || (fk.position_m - self.p).norm() < 0.05 * crate::plan::box_scale(&self.robot);
+        if fk.ok && jump_ok {
             self.p = fk.position_m;
             ik(&self.robot, &self.p, &mut self.geom);
             if let Some(v) = velocity_ls(&self.robot, &self.geom, rates, trusted) {
@@ -267,16 +272,19 @@ impl Supervisor {
             self.plan = plan;
             return;
         }
+        // braking time constant: initial deceleration 2 v / T kept below g / 2
+        let g = Vector3::from(self.robot.gravity_in_world_m_s2).norm().max(1.0);
+        let t_brake = self.cfg.brake_time_constant_s.max(4.0 * v_f.norm() / g);
         let (target, _holdable) = fallback_target(
             &self.robot,
             healthy,
             &self.degraded,
             &p_f,
             &v_f,
-            self.cfg.brake_time_constant_s,
+            t_brake,
             &self.safe_points[..self.n_safe],
         );
-        self.plan = Plan::approach(p_f, v_f, target, self.cfg.brake_time_constant_s, PlanKind::Fallback);
+        self.plan = Plan::approach(p_f, v_f, target, t_brake, PlanKind::Fallback);
     }
 
     /// One control cycle. See the crate docs for the stages.
@@ -326,6 +334,8 @@ impl Supervisor {
                 geom: &self.geom,
                 position_m: &self.p,
                 broken: self.broken,
+                expected_n: matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_))
+                    .then_some(&self.last_command.tension_n),
             };
             let found = self.detector.step(&self.robot, &self.cfg, &d, &mut out.residuals);
             // (4) mode machine on a break

@@ -29,6 +29,9 @@ pub struct Detector {
     prev_t_ns: u64,
     has_prev: bool,
     votes: [u32; MAX_CABLES],
+    ref_n: [f64; MAX_CABLES],
+    dev_n: [f64; MAX_CABLES],
+    has_ref: bool,
 }
 
 impl Default for Detector {
@@ -38,6 +41,9 @@ impl Default for Detector {
             prev_t_ns: 0,
             has_prev: false,
             votes: [0; MAX_CABLES],
+            ref_n: [0.0; MAX_CABLES],
+            dev_n: [0.0; MAX_CABLES],
+            has_ref: false,
         }
     }
 }
@@ -56,12 +62,16 @@ pub struct DetectInput<'a> {
     pub position_m: &'a Vector3<f64>,
     /// Cables already known broken (excluded from voting).
     pub broken: CableMask,
+    /// Tensions the drive was commanded to apply (recovery / hold), used as the expected
+    /// level instead of the nominal-flight average.
+    pub expected_n: Option<&'a [f64; MAX_CABLES]>,
 }
 
 impl Detector {
     /// Forgets the rate history (new session, after a gap of stale cycles).
     pub fn reset_history(&mut self) {
         self.has_prev = false;
+        self.has_ref = false;
         self.votes = [0; MAX_CABLES];
     }
 
@@ -130,10 +140,23 @@ impl Detector {
                 continue;
             }
             let c = &robot.cables[i];
-            let thr = (cfg.slack_fraction * c.tension_min_n).max(cfg.slack_floor_n);
             let tau_hat = res.tension_est_n[i];
+            let level = match d.expected_n {
+                Some(e) => e[i].min(self.ref_n[i]),
+                None => self.ref_n[i],
+            };
+            // below a fraction of the expected level, and below half the minimum tension when
+            // the robot has one (a cable at its lower bound is not broken) ...
+            let mut thr = cfg.slack_fraction * level.max(c.tension_min_n);
+            if c.tension_min_n > 0.0 {
+                thr = thr.min(0.5 * c.tension_min_n);
+            }
+            let thr = thr.max(cfg.slack_floor_n);
+            // ... and a drop well outside the estimator's own noise (mean absolute deviation)
+            let clear_drop = level - tau_hat > cfg.noise_factor * self.dev_n[i];
             let measured = s.tension_n[i];
-            let slack = (accel_ok && tau_hat < thr) || (measured.is_finite() && measured < thr);
+            let slack = (accel_ok && self.has_ref && tau_hat < thr && clear_drop)
+                || (measured.is_finite() && measured < thr);
             let vote = slack || loo_vote == Some(i);
             self.votes[i] = if vote { self.votes[i].saturating_add(1) } else { 0 };
             if self.votes[i] >= cfg.debounce_cycles {
@@ -142,6 +165,20 @@ impl Detector {
                     declared = Some((i, score));
                 }
             }
+        }
+        // nominal-flight tension level: slow average (about 50 ms) of the non-voting estimates
+        if accel_ok {
+            for i in 0..n {
+                let t = res.tension_est_n[i];
+                if !self.has_ref {
+                    self.ref_n[i] = t;
+                    self.dev_n[i] = 0.1 * t.abs();
+                } else if self.votes[i] == 0 && t.is_finite() {
+                    self.dev_n[i] += 0.01 * ((t - self.ref_n[i]).abs() - self.dev_n[i]);
+                    self.ref_n[i] += 0.02 * (t - self.ref_n[i]);
+                }
+            }
+            self.has_ref = true;
         }
         res.votes = self.votes;
         self.prev_rate_rad_s = s.rate_rad_s;

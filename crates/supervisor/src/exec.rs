@@ -18,7 +18,8 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    /// Bounds from the robot, shrunk by `margin` (fraction of the range) on both sides.
+    /// Bounds from the robot with the upper bound lowered by `margin` (fraction of the range):
+    /// the degraded state after a break is stricter on the peak tension.
     pub fn from_robot(robot: &RobotParams, margin: f64) -> Self {
         let mut b = Bounds {
             lo_n: [0.0; MAX_CABLES],
@@ -27,7 +28,7 @@ impl Bounds {
         for i in 0..robot.n_cables {
             let c = &robot.cables[i];
             let span = c.tension_max_n - c.tension_min_n;
-            b.lo_n[i] = c.tension_min_n + margin * span;
+            b.lo_n[i] = c.tension_min_n;
             b.hi_n[i] = c.tension_max_n - margin * span;
         }
         b
@@ -100,15 +101,56 @@ pub fn distribute(
             break;
         }
     }
+    let mut r = residual(robot, geom, n, out, f_n).norm();
+    if r > 1e-9 * (1.0 + f_n.norm()) {
+        r = refine(robot, geom, healthy, bounds, f_n, out);
+    }
+    if r.is_finite() { r } else { f64::INFINITY }
+}
+
+fn residual(robot: &RobotParams, geom: &CableGeometry, n: usize, tau: &[f64; MAX_CABLES], f_n: &Vector3<f64>) -> Vector3<f64> {
     let mut res = -*f_n;
     for i in 0..n {
-        res += geom.unit[i] * out[i];
+        res += geom.unit[i] * tau[i];
     }
     if robot.planar {
         res.z = 0.0;
     }
-    let r = res.norm();
-    if r.is_finite() { r } else { f64::INFINITY }
+    res
+}
+
+/// Infeasible force: projected-gradient descent on `|U tau - f|^2` within the bounds
+/// (the best achievable force, thesis "best braking"), warm-started from the clamped solution.
+/// Fixed iteration count, allocation-free. Returns the final residual norm, N.
+fn refine(
+    robot: &RobotParams,
+    geom: &CableGeometry,
+    healthy: CableMask,
+    bounds: &Bounds,
+    f_n: &Vector3<f64>,
+    tau: &mut [f64; MAX_CABLES],
+) -> f64 {
+    let n = robot.n_cables;
+    // Lipschitz constant of the gradient: largest eigenvalue of U U^T <= trace = count
+    let mut h = Matrix3::<f64>::zeros();
+    for i in 0..n {
+        if in_mask(healthy, i) {
+            h += geom.unit[i] * geom.unit[i].transpose();
+        }
+    }
+    let l = h.symmetric_eigenvalues().max().max(1e-9);
+    let step = 1.0 / l;
+    for _ in 0..200 {
+        let res = residual(robot, geom, n, tau, f_n);
+        for i in 0..n {
+            if in_mask(healthy, i) {
+                let g = geom.unit[i].dot(&res);
+                let t = (tau[i] - step * g).clamp(bounds.lo_n[i], bounds.hi_n[i]);
+                tau[i] = if t.is_finite() { t } else { bounds.lo_n[i] };
+            }
+        }
+    }
+    residual(robot, geom, n, tau, f_n).norm()
 }
 
 /// Motor torque from the winch model (thesis 2.10): `T = I beta_dd + C beta_d + r tau`,

@@ -27,6 +27,7 @@ pub mod kin;
 pub mod model;
 pub mod record;
 pub mod recorder;
+pub mod summary;
 pub mod output;
 pub mod params;
 pub mod plan;

@@ -140,6 +140,9 @@ pub struct SupervisorConfig {
     /// Absolute slack threshold floor, N (the vote needs tension below
     /// `max(slack_fraction * tension_min_n, slack_floor_n)`).
     pub slack_floor_n: f64,
+    /// A slack vote also needs `expected - estimate > noise_factor * mean_abs_deviation`
+    /// of the tension estimate (calibrated on nominal noisy runs).
+    pub noise_factor: f64,
     /// Consecutive voting cycles before `Break(i)` is declared (debounce).
     pub debounce_cycles: u32,
     /// Leave-one-out FK residual threshold, m (redundancy >= 2 only).
@@ -171,12 +174,13 @@ impl Default for SupervisorConfig {
             max_sample_age_ns: 50_000_000,
             slack_fraction: 0.35,
             slack_floor_n: 0.5,
+            noise_factor: 4.0,
             debounce_cycles: 2,
             loo_residual_m: 0.02,
             max_rate_rad_s: 2_000.0,
             max_torque_nm: 1.0e5,
-            kp_per_s2: 25.0,
-            kd_per_s: 10.0,
+            kp_per_s2: 9.0,
+            kd_per_s: 5.0,
             rest_speed_m_s: 0.02,
             rest_cycles: 200,
             brake_time_constant_s: 0.4,

@@ -33,6 +33,7 @@ pub struct Plan {
     e0: Vector3<f64>,
     v0: Vector3<f64>,
     w: f64,
+    ellipse: Option<recovery_ellipse::EllipsePlan>,
 }
 
 impl Plan {
@@ -44,6 +45,7 @@ impl Plan {
             e0: Vector3::zeros(),
             v0: Vector3::zeros(),
             w: 1.0,
+            ellipse: None,
         }
     }
 
@@ -55,12 +57,33 @@ impl Plan {
             e0: p_f - target,
             v0: v_f,
             w: 1.0 / t_s.max(1e-3),
+            ellipse: None,
+        }
+    }
+
+    /// A verified elliptical recovery (thesis chapter 5) from the ellipse planner.
+    pub fn ellipse(plan: recovery_ellipse::EllipsePlan) -> Self {
+        Self {
+            kind: PlanKind::Ellipse,
+            target_m: Vector3::from(plan.landing_point_in_world()),
+            e0: Vector3::zeros(),
+            v0: Vector3::zeros(),
+            w: 1.0,
+            ellipse: Some(plan),
         }
     }
 
     /// Reference at plan time `t_s` (>= 0), s. Allocation-free, finite for finite inputs.
     pub fn sample(&self, t_s: f64) -> Reference {
         let t = t_s.max(0.0);
+        if let Some(e) = &self.ellipse {
+            let (p, v, a) = e.sample(t);
+            return Reference {
+                p: Vector3::from(p),
+                v: Vector3::from(v),
+                a: Vector3::from(a),
+            };
+        }
         let w = self.w;
         let k = self.v0 + self.e0 * w;
         let ex = (-w * t).exp();
@@ -73,6 +96,9 @@ impl Plan {
 
     /// Plan time after which the reference is within 1 mm and 1 mm/s of rest, s.
     pub fn settle_time_s(&self) -> f64 {
+        if let Some(e) = &self.ellipse {
+            return e.duration_s();
+        }
         let mag = self.e0.norm() + self.v0.norm() / self.w;
         if mag < 1e-3 {
             return 0.0;

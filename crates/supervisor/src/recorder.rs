@@ -265,7 +265,7 @@ impl Writer {
                 warn_unrecoverable: rd.warn_unrecoverable,
             },
         )?;
-        if o.counters.cycles % 10 == 0 || o.events.mode_changed {
+        {
             let c = &o.counters;
             self.put(
                 7,

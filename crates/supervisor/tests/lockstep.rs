@@ -33,7 +33,7 @@ fn run(robot_name: &str, v_peak: f64, cut: Option<(usize, f64)>, seed: u64, max_
     let path = path_for(&params, model.home_pose(), v_peak);
     let mut plant = Plant::new(params, &model, path, seed);
     plant.cut_at_s = cut;
-    let mut sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::none()).unwrap();
+    let mut sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&model)).unwrap();
     let mut out = CycleOutput::default();
     let mut cmd = None;
     let mut o = Outcome {

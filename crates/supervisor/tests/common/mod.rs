@@ -171,13 +171,12 @@ impl Plant {
                 self.broken |= 1 << k;
             }
         }
-        let follow = cmd.is_some_and(|c| matches!(c.mode, CommandMode::Recovery | CommandMode::Hold | CommandMode::SafeStop));
-        self.torque = if follow {
-            cmd.unwrap().torque_nm
-        } else {
-            self.nominal_torques(t)
-        };
+        let mode = cmd.map(|c| c.mode);
+        let follow = matches!(mode, Some(CommandMode::Recovery | CommandMode::Hold));
+        let brake = matches!(mode, Some(CommandMode::SafeStop));
+        let nominal = self.nominal_torques(t);
         let h = 1e-4;
+        let mut torque_acc = [0.0; MAX_CABLES];
         for _ in 0..10 {
             let mut f = Vector3::from(r.gravity_in_world_m_s2) * r.mass_kg;
             for i in 0..r.n_cables {
@@ -188,16 +187,32 @@ impl Plant {
                 let lu = c.length_at_zero_angle_m - c.drum_radius_m * self.beta[i];
                 let lu_d = -c.drum_radius_m * self.beta_d[i];
                 let l_d = -u.dot(&self.v);
+                let k = self.ea_n[i] / lu;
                 let tau = if self.broken & (1 << i) != 0 {
                     0.0
                 } else {
-                    let k = self.ea_n[i] / lu;
                     (k * (l - lu) + 0.02 * k * (l_d - lu_d)).max(0.0)
                 };
                 self.tension[i] = tau;
                 f += u * tau;
-                let bdd = (self.torque[i] - c.winch_damping_nm_s_per_rad * self.beta_d[i] - c.drum_radius_m * tau)
-                    / c.winch_inertia_kg_m2;
+                let (bdd, torque) = if follow || brake {
+                    // tension-servo drive (follow) or brakes (safe stop): the drum is
+                    // velocity-controlled; the motor torque follows from 2.10
+                    let target_bd = if brake {
+                        0.0
+                    } else {
+                        let tc = cmd.map_or(0.0, |c| c.tension_n[i]);
+                        let lu_d_target = l_d - (tc - tau) / (k * 0.01);
+                        -lu_d_target / c.drum_radius_m
+                    };
+                    let bdd = ((target_bd - self.beta_d[i]) / 0.002).clamp(-2000.0, 2000.0);
+                    let torque = c.winch_inertia_kg_m2 * bdd + c.winch_damping_nm_s_per_rad * self.beta_d[i] + c.drum_radius_m * tau;
+                    (bdd, torque)
+                } else {
+                    let torque = nominal[i];
+                    ((torque - c.winch_damping_nm_s_per_rad * self.beta_d[i] - c.drum_radius_m * tau) / c.winch_inertia_kg_m2, torque)
+                };
+                torque_acc[i] += torque * 0.1;
                 self.beta_d[i] += bdd * h;
                 self.beta[i] += self.beta_d[i] * h;
             }
@@ -208,6 +223,7 @@ impl Plant {
             self.v += a * h;
             self.p += self.v * h;
         }
+        self.torque = torque_acc;
         // clearance to the collision box (motion axes)
         for k in 0..r.dof() {
             let c = (self.p[k] - r.box_min_in_world_m[k]).min(r.box_max_in_world_m[k] - self.p[k]);
