@@ -11,6 +11,15 @@ use crate::MAX_CABLES;
 
 const R: usize = MAX_ROWS + 1;
 
+/// An optimal basis (column indices of the basic variables), for warm starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Basis {
+    /// Basic variable indices (first `len` used).
+    pub idx: [usize; R],
+    /// Number of basic variables (0: none recorded).
+    pub len: usize,
+}
+
 /// Gaussian elimination with full pivoting on `[A | b]` (k x n), in place.
 /// Returns the rank, or `None` when a dependent row is inconsistent.
 fn reduce_rows(
@@ -114,8 +123,11 @@ pub(crate) fn enumerate(
     rows_in: &[[f64; MAX_CABLES]; R],
     rhs_in: &[f64; R],
     k_in: usize,
+    hint: &[usize],
+    basis_out: &mut Basis,
     x: &mut [f64; MAX_CABLES],
 ) -> bool {
+    basis_out.len = 0;
     let mut a = *rows_in;
     let mut b = *rhs_in;
     let mut bound = [0.0; MAX_CABLES];
@@ -148,6 +160,18 @@ pub(crate) fn enumerate(
         tolsum += bound[j];
     }
     let tol = 1e-9 * (amax * tolsum).max(1e-9) / amax.max(1e-300);
+    // warm start: the caller's previous optimal basis is tried first (still exact:
+    // the optimality test is the same, the enumeration follows if it fails)
+    if hint.len() == k && hint.iter().all(|&j| j < n) {
+        let mut idx = [0usize; R];
+        idx[..k].copy_from_slice(hint);
+        let distinct = (0..k).all(|p| (0..p).all(|q| idx[p] != idx[q]));
+        if distinct && try_basis(n, k, &idx, c, lo, hi, &a, &b, amax, tol, x) {
+            basis_out.idx[..k].copy_from_slice(&idx[..k]);
+            basis_out.len = k;
+            return true;
+        }
+    }
     // combination indices, lexicographic
     let mut idx = [0usize; R];
     for (i, v) in idx.iter_mut().enumerate().take(k) {
@@ -155,6 +179,8 @@ pub(crate) fn enumerate(
     }
     loop {
         if try_basis(n, k, &idx, c, lo, hi, &a, &b, amax, tol, x) {
+            basis_out.idx[..k].copy_from_slice(&idx[..k]);
+            basis_out.len = k;
             return true;
         }
         // next combination

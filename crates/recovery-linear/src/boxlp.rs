@@ -51,6 +51,7 @@
 //!
 //! Everything lives in fixed-size arrays: no allocation, no panics.
 
+use crate::basis_enum::Basis;
 use crate::{MAX_CABLES, MAX_DOF};
 
 /// Maximum number of equality rows (`MAX_DOF`: one per degree of freedom).
@@ -94,6 +95,9 @@ pub struct BoxLp {
     pub h_ineq: f64,
     /// Inequality upper side `h_hi` (`f64::INFINITY`: one-sided).
     pub h_ineq_hi: f64,
+    /// Warm start for `k >= 2`: a basis to test first (e.g. the previous
+    /// cycle's [`LpSolution::basis`]). Does not change the result's optimality.
+    pub basis_hint: Basis,
 }
 
 impl Default for BoxLp {
@@ -110,6 +114,7 @@ impl Default for BoxLp {
             g_ineq: [0.0; MAX_CABLES],
             h_ineq: 0.0,
             h_ineq_hi: f64::INFINITY,
+            basis_hint: Basis::default(),
         }
     }
 }
@@ -125,6 +130,8 @@ pub struct LpSolution {
     pub objective: f64,
     /// Whether the inequality is active at the returned optimum.
     pub ineq_active: bool,
+    /// Optimal basis found by the enumeration (`len = 0` for `k <= 1`).
+    pub basis: Basis,
 }
 
 impl BoxLp {
@@ -170,7 +177,9 @@ impl BoxLp {
         rhs[..k].copy_from_slice(&self.b_eq[..k]);
         let mut x = [0.0; MAX_CABLES];
         let mut ineq_active = false;
-        let mut ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k, &mut x);
+        let mut basis = Basis::default();
+        let hint = &self.basis_hint.idx[..self.basis_hint.len.min(MAX_ROWS + 1)];
+        let mut ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k, hint, &mut basis, &mut x);
         if ok && self.has_ineq {
             let gx: f64 = (0..n).map(|i| self.g_ineq[i] * x[i]).sum();
             let tol = feas_tol(n, &self.g_ineq, &self.lo, &self.hi);
@@ -184,7 +193,7 @@ impl BoxLp {
             if let Some(h) = side {
                 rows[k] = self.g_ineq;
                 rhs[k] = h;
-                ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k + 1, &mut x);
+                ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k + 1, hint, &mut basis, &mut x);
                 ineq_active = true;
             }
         }
@@ -196,6 +205,7 @@ impl BoxLp {
                 x: lo,
                 objective: f64::NAN,
                 ineq_active: false,
+                basis,
             };
         }
         let objective = (0..n).map(|i| self.c[i] * x[i]).sum();
@@ -204,6 +214,7 @@ impl BoxLp {
             x,
             objective,
             ineq_active,
+            basis,
         }
     }
 }
@@ -218,6 +229,7 @@ fn feas_tol(n: usize, row: &[f64; MAX_CABLES], lo: &[f64; MAX_CABLES], hi: &[f64
 }
 
 /// Equality-constrained box LP with `k` rows; writes the optimum into `x`.
+#[allow(clippy::too_many_arguments)]
 fn solve_eq(
     n: usize,
     c: &[f64; MAX_CABLES],
@@ -226,8 +238,11 @@ fn solve_eq(
     rows: &[[f64; MAX_CABLES]; MAX_ROWS + 1],
     rhs: &[f64; MAX_ROWS + 1],
     k: usize,
+    hint: &[usize],
+    basis: &mut Basis,
     x: &mut [f64; MAX_CABLES],
 ) -> bool {
+    basis.len = 0;
     for i in 0..n {
         if lo[i] > hi[i] {
             return false;
@@ -241,6 +256,6 @@ fn solve_eq(
             true
         }
         1 => crate::knapsack::knapsack(n, c, lo, hi, &rows[0], rhs[0], x),
-        _ => crate::basis_enum::enumerate(n, c, lo, hi, rows, rhs, k, x),
+        _ => crate::basis_enum::enumerate(n, c, lo, hi, rows, rhs, k, hint, basis, x),
     }
 }

@@ -3,13 +3,41 @@
 //!
 //! After a cable breaks, the platform is first steered so that its velocity
 //! points at a precomputed safe point (the *connecting path*, LP (4.2) planar /
-//! (4.7) spatial, solved exactly by [`boxlp`]), then braked along that straight
-//! line with the on-line WEC along the velocity (4.3.2, 6.2 phase 2) and held in
-//! static equilibrium inside the residual workspace.
+//! (4.7) spatial, solved exactly and without iterations by [`boxlp`]; or the
+//! 2-cable quadrant rule of 6.2 in [`quadrant`]), then braked along that
+//! straight line with the on-line WEC along the velocity (4.3.2, 6.2 phase 2)
+//! and held in static equilibrium inside the residual workspace. Off-line
+//! ([`offline`], [`sectors`], [`motion_law`]): residual workspace, safe point of
+//! maximum capacity margin, the sector tables of 4.2.1 (JSON stamped with the
+//! config hash) and the polynomial law of 4.2.3.
+//!
+//! Real-time boundary: [`LinearRecovery::new`] allocates; [`LinearRecovery::step`],
+//! [`BoxLp::solve`] and [`StraightLaw::sample`] do not allocate, lock or panic
+//! (proven by `tests/alloc_free.rs`). [`reference`] (clarabel), [`offline`],
+//! [`sectors`] allocate.
+//!
+//! ```
+//! use cdpr_model::Robot;
+//! use recovery_linear::{LinearRecovery, Phase, PlatformState, RecoverySettings};
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/planar_square_4_ch4.toml");
+//! let robot = Robot::from_toml_path(path)?;
+//! let s3 = 3f64.sqrt() / 3.0;
+//! let mut settings = RecoverySettings::new([-s3, -s3, 0.0]); // cable 1 broken: SP in the 3rd quadrant
+//! settings.tension_max_after_failure_n = Some(7.5); // the 4.2.4 safety bound
+//! settings.brake_first_if_possible = false; // chapter-4 flow
+//! let mut planner = LinearRecovery::new(&robot, &[1], settings)?;
+//! let state = PlatformState::from_slices(&[0.378, 0.125], &[0.694, -0.251])?;
+//! let mut tensions = [0.0; 4];
+//! let phase = planner.step(&state, &mut tensions)?;
+//! assert_eq!(phase, Phase::ConnectingPath);
+//! assert_eq!(tensions[1], 0.0); // broken cable
+//! assert!(tensions.iter().enumerate().all(|(i, t)| i == 1 || (0.5..=7.5).contains(t)));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![forbid(unsafe_code)]
 
 pub mod boxlp;
-mod basis_enum;
+pub mod basis_enum;
 pub mod error;
 pub mod frames;
 pub mod kinematics;
@@ -22,6 +50,7 @@ pub mod reference;
 pub mod sectors;
 pub mod settings;
 
+pub use basis_enum::Basis;
 pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
 pub use error::RecoveryError;
 pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
@@ -31,7 +60,7 @@ pub use offline::{ResidualWorkspace, SafePoint, Scenario, ScenarioAnalyzer, fail
 pub use sectors::{Sector, SectorTable};
 pub use settings::{ConnectingPathMethod, RecoverySettings};
 
-/// Fixed capacity of cables (same value as `cdpr_model::MAX_CABLES`).
-pub const MAX_CABLES: usize = 12;
-/// Fixed capacity of degrees of freedom (same value as `cdpr_model::MAX_DOF`).
-pub const MAX_DOF: usize = 6;
+/// Fixed capacity of cables (`cdpr_model::MAX_CABLES`).
+pub const MAX_CABLES: usize = cdpr_model::MAX_CABLES;
+/// Fixed capacity of degrees of freedom (`cdpr_model::MAX_DOF`).
+pub const MAX_DOF: usize = cdpr_model::MAX_DOF;

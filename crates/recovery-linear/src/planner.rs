@@ -17,7 +17,8 @@
 //! are commanded exactly 0. After [`LinearRecovery::new`], `step` does not
 //! allocate, lock or panic.
 
-use crate::boxlp::{BoxLp, LpStatus};
+use crate::basis_enum::Basis;
+use crate::boxlp::{BoxLp, LpSolution, LpStatus};
 use crate::error::RecoveryError;
 use crate::frames::{cross, dot, norm, path_frame, perpendicular_pair, unit};
 use crate::kinematics::Geometry;
@@ -114,6 +115,8 @@ pub struct LinearRecovery {
     s: [[f64; MAX_CABLES]; MAX_DOF],
     w: [f64; MAX_DOF],
     report: StepReport,
+    /// Warm-start bases: connecting path, line max, line min, static equilibrium.
+    hints: [Basis; 4],
 }
 
 struct Line {
@@ -179,6 +182,7 @@ impl LinearRecovery {
             s: [[0.0; MAX_CABLES]; MAX_DOF],
             w: [0.0; MAX_DOF],
             report: StepReport::default(),
+            hints: [Basis::default(); 4],
         })
     }
 
@@ -249,8 +253,6 @@ impl LinearRecovery {
         let moment = self.moment_demand(state);
         let mass = self.geom.mass_kg;
 
-        let inside = self.static_feasible(&moment);
-        self.report.in_residual_workspace = inside;
         let rest = self.settings.rest_speed_m_s;
         let vt_star = self.settings.v_t_threshold_m_s;
         if self.mode == Mode::Start {
@@ -272,6 +274,9 @@ impl LinearRecovery {
         if self.mode == Mode::Connecting && frame.is_none_or(|f| f.v_t.abs() < vt_star) {
             self.mode = Mode::Straight;
         }
+        // residual-workspace membership (not needed while steering)
+        let inside = self.mode != Mode::Connecting && self.static_feasible(&moment);
+        self.report.in_residual_workspace = inside;
         if self.mode == Mode::Straight && speed >= rest && !inside {
             // outside the residual workspace the straight line must aim at the safe point
             if frame.is_some_and(|f| f.v_t.abs() > 10.0 * vt_star || f.v_r < 0.0) {
@@ -557,14 +562,14 @@ impl LinearRecovery {
         let rw = self.force_row(&f.r).1;
         if let Some(cap) = self.settings.radial_force_max_n {
             lp.h_ineq_hi = cap - rw;
-            let sol = lp.solve();
+            let sol = self.solve_hinted(&mut lp, 0);
             if sol.status == LpStatus::Optimal {
                 self.scatter(&sol.x, out);
                 return (true, Phase::ConnectingPath);
             }
             lp.h_ineq_hi = f64::INFINITY;
         }
-        let sol = lp.solve();
+        let sol = self.solve_hinted(&mut lp, 0);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
             return (true, Phase::ConnectingPath);
@@ -581,7 +586,7 @@ impl LinearRecovery {
     }
 
     /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
-    fn line_wec(&self, d: &[f64; 3], moment: &[f64; 3]) -> Option<Line> {
+    fn line_wec(&mut self, d: &[f64; 3], moment: &[f64; 3]) -> Option<Line> {
         let mut lp = self.base_lp(moment);
         if self.geom.motion.is_planar() {
             let e = [-d[1], d[0], 0.0];
@@ -598,14 +603,14 @@ impl LinearRecovery {
         for k in 0..self.n_active {
             lp.c[k] = drow[k];
         }
-        let smax = lp.solve();
+        let smax = self.solve_hinted(&mut lp, 1);
         if smax.status != LpStatus::Optimal {
             return None;
         }
         for k in 0..self.n_active {
             lp.c[k] = -drow[k];
         }
-        let smin = lp.solve();
+        let smin = self.solve_hinted(&mut lp, 2);
         if smin.status != LpStatus::Optimal {
             return None;
         }
@@ -614,7 +619,7 @@ impl LinearRecovery {
     }
 
     /// Static equilibrium feasible at the current pose (residual workspace membership).
-    fn static_feasible(&self, moment: &[f64; 3]) -> bool {
+    fn static_feasible(&mut self, moment: &[f64; 3]) -> bool {
         let mut lp = self.base_lp(moment);
         for r in 0..self.geom.n_force() {
             let mut e = [0.0; 3];
@@ -622,7 +627,17 @@ impl LinearRecovery {
             let (row, w) = self.force_row(&e);
             lp.push_eq(&row[..self.n_active], -w);
         }
-        lp.solve().status == LpStatus::Optimal
+        self.solve_hinted(&mut lp, 3).status == LpStatus::Optimal
+    }
+
+    /// Solves with the warm-start basis of slot `slot` and records the new one.
+    fn solve_hinted(&mut self, lp: &mut BoxLp, slot: usize) -> LpSolution {
+        lp.basis_hint = self.hints[slot];
+        let sol = lp.solve();
+        if sol.basis.len > 0 {
+            self.hints[slot] = sol.basis;
+        }
+        sol
     }
 
     fn hold(&mut self, p: &[f64; 3], v: &[f64; 3], moment: &[f64; 3], out: &mut [f64]) -> Phase {

@@ -84,3 +84,68 @@ pub fn quadrant_rule(inp: &QuadrantInput<'_>, tau_out: &mut [f64]) -> QuadrantCh
     }
     choice
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(x: f64, y: f64) -> [f64; 3] {
+        let n = x.hypot(y);
+        [x / n, y / n, 0.0]
+    }
+
+    /// Prototype geometry (Table 4) at (0.3, 0.7), SP (0.65, 0.85).
+    fn setup(p: [f64; 2], v: [f64; 2], weight: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3], f64, [f64; 3]) {
+        let u = vec![unit(0.43 - p[0], 1.13 - p[1]), unit(0.865 - p[0], 1.13 - p[1])];
+        let d = unit(0.65 - p[0], 0.85 - p[1]);
+        let o = [-d[1], d[0], 0.0];
+        let v_o = o[0] * v[0] + o[1] * v[1];
+        (u, d, o, v_o, [0.0, -weight, 0.0])
+    }
+
+    #[test]
+    fn pink_quadrant_cable_gets_proportional_tension() {
+        let (u, d, o, v_o, w) = setup([0.3, 0.7], [0.45, -0.25], 0.0);
+        let mut tau = [0.0; 2];
+        let inp = QuadrantInput {
+            unit_vectors: &u,
+            tau_min: &[1.0, 1.0],
+            tau_max: &[20.0, 20.0],
+            weight_n: w,
+            d,
+            o,
+            v_o,
+            speed_at_failure_m_s: 0.75,
+            v_max_m_s: 1.5,
+        };
+        let choice = quadrant_rule(&inp, &mut tau);
+        // both cables brake v_o < 0 and push towards the SP; A1 has the larger braking projection
+        assert_eq!(choice, QuadrantChoice::Cable(0));
+        assert!((tau[0] - 10.0).abs() < 1e-12, "(6.43): 20 N * 0.75 / 1.5");
+        assert!((tau[1] - 1.0).abs() < 1e-12);
+        // the selected cable brakes: o-component of its force opposes v_o
+        assert!(-v_o.signum() * (u[0][0] * o[0] + u[0][1] * o[1]) > 0.0);
+    }
+
+    #[test]
+    fn weight_selected_sets_all_cables_to_minimum() {
+        // test C of 7.1: velocity in the 1st quadrant, platform above the SP: only the weight
+        // both brakes v_o and pushes towards the SP (A1 brakes but points away, A2 does not brake)
+        let (u, d, o, v_o, w) = setup([0.6, 1.0], [0.35, 0.35], 10.16);
+        let mut tau = [0.0; 2];
+        let inp = QuadrantInput {
+            unit_vectors: &u,
+            tau_min: &[1.0, 1.0],
+            tau_max: &[20.0, 20.0],
+            weight_n: w,
+            d,
+            o,
+            v_o,
+            speed_at_failure_m_s: 0.5,
+            v_max_m_s: 1.5,
+        };
+        assert!(-v_o.signum() * (w[0] * o[0] + w[1] * o[1]) > 0.0 && w[0] * d[0] + w[1] * d[1] > 0.0);
+        assert_eq!(quadrant_rule(&inp, &mut tau), QuadrantChoice::Weight);
+        assert_eq!(tau, [1.0, 1.0]);
+    }
+}

@@ -2,6 +2,7 @@
 //! tests and the baseline for the benches. Allocates; not for the control cycle.
 
 use crate::boxlp::{BoxLp, LpSolution, LpStatus};
+use crate::basis_enum::Basis;
 use crate::MAX_CABLES;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -84,6 +85,7 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
                 x,
                 objective,
                 ineq_active,
+                basis: Basis::default(),
             })
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
@@ -92,6 +94,7 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
                 x,
                 objective: f64::NAN,
                 ineq_active: false,
+                basis: Basis::default(),
             })
         }
         _ => None,

@@ -13,10 +13,21 @@ struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // only allocations of the measuring thread count (tests run in parallel threads)
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(std::cell::Cell::get) {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards every call unchanged to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -25,7 +36,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -48,8 +59,11 @@ fn count_in_steps(name: &str, broken: &[usize], x0: [f64; 3], v0: [f64; 3]) -> (
     for _ in 0..6000 {
         let st = PlatformState::from_slices(&x[..dof], &v[..dof]).unwrap();
         let before = ALLOCS.load(Ordering::Relaxed);
+        COUNTING.with(|c| c.set(true));
         let ph = planner.step(&st, &mut tau).unwrap();
-        allocs += ALLOCS.load(Ordering::Relaxed) - before;
+        COUNTING.with(|c| c.set(false));
+        let a = ALLOCS.load(Ordering::Relaxed) - before;
+        allocs += a;
         match ph {
             Phase::ConnectingPath => seen[0] = true,
             Phase::StraightLine => seen[1] = true,
@@ -87,10 +101,12 @@ fn exact_lp_does_not_allocate() {
     lp.h_ineq = 4.0;
     let _ = lp.solve();
     let before = ALLOCS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
     let mut acc = 0.0;
     for _ in 0..1000 {
         acc += lp.solve().objective;
     }
+    COUNTING.with(|c| c.set(false));
     assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0);
     assert!(acc.is_finite());
 }
