@@ -45,7 +45,14 @@ impl Ellipse {
                 ca[i] = vb / ri;
             }
         }
-        Some(Self { center: pc, r, sin_alpha: sa, cos_alpha: ca, omega, duration_s: t })
+        Some(Self {
+            center: pc,
+            r,
+            sin_alpha: sa,
+            cos_alpha: ca,
+            omega,
+            duration_s: t,
+        })
     }
 
     /// Position, velocity, acceleration (canonical) at time `t` in `[0, T]` (clamped).
@@ -92,7 +99,13 @@ pub struct BoundCoeffs {
 /// `a = g L - omega^2 r_z |L|`, `a* = g L + omega^2 r_z |L|`,
 /// `b = -2 omega (15/8) (A + r_z S)`, `c = -(10 sqrt 3 / 3) A`.
 #[inline]
-pub fn bound_coeffs(canon: &Canonical, j: usize, pc: [f64; 3], r: [f64; 3], omega: f64) -> BoundCoeffs {
+pub fn bound_coeffs(
+    canon: &Canonical,
+    j: usize,
+    pc: [f64; 3],
+    r: [f64; 3],
+    omega: f64,
+) -> BoundCoeffs {
     let n = canon.n[j];
     let l = canon.l_j(j, pc[0], pc[1]);
     let la = l.abs();

@@ -22,7 +22,11 @@ impl EllipseGeometry {
     /// # Errors
     /// Unsupported motion type or cable count, broken index out of range, gravity not along
     /// the negative vertical axis.
-    pub fn from_robot(robot: &Robot, broken_cable: usize, tensions: Option<TensionOverride>) -> Result<Self, EllipseError> {
+    pub fn from_robot(
+        robot: &Robot,
+        broken_cable: usize,
+        tensions: Option<TensionOverride>,
+    ) -> Result<Self, EllipseError> {
         let planar = match robot.motion() {
             MotionType::PlanarPointMass => true,
             MotionType::SpatialPointMass => false,
@@ -43,19 +47,28 @@ impl EllipseGeometry {
             });
         }
         if broken_cable >= robot.n_cables() {
-            return Err(EllipseError::BrokenCableOutOfRange { index: broken_cable, n_cables: robot.n_cables() });
+            return Err(EllipseError::BrokenCableOutOfRange {
+                index: broken_cable,
+                n_cables: robot.n_cables(),
+            });
         }
         let gv = robot.gravity_in_world_m_s2();
         let g = gv.norm();
         let vert = if planar { 1 } else { 2 };
         let off: f64 = (0..3).filter(|&k| k != vert).map(|k| gv[k].abs()).sum();
         if !(gv[vert] < 0.0) || off > 1e-9 * g {
-            return Err(EllipseError::GravityNotVertical { gravity_m_s2: [gv[0], gv[1], gv[2]] });
+            return Err(EllipseError::GravityNotVertical {
+                gravity_m_s2: [gv[0], gv[1], gv[2]],
+            });
         }
         let mut anchors = [[0.0; 3]; 4];
         let (mut tmin, mut tmax) = (0.0_f64, f64::INFINITY);
         for (i, c) in robot.cables().iter().enumerate() {
-            anchors[i] = [c.anchor_in_world[0], c.anchor_in_world[1], c.anchor_in_world[2]];
+            anchors[i] = [
+                c.anchor_in_world[0],
+                c.anchor_in_world[1],
+                c.anchor_in_world[2],
+            ];
             if i != broken_cable {
                 tmin = tmin.max(c.tension_min_n);
                 tmax = tmax.min(c.tension_max_n);

@@ -20,7 +20,10 @@ pub struct Polygon {
 impl Polygon {
     /// Axis-aligned rectangle (empty if degenerate).
     pub fn rect(x0: f64, x1: f64, y0: f64, y1: f64) -> Self {
-        let mut p = Self { n: 0, v: [[0.0; 2]; POLY_CAP] };
+        let mut p = Self {
+            n: 0,
+            v: [[0.0; 2]; POLY_CAP],
+        };
         if x1 > x0 && y1 > y0 {
             p.v[0] = [x0, y0];
             p.v[1] = [x1, y0];
@@ -36,12 +39,24 @@ impl Polygon {
         if self.n == 0 {
             return;
         }
-        let src = *self;
-        self.n = 0;
         let f = |p: [f64; 2]| a * p[0] + b * p[1] + c;
-        for i in 0..src.n {
-            let p = src.v[i];
-            let q = src.v[(i + 1) % src.n];
+        // fast path: nothing to cut
+        let mut all_in = true;
+        for i in 0..self.n {
+            if f(self.v[i]) < 0.0 {
+                all_in = false;
+                break;
+            }
+        }
+        if all_in {
+            return;
+        }
+        let src_v = self.v;
+        let src_n = self.n;
+        self.n = 0;
+        for i in 0..src_n {
+            let p = src_v[i];
+            let q = src_v[if i + 1 == src_n { 0 } else { i + 1 }];
             let (fp, fq) = (f(p), f(q));
             if fp >= 0.0 {
                 self.push(p);
@@ -114,7 +129,11 @@ impl Polygon {
                 inside = false;
             }
             let ee = e[0] * e[0] + e[1] * e[1];
-            let t = if ee > 0.0 { ((e[0] * w[0] + e[1] * w[1]) / ee).clamp(0.0, 1.0) } else { 0.0 };
+            let t = if ee > 0.0 {
+                ((e[0] * w[0] + e[1] * w[1]) / ee).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let q = [a[0] + t * e[0], a[1] + t * e[1]];
             let d = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
             if d < best.0 {
@@ -131,11 +150,20 @@ impl Polygon {
 #[inline]
 pub fn axis_interval(p: f64, v: f64, omega: f64, lo: f64, hi: f64) -> (f64, f64) {
     let vb2 = (v / omega).powi(2);
-    ((vb2 + p * p - lo * lo) / (2.0 * (p - lo)), (hi * hi - p * p - vb2) / (2.0 * (hi - p)))
+    (
+        (vb2 + p * p - lo * lo) / (2.0 * (p - lo)),
+        (hi * hi - p * p - vb2) / (2.0 * (hi - p)),
+    )
 }
 
 /// `Gamma(omega)` for the spatial case (canonical `x_c, y_c`). Inputs must be inside the box.
-pub fn gamma_polygon(canon: &Canonical, lim: &Limits, pf: [f64; 3], vf: [f64; 3], omega: f64) -> Polygon {
+pub fn gamma_polygon(
+    canon: &Canonical,
+    lim: &Limits,
+    pf: [f64; 3],
+    vf: [f64; 3],
+    omega: f64,
+) -> Polygon {
     let (x0, x1) = axis_interval(pf[0], vf[0], omega, canon.lo[0], canon.hi[0]);
     let (y0, y1) = axis_interval(pf[1], vf[1], omega, canon.lo[1], canon.hi[1]);
     let mut poly = Polygon::rect(x0, x1, y0, y1);
@@ -152,7 +180,13 @@ pub fn gamma_polygon(canon: &Canonical, lim: &Limits, pf: [f64; 3], vf: [f64; 3]
 }
 
 /// `Gamma(omega)` for the planar case: an interval of `x_c` (6.51-6.54), `None` if empty.
-pub fn gamma_interval(canon: &Canonical, lim: &Limits, pf: [f64; 3], vf: [f64; 3], omega: f64) -> Option<(f64, f64)> {
+pub fn gamma_interval(
+    canon: &Canonical,
+    lim: &Limits,
+    pf: [f64; 3],
+    vf: [f64; 3],
+    omega: f64,
+) -> Option<(f64, f64)> {
     let (mut x0, mut x1) = axis_interval(pf[0], vf[0], omega, canon.lo[0], canon.hi[0]);
     let dl = lim.lambda_max * canon.d;
     for j in 0..2 {

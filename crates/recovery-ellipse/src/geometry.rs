@@ -89,7 +89,11 @@ fn check_finite(name: &'static str, v: f64) -> Result<(), EllipseError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(EllipseError::InvalidParameter { name, value: v, reason: "must be finite" })
+        Err(EllipseError::InvalidParameter {
+            name,
+            value: v,
+            reason: "must be finite",
+        })
     }
 }
 
@@ -100,7 +104,11 @@ impl Canonical {
     /// Bad counts, indices, non-level or non-rectangular anchors, boxes above the anchors.
     pub fn new(geo: &EllipseGeometry) -> Result<Self, EllipseError> {
         let required = if geo.planar { 3 } else { 4 };
-        let motion = if geo.planar { "planar point-mass" } else { "spatial point-mass" };
+        let motion = if geo.planar {
+            "planar point-mass"
+        } else {
+            "spatial point-mass"
+        };
         if geo.n_cables != required {
             return Err(EllipseError::UnsupportedCableCount {
                 n_cables: geo.n_cables,
@@ -121,7 +129,11 @@ impl Canonical {
         ] {
             check_finite(name, v)?;
             if v <= 0.0 {
-                return Err(EllipseError::InvalidParameter { name, value: v, reason: "must be > 0" });
+                return Err(EllipseError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be > 0",
+                });
             }
         }
         check_finite("tension_min_n", geo.tension_min_n)?;
@@ -135,14 +147,12 @@ impl Canonical {
         for k in 0..3 {
             check_finite("box_min_in_world", geo.box_min_in_world[k])?;
             check_finite("box_max_in_world", geo.box_max_in_world[k])?;
-            if !geo.planar || k < 2 {
-                if geo.box_max_in_world[k] <= geo.box_min_in_world[k] {
-                    return Err(EllipseError::InvalidParameter {
-                        name: "box_max_in_world",
-                        value: geo.box_max_in_world[k],
-                        reason: "must exceed box_min_in_world on every axis",
-                    });
-                }
+            if (!geo.planar || k < 2) && geo.box_max_in_world[k] <= geo.box_min_in_world[k] {
+                return Err(EllipseError::InvalidParameter {
+                    name: "box_max_in_world",
+                    value: geo.box_max_in_world[k],
+                    reason: "must exceed box_min_in_world on every axis",
+                });
             }
         }
         let intact: Vec3List = intact_list(geo);
@@ -222,7 +232,9 @@ impl Canonical {
         let l = anchors[2][0];
         let h = -anchors[0][1];
         // Box: must map onto an axis-aligned canonical box (rotation by a multiple of 90 deg).
-        let axis_ok = ex.iter().all(|v| v.abs() < 1e-9 || (v.abs() - 1.0).abs() < 1e-9);
+        let axis_ok = ex
+            .iter()
+            .all(|v| v.abs() < 1e-9 || (v.abs() - 1.0).abs() < 1e-9);
         if !axis_ok {
             return Err(EllipseError::NotAxisAligned);
         }
@@ -277,7 +289,11 @@ impl Canonical {
             });
         }
         // Order so that a < b (thesis 6.3: A1 = [a, 0], A2 = [b, 0]).
-        let (i1, i2) = if intact.a[0][0] <= intact.a[1][0] { (0, 1) } else { (1, 0) };
+        let (i1, i2) = if intact.a[0][0] <= intact.a[1][0] {
+            (0, 1)
+        } else {
+            (1, 0)
+        };
         let (a, b) = (intact.a[i1][0], intact.a[i2][0]);
         if b - a <= 1e-9 {
             return Err(EllipseError::NotRectangleCorner { cos_angle: 1.0 });
@@ -328,13 +344,21 @@ impl Canonical {
     #[inline]
     pub fn to_canonical(&self, w: [f64; 3]) -> [f64; 3] {
         let d = sub(w, self.origin);
-        [dot(self.rot[0], d), dot(self.rot[1], d), dot(self.rot[2], d)]
+        [
+            dot(self.rot[0], d),
+            dot(self.rot[1], d),
+            dot(self.rot[2], d),
+        ]
     }
 
     /// World vector (velocity, acceleration) to canonical.
     #[inline]
     pub fn vec_to_canonical(&self, w: [f64; 3]) -> [f64; 3] {
-        [dot(self.rot[0], w), dot(self.rot[1], w), dot(self.rot[2], w)]
+        [
+            dot(self.rot[0], w),
+            dot(self.rot[1], w),
+            dot(self.rot[2], w),
+        ]
     }
 
     /// Canonical vector to world.
@@ -352,7 +376,11 @@ impl Canonical {
     #[inline]
     pub fn to_world(&self, c: [f64; 3]) -> [f64; 3] {
         let v = self.vec_to_world(c);
-        [v[0] + self.origin[0], v[1] + self.origin[1], v[2] + self.origin[2]]
+        [
+            v[0] + self.origin[0],
+            v[1] + self.origin[1],
+            v[2] + self.origin[2],
+        ]
     }
 
     /// `L_j(x, y)` (thesis: `-l y`, `hl - hx + ly`, `h x`).
@@ -395,7 +423,11 @@ impl Vec3List {
     }
 }
 fn intact_list(geo: &EllipseGeometry) -> Vec3List {
-    let mut out = Vec3List { a: [[0.0; 3]; 3], idx: [0; 3], n: 0 };
+    let mut out = Vec3List {
+        a: [[0.0; 3]; 3],
+        idx: [0; 3],
+        n: 0,
+    };
     for i in 0..geo.n_cables {
         if i != geo.broken_cable && out.n < 3 {
             out.a[out.n] = geo.anchors_in_world[i];

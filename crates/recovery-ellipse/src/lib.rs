@@ -35,7 +35,13 @@
 //! # Ok::<(), recovery_ellipse::EllipseError>(())
 //! ```
 #![forbid(unsafe_code)]
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN, which must take the
+// infeasible branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops over the 3 canonical axes / cables mirror the equations they implement.
+#![allow(clippy::needless_range_loop)]
 
+pub mod closed_loop;
 pub mod ellipse;
 pub mod error;
 pub mod from_robot;

@@ -25,7 +25,12 @@ pub struct Limits {
 impl Limits {
     /// Limits from the canonical geometry, the tension window and `kappa`.
     /// `None` if `cos(beta_max) >= 1` (tau_max too small for the chosen kappa).
-    pub fn new(canon: &Canonical, tension_min_n: f64, tension_max_n: f64, kappa: f64) -> Option<Self> {
+    pub fn new(
+        canon: &Canonical,
+        tension_min_n: f64,
+        tension_max_n: f64,
+        kappa: f64,
+    ) -> Option<Self> {
         let mg = canon.mass * canon.g;
         let c = kappa * mg / tension_max_n;
         if !(c > 0.0 && c < 1.0) {
@@ -61,7 +66,11 @@ pub struct OmegaRange {
 /// Horizontal-axis term of (5.31): `v^2 / ((p - lo)(hi - p))`.
 #[inline]
 fn axis_term(p: f64, v: f64, lo: f64, hi: f64) -> f64 {
-    if v == 0.0 { 0.0 } else { v * v / ((p - lo) * (hi - p)) }
+    if v == 0.0 {
+        0.0
+    } else {
+        v * v / ((p - lo) * (hi - p))
+    }
 }
 
 /// Is the canonical point strictly inside the collision box below `z_hi`?
@@ -111,7 +120,11 @@ pub fn limit_speeds_sq(canon: &Canonical, lim: &Limits, p: [f64; 3]) -> [f64; 3]
     let pp = z * z - zh * zh;
     let di = |i: usize| (p[i] - canon.lo[i]) * (canon.hi[i] - p[i]);
     let vx = zz * di(0).min(pp) / pp;
-    let vy = if canon.planar { f64::INFINITY } else { zz * di(1).min(pp) / pp };
+    let vy = if canon.planar {
+        f64::INFINITY
+    } else {
+        zz * di(1).min(pp) / pp
+    };
     let vz = 2.0 * g * (zh - z) * (z - zl) / (-(zl + zh));
     [vx, vy, vz]
 }

@@ -33,21 +33,65 @@ impl BrakeSegment {
     }
 }
 
-/// A complete, self-contained recovery plan (`Copy`, no heap).
+/// A complete, self-contained recovery plan (`Copy`, no heap). The world-frame coefficients
+/// of the ellipse are precomputed so that [`EllipsePlan::sample`] is a `sin_cos`, the quintic
+/// and a few multiply-adds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EllipsePlan {
-    /// Canonical frame of the robot after the break (world transform and anchors).
-    pub canon: Canonical,
-    /// Optional braking transition before the ellipse (beyond the thesis, used when
-    /// `v_f > v_f,max`).
-    pub brake: Option<BrakeSegment>,
-    /// The decaying ellipse (starts when the braking segment ends).
-    pub ellipse: Ellipse,
-    /// Number of cables of the robot (the feed-forward buffer length).
-    pub n_cables: usize,
+    canon: Canonical,
+    brake: Option<BrakeSegment>,
+    ellipse: Ellipse,
+    n_cables: usize,
+    w_center: [f64; 3],
+    w_a: [f64; 3],
+    w_b: [f64; 3],
 }
 
 impl EllipsePlan {
+    /// Assemble a plan (precomputes the world-frame coefficients).
+    pub fn new(
+        canon: Canonical,
+        brake: Option<BrakeSegment>,
+        ellipse: Ellipse,
+        n_cables: usize,
+    ) -> Self {
+        let a: [f64; 3] = core::array::from_fn(|i| ellipse.r[i] * ellipse.cos_alpha[i]);
+        let b: [f64; 3] = core::array::from_fn(|i| ellipse.r[i] * ellipse.sin_alpha[i]);
+        Self {
+            canon,
+            brake,
+            ellipse,
+            n_cables,
+            w_center: canon.to_world(ellipse.center),
+            w_a: canon.vec_to_world(a),
+            w_b: canon.vec_to_world(b),
+        }
+    }
+
+    /// The same plan with the ellipse duration replaced by `t_s` (same landing point).
+    pub fn with_duration(&self, t_s: f64) -> Self {
+        let mut p = *self;
+        p.ellipse.duration_s = t_s;
+        p
+    }
+
+    /// Canonical frame of the robot after the break.
+    pub fn canonical(&self) -> &Canonical {
+        &self.canon
+    }
+    /// The ellipse (canonical frame).
+    pub fn ellipse(&self) -> &Ellipse {
+        &self.ellipse
+    }
+    /// The braking transition, if any.
+    pub fn brake(&self) -> Option<&BrakeSegment> {
+        self.brake.as_ref()
+    }
+    /// Number of cables of the robot (length of the feed-forward buffer).
+    pub fn n_cables(&self) -> usize {
+        self.n_cables
+    }
+
     /// Start time of the ellipse, s after detection.
     #[inline]
     pub fn ellipse_start_s(&self) -> f64 {
@@ -62,16 +106,14 @@ impl EllipsePlan {
 
     /// Landing point in world, m.
     pub fn landing_point_in_world(&self) -> [f64; 3] {
-        self.canon.to_world(self.ellipse.center)
+        self.w_center
     }
 
     /// Canonical state at `t` s after detection (rest at the landing point after the end).
     #[inline]
     pub fn sample_canonical(&self, t: f64) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        if let Some(b) = &self.brake {
-            if t < b.duration_s {
-                return b.state(t);
-            }
+        if let Some(b) = self.brake.as_ref().filter(|b| t < b.duration_s) {
+            return b.state(t);
         }
         let te = t - self.ellipse_start_s();
         if te >= self.ellipse.duration_s {
@@ -80,12 +122,44 @@ impl EllipsePlan {
         self.ellipse.state(te)
     }
 
-    /// Position (m), velocity (m/s), acceleration (m/s^2) in world at `t` s after detection.
+    /// Position (m), velocity (m/s), acceleration (m/s^2) in world at `t` s after detection
+    /// (clamped to the start; rest at the landing point after the end).
     /// Real-time safe: no allocation, no panic.
     #[inline]
     pub fn sample(&self, t: f64) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        let (p, v, a) = self.sample_canonical(t);
-        (self.canon.to_world(p), self.canon.vec_to_world(v), self.canon.vec_to_world(a))
+        let t0 = self.ellipse_start_s();
+        if t < t0 {
+            let (p, v, a) = self.sample_canonical(t);
+            return (
+                self.canon.to_world(p),
+                self.canon.vec_to_world(v),
+                self.canon.vec_to_world(a),
+            );
+        }
+        let e = &self.ellipse;
+        let tt = e.duration_s;
+        let te = t - t0;
+        if !(te < tt) {
+            return (self.w_center, [0.0; 3], [0.0; 3]);
+        }
+        let (u, u1, u2) = crate::quintic::quintic(1.0 - te / tt);
+        let (sth, cth) = (e.omega * te).sin_cos();
+        let w = e.omega;
+        let du = -u1 / tt;
+        let ka = u2 / (tt * tt) - u * w * w;
+        let kb = 2.0 * du * w;
+        let kv = u * w;
+        let mut p = [0.0; 3];
+        let mut v = [0.0; 3];
+        let mut a = [0.0; 3];
+        for i in 0..3 {
+            let s = sth * self.w_a[i] + cth * self.w_b[i];
+            let c = cth * self.w_a[i] - sth * self.w_b[i];
+            p[i] = self.w_center[i] + u * s;
+            v[i] = du * s + kv * c;
+            a[i] = ka * s + kb * c;
+        }
+        (p, v, a)
     }
 
     /// Feed-forward tensions (N) at `t` by inverse dynamics `S tau = m (pdd - g)`, written into
@@ -134,7 +208,11 @@ pub fn tensions_canonical(canon: &Canonical, p: [f64; 3], a: [f64; 3]) -> Option
         return Some([mu0 * rho(b[0]), mu1 * rho(b[1]), 0.0]);
     }
     let cross = |u: [f64; 3], v: [f64; 3]| {
-        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+        [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ]
     };
     let dot = |u: [f64; 3], v: [f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
     let c12 = cross(b[1], b[2]);

@@ -95,13 +95,23 @@ impl EllipsePlanner {
                 reason: "must be > 0",
             });
         }
-        let lim = Limits::new(&canon, geo.tension_min_n, geo.tension_max_n, set.cos_beta_factor)
-            .ok_or(EllipseError::InvalidParameter {
-                name: "tension_max_n",
-                value: geo.tension_max_n,
-                reason: "kappa m g / tau_max must be < 1 and z_max above the floor",
-            })?;
-        Ok(Self { geo, canon, lim, set })
+        let lim = Limits::new(
+            &canon,
+            geo.tension_min_n,
+            geo.tension_max_n,
+            set.cos_beta_factor,
+        )
+        .ok_or(EllipseError::InvalidParameter {
+            name: "tension_max_n",
+            value: geo.tension_max_n,
+            reason: "kappa m g / tau_max must be < 1 and z_max above the floor",
+        })?;
+        Ok(Self {
+            geo,
+            canon,
+            lim,
+            set,
+        })
     }
 
     /// The geometry given at construction.
@@ -128,11 +138,17 @@ impl EllipsePlanner {
 
     /// Exact-verification bounds (the geometry's tension window).
     pub fn verify_bounds(&self) -> VerifyBounds {
-        VerifyBounds { tension_min_n: self.geo.tension_min_n, tension_max_n: self.geo.tension_max_n }
+        VerifyBounds {
+            tension_min_n: self.geo.tension_min_n,
+            tension_max_n: self.geo.tension_max_n,
+        }
     }
 
     fn canon_state(&self, s: &FailureState) -> ([f64; 3], [f64; 3]) {
-        (self.canon.to_canonical(s.position_in_world), self.canon.vec_to_canonical(s.velocity_in_world))
+        (
+            self.canon.to_canonical(s.position_in_world),
+            self.canon.vec_to_canonical(s.velocity_in_world),
+        )
     }
 
     /// Window of `omega_n^2` (5.33) for the state, or why it is empty.
@@ -154,18 +170,33 @@ impl EllipsePlanner {
 
     fn ctx(&self, p: [f64; 3], v: [f64; 3]) -> Result<Ctx<'_>, PlanStatus> {
         let range = omega_range(&self.canon, &self.lim, p, v)?;
-        Ok(Ctx { canon: &self.canon, lim: &self.lim, pf: p, vf: v, range, set: self.set.search })
+        Ok(Ctx {
+            canon: &self.canon,
+            lim: &self.lim,
+            pf: p,
+            vf: v,
+            range,
+            set: self.set.search,
+        })
     }
 
     /// Landing selection in canonical coordinates (no verification). Allocation-free.
-    pub fn select_canonical(&self, p: [f64; 3], v: [f64; 3], strategy: Strategy) -> Result<Landing, PlanStatus> {
+    pub fn select_canonical(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        strategy: Strategy,
+    ) -> Result<Landing, PlanStatus> {
         let ctx = self.ctx(p, v)?;
         match strategy {
             Strategy::Barycenter => ctx.barycenter(),
             Strategy::Heuristic => ctx.heuristic(),
             Strategy::ThreeVar => {
                 let seeds = [ctx.heuristic(), ctx.barycenter()];
-                let mut buf = [Landing { pc: [0.0; 3], t_min_s: f64::INFINITY }; 2];
+                let mut buf = [Landing {
+                    pc: [0.0; 3],
+                    t_min_s: f64::INFINITY,
+                }; 2];
                 let mut n = 0;
                 for l in seeds.iter().flatten() {
                     buf[n] = *l;
@@ -178,7 +209,12 @@ impl EllipsePlanner {
 
     /// 3-variable selection reusing already computed seeds (e.g. the heuristic and barycenter
     /// results for the same state). Allocation-free.
-    pub fn select_three_var_seeded(&self, p: [f64; 3], v: [f64; 3], seeds: &[Landing]) -> Result<Landing, PlanStatus> {
+    pub fn select_three_var_seeded(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        seeds: &[Landing],
+    ) -> Result<Landing, PlanStatus> {
         self.ctx(p, v)?.three_var(seeds)
     }
 
@@ -191,14 +227,24 @@ impl EllipsePlanner {
                 landing_in_world: self.canon.to_world(l.pc),
                 t_min_s: l.t_min_s,
             },
-            Err(st) => LandingOutcome { status: st, landing_in_world: [f64::NAN; 3], t_min_s: f64::INFINITY },
+            Err(st) => LandingOutcome {
+                status: st,
+                landing_in_world: [f64::NAN; 3],
+                t_min_s: f64::INFINITY,
+            },
         }
     }
 
     /// The plan for a canonical landing (no verification).
-    pub fn plan_from_landing(&self, p: [f64; 3], v: [f64; 3], l: &Landing, brake: Option<BrakeSegment>) -> Option<EllipsePlan> {
+    pub fn plan_from_landing(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        l: &Landing,
+        brake: Option<BrakeSegment>,
+    ) -> Option<EllipsePlan> {
         let e = Ellipse::through(p, v, l.pc, self.canon.g, l.t_min_s)?;
-        Some(EllipsePlan { canon: self.canon, brake, ellipse: e, n_cables: self.geo.n_cables })
+        Some(EllipsePlan::new(self.canon, brake, e, self.geo.n_cables))
     }
 
     /// Plan, verify exactly on `verify_dt_s`, and fall back to a braking transition when the
@@ -209,19 +255,41 @@ impl EllipsePlanner {
         match self.select_canonical(p, v, strategy) {
             Ok(l) => self.verified(p, v, &l, None),
             Err(PlanStatus::SpeedTooHigh) => self.plan_transition(p, v, strategy),
-            Err(st) => PlanOutcome { status: st, plan: None, report: None },
+            Err(st) => PlanOutcome {
+                status: st,
+                plan: None,
+                report: None,
+            },
         }
     }
 
-    fn verified(&self, p: [f64; 3], v: [f64; 3], l: &Landing, brake: Option<BrakeSegment>) -> PlanOutcome {
+    fn verified(
+        &self,
+        p: [f64; 3],
+        v: [f64; 3],
+        l: &Landing,
+        brake: Option<BrakeSegment>,
+    ) -> PlanOutcome {
         let Some(plan) = self.plan_from_landing(p, v, l, brake) else {
-            return PlanOutcome { status: PlanStatus::NoFiniteTime, plan: None, report: None };
+            return PlanOutcome {
+                status: PlanStatus::NoFiniteTime,
+                plan: None,
+                report: None,
+            };
         };
         let rep = verify_plan(&plan, &self.verify_bounds(), self.set.verify_dt_s);
         if rep.pass {
-            PlanOutcome { status: PlanStatus::Feasible, plan: Some(plan), report: Some(rep) }
+            PlanOutcome {
+                status: PlanStatus::Feasible,
+                plan: Some(plan),
+                report: Some(rep),
+            }
         } else {
-            PlanOutcome { status: PlanStatus::VerificationFailed, plan: None, report: Some(rep) }
+            PlanOutcome {
+                status: PlanStatus::VerificationFailed,
+                plan: None,
+                report: Some(rep),
+            }
         }
     }
 
@@ -260,7 +328,11 @@ impl EllipsePlanner {
     /// an ellipse exists; the combined plan is verified.
     fn plan_transition(&self, p: [f64; 3], v: [f64; 3], strategy: Strategy) -> PlanOutcome {
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        let mut last = PlanOutcome { status: PlanStatus::TransitionFailed, plan: None, report: None };
+        let mut last = PlanOutcome {
+            status: PlanStatus::TransitionFailed,
+            plan: None,
+            report: None,
+        };
         if !(speed > 0.0) {
             return last;
         }
@@ -277,7 +349,12 @@ impl EllipsePlanner {
             let n = (t_stop / self.set.brake_scan_dt_s).ceil() as usize;
             for i in 1..=n {
                 let tb = (i as f64 * self.set.brake_scan_dt_s).min(t_stop);
-                let seg = BrakeSegment { p0: p, v0: v, a, duration_s: tb };
+                let seg = BrakeSegment {
+                    p0: p,
+                    v0: v,
+                    a,
+                    duration_s: tb,
+                };
                 let (pb, vb, _) = seg.state(tb);
                 if crate::limits::omega_range(&self.canon, &self.lim, pb, vb).is_err() {
                     continue;
@@ -287,7 +364,11 @@ impl EllipsePlanner {
                     if out.status == PlanStatus::Feasible {
                         return out;
                     }
-                    last = PlanOutcome { status: PlanStatus::TransitionFailed, plan: None, report: out.report };
+                    last = PlanOutcome {
+                        status: PlanStatus::TransitionFailed,
+                        plan: None,
+                        report: out.report,
+                    };
                     break;
                 }
             }

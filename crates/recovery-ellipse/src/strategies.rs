@@ -39,13 +39,22 @@ pub struct SearchSettings {
     pub inner_iters: usize,
     /// Nelder-Mead iterations per seed (3-variable).
     pub nm_iters: usize,
+    /// Nelder-Mead runs, started from the best seeds first (3-variable).
+    pub nm_seeds: usize,
     /// Relative margin kept from both ends of the `omega^2` window (strict inequalities).
     pub omega_margin: f64,
 }
 
 impl Default for SearchSettings {
     fn default() -> Self {
-        Self { omega_grid: 12, golden_iters: 14, inner_iters: 12, nm_iters: 60, omega_margin: 1e-6 }
+        Self {
+            omega_grid: 10,
+            golden_iters: 12,
+            inner_iters: 10,
+            nm_iters: 40,
+            nm_seeds: 1,
+            omega_margin: 1e-6,
+        }
     }
 }
 
@@ -74,7 +83,13 @@ fn minimize_unit<F: FnMut(f64) -> f64>(mut f: F, grid: usize, iters: usize) -> (
     golden(&mut f, a, b, iters, best)
 }
 
-fn golden<F: FnMut(f64) -> f64>(f: &mut F, mut a: f64, mut b: f64, iters: usize, mut best: (f64, f64)) -> (f64, f64) {
+fn golden<F: FnMut(f64) -> f64>(
+    f: &mut F,
+    mut a: f64,
+    mut b: f64,
+    iters: usize,
+    mut best: (f64, f64),
+) -> (f64, f64) {
     let mut c = b - INVPHI * (b - a);
     let mut d = a + INVPHI * (b - a);
     let (mut fc, mut fd) = (f(c), f(d));
@@ -163,8 +178,20 @@ impl Ctx<'_> {
             if poly.n == 0 {
                 return (f64::INFINITY, 0.0, 0.0);
             }
-            let (x0, _) = crate::gamma::axis_interval(self.pf[0], self.vf[0], omega, self.canon.lo[0], self.canon.hi[0]);
-            let (_, y1) = crate::gamma::axis_interval(self.pf[1], self.vf[1], omega, self.canon.lo[1], self.canon.hi[1]);
+            let (x0, _) = crate::gamma::axis_interval(
+                self.pf[0],
+                self.vf[0],
+                omega,
+                self.canon.lo[0],
+                self.canon.hi[0],
+            );
+            let (_, y1) = crate::gamma::axis_interval(
+                self.pf[1],
+                self.vf[1],
+                omega,
+                self.canon.lo[1],
+                self.canon.hi[1],
+            );
             // A2 is the canonical origin; A2S = [x_cl, y_cu] is the rectangle corner nearest A2.
             let a2s = [x0, y1];
             let (mut ua, mut ub) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -198,7 +225,11 @@ impl Ctx<'_> {
             self.t_at(u * dir[0], u * dir[1], zc)
         };
         let ends = [(0.0, f(0.0)), (1.0, f(1.0))];
-        let mut best = if ends[0].1 <= ends[1].1 { ends[0] } else { ends[1] };
+        let mut best = if ends[0].1 <= ends[1].1 {
+            ends[0]
+        } else {
+            ends[1]
+        };
         let mut ff = f;
         best = golden(&mut ff, 0.0, 1.0, self.set.inner_iters, best);
         let u = u0 + (u1 - u0) * best.0;
@@ -207,7 +238,10 @@ impl Ctx<'_> {
 
     fn finish(&self, s: f64, x: f64, y: f64, t: f64) -> Result<Landing, PlanStatus> {
         if t.is_finite() {
-            Ok(Landing { pc: [x, y, -self.canon.g / self.w2(s)], t_min_s: t })
+            Ok(Landing {
+                pc: [x, y, -self.canon.g / self.w2(s)],
+                t_min_s: t,
+            })
         } else {
             Err(self.why_infinite())
         }
@@ -215,20 +249,36 @@ impl Ctx<'_> {
 
     fn why_infinite(&self) -> PlanStatus {
         let any_region = (0..8).any(|i| {
-            let w2 = self.w2(i as f64 / 7.0);
-            if self.canon.planar { self.interval(w2).is_some() } else { self.gamma(w2).n > 0 }
+            let w2 = self.w2(f64::from(i) / 7.0);
+            if self.canon.planar {
+                self.interval(w2).is_some()
+            } else {
+                self.gamma(w2).n > 0
+            }
         });
-        if any_region { PlanStatus::NoFiniteTime } else { PlanStatus::NoLandingRegion }
+        if any_region {
+            PlanStatus::NoFiniteTime
+        } else {
+            PlanStatus::NoLandingRegion
+        }
     }
 
     pub(crate) fn barycenter(&self) -> Result<Landing, PlanStatus> {
-        let (s, _) = minimize_unit(|s| self.bary_at(s).0, self.set.omega_grid, self.set.golden_iters);
+        let (s, _) = minimize_unit(
+            |s| self.bary_at(s).0,
+            self.set.omega_grid,
+            self.set.golden_iters,
+        );
         let (t, x, y) = self.bary_at(s);
         self.finish(s, x, y, t)
     }
 
     pub(crate) fn heuristic(&self) -> Result<Landing, PlanStatus> {
-        let (s, _) = minimize_unit(|s| self.heur_at(s).0, self.set.omega_grid, self.set.golden_iters);
+        let (s, _) = minimize_unit(
+            |s| self.heur_at(s).0,
+            self.set.omega_grid,
+            self.set.golden_iters,
+        );
         let (t, x, y) = self.heur_at(s);
         self.finish(s, x, y, t)
     }
@@ -257,14 +307,28 @@ impl Ctx<'_> {
     /// Full minimisation seeded by `seeds` (canonical landings from the other strategies).
     pub(crate) fn three_var(&self, seeds: &[Landing]) -> Result<Landing, PlanStatus> {
         let dim = if self.canon.planar { 2 } else { 3 };
-        let scale = [0.15, 0.05 * self.canon.l, 0.05 * self.canon.h.max(self.canon.l * 0.5)];
+        let scale = [
+            0.15,
+            0.05 * self.canon.l,
+            0.05 * self.canon.h.max(self.canon.l * 0.5),
+        ];
         let mut best: (f64, [f64; 3]) = (f64::INFINITY, [0.5, 0.0, 0.0]);
         let mut starts = [[0.5, 0.0, 0.0]; 4];
         let mut ns = 0;
-        for sd in seeds.iter().filter(|l| l.t_min_s.is_finite()).take(3) {
+        // best seeds first
+        let mut order = [0usize, 1, 2];
+        let k = seeds.len().min(3);
+        order[..k].sort_unstable_by(|&a, &b| seeds[a].t_min_s.total_cmp(&seeds[b].t_min_s));
+        for sd in order[..k]
+            .iter()
+            .map(|&i| &seeds[i])
+            .filter(|l| l.t_min_s.is_finite())
+            .take(self.set.nm_seeds.max(1))
+        {
             let w2 = -self.canon.g / sd.pc[2];
             let m = self.set.omega_margin;
-            let s = ((w2 - self.range.w2_min) / (self.range.w2_max - self.range.w2_min) - m) / (1.0 - 2.0 * m);
+            let s = ((w2 - self.range.w2_min) / (self.range.w2_max - self.range.w2_min) - m)
+                / (1.0 - 2.0 * m);
             starts[ns] = [s.clamp(0.0, 1.0), sd.pc[0], sd.pc[1]];
             ns += 1;
         }
@@ -275,7 +339,13 @@ impl Ctx<'_> {
             ns = 1;
         }
         for st in starts.iter().take(ns) {
-            let r = nelder_mead(|q| self.three_var_at(q).0, *st, scale, dim, self.set.nm_iters);
+            let r = nelder_mead(
+                |q| self.three_var_at(q).0,
+                *st,
+                scale,
+                dim,
+                self.set.nm_iters,
+            );
             if r.0 < best.0 {
                 best = r;
             }
@@ -299,7 +369,13 @@ impl Ctx<'_> {
 }
 
 /// Bounded-by-projection Nelder-Mead in up to 3 dimensions (allocation-free).
-fn nelder_mead<F: Fn([f64; 3]) -> f64>(f: F, x0: [f64; 3], scale: [f64; 3], dim: usize, iters: usize) -> (f64, [f64; 3]) {
+fn nelder_mead<F: Fn([f64; 3]) -> f64>(
+    f: F,
+    x0: [f64; 3],
+    scale: [f64; 3],
+    dim: usize,
+    iters: usize,
+) -> (f64, [f64; 3]) {
     let n = dim;
     let mut pts = [[0.0; 3]; 4];
     let mut val = [0.0; 4];

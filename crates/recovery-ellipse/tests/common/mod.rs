@@ -1,5 +1,5 @@
 //! Shared fixtures: the thesis stadium (5.5) and the planar prototype (Table 4).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used)]
 use recovery_ellipse::{EllipseGeometry, EllipsePlanner, PlannerSettings};
 
 pub const L: f64 = 120.0;
@@ -8,7 +8,12 @@ pub const HEIGHT: f64 = 30.0;
 
 pub fn stadium(broken: usize) -> EllipseGeometry {
     EllipseGeometry {
-        anchors_in_world: [[0.0, -80.0, 0.0], [0.0, 0.0, 0.0], [120.0, 0.0, 0.0], [120.0, -80.0, 0.0]],
+        anchors_in_world: [
+            [0.0, -80.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [120.0, 0.0, 0.0],
+            [120.0, -80.0, 0.0],
+        ],
         n_cables: 4,
         broken_cable: broken,
         planar: false,
@@ -29,7 +34,12 @@ pub fn stadium_planner(broken: usize) -> EllipsePlanner {
 /// tau_max = 200 N for the ellipse (section 7.2).
 pub fn prototype() -> EllipseGeometry {
     EllipseGeometry {
-        anchors_in_world: [[0.43, 1.13, 0.0], [0.865, 1.13, 0.0], [0.035, 0.87, 0.0], [0.0; 3]],
+        anchors_in_world: [
+            [0.43, 1.13, 0.0],
+            [0.865, 1.13, 0.0],
+            [0.035, 0.87, 0.0],
+            [0.0; 3],
+        ],
         n_cables: 3,
         broken_cable: 2,
         planar: true,
@@ -50,5 +60,8 @@ pub fn prototype_planner() -> EllipsePlanner {
 pub fn thesis_failure() -> ([f64; 3], [f64; 3]) {
     let d: [f64; 3] = [72.0, -40.0, -9.0];
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    ([84.26, -57.48, -13.53], [7.31 * d[0] / n, 7.31 * d[1] / n, 7.31 * d[2] / n])
+    (
+        [84.26, -57.48, -13.53],
+        [7.31 * d[0] / n, 7.31 * d[1] / n, 7.31 * d[2] / n],
+    )
 }

@@ -1,0 +1,86 @@
+//! The real-time calls do not allocate: landing selection (all strategies), the verified
+//! `plan`, `sample(t)`, the feed-forward tensions and the exact verification.
+#![allow(unsafe_code)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop, clippy::float_cmp)]
+mod common;
+use common::*;
+use recovery_ellipse::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards every call unchanged to the system allocator; only counts allocations.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same layout contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: `p` was allocated by `System` with layout `l`.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded unchanged.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn hot_calls_do_not_allocate() {
+    let spatial = stadium_planner(3);
+    let planar = prototype_planner();
+    let (pf, vf) = thesis_failure();
+    let s = FailureState {
+        position_in_world: pf,
+        velocity_in_world: vf,
+    };
+    let sp = FailureState {
+        position_in_world: [0.6, 0.8, 0.0],
+        velocity_in_world: [0.3, 0.1, 0.0],
+    };
+    let plan = spatial.plan(&s, Strategy::Heuristic).plan.unwrap();
+    let pplan = planar.plan(&sp, Strategy::Barycenter).plan.unwrap();
+    let mut out = [0.0; 4];
+    let mut acc = 0.0;
+    let mut before = 0;
+    for k in 0..220 {
+        if k == 20 {
+            before = ALLOCS.load(Ordering::SeqCst); // after one full warm-up round
+        }
+        let t = f64::from(k) * 0.05;
+        let (p, v, a) = plan.sample(t);
+        acc += p[0] + v[1] + a[2];
+        assert!(plan.feedforward_tensions(t, &mut out));
+        assert!(pplan.feedforward_tensions(t, &mut out));
+        acc += out[0];
+        if k % 20 == 0 {
+            for st in [
+                Strategy::Barycenter,
+                Strategy::Heuristic,
+                Strategy::ThreeVar,
+            ] {
+                acc += spatial.select_landing(&s, st).t_min_s;
+                acc += planar.select_landing(&sp, st).t_min_s;
+            }
+            acc += f64::from(u8::from(
+                spatial.plan(&s, Strategy::Barycenter).status == PlanStatus::Feasible,
+            ));
+            acc += verify_plan(&plan, &spatial.verify_bounds(), 1e-3).max_tension_n;
+        }
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert!(acc.is_finite());
+    assert_eq!(
+        after - before,
+        0,
+        "hot calls allocated {} times",
+        after - before
+    );
+}
