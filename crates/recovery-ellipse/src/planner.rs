@@ -293,14 +293,14 @@ impl EllipsePlanner {
         }
     }
 
-    /// Largest deceleration `kappa` (m/s^2) along `-v_hat` with tensions in bounds at `p`:
-    /// tensions are affine in `kappa`, so the interval is exact.
-    fn max_brake(&self, p: [f64; 3], vhat: [f64; 3]) -> f64 {
+    /// Window `[kappa_lo, kappa_hi]` of decelerations (m/s^2) along `-v_hat` with tensions in
+    /// bounds at `p` (tensions are affine in `kappa`, so the window is exact); `(0, 0)` if empty.
+    fn brake_window(&self, p: [f64; 3], vhat: [f64; 3]) -> (f64, f64) {
         let (Some(t0), Some(t1)) = (
             tensions_canonical(&self.canon, p, [0.0; 3]),
             tensions_canonical(&self.canon, p, [-vhat[0], -vhat[1], -vhat[2]]),
         ) else {
-            return 0.0;
+            return (0.0, 0.0);
         };
         // tensions_canonical is linear in a plus the gravity part: tau(k) = t0 + k (t1 - t0)
         let (lo, hi) = (self.geo.tension_min_n, self.geo.tension_max_n);
@@ -310,7 +310,7 @@ impl EllipsePlanner {
             let (a, b) = ((lo - t0[j]), (hi - t0[j]));
             if d.abs() < 1e-12 {
                 if t0[j] < lo || t0[j] > hi {
-                    return 0.0;
+                    return (0.0, 0.0);
                 }
             } else if d > 0.0 {
                 kl = kl.max(a / d);
@@ -320,11 +320,15 @@ impl EllipsePlanner {
                 kh = kh.min(a / d);
             }
         }
-        if kh >= kl && kh > 0.0 { kh } else { 0.0 }
+        if kh >= kl && kh > 0.0 {
+            (kl, kh)
+        } else {
+            (0.0, 0.0)
+        }
     }
 
-    /// Beyond the thesis: brake at constant deceleration along `-v` (largest exact feasible
-    /// value at the start, scaled by 0.8, 0.56, ...), scanning for the first state from which
+    /// Beyond the thesis: brake at constant deceleration along `-v` (inside the exact feasible
+    /// window at the start, at 0.8, 0.56, ... of its width), scanning for the first state from which
     /// an ellipse exists; the combined plan is verified.
     fn plan_transition(&self, p: [f64; 3], v: [f64; 3], strategy: Strategy) -> PlanOutcome {
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -337,13 +341,13 @@ impl EllipsePlanner {
             return last;
         }
         let vhat = [v[0] / speed, v[1] / speed, v[2] / speed];
-        let kmax = self.max_brake(p, vhat);
-        if !(kmax > 0.0) {
+        let (klo, khi) = self.brake_window(p, vhat);
+        if !(khi > 0.0) {
             return last;
         }
         let mut scale = 0.8;
         for _ in 0..4 {
-            let k = (kmax * scale).min(3.0 * self.canon.g);
+            let k = (klo + (khi - klo) * scale).min(3.0 * self.canon.g).max(klo);
             let a = [-k * vhat[0], -k * vhat[1], -k * vhat[2]];
             let t_stop = (speed / k).min(self.set.brake_max_s);
             let n = (t_stop / self.set.brake_scan_dt_s).ceil() as usize;

@@ -232,6 +232,19 @@ fn section_5_5_from_the_stadium_config() {
     // v_f,max: the failure speed must be accommodable and the omega window non-empty
     let vmax = pl.max_failure_speed_m_s(pf);
     assert!(vmax > 7.31 && omega_range(pl.canonical(), pl.limits(), pf, vf).is_ok());
+    // The thesis's 12.43 m/s is not accommodable in every direction: a vertical failure
+    // velocity of 10 m/s (< 12.43) already leaves no omega window (brute-force (5.33c)).
+    let c0 = *pl.canonical();
+    for vz in [10.0, -10.0] {
+        assert_eq!(
+            omega_range(&c0, pl.limits(), c0.to_canonical(pf), [0.0, 0.0, vz]),
+            Err(PlanStatus::SpeedTooHigh)
+        );
+    }
+    // ... and it is reproduced by (5.34)'s v_fz with (H + z_f) evaluated at z_max instead:
+    let (zf, zm, hh) = (pf[2], pl.z_max_in_world(), HEIGHT);
+    let thesis_slip = (2.0 * 9.81 * (zm - zf) * (hh + zm) / (hh - zm)).sqrt();
+    assert!((thesis_slip - 12.43).abs() < 0.01);
     let c = *pl.canonical();
     let kw = pl.limits().kw;
     let mut times = Vec::new();
@@ -324,4 +337,59 @@ fn configs_load_for_every_broken_cable() {
     assert_eq!(geo.tension_max_n, 200.0);
     let pl = config_planner("prototype_2dof_200n.toml", 2, true);
     assert_eq!(pl.geometry().tension_max_n, 200.0);
+}
+
+#[test]
+fn too_fast_states_get_a_verified_braking_transition_or_a_status() {
+    let pl = stadium_planner(3);
+    // inside the residual workspace (the thesis's p_f is outside it: no static equilibrium,
+    // so no braking force exists there along -v)
+    let pf = [30.0, -20.0, -15.0];
+    let c = *pl.canonical();
+    let mut transitions = 0;
+    // mostly vertical failure velocities above v_fz,lim = 9.81 m/s (no omega window)
+    for v in [
+        [2.0, -1.0, -10.5],
+        [3.0, -2.0, -11.0],
+        [0.0, 0.0, 12.0],
+        [1.0, 1.0, -13.0],
+    ] {
+        let s = FailureState {
+            position_in_world: pf,
+            velocity_in_world: v,
+        };
+        let direct = omega_range(&c, pl.limits(), c.to_canonical(pf), c.vec_to_canonical(v));
+        let out = pl.plan(&s, Strategy::Heuristic);
+        eprintln!(
+            "v = {v:?}: direct {direct:?}, {:?} {:?}",
+            out.status, out.report
+        );
+        match out.plan {
+            Some(plan) => {
+                assert_eq!(out.status, PlanStatus::Feasible);
+                if direct.is_err() {
+                    // the ellipse alone is impossible: the plan must start with braking
+                    let b = plan.brake().expect("braking segment");
+                    transitions += 1;
+                    let (_, vb, _) = plan.sample(b.duration_s);
+                    let sp = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    assert!(sp(vb) < sp(v));
+                    // continuity at the junction and a verified whole plan (finer grid)
+                    let (p1, v1, _) = plan.sample(b.duration_s - 1e-9);
+                    let (p2, v2, _) = plan.sample(b.duration_s + 1e-9);
+                    for i in 0..3 {
+                        assert!((p1[i] - p2[i]).abs() < 1e-6 && (v1[i] - v2[i]).abs() < 1e-6);
+                    }
+                }
+                assert!(verify_plan(&plan, &pl.verify_bounds(), 2.5e-4).pass);
+            }
+            None => assert!(matches!(
+                out.status,
+                PlanStatus::TransitionFailed
+                    | PlanStatus::SpeedTooHigh
+                    | PlanStatus::VerificationFailed
+            )),
+        }
+    }
+    assert!(transitions >= 1, "no braking transition exercised");
 }

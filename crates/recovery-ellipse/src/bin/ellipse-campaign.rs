@@ -69,10 +69,48 @@ impl Acc {
     }
 }
 
+/// Log-binned histogram of compute times (1 us .. 100 ms, 40 bins per decade) for medians
+/// that are robust to preemption on a loaded machine.
+#[derive(Clone, Copy)]
+struct Hist {
+    bins: [u64; 200],
+}
+impl Default for Hist {
+    fn default() -> Self {
+        Self { bins: [0; 200] }
+    }
+}
+impl Hist {
+    fn add(&mut self, t_s: f64) {
+        let b = ((t_s / 1e-6).max(1.0).log10() * 40.0) as usize;
+        self.bins[b.min(199)] += 1;
+    }
+    fn merge(mut self, o: Self) -> Self {
+        for (a, b) in self.bins.iter_mut().zip(o.bins.iter()) {
+            *a += b;
+        }
+        self
+    }
+    /// Quantile in ms (bin centre).
+    fn quantile_ms(&self, q: f64) -> f64 {
+        let n: u64 = self.bins.iter().sum();
+        let target = (q * n as f64).ceil() as u64;
+        let mut acc = 0;
+        for (i, &c) in self.bins.iter().enumerate() {
+            acc += c;
+            if acc >= target.max(1) {
+                return 1e-3 * 10f64.powf((i as f64 + 0.5) / 40.0);
+            }
+        }
+        f64::NAN
+    }
+}
+
 #[derive(Clone, Copy, Default)]
 struct Stats {
     t: [Acc; 3],
     tc_ms: [Acc; 3],
+    tc_hist: [Hist; 3],
     infeasible: [u64; 3],
     verified: [u64; 3],
     passed: [u64; 3],
@@ -84,6 +122,7 @@ impl Stats {
         for k in 0..3 {
             self.t[k] = self.t[k].merge(o.t[k]);
             self.tc_ms[k] = self.tc_ms[k].merge(o.tc_ms[k]);
+            self.tc_hist[k] = self.tc_hist[k].merge(o.tc_hist[k]);
             self.infeasible[k] += o.infeasible[k];
             self.verified[k] += o.verified[k];
             self.passed[k] += o.passed[k];
@@ -159,6 +198,7 @@ fn run_point(
         ];
         for (k, r) in [bar, heu, tv].iter().enumerate() {
             st.tc_ms[k].add(tc[k] * 1e3);
+            st.tc_hist[k].add(tc[k]);
             match r {
                 Ok(l) => {
                     st.t[k].add(l.t_min_s);
@@ -251,6 +291,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let (m, s) = st.tc_ms[k].mean_std();
                 format!("{:>22}", format!("{m:.4} ({s:.4})"))
             })
+        );
+        println!(
+            "{side} t_c median/p99 [ms] {}",
+            row(&|k| format!(
+                "{:>22}",
+                format!(
+                    "{:.4} / {:.4}",
+                    st.tc_hist[k].quantile_ms(0.5),
+                    st.tc_hist[k].quantile_ms(0.99)
+                )
+            ))
         );
         println!(
             "{side} no plan   {}",
