@@ -1,4 +1,6 @@
 //! Every robot description in `configs/robots/` loads and is physically sane.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop, clippy::float_cmp, clippy::cast_lossless)]
 
 use cdpr_model::Robot;
 use std::path::PathBuf;
@@ -65,6 +67,21 @@ fn every_robot_file_loads_and_is_sane() {
                 );
             }
         }
+        // the weight is statically balanced at the home pose within every cable's limits
+        let mut ik = cdpr_model::kinematics::Kinematics::new(&r);
+        ik.update(r.home_pose()).unwrap();
+        let gw = r.gravity_in_world_m_s2() * r.mass_kg();
+        let mut w = vec![0.0; r.dof()];
+        for k in 0..r.motion().point_dim() {
+            w[k] = -gw[k];
+        }
+        let mut tau = vec![0.0; r.n_cables()];
+        let st = cdpr_model::tension::distribute_tensions(&r, &ik, &w, &mut tau).unwrap();
+        assert_eq!(
+            st,
+            cdpr_model::tension::DistributionStatus::Feasible,
+            "{stem}: home pose not statically feasible"
+        );
         hashes.push(r.config_hash());
         // the hash is stable: loading twice gives the same value
         assert_eq!(

@@ -84,6 +84,9 @@ pub struct Simulator {
     t: f64,
     tension: [f64; MAX_CABLES],
     length: [f64; MAX_CABLES],
+    ldot: [f64; MAX_CABLES],
+    ideal: bool,
+    ideal_tension: [f64; MAX_CABLES],
 }
 
 impl Simulator {
@@ -177,6 +180,9 @@ impl Simulator {
             t: 0.0,
             tension: [0.0; MAX_CABLES],
             length: [0.0; MAX_CABLES],
+            ldot: [0.0; MAX_CABLES],
+            ideal: false,
+            ideal_tension: [0.0; MAX_CABLES],
         };
         sim.refresh_outputs();
         Ok(sim)
@@ -187,6 +193,33 @@ impl Simulator {
     pub fn set_torques(&mut self, torques_nm: &[f64]) -> Result<(), ModelError> {
         check_slice("torques_nm", torques_nm, self.m)?;
         self.torque[..self.m].copy_from_slice(torques_nm);
+        Ok(())
+    }
+
+    /// Ideal tension source (for planner tests): with `Some(tau)` (length m)
+    /// every intact cable pulls with `max(0, tau_i)` regardless of winch and
+    /// elasticity, and the winches follow the geometry (`beta_dot = -L_dot / r`);
+    /// broken cables stay at zero and their winches stay on the torque model.
+    /// `None` returns to the torque path, re-tensioning the elastic model so the
+    /// current tensions are kept. Real-time safe.
+    pub fn set_ideal_tensions(&mut self, tau_n: Option<&[f64]>) -> Result<(), ModelError> {
+        match tau_n {
+            Some(t) => {
+                check_slice("tau_n", t, self.m)?;
+                self.ideal_tension[..self.m].copy_from_slice(t);
+                self.ideal = true;
+            }
+            None if self.ideal => {
+                self.ideal = false;
+                for i in 0..self.m {
+                    let c = self.cables[i];
+                    let tau = self.tension[i];
+                    self.rest[i] = self.length[i] / (1.0 + tau / c.ea) + c.r * self.x[B + i];
+                }
+            }
+            None => {}
+        }
+        self.refresh_outputs();
         Ok(())
     }
 
@@ -232,6 +265,13 @@ impl Simulator {
         }
         self.t += h;
         self.refresh_outputs();
+        if self.ideal {
+            for i in 0..self.m {
+                if !self.broken[i] {
+                    self.x[BD + i] = -self.ldot[i] / self.cables[i].r;
+                }
+            }
+        }
     }
 
     /// Advance `n` steps.
@@ -371,16 +411,25 @@ impl Simulator {
             self.length[i] = l;
             f[i] = 0.0;
             self.tension[i] = 0.0;
+            self.ldot[i] = 0.0;
             if self.broken[i] || l <= 1e-12 {
                 continue;
             }
             let u = s / l;
+            let ldot = -u.dot(&(v + w.cross(&rho)));
+            self.ldot[i] = ldot;
+            if self.ideal {
+                let tau = self.ideal_tension[i].max(0.0);
+                self.tension[i] = tau;
+                force += u * tau;
+                moment += rho.cross(&(u * tau));
+                continue;
+            }
             let lu = self.unwound(x, i);
             let e = l - lu;
             if e <= 0.0 {
                 continue;
             }
-            let ldot = -u.dot(&(v + w.cross(&rho)));
             let edot = ldot + c.r * x[BD + i];
             let tau = (c.ea * e / lu + c.axial_d * edot / lu).max(0.0);
             self.tension[i] = tau;
@@ -424,6 +473,10 @@ impl Simulator {
         d[W..W + 3].copy_from_slice(wdot.as_slice());
         for i in 0..self.m {
             let c = self.cables[i];
+            if self.ideal && !self.broken[i] {
+                d[B + i] = -self.ldot[i] / c.r;
+                continue;
+            }
             d[B + i] = x[BD + i];
             d[BD + i] = (self.torque[i] - c.damping * x[BD + i] - c.r * f[i]) / c.inertia;
         }

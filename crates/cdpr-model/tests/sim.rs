@@ -280,3 +280,62 @@ fn bad_inputs_are_errors() {
     assert!(sim.cut_cable(3).is_err());
     assert!(sim.set_torques(&[f64::NAN, 0.0, 0.0]).is_err());
 }
+
+/// Ideal tension source: the platform accelerates as M^-1 (S tau + m g) and the
+/// winches follow the geometry, beta = (L_0 - L) / r; switching back to the
+/// torque path keeps the tensions.
+#[test]
+fn ideal_tension_source_follows_newton_and_geometry() {
+    let r = robot("spatial_cube_4");
+    let x0 = [0.8, -1.1, -1.0];
+    let tau = [2.0, 3.0, 1.0, 4.0];
+    let mut sim = Simulator::new(
+        &r,
+        &x0,
+        &[0.0; 3],
+        &tau,
+        SimParams {
+            dt_s: 1e-4,
+            ..SimParams::default()
+        },
+    )
+    .unwrap();
+    sim.set_ideal_tensions(Some(&tau)).unwrap();
+    let mut ik = Kinematics::new(&r);
+    ik.update(&x0).unwrap();
+    let mut w = [0.0; 3];
+    ik.wrench_from_tensions(&tau, &mut w).unwrap();
+    let a: Vec<f64> = (0..3)
+        .map(|k| w[k] / r.mass_kg() + r.gravity_in_world_m_s2()[k])
+        .collect();
+    let t = 0.002;
+    sim.run_steps(20);
+    let mut x = [0.0; 3];
+    sim.pose(&mut x).unwrap();
+    for k in 0..3 {
+        let expect = x0[k] + 0.5 * a[k] * t * t;
+        // the tension directions turn slightly during the step: third-order error
+        assert!(
+            (x[k] - expect).abs() < 1e-7,
+            "axis {k}: {} vs {expect}",
+            x[k]
+        );
+    }
+    assert_eq!(sim.tensions_n(), &tau);
+    for i in 0..4 {
+        let beta =
+            (sim.initial_lengths_m()[i] - sim.cable_lengths_m()[i]) / r.cables()[i].drum_radius_m;
+        assert!((sim.winch_angles_rad()[i] - beta).abs() < 1e-9, "winch {i}");
+    }
+    sim.cut_cable(2).unwrap();
+    sim.step();
+    assert_eq!(sim.tensions_n()[2], 0.0);
+    sim.set_ideal_tensions(None).unwrap();
+    for i in [0, 1, 3] {
+        assert!(
+            (sim.tensions_n()[i] - tau[i]).abs() < 1e-6 * tau[i],
+            "cable {i}: {}",
+            sim.tensions_n()[i]
+        );
+    }
+}
