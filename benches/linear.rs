@@ -12,7 +12,11 @@ use std::hint::black_box;
 use std::time::Duration;
 
 fn robot(name: &str) -> Robot {
-    Robot::from_toml_path(format!("{}/configs/robots/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    Robot::from_toml_path(format!(
+        "{}/configs/robots/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
 }
 
 struct Case {
@@ -36,15 +40,24 @@ fn cases() -> Vec<Case> {
             label: "3x4",
             robot: robot("spatial_cube_4"),
             broken: 3,
-            cp_state: PlatformState::from_slices(&[1.18, -0.92, -1.16], &[1.3, -0.2, -1.1]).unwrap(),
+            cp_state: PlatformState::from_slices(&[1.18, -0.92, -1.16], &[1.3, -0.2, -1.1])
+                .unwrap(),
             sl_state: PlatformState::from_slices(&[0.8, -0.6, -1.2], &[-0.3, 0.15, 0.02]).unwrap(),
         },
         Case {
             label: "6x8",
             robot: robot("ipanema_8"),
             broken: 0,
-            cp_state: PlatformState::from_slices(&[0.3, 0.2, 1.4, 0.02, -0.01, 0.03], &[0.5, -0.4, 0.1, 0.05, 0.0, -0.05]).unwrap(),
-            sl_state: PlatformState::from_slices(&[0.3, 0.2, 1.4, 0.0, 0.0, 0.0], &[-0.2, -0.1, 0.05, 0.0, 0.0, 0.0]).unwrap(),
+            cp_state: PlatformState::from_slices(
+                &[0.3, 0.2, 1.4, 0.02, -0.01, 0.03],
+                &[0.5, -0.4, 0.1, 0.05, 0.0, -0.05],
+            )
+            .unwrap(),
+            sl_state: PlatformState::from_slices(
+                &[0.3, 0.2, 1.4, 0.0, 0.0, 0.0],
+                &[-0.2, -0.1, 0.05, 0.0, 0.0, 0.0],
+            )
+            .unwrap(),
         },
     ]
 }
@@ -56,7 +69,8 @@ fn settings(r: &Robot, idx: usize) -> RecoverySettings {
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("linear");
-    g.measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(2))
+        .warm_up_time(Duration::from_millis(500));
     for case in cases() {
         let sp_idx = if case.label == "2x4" { case.broken } else { 0 };
         let s = settings(&case.robot, sp_idx);
@@ -66,13 +80,31 @@ fn bench(c: &mut Criterion) {
         let reference = clarabel_solve(&lp).unwrap();
         eprintln!(
             "{}: CP LP n = {}, k_eq = {}, status {:?} / clarabel {:?}, objective {:.6} / {:.6}",
-            case.label, lp.n, lp.k_eq, exact.status, reference.status, exact.objective, reference.objective
+            case.label,
+            lp.n,
+            lp.k_eq,
+            exact.status,
+            reference.status,
+            exact.objective,
+            reference.objective
         );
-        g.bench_function(format!("cp_lp_exact/{}", case.label), |b| b.iter(|| black_box(black_box(&lp).solve())));
-        g.bench_function(format!("cp_lp_clarabel/{}", case.label), |b| b.iter(|| black_box(clarabel_solve(black_box(&lp)))));
+        g.bench_function(format!("cp_lp_exact/{}", case.label), |b| {
+            b.iter(|| black_box(black_box(&lp).solve()))
+        });
+        g.bench_function(format!("cp_lp_clarabel/{}", case.label), |b| {
+            b.iter(|| black_box(clarabel_solve(black_box(&lp))))
+        });
         let mut tau = vec![0.0; case.robot.n_cables()];
         // full per-cycle step, connecting-path phase (mode persists for a fixed CP state)
-        let mut cp = LinearRecovery::new(&case.robot, &[case.broken], RecoverySettings { brake_first_if_possible: false, ..s }).unwrap();
+        let mut cp = LinearRecovery::new(
+            &case.robot,
+            &[case.broken],
+            RecoverySettings {
+                brake_first_if_possible: false,
+                ..s
+            },
+        )
+        .unwrap();
         let ph = cp.step(&case.cp_state, &mut tau).unwrap();
         eprintln!("{}: step at the CP state -> {ph:?}", case.label);
         g.bench_function(format!("step_connecting_path/{}", case.label), |b| {
@@ -80,8 +112,14 @@ fn bench(c: &mut Criterion) {
         });
         // full per-cycle step, straight-line phase (a state already aligned with the safe point)
         let mut sl_state = case.sl_state;
-        let nf = if case.robot.motion().is_planar() { 2 } else { 3 };
-        let d: Vec<f64> = (0..nf).map(|k| s.safe_point_in_world_m[k] - sl_state.pose[k]).collect();
+        let nf = if case.robot.motion().is_planar() {
+            2
+        } else {
+            3
+        };
+        let d: Vec<f64> = (0..nf)
+            .map(|k| s.safe_point_in_world_m[k] - sl_state.pose[k])
+            .collect();
         let dn = d.iter().map(|x| x * x).sum::<f64>().sqrt();
         for k in 0..nf {
             sl_state.twist[k] = 0.3 * d[k] / dn;
@@ -89,7 +127,10 @@ fn bench(c: &mut Criterion) {
         let mut sl = LinearRecovery::new(&case.robot, &[case.broken], s).unwrap();
         let ph = sl.step(&sl_state, &mut tau).unwrap();
         eprintln!("{}: step at the SL state -> {ph:?}", case.label);
-        assert!(matches!(ph, Phase::StraightLine | Phase::ConnectingPath | Phase::Infeasible));
+        assert!(matches!(
+            ph,
+            Phase::StraightLine | Phase::ConnectingPath | Phase::Infeasible
+        ));
         g.bench_function(format!("step_straight_line/{}", case.label), |b| {
             b.iter(|| black_box(sl.step(black_box(&sl_state), &mut tau).unwrap()))
         });

@@ -6,8 +6,8 @@
 //! one exists whenever the LP is feasible and the rows are independent.
 //! Dependent rows are removed first (consistent) or reported infeasible.
 
-use crate::boxlp::MAX_ROWS;
 use crate::MAX_CABLES;
+use crate::boxlp::MAX_ROWS;
 
 const R: usize = MAX_ROWS + 1;
 

@@ -179,7 +179,9 @@ impl BoxLp {
         let mut ineq_active = false;
         let mut basis = Basis::default();
         let hint = &self.basis_hint.idx[..self.basis_hint.len.min(MAX_ROWS + 1)];
-        let mut ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k, hint, &mut basis, &mut x);
+        let mut ok = solve_eq(
+            n, &cp, &self.lo, &self.hi, &rows, &rhs, k, hint, &mut basis, &mut x,
+        );
         if ok && self.has_ineq {
             let gx: f64 = (0..n).map(|i| self.g_ineq[i] * x[i]).sum();
             let tol = feas_tol(n, &self.g_ineq, &self.lo, &self.hi);
@@ -193,7 +195,18 @@ impl BoxLp {
             if let Some(h) = side {
                 rows[k] = self.g_ineq;
                 rhs[k] = h;
-                ok = solve_eq(n, &cp, &self.lo, &self.hi, &rows, &rhs, k + 1, hint, &mut basis, &mut x);
+                ok = solve_eq(
+                    n,
+                    &cp,
+                    &self.lo,
+                    &self.hi,
+                    &rows,
+                    &rhs,
+                    k + 1,
+                    hint,
+                    &mut basis,
+                    &mut x,
+                );
                 ineq_active = true;
             }
         }
@@ -220,7 +233,12 @@ impl BoxLp {
 }
 
 /// Absolute feasibility tolerance for a row: relative 1e-9 of its magnitude.
-fn feas_tol(n: usize, row: &[f64; MAX_CABLES], lo: &[f64; MAX_CABLES], hi: &[f64; MAX_CABLES]) -> f64 {
+fn feas_tol(
+    n: usize,
+    row: &[f64; MAX_CABLES],
+    lo: &[f64; MAX_CABLES],
+    hi: &[f64; MAX_CABLES],
+) -> f64 {
     let mut s = 0.0;
     for i in 0..n {
         s += row[i].abs() * lo[i].abs().max(hi[i].abs());

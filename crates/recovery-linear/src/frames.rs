@@ -11,7 +11,11 @@ pub fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// Cross product.
 #[must_use]
 pub fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Euclidean norm.
@@ -54,18 +58,39 @@ pub fn path_frame(p: &[f64; 3], v: &[f64; 3], sp: &[f64; 3], planar: bool) -> Op
     let v_r = dot(&r, v);
     if planar {
         let t = [-r[1], r[0], 0.0];
-        return Some(PathFrame { r, t, z: [0.0, 0.0, 1.0], v_r, v_t: dot(&t, v), distance_m });
+        return Some(PathFrame {
+            r,
+            t,
+            z: [0.0, 0.0, 1.0],
+            v_r,
+            v_t: dot(&t, v),
+            distance_m,
+        });
     }
     let n = cross(&r, v);
     match unit(&n, 1e-12) {
         Some(z) => {
             let t = cross(&z, &r);
-            Some(PathFrame { r, t, z, v_r, v_t: dot(&t, v), distance_m })
+            Some(PathFrame {
+                r,
+                t,
+                z,
+                v_r,
+                v_t: dot(&t, v),
+                distance_m,
+            })
         }
         None => {
             // v parallel to r (or zero): any normal; v_t = 0
             let (t, z) = perpendicular_pair(&r);
-            Some(PathFrame { r, t, z, v_r, v_t: 0.0, distance_m })
+            Some(PathFrame {
+                r,
+                t,
+                z,
+                v_r,
+                v_t: 0.0,
+                distance_m,
+            })
         }
     }
 }

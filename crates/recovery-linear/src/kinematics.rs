@@ -36,8 +36,16 @@ impl Geometry {
         let mut anchor = [[0.0; 3]; MAX_CABLES];
         let mut att = [[0.0; 3]; MAX_CABLES];
         for (i, c) in robot.cables().iter().enumerate().take(MAX_CABLES) {
-            anchor[i] = [c.anchor_in_world.x, c.anchor_in_world.y, c.anchor_in_world.z];
-            att[i] = [c.attachment_in_platform.x, c.attachment_in_platform.y, c.attachment_in_platform.z];
+            anchor[i] = [
+                c.anchor_in_world.x,
+                c.anchor_in_world.y,
+                c.anchor_in_world.z,
+            ];
+            att[i] = [
+                c.attachment_in_platform.x,
+                c.attachment_in_platform.y,
+                c.attachment_in_platform.z,
+            ];
         }
         let inn = robot.inertia_in_platform_kg_m2();
         let g = robot.gravity_in_world_m_s2();
@@ -88,7 +96,12 @@ impl Geometry {
     /// Writes the structure matrix (`dof` rows x `m` columns, row-major) and the
     /// external wrench (gravity, `dof` entries) for `pose`. Returns `false` when
     /// an attachment coincides with its anchor.
-    pub fn structure(&self, pose: &[f64], s: &mut [[f64; MAX_CABLES]; MAX_DOF], w_ext: &mut [f64; MAX_DOF]) -> bool {
+    pub fn structure(
+        &self,
+        pose: &[f64],
+        s: &mut [[f64; MAX_CABLES]; MAX_DOF],
+        w_ext: &mut [f64; MAX_DOF],
+    ) -> bool {
         let p = self.position(pose);
         let rot = self.rotation(pose);
         for i in 0..self.m {
@@ -99,7 +112,7 @@ impl Geometry {
                 self.anchor_in_world[i][2] - p[2] - b[2],
             ];
             let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            if !(l > 1e-12) {
+            if l.is_nan() || l <= 1e-12 {
                 return false;
             }
             let u = [d[0] / l, d[1] / l, d[2] / l];
@@ -149,9 +162,21 @@ pub fn rotvec_to_matrix(r: [f64; 3]) -> [[f64; 3]; 3] {
     let (s, c) = th.sin_cos();
     let v = 1.0 - c;
     [
-        [c + k[0] * k[0] * v, k[0] * k[1] * v - k[2] * s, k[0] * k[2] * v + k[1] * s],
-        [k[1] * k[0] * v + k[2] * s, c + k[1] * k[1] * v, k[1] * k[2] * v - k[0] * s],
-        [k[2] * k[0] * v - k[1] * s, k[2] * k[1] * v + k[0] * s, c + k[2] * k[2] * v],
+        [
+            c + k[0] * k[0] * v,
+            k[0] * k[1] * v - k[2] * s,
+            k[0] * k[2] * v + k[1] * s,
+        ],
+        [
+            k[1] * k[0] * v + k[2] * s,
+            c + k[1] * k[1] * v,
+            k[1] * k[2] * v - k[0] * s,
+        ],
+        [
+            k[2] * k[0] * v - k[1] * s,
+            k[2] * k[1] * v + k[0] * s,
+            c + k[2] * k[2] * v,
+        ],
     ]
 }
 

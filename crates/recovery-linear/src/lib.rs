@@ -35,9 +35,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![forbid(unsafe_code)]
+// Index loops over fixed-capacity arrays mirror the thesis's summations (tau_i, S_ij).
+#![allow(clippy::needless_range_loop)]
 
-pub mod boxlp;
 pub mod basis_enum;
+pub mod boxlp;
 pub mod error;
 pub mod frames;
 pub mod kinematics;
@@ -53,10 +55,10 @@ pub mod settings;
 pub use basis_enum::Basis;
 pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
 pub use error::RecoveryError;
-pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
-pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
 pub use motion_law::{LawStatus, StraightLaw, plan_straight_law};
 pub use offline::{ResidualWorkspace, SafePoint, Scenario, ScenarioAnalyzer, failure_scenarios};
+pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
+pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
 pub use sectors::{Sector, SectorTable};
 pub use settings::{ConnectingPathMethod, RecoverySettings};
 

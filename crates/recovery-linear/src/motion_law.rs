@@ -60,7 +60,12 @@ fn quintic(d0: f64, v0: f64, a0: f64, t: f64) -> [f64; 6] {
 /// `table`'s sector of `p_cp`. Searches `d''(0)` over the bounds at `d0` and the
 /// duration over a geometric grid; returns the shortest feasible law.
 #[must_use]
-pub fn plan_straight_law(table: &SectorTable, p_cp: &[f64], v0_m_s: f64, mass_kg: f64) -> LawStatus {
+pub fn plan_straight_law(
+    table: &SectorTable,
+    p_cp: &[f64],
+    v0_m_s: f64,
+    mass_kg: f64,
+) -> LawStatus {
     let sp = table.safe_point_in_world_m;
     let d0 = (p_cp[0] - sp[0]).hypot(p_cp[1] - sp[1]);
     let sector = table.sector_of(p_cp);
@@ -72,7 +77,11 @@ pub fn plan_straight_law(table: &SectorTable, p_cp: &[f64], v0_m_s: f64, mass_kg
         for j in 0..=10 {
             let f0 = f0_lo + (f0_hi - f0_lo) * f64::from(j) / 10.0;
             let coeffs = quintic(d0, v0_m_s, -f0 / mass_kg, t);
-            let law = StraightLaw { duration_s: t, coeffs, sector };
+            let law = StraightLaw {
+                duration_s: t,
+                coeffs,
+                sector,
+            };
             if feasible(table, &law, mass_kg) {
                 return LawStatus::Feasible(law);
             }

@@ -55,7 +55,11 @@ impl ResidualWorkspace {
 
 impl ScenarioAnalyzer {
     /// Analyzer for `robot` with `broken` cables and the optional after-failure cap (N).
-    pub fn new(robot: &Robot, broken: &[usize], tension_cap_n: Option<f64>) -> Result<Self, RecoveryError> {
+    pub fn new(
+        robot: &Robot,
+        broken: &[usize],
+        tension_cap_n: Option<f64>,
+    ) -> Result<Self, RecoveryError> {
         let geom = Geometry::from_robot(robot);
         let mut lo = [0.0; MAX_CABLES];
         let mut hi = [0.0; MAX_CABLES];
@@ -64,11 +68,16 @@ impl ScenarioAnalyzer {
                 continue;
             }
             lo[i] = c.tension_min_n;
-            hi[i] = tension_cap_n.map_or(c.tension_max_n, |cap| c.tension_max_n.min(cap).max(c.tension_min_n));
+            hi[i] = tension_cap_n.map_or(c.tension_max_n, |cap| {
+                c.tension_max_n.min(cap).max(c.tension_min_n)
+            });
         }
         for &b in broken {
             if b >= geom.m {
-                return Err(RecoveryError::CableIndex { index: b, n_cables: geom.m });
+                return Err(RecoveryError::CableIndex {
+                    index: b,
+                    n_cables: geom.m,
+                });
             }
         }
         let zono = WrenchZonotope::new(geom.dof, geom.m)?;
@@ -90,9 +99,8 @@ impl ScenarioAnalyzer {
 
     fn pose(&self, p: &[f64; 3]) -> [f64; MAX_DOF] {
         let mut pose = self.home;
-        for k in 0..self.geom.n_force() {
-            pose[k] = p[k];
-        }
+        let nf = self.geom.n_force();
+        pose[..nf].copy_from_slice(&p[..nf]);
         pose
     }
 
@@ -112,12 +120,17 @@ impl ScenarioAnalyzer {
             }
         }
         let view = DMatrixView::from_slice(&buf[..dof * m], dof, m);
-        self.zono.compute(view, &self.lo[..m], &self.hi[..m], Some(&w[..dof])).ok()?;
+        self.zono
+            .compute(view, &self.lo[..m], &self.hi[..m], Some(&w[..dof]))
+            .ok()?;
         let mut mask = [false; MAX_DOF];
         for k in mask.iter_mut().take(self.geom.n_force()) {
             *k = true;
         }
-        let r = self.zono.capacity_margin_subspace(None, &mask[..dof]).ok()?;
+        let r = self
+            .zono
+            .capacity_margin_subspace(None, &mask[..dof])
+            .ok()?;
         match r.status {
             MarginStatus::Degenerate { feasible } => Some(if feasible { 0.0 } else { -1.0 }),
             _ => Some(r.margin),
@@ -129,12 +142,17 @@ impl ScenarioAnalyzer {
         let n = n_per_axis.max(2);
         let nf = self.geom.n_force();
         let nz = if nf == 3 { n } else { 1 };
-        let mut out = ResidualWorkspace { points: Vec::new(), margin_n: Vec::new(), feasible: Vec::new() };
+        let mut out = ResidualWorkspace {
+            points: Vec::new(),
+            margin_n: Vec::new(),
+            feasible: Vec::new(),
+        };
         for i in 0..n {
             for j in 0..n {
                 for k in 0..nz {
                     let f = |a: usize, idx: usize| {
-                        self.box_min[a] + (self.box_max[a] - self.box_min[a]) * idx as f64 / (n - 1) as f64
+                        self.box_min[a]
+                            + (self.box_max[a] - self.box_min[a]) * idx as f64 / (n - 1) as f64
                     };
                     let p = [f(0, i), f(1, j), if nf == 3 { f(2, k) } else { 0.0 }];
                     let mg = self.margin(&p).unwrap_or(-1.0);
@@ -152,11 +170,18 @@ impl ScenarioAnalyzer {
     /// down to 1e-4 of the box size).
     pub fn safe_point(&mut self, n_per_axis: usize) -> Option<SafePoint> {
         let ws = self.residual_workspace(n_per_axis);
-        let (idx, _) = ws.margin_n.iter().enumerate().filter(|(_, m)| **m >= 0.0).max_by(|a, b| a.1.total_cmp(b.1))?;
+        let (idx, _) = ws
+            .margin_n
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| **m >= 0.0)
+            .max_by(|a, b| a.1.total_cmp(b.1))?;
         let mut best = ws.points[idx];
         let mut best_m = ws.margin_n[idx];
         let nf = self.geom.n_force();
-        let size = (0..nf).map(|a| self.box_max[a] - self.box_min[a]).fold(0.0, f64::max);
+        let size = (0..nf)
+            .map(|a| self.box_max[a] - self.box_min[a])
+            .fold(0.0, f64::max);
         let mut step = size / (n_per_axis.max(2) - 1) as f64;
         while step > 1e-4 * size {
             let mut improved = false;
@@ -177,19 +202,22 @@ impl ScenarioAnalyzer {
                 if !moved {
                     continue;
                 }
-                if let Some(mq) = self.margin(&q) {
-                    if mq > best_m {
-                        best = q;
-                        best_m = mq;
-                        improved = true;
-                    }
+                if let Some(mq) = self.margin(&q)
+                    && mq > best_m
+                {
+                    best = q;
+                    best_m = mq;
+                    improved = true;
                 }
             }
             if !improved {
                 step *= 0.5;
             }
         }
-        Some(SafePoint { position_in_world_m: best, capacity_margin_n: best_m })
+        Some(SafePoint {
+            position_in_world_m: best,
+            capacity_margin_n: best_m,
+        })
     }
 }
 
@@ -204,13 +232,20 @@ pub struct Scenario {
 
 /// Every single-cable failure, and every two-cable failure whose residual
 /// workspace is non-empty on the grid.
-pub fn failure_scenarios(robot: &Robot, tension_cap_n: Option<f64>, n_per_axis: usize) -> Result<Vec<Scenario>, RecoveryError> {
+pub fn failure_scenarios(
+    robot: &Robot,
+    tension_cap_n: Option<f64>,
+    n_per_axis: usize,
+) -> Result<Vec<Scenario>, RecoveryError> {
     let m = robot.n_cables();
     let mut out = Vec::new();
     for i in 0..m {
         let mut a = ScenarioAnalyzer::new(robot, &[i], tension_cap_n)?;
         let f = a.residual_workspace(n_per_axis).feasible_fraction();
-        out.push(Scenario { broken: vec![i], feasible_fraction: f });
+        out.push(Scenario {
+            broken: vec![i],
+            feasible_fraction: f,
+        });
     }
     if m > robot.dof() + 1 || !robot.gravity_in_world_m_s2().iter().all(|g| *g == 0.0) {
         for i in 0..m {
@@ -218,7 +253,10 @@ pub fn failure_scenarios(robot: &Robot, tension_cap_n: Option<f64>, n_per_axis: 
                 let mut a = ScenarioAnalyzer::new(robot, &[i, j], tension_cap_n)?;
                 let f = a.residual_workspace(n_per_axis).feasible_fraction();
                 if f > 0.0 {
-                    out.push(Scenario { broken: vec![i, j], feasible_fraction: f });
+                    out.push(Scenario {
+                        broken: vec![i, j],
+                        feasible_fraction: f,
+                    });
                 }
             }
         }

@@ -44,7 +44,11 @@ impl PlatformState {
     /// From slices of length `dof`.
     pub fn from_slices(pose: &[f64], twist: &[f64]) -> Result<Self, RecoveryError> {
         if pose.len() > MAX_DOF || twist.len() != pose.len() {
-            return Err(RecoveryError::SizeMismatch { input: "twist", found: twist.len(), required: pose.len() });
+            return Err(RecoveryError::SizeMismatch {
+                input: "twist",
+                found: twist.len(),
+                required: pose.len(),
+            });
         }
         let mut s = Self::default();
         s.pose[..pose.len()].copy_from_slice(pose);
@@ -129,14 +133,21 @@ struct Line {
 impl LinearRecovery {
     /// Planner for `robot` with the cables `broken` (indices from 0) failed.
     /// Allocates its workspaces here, never in [`Self::step`].
-    pub fn new(robot: &Robot, broken: &[usize], settings: RecoverySettings) -> Result<Self, RecoveryError> {
+    pub fn new(
+        robot: &Robot,
+        broken: &[usize],
+        settings: RecoverySettings,
+    ) -> Result<Self, RecoveryError> {
         settings.validate()?;
         let geom = Geometry::from_robot(robot);
         let m = geom.m;
         let mut is_broken = [false; MAX_CABLES];
         for &b in broken {
             if b >= m {
-                return Err(RecoveryError::CableIndex { index: b, n_cables: m });
+                return Err(RecoveryError::CableIndex {
+                    index: b,
+                    n_cables: m,
+                });
             }
             is_broken[b] = true;
         }
@@ -151,7 +162,9 @@ impl LinearRecovery {
             active[n_active] = i;
             n_active += 1;
             lo[i] = c.tension_min_n;
-            hi[i] = settings.tension_max_after_failure_n.map_or(c.tension_max_n, |cap| c.tension_max_n.min(cap));
+            hi[i] = settings
+                .tension_max_after_failure_n
+                .map_or(c.tension_max_n, |cap| c.tension_max_n.min(cap));
             if hi[i] < lo[i] {
                 return Err(RecoveryError::Setting {
                     setting: "tension_max_after_failure_n",
@@ -161,10 +174,19 @@ impl LinearRecovery {
         }
         let nb = m - n_active;
         if n_active < 2 || nb == 0 {
-            return Err(RecoveryError::TooFewCables { broken: nb, remaining: n_active, dof: geom.dof });
+            return Err(RecoveryError::TooFewCables {
+                broken: nb,
+                remaining: n_active,
+                dof: geom.dof,
+            });
         }
-        if matches!(settings.method, ConnectingPathMethod::QuadrantRule { .. }) && !geom.motion.is_planar() {
-            return Err(RecoveryError::Setting { setting: "method", rule: "the quadrant rule is for planar robots" });
+        if matches!(settings.method, ConnectingPathMethod::QuadrantRule { .. })
+            && !geom.motion.is_planar()
+        {
+            return Err(RecoveryError::Setting {
+                setting: "method",
+                rule: "the quadrant rule is for planar robots",
+            });
         }
         let distributor = TensionDistributor::new(geom.dof, m)?;
         Ok(Self {
@@ -223,28 +245,54 @@ impl LinearRecovery {
 
     /// One control cycle: writes the commanded tensions of all `m` cables (N)
     /// into `tensions_out` and returns the phase. Allocation-free, no panics.
-    pub fn step(&mut self, state: &PlatformState, tensions_out: &mut [f64]) -> Result<Phase, RecoveryError> {
+    pub fn step(
+        &mut self,
+        state: &PlatformState,
+        tensions_out: &mut [f64],
+    ) -> Result<Phase, RecoveryError> {
         let m = self.geom.m;
         let dof = self.geom.dof;
         if tensions_out.len() != m {
-            return Err(RecoveryError::SizeMismatch { input: "tensions_out", found: tensions_out.len(), required: m });
+            return Err(RecoveryError::SizeMismatch {
+                input: "tensions_out",
+                found: tensions_out.len(),
+                required: m,
+            });
         }
-        if !state.pose[..dof].iter().chain(state.twist[..dof].iter()).all(|v| v.is_finite()) {
+        if !state.pose[..dof]
+            .iter()
+            .chain(state.twist[..dof].iter())
+            .all(|v| v.is_finite())
+        {
             return Err(RecoveryError::NonFinite { input: "state" });
         }
-        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
-            return Err(RecoveryError::NonFinite { input: "state.pose (attachment at an anchor)" });
+        if !self
+            .geom
+            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
+        {
+            return Err(RecoveryError::NonFinite {
+                input: "state.pose (attachment at an anchor)",
+            });
         }
         let planar = self.geom.motion.is_planar();
         let p = self.geom.position(&state.pose);
-        let v = if planar { [state.twist[0], state.twist[1], 0.0] } else { [state.twist[0], state.twist[1], state.twist[2]] };
+        let v = if planar {
+            [state.twist[0], state.twist[1], 0.0]
+        } else {
+            [state.twist[0], state.twist[1], state.twist[2]]
+        };
         let speed = norm(&v);
         let mut sp = self.settings.safe_point_in_world_m;
         if planar {
             sp[2] = 0.0;
         }
         let frame = path_frame(&p, &v, &sp, planar);
-        self.report = StepReport { lambda_min_n: f64::NAN, lambda_max_n: f64::NAN, lambda_cmd_n: f64::NAN, ..StepReport::default() };
+        self.report = StepReport {
+            lambda_min_n: f64::NAN,
+            lambda_max_n: f64::NAN,
+            lambda_cmd_n: f64::NAN,
+            ..StepReport::default()
+        };
         if let Some(f) = &frame {
             self.report.v_t_m_s = f.v_t;
             self.report.v_r_m_s = f.v_r;
@@ -260,7 +308,9 @@ impl LinearRecovery {
             self.mode = Mode::Connecting;
             match unit(&v, 1e-9) {
                 Some(d) if speed >= rest => {
-                    if self.settings.brake_first_if_possible && self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0) {
+                    if self.settings.brake_first_if_possible
+                        && self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0)
+                    {
                         self.mode = Mode::Brake; // a braking force exists (6.2 phase 1, test D)
                     }
                 }
@@ -318,11 +368,11 @@ impl LinearRecovery {
         };
         let Some(line) = self.line_wec(&dir, &moment) else {
             // no force along the line is exertable: steer with the LP, else maximum deceleration
-            if let Some(f) = frame {
-                if self.connecting(&f, &moment, tensions_out).0 {
-                    self.mode = Mode::Connecting;
-                    return Ok(Phase::ConnectingPath);
-                }
+            if let Some(f) = frame
+                && self.connecting(&f, &moment, tensions_out).0
+            {
+                self.mode = Mode::Connecting;
+                return Ok(Phase::ConnectingPath);
             }
             self.fallback_brake(&v, frame.as_ref(), tensions_out);
             return Ok(Phase::Infeasible);
@@ -336,7 +386,11 @@ impl LinearRecovery {
         self.report.lambda_max_n = line.lmax;
         self.report.lambda_cmd_n = lambda;
         let span = line.lmax - line.lmin;
-        let a = if span > 1e-12 { (lambda - line.lmin) / span } else { 0.0 };
+        let a = if span > 1e-12 {
+            (lambda - line.lmin) / span
+        } else {
+            0.0
+        };
         for t in tensions_out.iter_mut() {
             *t = 0.0;
         }
@@ -353,7 +407,10 @@ impl LinearRecovery {
     /// along `d` is exertable. Allocation-free.
     pub fn wec_along(&mut self, state: &PlatformState, d: &[f64; 3]) -> Option<(f64, f64)> {
         let dof = self.geom.dof;
-        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
+        if !self
+            .geom
+            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
+        {
             return None;
         }
         let moment = self.moment_demand(state);
@@ -364,7 +421,9 @@ impl LinearRecovery {
     fn moment_demand(&self, st: &PlatformState) -> [f64; 3] {
         let kd = self.settings.attitude_kd_1_s;
         match self.geom.motion {
-            MotionType::PlanarRigidBody => [-kd * self.geom.inertia_kg_m2[2][2] * st.twist[2], 0.0, 0.0],
+            MotionType::PlanarRigidBody => {
+                [-kd * self.geom.inertia_kg_m2[2][2] * st.twist[2], 0.0, 0.0]
+            }
             MotionType::SpatialRigidBody => {
                 let r = self.geom.rotation(&st.pose);
                 let w = [st.twist[3], st.twist[4], st.twist[5]];
@@ -384,7 +443,11 @@ impl LinearRecovery {
                 }
                 let iwv = [dot(&iw[0], &w), dot(&iw[1], &w), dot(&iw[2], &w)];
                 let gyro = cross(&w, &iwv);
-                [-kd * iwv[0] + gyro[0], -kd * iwv[1] + gyro[1], -kd * iwv[2] + gyro[2]]
+                [
+                    -kd * iwv[0] + gyro[0],
+                    -kd * iwv[1] + gyro[1],
+                    -kd * iwv[2] + gyro[2],
+                ]
             }
             _ => [0.0; 3],
         }
@@ -451,7 +514,12 @@ impl LinearRecovery {
 
     /// Always-feasible fallback: the box-only LP maximising the deceleration
     /// `-v^T S_f tau` (or the force towards the safe point when at rest).
-    fn fallback_brake(&self, v: &[f64; 3], frame: Option<&crate::frames::PathFrame>, out: &mut [f64]) {
+    fn fallback_brake(
+        &self,
+        v: &[f64; 3],
+        frame: Option<&crate::frames::PathFrame>,
+        out: &mut [f64],
+    ) {
         let dir = match (unit(v, 1e-12), frame) {
             (Some(d), _) if norm(v) >= self.settings.rest_speed_m_s => [-d[0], -d[1], -d[2]],
             (_, Some(f)) => f.r,
@@ -493,7 +561,11 @@ impl LinearRecovery {
         let sgn_r = if f.v_r >= 0.0 { 1.0 } else { -1.0 };
         for k in 0..self.n_active {
             // (4.2)/(4.7): maximise -sgn(v_t) f_t; moving straight away (v_t ~ 0, v_r < 0): maximise f_r
-            lp.c[k] = if radial { -sgn_r * rrow[k] } else { -sgn * trow[k] };
+            lp.c[k] = if radial {
+                -sgn_r * rrow[k]
+            } else {
+                -sgn * trow[k]
+            };
         }
         if !self.geom.motion.is_planar() {
             let (zrow, zw) = self.force_row(&f.z);
@@ -510,12 +582,19 @@ impl LinearRecovery {
     /// reference solver. `None` at the safe point. Allocation-free.
     pub fn connecting_path_lp(&mut self, state: &PlatformState) -> Option<BoxLp> {
         let dof = self.geom.dof;
-        if !self.geom.structure(&state.pose[..dof], &mut self.s, &mut self.w) {
+        if !self
+            .geom
+            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
+        {
             return None;
         }
         let planar = self.geom.motion.is_planar();
         let p = self.geom.position(&state.pose);
-        let v = if planar { [state.twist[0], state.twist[1], 0.0] } else { [state.twist[0], state.twist[1], state.twist[2]] };
+        let v = if planar {
+            [state.twist[0], state.twist[1], 0.0]
+        } else {
+            [state.twist[0], state.twist[1], state.twist[2]]
+        };
         let mut sp = self.settings.safe_point_in_world_m;
         if planar {
             sp[2] = 0.0;
@@ -526,7 +605,12 @@ impl LinearRecovery {
     }
 
     /// Connecting-path tensions; `(feasible, phase)`.
-    fn connecting(&mut self, f: &crate::frames::PathFrame, moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
+    fn connecting(
+        &mut self,
+        f: &crate::frames::PathFrame,
+        moment: &[f64; 3],
+        out: &mut [f64],
+    ) -> (bool, Phase) {
         if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.settings.method {
             let mut units = [[0.0; 3]; MAX_CABLES];
             let mut tmin = [0.0; MAX_CABLES];
@@ -600,9 +684,7 @@ impl LinearRecovery {
             lp.push_eq(&row[..self.n_active], -w);
         }
         let (drow, dw) = self.force_row(d);
-        for k in 0..self.n_active {
-            lp.c[k] = drow[k];
-        }
+        lp.c[..self.n_active].copy_from_slice(&drow[..self.n_active]);
         let smax = self.solve_hinted(&mut lp, 1);
         if smax.status != LpStatus::Optimal {
             return None;
@@ -614,8 +696,14 @@ impl LinearRecovery {
         if smin.status != LpStatus::Optimal {
             return None;
         }
-        let val = |x: &[f64; MAX_CABLES]| (0..self.n_active).map(|k| drow[k] * x[k]).sum::<f64>() + dw;
-        Some(Line { lmin: val(&smin.x), lmax: val(&smax.x), tmin: smin.x, tmax: smax.x })
+        let val =
+            |x: &[f64; MAX_CABLES]| (0..self.n_active).map(|k| drow[k] * x[k]).sum::<f64>() + dw;
+        Some(Line {
+            lmin: val(&smin.x),
+            lmax: val(&smax.x),
+            tmin: smin.x,
+            tmax: smax.x,
+        })
     }
 
     /// Static equilibrium feasible at the current pose (residual workspace membership).
@@ -649,27 +737,40 @@ impl LinearRecovery {
             }
         }
         let s = DMatrixView::from_slice(&buf[..dof * m], dof, m);
-        let (kp, kd, mass) = (self.settings.hold_kp_1_s2, self.settings.hold_kd_1_s, self.geom.mass_kg);
+        let (kp, kd, mass) = (
+            self.settings.hold_kp_1_s2,
+            self.settings.hold_kd_1_s,
+            self.geom.mass_kg,
+        );
         let mut w_req = [0.0; MAX_DOF];
         for r in 0..nf {
             w_req[r] = mass * (-kp * (p[r] - self.hold_point[r]) - kd * v[r]);
         }
-        for j in 0..(dof - nf) {
-            w_req[nf + j] = moment[j];
-        }
+        w_req[nf..dof].copy_from_slice(&moment[..dof - nf]);
         let mut tau = [0.0; MAX_CABLES];
         for scale in [1.0, 0.0] {
             for r in 0..nf {
                 w_req[r] *= scale;
             }
-            let res = self.distributor.distribute(s, &self.lo[..m], &self.hi[..m], &w_req[..dof], Some(&self.w[..dof]), &mut tau[..m]);
-            if let Ok(r) = res {
-                if r.status == DistributionStatus::Feasible {
-                    for i in 0..m {
-                        out[i] = if self.broken[i] { 0.0 } else { tau[i].clamp(self.lo[i], self.hi[i]) };
-                    }
-                    return Phase::Hold;
+            let res = self.distributor.distribute(
+                s,
+                &self.lo[..m],
+                &self.hi[..m],
+                &w_req[..dof],
+                Some(&self.w[..dof]),
+                &mut tau[..m],
+            );
+            if let Ok(r) = res
+                && r.status == DistributionStatus::Feasible
+            {
+                for i in 0..m {
+                    out[i] = if self.broken[i] {
+                        0.0
+                    } else {
+                        tau[i].clamp(self.lo[i], self.hi[i])
+                    };
                 }
+                return Phase::Hold;
             }
         }
         // not holdable here: keep braking along the straight line next cycle

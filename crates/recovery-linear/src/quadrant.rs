@@ -67,17 +67,21 @@ pub fn quadrant_rule(inp: &QuadrantInput<'_>, tau_out: &mut [f64]) -> QuadrantCh
     };
     for i in 0..n {
         let u = &inp.unit_vectors[i];
-        consider(QuadrantChoice::Cable(i), dot(u, &inp.d), -s * dot(u, &inp.o) * inp.tau_max[i]);
+        consider(
+            QuadrantChoice::Cable(i),
+            dot(u, &inp.d),
+            -s * dot(u, &inp.o) * inp.tau_max[i],
+        );
     }
     let wn = dot(&inp.weight_n, &inp.weight_n).sqrt();
     if wn > 0.0 {
         let wd = dot(&inp.weight_n, &inp.d) / wn;
         consider(QuadrantChoice::Weight, wd, -s * dot(&inp.weight_n, &inp.o));
     }
-    let choice = best_pink.or(best_brake).map_or(QuadrantChoice::None, |(c, _)| c);
-    for i in 0..n {
-        tau_out[i] = inp.tau_min[i];
-    }
+    let choice = best_pink
+        .or(best_brake)
+        .map_or(QuadrantChoice::None, |(c, _)| c);
+    tau_out[..n].copy_from_slice(&inp.tau_min[..n]);
     if let QuadrantChoice::Cable(i) = choice {
         let k = (inp.speed_at_failure_m_s / inp.v_max_m_s).clamp(0.0, 1.0);
         tau_out[i] = (inp.tau_max[i] * k).clamp(inp.tau_min[i], inp.tau_max[i]);
@@ -86,6 +90,7 @@ pub fn quadrant_rule(inp: &QuadrantInput<'_>, tau_out: &mut [f64]) -> QuadrantCh
 }
 
 #[cfg(test)]
+#[allow(clippy::type_complexity, clippy::float_cmp)] // exact copies of the bounds are expected
 mod tests {
     use super::*;
 
@@ -95,8 +100,15 @@ mod tests {
     }
 
     /// Prototype geometry (Table 4) at (0.3, 0.7), SP (0.65, 0.85).
-    fn setup(p: [f64; 2], v: [f64; 2], weight: f64) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3], f64, [f64; 3]) {
-        let u = vec![unit(0.43 - p[0], 1.13 - p[1]), unit(0.865 - p[0], 1.13 - p[1])];
+    fn setup(
+        p: [f64; 2],
+        v: [f64; 2],
+        weight: f64,
+    ) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3], f64, [f64; 3]) {
+        let u = vec![
+            unit(0.43 - p[0], 1.13 - p[1]),
+            unit(0.865 - p[0], 1.13 - p[1]),
+        ];
         let d = unit(0.65 - p[0], 0.85 - p[1]);
         let o = [-d[1], d[0], 0.0];
         let v_o = o[0] * v[0] + o[1] * v[1];
@@ -144,7 +156,9 @@ mod tests {
             speed_at_failure_m_s: 0.5,
             v_max_m_s: 1.5,
         };
-        assert!(-v_o.signum() * (w[0] * o[0] + w[1] * o[1]) > 0.0 && w[0] * d[0] + w[1] * d[1] > 0.0);
+        assert!(
+            -v_o.signum() * (w[0] * o[0] + w[1] * o[1]) > 0.0 && w[0] * d[0] + w[1] * d[1] > 0.0
+        );
         assert_eq!(quadrant_rule(&inp, &mut tau), QuadrantChoice::Weight);
         assert_eq!(tau, [1.0, 1.0]);
     }

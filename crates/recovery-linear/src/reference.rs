@@ -1,9 +1,9 @@
 //! Clarabel (interior point) reference solve of a [`BoxLp`]: the oracle for
 //! tests and the baseline for the benches. Allocates; not for the control cycle.
 
-use crate::boxlp::{BoxLp, LpSolution, LpStatus};
-use crate::basis_enum::Basis;
 use crate::MAX_CABLES;
+use crate::basis_enum::Basis;
+use crate::boxlp::{BoxLp, LpSolution, LpStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
@@ -88,15 +88,13 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
                 basis: Basis::default(),
             })
         }
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            Some(LpSolution {
-                status: LpStatus::Infeasible,
-                x,
-                objective: f64::NAN,
-                ineq_active: false,
-                basis: Basis::default(),
-            })
-        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Some(LpSolution {
+            status: LpStatus::Infeasible,
+            x,
+            objective: f64::NAN,
+            ineq_active: false,
+            basis: Basis::default(),
+        }),
         _ => None,
     }
 }

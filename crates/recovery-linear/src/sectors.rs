@@ -65,10 +65,20 @@ impl SectorTable {
         distance_step_m: f64,
     ) -> Result<Self, RecoveryError> {
         if !robot.motion().is_planar() || robot.motion().is_rigid() {
-            return Err(RecoveryError::Setting { setting: "robot", rule: "sector tables are for planar point-mass robots" });
+            return Err(RecoveryError::Setting {
+                setting: "robot",
+                rule: "sector tables are for planar point-mass robots",
+            });
         }
-        if n_sectors == 0 || rays_per_sector == 0 || !(distance_step_m > 0.0) {
-            return Err(RecoveryError::Setting { setting: "n_sectors/rays/distance_step", rule: "must be > 0" });
+        if n_sectors == 0
+            || rays_per_sector == 0
+            || distance_step_m.is_nan()
+            || distance_step_m <= 0.0
+        {
+            return Err(RecoveryError::Setting {
+                setting: "n_sectors/rays/distance_step",
+                rule: "must be > 0",
+            });
         }
         let mut planner = LinearRecovery::new(robot, broken, *settings)?;
         let sp = settings.safe_point_in_world_m;
@@ -108,7 +118,12 @@ impl SectorTable {
                     fmax[k] = None;
                 }
             }
-            sectors.push(Sector { angle_from_rad: a0, angle_to_rad: a0 + width, force_min_n: fmin, force_max_n: fmax });
+            sectors.push(Sector {
+                angle_from_rad: a0,
+                angle_to_rad: a0 + width,
+                force_min_n: fmin,
+                force_max_n: fmax,
+            });
         }
         Ok(Self {
             format: SECTOR_TABLE_FORMAT,
@@ -125,7 +140,10 @@ impl SectorTable {
     /// Index of the sector containing position `p` (world, m).
     #[must_use]
     pub fn sector_of(&self, p: &[f64]) -> usize {
-        let (dx, dy) = (p[0] - self.safe_point_in_world_m[0], p[1] - self.safe_point_in_world_m[1]);
+        let (dx, dy) = (
+            p[0] - self.safe_point_in_world_m[0],
+            p[1] - self.safe_point_in_world_m[1],
+        );
         let th = dy.atan2(dx).rem_euclid(std::f64::consts::TAU);
         let n = self.sectors.len().max(1);
         ((th / std::f64::consts::TAU * n as f64) as usize).min(n - 1)
@@ -144,7 +162,10 @@ impl SectorTable {
         for k in [k0, k0 + 1] {
             // bin 0 is the safe point itself: take bin 1's bounds there
             let k = k.max(1);
-            let (Some(a), Some(b)) = (sec.force_min_n.get(k).copied().flatten(), sec.force_max_n.get(k).copied().flatten()) else {
+            let (Some(a), Some(b)) = (
+                sec.force_min_n.get(k).copied().flatten(),
+                sec.force_max_n.get(k).copied().flatten(),
+            ) else {
                 continue;
             };
             lo = lo.max(a);
@@ -162,18 +183,28 @@ impl SectorTable {
     }
 
     /// Reads a table and checks it against `robot` and `broken`.
-    pub fn load(path: impl AsRef<Path>, robot: &Robot, broken: &[usize]) -> Result<Self, RecoveryError> {
+    pub fn load(
+        path: impl AsRef<Path>,
+        robot: &Robot,
+        broken: &[usize],
+    ) -> Result<Self, RecoveryError> {
         let text = std::fs::read_to_string(path)?;
         let t: Self = serde_json::from_str(&text)?;
         if t.config_hash != robot.config_hash() {
-            return Err(RecoveryError::StaleTable { table: t.config_hash, robot: robot.config_hash() });
+            return Err(RecoveryError::StaleTable {
+                table: t.config_hash,
+                robot: robot.config_hash(),
+            });
         }
         let mut a = t.broken_cables.clone();
         let mut b = broken.to_vec();
         a.sort_unstable();
         b.sort_unstable();
         if a != b {
-            return Err(RecoveryError::ScenarioMismatch { table: t.broken_cables.clone(), requested: broken.to_vec() });
+            return Err(RecoveryError::ScenarioMismatch {
+                table: t.broken_cables.clone(),
+                requested: broken.to_vec(),
+            });
         }
         Ok(t)
     }

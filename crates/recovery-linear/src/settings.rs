@@ -74,7 +74,9 @@ impl RecoverySettings {
     pub(crate) fn validate(&self) -> Result<(), RecoveryError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
         if !self.safe_point_in_world_m.iter().all(|v| v.is_finite()) {
-            return Err(RecoveryError::NonFinite { input: "safe_point_in_world_m" });
+            return Err(RecoveryError::NonFinite {
+                input: "safe_point_in_world_m",
+            });
         }
         let checks: [(&'static str, f64); 7] = [
             ("cycle_s", self.cycle_s),
@@ -87,23 +89,31 @@ impl RecoverySettings {
         ];
         for (name, v) in checks {
             if !pos(v) {
-                return Err(RecoveryError::Setting { setting: name, rule: "must be finite and > 0" });
+                return Err(RecoveryError::Setting {
+                    setting: name,
+                    rule: "must be finite and > 0",
+                });
             }
         }
-        if let Some(t) = self.tension_max_after_failure_n {
-            if !pos(t) {
-                return Err(RecoveryError::Setting { setting: "tension_max_after_failure_n", rule: "must be finite and > 0" });
-            }
+        if self.tension_max_after_failure_n.is_some_and(|t| !pos(t)) {
+            return Err(RecoveryError::Setting {
+                setting: "tension_max_after_failure_n",
+                rule: "must be finite and > 0",
+            });
         }
-        if let Some(t) = self.radial_force_max_n {
-            if !pos(t) {
-                return Err(RecoveryError::Setting { setting: "radial_force_max_n", rule: "must be finite and > 0" });
-            }
+        if self.radial_force_max_n.is_some_and(|t| !pos(t)) {
+            return Err(RecoveryError::Setting {
+                setting: "radial_force_max_n",
+                rule: "must be finite and > 0",
+            });
         }
-        if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.method {
-            if !pos(v_max_m_s) {
-                return Err(RecoveryError::Setting { setting: "method.v_max_m_s", rule: "must be finite and > 0" });
-            }
+        if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.method
+            && !pos(v_max_m_s)
+        {
+            return Err(RecoveryError::Setting {
+                setting: "method.v_max_m_s",
+                rule: "must be finite and > 0",
+            });
         }
         Ok(())
     }

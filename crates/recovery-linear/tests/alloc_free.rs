@@ -1,6 +1,12 @@
 //! The per-cycle call `LinearRecovery::step` (all phases) and the exact LP do
 //! not allocate after construction: a counting global allocator.
 #![allow(unsafe_code)]
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
 
 mod common;
 
@@ -48,8 +54,14 @@ static GLOBAL: Counting = Counting;
 /// Steps a whole recovery with the plant, counting allocations inside `step` only.
 fn count_in_steps(name: &str, broken: &[usize], x0: [f64; 3], v0: [f64; 3]) -> (usize, [bool; 3]) {
     let robot = config(name);
-    let sp = robot.safe_points().iter().find(|p| p.name.contains(&format!("cable{}", broken[0]))).unwrap_or(&robot.safe_points()[0]).position_in_world;
-    let mut planner = LinearRecovery::new(&robot, broken, RecoverySettings::new([sp.x, sp.y, sp.z])).unwrap();
+    let sp = robot
+        .safe_points()
+        .iter()
+        .find(|p| p.name.contains(&format!("cable{}", broken[0])))
+        .unwrap_or(&robot.safe_points()[0])
+        .position_in_world;
+    let mut planner =
+        LinearRecovery::new(&robot, broken, RecoverySettings::new([sp.x, sp.y, sp.z])).unwrap();
     let plant = Plant::new(&robot, broken);
     let dof = robot.dof();
     let (mut x, mut v) = (x0, v0);
@@ -78,10 +90,20 @@ fn count_in_steps(name: &str, broken: &[usize], x0: [f64; 3], v0: [f64; 3]) -> (
 
 #[test]
 fn step_does_not_allocate_in_any_phase() {
-    let (a, seen) = count_in_steps("planar_square_4_ch4", &[1], [0.378, 0.125, 0.0], [0.694, -0.251, 0.0]);
+    let (a, seen) = count_in_steps(
+        "planar_square_4_ch4",
+        &[1],
+        [0.378, 0.125, 0.0],
+        [0.694, -0.251, 0.0],
+    );
     assert_eq!(a, 0, "planar: {a} allocations in step");
     assert_eq!(seen, [true, true, true], "all three phases exercised");
-    let (a, seen) = count_in_steps("spatial_cube_4", &[3], [1.18, -0.92, -1.16], [1.3, -0.2, -1.1]);
+    let (a, seen) = count_in_steps(
+        "spatial_cube_4",
+        &[3],
+        [1.18, -0.92, -1.16],
+        [1.3, -0.2, -1.1],
+    );
     assert_eq!(a, 0, "spatial: {a} allocations in step");
     assert_eq!(seen, [true, true, true]);
 }

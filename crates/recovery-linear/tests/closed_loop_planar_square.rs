@@ -3,6 +3,12 @@
 //! winch model. Every sample: tensions in the after-failure bounds, broken
 //! cable at 0; every run: at rest (|v| < 1 mm/s) inside the residual
 //! workspace, inside the collision box throughout.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
 
 mod common;
 
@@ -11,7 +17,9 @@ use recovery_linear::{LinearRecovery, RecoverySettings};
 
 fn campaign(name: &str, cap: Option<f64>, speeds: &[f64]) {
     let robot = config(name);
-    println!("\n{name} (cap {cap:?} N): broken | runs | time to rest s (mean / max) | peak tension N per cable | CP steps max");
+    println!(
+        "\n{name} (cap {cap:?} N): broken | runs | time to rest s (mean / max) | peak tension N per cable | CP steps max"
+    );
     for broken in 0..4 {
         let sp = robot.safe_points()[broken].position_in_world;
         let mut settings = RecoverySettings::new([sp.x, sp.y, 0.0]);
@@ -27,7 +35,9 @@ fn campaign(name: &str, cap: Option<f64>, speeds: &[f64]) {
                         let mut planner = LinearRecovery::new(&robot, &[broken], settings).unwrap();
                         let r = run(&robot, &mut planner, &[broken], [px, py, 0.0], v0, 30.0);
                         let ctx = format!("{name} broken {broken} p=({px},{py}) v={v0:?}: {r:?}");
-                        let t = r.time_to_rest_s.unwrap_or_else(|| panic!("never at rest: {ctx}"));
+                        let t = r
+                            .time_to_rest_s
+                            .unwrap_or_else(|| panic!("never at rest: {ctx}"));
                         assert!(r.end_speed < 1e-3, "{ctx}");
                         assert!(r.end_in_residual_ws, "not in the residual workspace: {ctx}");
                         assert!(!r.left_box, "left the collision box: {ctx}");

@@ -1,6 +1,12 @@
 //! The exact box-LP solver against clarabel (interior point) on seeded random
 //! problems of the shapes used by the recovery: 0..=6 equalities, an optional
 //! inequality, 2..=12 variables, feasible and infeasible, with degeneracies.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,16 +49,30 @@ fn random_lp(rng: &mut ChaCha8Rng, n: usize, k: usize, ineq: bool, feasible: boo
 
 fn check_feasible(lp: &BoxLp, x: &[f64; 12]) {
     for j in 0..lp.n {
-        assert!(x[j] >= lp.lo[j] && x[j] <= lp.hi[j], "bound {j}: {} not in [{}, {}]", x[j], lp.lo[j], lp.hi[j]);
+        assert!(
+            x[j] >= lp.lo[j] && x[j] <= lp.hi[j],
+            "bound {j}: {} not in [{}, {}]",
+            x[j],
+            lp.lo[j],
+            lp.hi[j]
+        );
     }
     for r in 0..lp.k_eq {
         let ax: f64 = (0..lp.n).map(|j| lp.a_eq[r][j] * x[j]).sum();
-        assert!((ax - lp.b_eq[r]).abs() < 1e-7, "equality {r}: {ax} vs {}", lp.b_eq[r]);
+        assert!(
+            (ax - lp.b_eq[r]).abs() < 1e-7,
+            "equality {r}: {ax} vs {}",
+            lp.b_eq[r]
+        );
     }
     if lp.has_ineq {
         let gx: f64 = (0..lp.n).map(|j| lp.g_ineq[j] * x[j]).sum();
         assert!(gx >= lp.h_ineq - 1e-7, "inequality: {gx} < {}", lp.h_ineq);
-        assert!(gx <= lp.h_ineq_hi + 1e-7, "inequality: {gx} > {}", lp.h_ineq_hi);
+        assert!(
+            gx <= lp.h_ineq_hi + 1e-7,
+            "inequality: {gx} > {}",
+            lp.h_ineq_hi
+        );
     }
 }
 
@@ -66,9 +86,15 @@ fn exact_matches_clarabel_on_random_feasible_problems() {
         let ineq = rng.random_bool(0.7) && k < 6;
         let lp = random_lp(&mut rng, n, k, ineq, true);
         let exact = lp.solve();
-        assert_eq!(exact.status, LpStatus::Optimal, "trial {trial}: feasible by construction");
+        assert_eq!(
+            exact.status,
+            LpStatus::Optimal,
+            "trial {trial}: feasible by construction"
+        );
         check_feasible(&lp, &exact.x);
-        let Some(refsol) = clarabel_solve(&lp) else { continue };
+        let Some(refsol) = clarabel_solve(&lp) else {
+            continue;
+        };
         assert_eq!(refsol.status, LpStatus::Optimal, "trial {trial}");
         let tol = 1e-6 * (1.0 + exact.objective.abs());
         assert!(
@@ -113,7 +139,10 @@ fn degenerate_problems_identical_columns_zero_objective_dependent_rows() {
     // inconsistent dependent row
     lp.b_eq[2] = 11.0;
     assert_eq!(lp.solve().status, LpStatus::Infeasible);
-    assert_eq!(clarabel_solve(&lp).expect("answers").status, LpStatus::Infeasible);
+    assert_eq!(
+        clarabel_solve(&lp).expect("answers").status,
+        LpStatus::Infeasible
+    );
 }
 
 #[test]
@@ -159,7 +188,11 @@ fn brute_force_vertices_small_problems() {
                         if l == i || l == j {
                             continue;
                         }
-                        x[l] = if mask & (1 << l) != 0 { lp.hi[l] } else { lp.lo[l] };
+                        x[l] = if mask & (1 << l) != 0 {
+                            lp.hi[l]
+                        } else {
+                            lp.lo[l]
+                        };
                         r[0] -= lp.a_eq[0][l] * x[l];
                         r[1] -= lp.a_eq[1][l] * x[l];
                     }
@@ -170,7 +203,11 @@ fn brute_force_vertices_small_problems() {
                     }
                     x[i] = (r[0] * d - b * r[1]) / det;
                     x[j] = (a * r[1] - c * r[0]) / det;
-                    if x[i] < lp.lo[i] - 1e-12 || x[i] > lp.hi[i] + 1e-12 || x[j] < lp.lo[j] - 1e-12 || x[j] > lp.hi[j] + 1e-12 {
+                    if x[i] < lp.lo[i] - 1e-12
+                        || x[i] > lp.hi[i] + 1e-12
+                        || x[j] < lp.lo[j] - 1e-12
+                        || x[j] > lp.hi[j] + 1e-12
+                    {
                         continue;
                     }
                     let obj: f64 = (0..n).map(|l| lp.c[l] * x[l]).sum();
@@ -178,6 +215,11 @@ fn brute_force_vertices_small_problems() {
                 }
             }
         }
-        assert!((s.objective - best).abs() < 1e-8 * (1.0 + best.abs()), "{} vs brute {}", s.objective, best);
+        assert!(
+            (s.objective - best).abs() < 1e-8 * (1.0 + best.abs()),
+            "{} vs brute {}",
+            s.objective,
+            best
+        );
     }
 }

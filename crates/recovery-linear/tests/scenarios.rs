@@ -2,22 +2,36 @@
 //! margin (wec-zonotope) and the planner's exact-LP static-equilibrium test
 //! agree on the residual workspace; two-cable failures are listed only when a
 //! workspace remains.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
 
 mod common;
 
 use common::config;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use recovery_linear::{LinearRecovery, PlatformState, RecoverySettings, ScenarioAnalyzer, failure_scenarios};
+use recovery_linear::{
+    LinearRecovery, PlatformState, RecoverySettings, ScenarioAnalyzer, failure_scenarios,
+};
 
 #[test]
 fn membership_agrees_between_zonotope_margin_and_exact_lp() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    for (name, broken) in [("planar_square_4_ch4", 1usize), ("spatial_cube_4", 3), ("prototype_2dof", 2)] {
+    for (name, broken) in [
+        ("planar_square_4_ch4", 1usize),
+        ("spatial_cube_4", 3),
+        ("prototype_2dof", 2),
+    ] {
         let robot = config(name);
         let mut an = ScenarioAnalyzer::new(&robot, &[broken], None).unwrap();
         let sp = robot.safe_points()[0].position_in_world;
-        let mut planner = LinearRecovery::new(&robot, &[broken], RecoverySettings::new([sp.x, sp.y, sp.z])).unwrap();
+        let mut planner =
+            LinearRecovery::new(&robot, &[broken], RecoverySettings::new([sp.x, sp.y, sp.z]))
+                .unwrap();
         let bx = robot.collision_box();
         let nf = if robot.motion().is_planar() { 2 } else { 3 };
         let (mut agree, mut inside, mut total) = (0, 0, 0);
@@ -50,11 +64,19 @@ fn scenarios_list_single_failures_and_surviving_pairs() {
     let square = config("planar_square_4_ch4");
     let sc = failure_scenarios(&square, Some(7.5), 15).unwrap();
     println!("planar_square_4_ch4 scenarios: {sc:?}");
-    // zero gravity, two cables left on a plane: no 2-D static workspace
-    assert_eq!(sc.len(), 4);
-    for (i, s) in sc.iter().enumerate() {
+    // zero gravity: each single failure leaves a triangle; of the pairs only the opposite ones
+    // ([0, 2], [1, 3]) keep a workspace, the diagonal where the two remaining cables are collinear
+    let singles: Vec<_> = sc.iter().filter(|s| s.broken.len() == 1).collect();
+    assert_eq!(singles.len(), 4);
+    for (i, s) in singles.iter().enumerate() {
         assert_eq!(s.broken, vec![i]);
         assert!(s.feasible_fraction > 0.1 && s.feasible_fraction < 0.5, "a triangle of the square: {s:?}");
+    }
+    let pairs: Vec<Vec<usize>> = sc.iter().filter(|s| s.broken.len() == 2).map(|s| s.broken.clone()).collect();
+    assert_eq!(pairs, vec![vec![0, 2], vec![1, 3]]);
+    for s in sc.iter().filter(|s| s.broken.len() == 2) {
+        // the diagonal of a 15 x 15 grid: 15 of 225 points
+        assert!((s.feasible_fraction - 15.0 / 225.0).abs() < 1e-12, "{s:?}");
     }
     let ipa = config("ipanema_8");
     let sc = failure_scenarios(&ipa, None, 5).unwrap();

@@ -2,13 +2,19 @@
 //! recomputed and printed side by side; what must hold physically is asserted
 //! (bang-bang connecting path with the 7.5 N cap, local optimality of the safe
 //! point, the law inside the bounds, the bounds conservative against the WEC).
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
 
 mod common;
 
 use common::{Plant, config};
 use recovery_linear::{
-    LawStatus, LinearRecovery, Phase, PlatformState, RecoveryError, RecoverySettings, ScenarioAnalyzer, SectorTable,
-    plan_straight_law,
+    LawStatus, LinearRecovery, Phase, PlatformState, RecoveryError, RecoverySettings,
+    ScenarioAnalyzer, SectorTable, plan_straight_law,
 };
 
 const S3: f64 = 0.577_350_269_189_625_8; // sqrt(3)/3
@@ -51,7 +57,10 @@ fn table_2_planar_connecting_path_and_offline_law() {
                 }
             }
             // LP (4.2) optimum is a vertex: with 3 cables and one constraint, at most one cable strictly inside
-            let inner = [0, 2, 3].iter().filter(|&&i| tau[i] > 0.5 + 1e-9 && tau[i] < 7.5 - 1e-9).count();
+            let inner = [0, 2, 3]
+                .iter()
+                .filter(|&&i| tau[i] > 0.5 + 1e-9 && tau[i] < 7.5 - 1e-9)
+                .count();
             saturated_pattern &= inner <= 1;
         } else if cp_end.is_none() {
             let rep = *planner.report();
@@ -67,33 +76,62 @@ fn table_2_planar_connecting_path_and_offline_law() {
         }
     }
     let (tc, xc, rep) = cp_end.expect("connecting path ends");
-    println!("\nTable 2 (thesis vs this implementation), cable B broken, tau in [0.5, 7.5] N, m = 3 kg");
+    println!(
+        "\nTable 2 (thesis vs this implementation), cable B broken, tau in [0.5, 7.5] N, m = 3 kg"
+    );
     println!("quantity | thesis t_f | ours t_f | thesis t_c | ours t_c");
     println!("x [m] | 0.378 | {:.3} | 0.424 | {:.3}", p0[0], xc[0]);
     println!("y [m] | 0.125 | {:.3} | 0.192 | {:.3}", p0[1], xc[1]);
     println!("d [m] | 1.186 | {dist:.3} | 1.263 | {:.3}", rep.distance_m);
-    println!("v_r [m/s] | -0.411 | {:.3} | 0.32 | {:.3}", -0.411, rep.v_r_m_s);
-    println!("v_t [m/s] | -0.613 | -0.613 | 0.7e-3 | {:.1e} (our t = r turned +90 deg: sign flipped)", -rep.v_t_m_s);
+    println!(
+        "v_r [m/s] | -0.411 | {:.3} | 0.32 | {:.3}",
+        -0.411, rep.v_r_m_s
+    );
+    println!(
+        "v_t [m/s] | -0.613 | -0.613 | 0.7e-3 | {:.1e} (our t = r turned +90 deg: sign flipped)",
+        -rep.v_t_m_s
+    );
     println!("t_c - t_f [s] | (not given) | | | {tc:.3}");
-    println!("connecting-path cycles with each cable at tau_max (7.5 N): {at_max:?}; at tau_min: {at_min:?} (thesis: vertex A at max, C and D at min)");
-    assert!((dist - 1.186).abs() < 1e-3, "the failure point reproduces the thesis's d(t_f)");
-    assert!(saturated_pattern, "connecting-path tensions are a vertex of the LP box");
-    assert!(rep.v_t_m_s.abs() < 1e-3 + 1e-2, "connecting path ends with small v_t");
+    println!(
+        "connecting-path cycles with each cable at tau_max (7.5 N): {at_max:?}; at tau_min: {at_min:?} (thesis: vertex A at max, C and D at min)"
+    );
+    assert!(
+        (dist - 1.186).abs() < 1e-3,
+        "the failure point reproduces the thesis's d(t_f)"
+    );
+    assert!(
+        saturated_pattern,
+        "connecting-path tensions are a vertex of the LP box"
+    );
+    assert!(
+        rep.v_t_m_s.abs() < 1e-3 + 1e-2,
+        "connecting path ends with small v_t"
+    );
 
     // 4.2.1 / 4.2.3: sector table (12 sectors, rays every 10 deg) and the polynomial law from CP
     let table = SectorTable::compute(&robot, &broken, &settings, 12, 3, 0.02).unwrap();
     let sector = table.sector_of(&xc);
-    println!("CP lies in sector {sector} of 12 (thesis: 'the central sector of the first quadrant')");
-    let LawStatus::Feasible(law) = plan_straight_law(&table, &xc, rep.v_r_m_s, robot.mass_kg()) else {
+    println!(
+        "CP lies in sector {sector} of 12 (thesis: 'the central sector of the first quadrant')"
+    );
+    let LawStatus::Feasible(law) = plan_straight_law(&table, &xc, rep.v_r_m_s, robot.mass_kg())
+    else {
         panic!("no law from the CP state");
     };
     let (d_start, v_start, _) = law.sample(0.0);
     assert!((d_start - rep.distance_m).abs() < 1e-9 && (v_start + rep.v_r_m_s).abs() < 1e-9);
     let (d_end, v_end, a_end) = law.sample(law.duration_s);
     assert!(d_end.abs() < 1e-9 && v_end.abs() < 1e-9 && a_end.abs() < 1e-9);
-    println!("polynomial law CP -> SP: duration {:.3} s (thesis Fig. 4.6: not tabulated)", law.duration_s);
+    println!(
+        "polynomial law CP -> SP: duration {:.3} s (thesis Fig. 4.6: not tabulated)",
+        law.duration_s
+    );
     // the table bounds are conservative for the actual line CP -> SP: the true WEC contains the planned force
-    let dir = [-(xc[0] - sp[0]) / rep.distance_m, -(xc[1] - sp[1]) / rep.distance_m, 0.0];
+    let dir = [
+        -(xc[0] - sp[0]) / rep.distance_m,
+        -(xc[1] - sp[1]) / rep.distance_m,
+        0.0,
+    ];
     let mut probe = LinearRecovery::new(&robot, &broken, settings).unwrap();
     for k in 0..=200 {
         let (dk, _, ak) = law.sample(law.duration_s * f64::from(k) / 200.0);
@@ -101,9 +139,14 @@ fn table_2_planar_connecting_path_and_offline_law() {
             continue;
         }
         let p = [sp[0] - dir[0] * dk, sp[1] - dir[1] * dk];
-        let (lo, hi) = probe.wec_along(&PlatformState::from_slices(&p, &[0.0, 0.0]).unwrap(), &dir).unwrap();
+        let (lo, hi) = probe
+            .wec_along(&PlatformState::from_slices(&p, &[0.0, 0.0]).unwrap(), &dir)
+            .unwrap();
         let f = -robot.mass_kg() * ak;
-        assert!(f >= lo - 1e-6 && f <= hi + 1e-6, "planned force {f} outside the WEC [{lo}, {hi}] at d = {dk}");
+        assert!(
+            f >= lo - 1e-6 && f <= hi + 1e-6,
+            "planned force {f} outside the WEC [{lo}, {hi}] at d = {dk}"
+        );
     }
 
     // JSON round trip, stale hash and wrong scenario are typed errors
@@ -113,8 +156,14 @@ fn table_2_planar_connecting_path_and_offline_law() {
     table.save(&path).unwrap();
     assert_eq!(SectorTable::load(&path, &robot, &broken).unwrap(), table);
     let other = config("planar_square_4");
-    assert!(matches!(SectorTable::load(&path, &other, &broken), Err(RecoveryError::StaleTable { .. })));
-    assert!(matches!(SectorTable::load(&path, &robot, &[0]), Err(RecoveryError::ScenarioMismatch { .. })));
+    assert!(matches!(
+        SectorTable::load(&path, &other, &broken),
+        Err(RecoveryError::StaleTable { .. })
+    ));
+    assert!(matches!(
+        SectorTable::load(&path, &robot, &[0]),
+        Err(RecoveryError::ScenarioMismatch { .. })
+    ));
     std::fs::remove_dir_all(&dir_tmp).ok();
 }
 
@@ -136,17 +185,28 @@ fn safe_points_planar_square_and_cube_height() {
     let (zs, ms) = best;
     let above = a.margin(&[xs, ys, zs + 0.01]).unwrap();
     let below = a.margin(&[xs, ys, zs - 0.01]).unwrap();
-    assert!(ms >= above && ms >= below, "z* is a local maximum of the capacity margin");
+    assert!(
+        ms >= above && ms >= below,
+        "z* is a local maximum of the capacity margin"
+    );
     let full = a.safe_point(21).unwrap();
     let m_thesis = a.margin(&[xs, ys, -1.169]).unwrap();
     // variants of "minimum guaranteed force in every direction": min of lambda_max over sampled directions
-    let mut probe = LinearRecovery::new(&cube, &[3], RecoverySettings::new([xs, ys, -1.169])).unwrap();
+    let mut probe =
+        LinearRecovery::new(&cube, &[3], RecoverySettings::new([xs, ys, -1.169])).unwrap();
     let mut variant = |dirs: &[[f64; 3]]| {
         let mut best = (f64::NAN, f64::NEG_INFINITY);
         let mut z = -1.95;
         while z <= -0.1 {
             let st = PlatformState::from_slices(&[xs, ys, z], &[0.0; 3]).unwrap();
-            let m = dirs.iter().map(|d| probe.wec_along(&st, d).map_or(f64::NEG_INFINITY, |(_, hi)| hi)).fold(f64::INFINITY, f64::min);
+            let m = dirs
+                .iter()
+                .map(|d| {
+                    probe
+                        .wec_along(&st, d)
+                        .map_or(f64::NEG_INFINITY, |(_, hi)| hi)
+                })
+                .fold(f64::INFINITY, f64::min);
             if m > best.1 {
                 best = (z, m);
             }
@@ -154,12 +214,26 @@ fn safe_points_planar_square_and_cube_height() {
         }
         best
     };
-    let axes = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
-    let horiz: Vec<[f64; 3]> = (0..72).map(|k| { let a = f64::from(k) * 5f64.to_radians(); [a.cos(), a.sin(), 0.0] }).collect();
+    let axes = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let horiz: Vec<[f64; 3]> = (0..72)
+        .map(|k| {
+            let a = f64::from(k) * 5f64.to_radians();
+            [a.cos(), a.sin(), 0.0]
+        })
+        .collect();
     let (z_axes, m_axes) = variant(&axes);
     let (z_h, m_h) = variant(&horiz);
     println!("\ncube, cable D broken, m = 1 kg, tau in [0.5, 10] N:");
-    println!("  thesis z_S = -1.169 m | ours z* = {zs:.3} m (margin {ms:.3} N) on the line x = {xs:.4}, y = {ys:.4}");
+    println!(
+        "  thesis z_S = -1.169 m | ours z* = {zs:.3} m (margin {ms:.3} N) on the line x = {xs:.4}, y = {ys:.4}"
+    );
     println!("  our margin at the thesis z = -1.169: {m_thesis:.3} N");
     println!("  variant min over +-x,+-y,+-z of lambda_max: z* = {z_axes:.3} m ({m_axes:.3} N)");
     println!("  variant min over horizontal directions (5 deg): z* = {z_h:.3} m ({m_h:.3} N)");
@@ -176,9 +250,18 @@ fn safe_points_planar_square_and_cube_height() {
         "planar square, B broken, cap 7.5 N: max-margin point {:.3?} ({:.3} N); thesis SP (-0.577, -0.577) has margin {thesis_m:.3} N",
         spq.position_in_world_m, spq.capacity_margin_n
     );
-    assert!(spq.capacity_margin_n >= thesis_m - 1e-3, "search resolution");
+    assert!(
+        spq.capacity_margin_n >= thesis_m - 1e-3,
+        "search resolution"
+    );
     // the thesis's safe point (+-sqrt3/3) is the maximum-capacity-margin point of the residual triangle
     let p = spq.position_in_world_m;
-    assert!((p[0] + S3).abs() < 0.01 && (p[1] + S3).abs() < 0.01, "max-margin point {p:?}");
-    assert!(thesis_m > 0.0, "the thesis's safe point is inside the residual workspace");
+    assert!(
+        (p[0] + S3).abs() < 0.01 && (p[1] + S3).abs() < 0.01,
+        "max-margin point {p:?}"
+    );
+    assert!(
+        thesis_m > 0.0,
+        "the thesis's safe point is inside the residual workspace"
+    );
 }

@@ -8,7 +8,13 @@
 //! q_i = (|v|^2 - (u_i.v)^2)/L_i  (from L_dd = -u.xdd + q).
 //!
 //! Point-mass robots (planar and spatial). RK4, 4 substeps per 1 ms cycle, torque held.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+#![allow(
+    dead_code,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::needless_range_loop,
+    clippy::panic
+)]
 
 use cdpr_model::Robot;
 use recovery_linear::{LinearRecovery, Phase, PlatformState};
@@ -30,10 +36,28 @@ impl Plant {
         let g = robot.gravity_in_world_m_s2();
         Self {
             dim: if robot.motion().is_planar() { 2 } else { 3 },
-            anchors: robot.cables().iter().map(|c| [c.anchor_in_world.x, c.anchor_in_world.y, c.anchor_in_world.z]).collect(),
+            anchors: robot
+                .cables()
+                .iter()
+                .map(|c| {
+                    [
+                        c.anchor_in_world.x,
+                        c.anchor_in_world.y,
+                        c.anchor_in_world.z,
+                    ]
+                })
+                .collect(),
             r: robot.cables().iter().map(|c| c.drum_radius_m).collect(),
-            inertia: robot.cables().iter().map(|c| c.winch_inertia_kg_m2).collect(),
-            damping: robot.cables().iter().map(|c| c.winch_damping_nm_s_per_rad).collect(),
+            inertia: robot
+                .cables()
+                .iter()
+                .map(|c| c.winch_inertia_kg_m2)
+                .collect(),
+            damping: robot
+                .cables()
+                .iter()
+                .map(|c| c.winch_damping_nm_s_per_rad)
+                .collect(),
             mass: robot.mass_kg(),
             g: [g.x, g.y, g.z],
             broken: (0..m).map(|i| broken.contains(&i)).collect(),
@@ -41,14 +65,22 @@ impl Plant {
     }
 
     fn geom(&self, x: &[f64; 3], i: usize) -> ([f64; 3], f64) {
-        let d = [self.anchors[i][0] - x[0], self.anchors[i][1] - x[1], self.anchors[i][2] - x[2]];
+        let d = [
+            self.anchors[i][0] - x[0],
+            self.anchors[i][1] - x[1],
+            self.anchors[i][2] - x[2],
+        ];
         let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         ([d[0] / l, d[1] / l, d[2] / l], l)
     }
 
     /// Winch feed-forward torques for commanded tensions (the inverse winch model).
     pub fn torques(&self, x: &[f64; 3], v: &[f64; 3], tau_cmd: &[f64]) -> Vec<f64> {
-        let mut f = [self.mass * self.g[0], self.mass * self.g[1], self.mass * self.g[2]];
+        let mut f = [
+            self.mass * self.g[0],
+            self.mass * self.g[1],
+            self.mass * self.g[2],
+        ];
         for i in 0..self.anchors.len() {
             let (u, _) = self.geom(x, i);
             for k in 0..3 {
@@ -76,7 +108,11 @@ impl Plant {
         let v2 = dot(v, v);
         for _ in 0..=m {
             let mut a_mat = [[0.0; 3]; 3];
-            let mut rhs = [self.mass * self.g[0], self.mass * self.g[1], self.mass * self.g[2]];
+            let mut rhs = [
+                self.mass * self.g[0],
+                self.mass * self.g[1],
+                self.mass * self.g[2],
+            ];
             for k in 0..3 {
                 a_mat[k][k] = self.mass;
             }
@@ -131,7 +167,9 @@ impl Plant {
     pub fn integrate(&self, x: &mut [f64; 3], v: &mut [f64; 3], t: &[f64], dt: f64) {
         let mut tau = vec![0.0; self.anchors.len()];
         let f = |x: &[f64; 3], v: &[f64; 3], tau: &mut [f64]| (*v, self.accel(x, v, t, tau));
-        let add = |a: &[f64; 3], b: &[f64; 3], h: f64| [a[0] + h * b[0], a[1] + h * b[1], a[2] + h * b[2]];
+        let add = |a: &[f64; 3], b: &[f64; 3], h: f64| {
+            [a[0] + h * b[0], a[1] + h * b[1], a[2] + h * b[2]]
+        };
         let (k1x, k1v) = f(x, v, &mut tau);
         let (k2x, k2v) = f(&add(x, &k1x, dt / 2.0), &add(v, &k1v, dt / 2.0), &mut tau);
         let (k3x, k3v) = f(&add(x, &k2x, dt / 2.0), &add(v, &k2v, dt / 2.0), &mut tau);
@@ -149,7 +187,8 @@ pub fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 
 fn solve3(a: &[[f64; 3]; 3], b: &[f64; 3]) -> [f64; 3] {
     let det = |m: &[[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
     let d = det(a);
@@ -183,12 +222,22 @@ pub struct RunResult {
 
 /// Runs one recovery from `(x0, v0)` for at most `t_max` s; asserts the tension
 /// bounds and the broken cables at exactly zero in every sample.
-pub fn run(robot: &Robot, planner: &mut LinearRecovery, broken: &[usize], x0: [f64; 3], v0: [f64; 3], t_max: f64) -> RunResult {
+pub fn run(
+    robot: &Robot,
+    planner: &mut LinearRecovery,
+    broken: &[usize],
+    x0: [f64; 3],
+    v0: [f64; 3],
+    t_max: f64,
+) -> RunResult {
     let plant = Plant::new(robot, broken);
     let m = robot.n_cables();
     let dof = robot.dof();
     let dt = planner.settings().cycle_s;
-    let (lo, hi) = (planner.tension_min_n().to_vec(), planner.tension_max_n().to_vec());
+    let (lo, hi) = (
+        planner.tension_min_n().to_vec(),
+        planner.tension_max_n().to_vec(),
+    );
     let (mut x, mut v) = (x0, v0);
     let mut tau = vec![0.0; m];
     let mut peak = vec![0.0_f64; m];
@@ -208,9 +257,19 @@ pub fn run(robot: &Robot, planner: &mut LinearRecovery, broken: &[usize], x0: [f
         in_ws = planner.report().in_residual_workspace;
         for i in 0..m {
             if broken.contains(&i) {
-                assert!(tau[i] == 0.0, "broken cable {i} commanded {} at t={t}", tau[i]);
+                assert!(
+                    tau[i] == 0.0,
+                    "broken cable {i} commanded {} at t={t}",
+                    tau[i]
+                );
             } else {
-                assert!(tau[i] >= lo[i] && tau[i] <= hi[i], "cable {i}: {} outside [{}, {}] at t={t}", tau[i], lo[i], hi[i]);
+                assert!(
+                    tau[i] >= lo[i] && tau[i] <= hi[i],
+                    "cable {i}: {} outside [{}, {}] at t={t}",
+                    tau[i],
+                    lo[i],
+                    hi[i]
+                );
             }
             peak[i] = peak[i].max(tau[i]);
         }
@@ -220,7 +279,11 @@ pub fn run(robot: &Robot, planner: &mut LinearRecovery, broken: &[usize], x0: [f
             Phase::Infeasible => infeasible_steps += 1,
             Phase::Hold => {}
         }
-        if prev == Phase::ConnectingPath && phase != Phase::ConnectingPath && cp_end.is_none() && cp_steps > 0 {
+        if prev == Phase::ConnectingPath
+            && phase != Phase::ConnectingPath
+            && cp_end.is_none()
+            && cp_steps > 0
+        {
             cp_end = Some((t, x, v));
         }
         prev = phase;
@@ -264,6 +327,9 @@ pub fn run(robot: &Robot, planner: &mut LinearRecovery, broken: &[usize], x0: [f
 }
 
 pub fn config(name: &str) -> Robot {
-    let path = format!("{}/../../configs/robots/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../../configs/robots/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     Robot::from_toml_path(&path).unwrap()
 }
