@@ -1,6 +1,6 @@
 //! wec-zonotope benches: WEC latency of the geometric method (hyperplane shifting: H-rep +
 //! lambda range + tension configurations, and the H-rep alone) against the Clarabel LP baseline
-//! in the same group, for (n, m) = (2,3), (2,4), (3,3), (3,4), (6,8), (6,10), on seeded random
+//! in the same group (and the direct exact bounded-simplex WEC without H-rep), for (n, m) = (2,3), (2,4), (3,3), (3,4), (6,8), (6,10), on seeded random
 //! poses of the robots in configs/robots; plus the tension distribution on the 6x8 robot.
 //! Also writes the benchmarked matrices to `<target>/wec_bench_matrices.json` for
 //! `benches/pycapacity_compare.py`.
@@ -14,7 +14,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::time::Duration;
-use wec_zonotope::{ClarabelWec, TensionDistributor, WecSolver, WrenchZonotope};
+use wec_zonotope::{ClarabelWec, DirectWec, TensionDistributor, WecSolver, WrenchZonotope};
 
 const POSES: usize = 32;
 
@@ -33,7 +33,7 @@ fn ipanema_10() -> Robot {
         text.push_str(&format!(
             "\n[[cables]]\nname = \"x{k}\"\nanchor_in_world_m = [{ax:.1}, {ay:.1}, 3.0]\nattachment_in_platform_m = [{bx:.2}, {by:.2}, 0.1]\n\
              tension_min_n = 20.0\ntension_max_n = 3000.0\ndrum_radius_m = 0.05\nwinch_inertia_kg_m2 = 0.005\n\
-             winch_damping_nm_s_per_rad = 0.01\nencoder_counts_per_rev = 1048576\naxial_stiffness_n = 1000000.0\n"
+             winch_damping_nm_s_per_rad = 0.01\nencoder_counts_per_rev = 1048576\naxial_stiffness_n = 1000000.0\naxial_damping_n_s = 500.0\n"
         ));
     }
     Robot::from_toml_str(&text, "ipanema_10 (bench)").unwrap()
@@ -194,6 +194,29 @@ fn bench(c: &mut Criterion) {
                 )
             })
         });
+        let mut direct = DirectWec::new(sz.n, sz.m).unwrap();
+        g.bench_function(
+            BenchmarkId::new("direct", "bounded simplex+tensions"),
+            |bch| {
+                bch.iter(|| {
+                    let p = &sz.poses[k % POSES];
+                    k += 1;
+                    black_box(
+                        direct
+                            .solve_wec(
+                                p.s.as_view(),
+                                &sz.lo,
+                                &sz.hi,
+                                Some(&p.w_ext),
+                                &p.d,
+                                &mut a,
+                                &mut b,
+                            )
+                            .unwrap(),
+                    )
+                })
+            },
+        );
         let mut lp = ClarabelWec::new(sz.n, sz.m).unwrap();
         g.bench_function(BenchmarkId::new("clarabel", "2 LPs+tensions"), |bch| {
             bch.iter(|| {

@@ -35,6 +35,7 @@
 // `!(a >= b)` is deliberate: it is also true for NaN, which must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod direct;
 mod distribution;
 mod error;
 mod linalg;
@@ -48,6 +49,7 @@ mod zonotope;
 
 use nalgebra::DMatrixView;
 
+pub use direct::DirectWec;
 pub use distribution::{
     DistributionMethod, DistributionResult, DistributionStatus, TensionDistributor,
 };
@@ -71,6 +73,9 @@ pub enum Method {
     Hyperplane,
     /// The LP (3.2) on Clarabel (off-line baseline, allocates).
     Lp,
+    /// The LP (3.2) by the crate's exact bounded simplex, no H-representation
+    /// (real-time, allocation-free; fastest for one direction per pose).
+    Direct,
 }
 
 /// A WEC algorithm: the extremes of `lambda` with `S tau + w_ext = lambda d`,
@@ -111,5 +116,6 @@ pub fn solver(method: Method, n: usize, m: usize) -> Result<Box<dyn WecSolver + 
     Ok(match method {
         Method::Hyperplane => Box::new(WrenchZonotope::new(n, m)?),
         Method::Lp => Box::new(ClarabelWec::new(n, m)?),
+        Method::Direct => Box::new(DirectWec::new(n, m)?),
     })
 }

@@ -120,6 +120,10 @@ impl WrenchZonotope {
         Ok(self.finish(Some((lo, up)), fmin, fmax))
     }
 
+    pub(crate) fn finish_range(&self, range: Option<(f64, f64)>) -> WecResult {
+        self.finish(range, None, None)
+    }
+
     fn finish(
         &self,
         range: Option<(f64, f64)>,

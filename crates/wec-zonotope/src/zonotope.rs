@@ -134,6 +134,33 @@ impl WrenchZonotope {
         tau_max: &[f64],
         w_ext: Option<&[f64]>,
     ) -> Result<ZonotopeStatus, WecError> {
+        self.load(s, tau_min, tau_max, w_ext)?;
+        let n = self.n;
+        let full = match n {
+            2 => self.faces::<2>(),
+            3 => self.faces::<3>(),
+            4 => self.faces::<4>(),
+            5 => self.faces::<5>(),
+            _ => self.faces::<6>(),
+        };
+        self.status = if full {
+            ZonotopeStatus::FullDimensional
+        } else {
+            ZonotopeStatus::Degenerate {
+                rank: self.effective_rank(),
+            }
+        };
+        Ok(self.status)
+    }
+
+    /// Validates and copies the inputs (S contiguous, bounds, w_ext, norms, generators, scale).
+    pub(crate) fn load(
+        &mut self,
+        s: DMatrixView<'_, f64>,
+        tau_min: &[f64],
+        tau_max: &[f64],
+        w_ext: Option<&[f64]>,
+    ) -> Result<(), WecError> {
         let (n, m) = (self.n, self.m);
         self.status = ZonotopeStatus::NotComputed;
         validate::structure(&s, n, m)?;
@@ -158,21 +185,7 @@ impl WrenchZonotope {
             scale += self.norms[c] * tau_min[c].abs().max(tau_max[c].abs());
         }
         self.scale = scale.max(f64::MIN_POSITIVE);
-        let full = match n {
-            2 => self.faces::<2>(),
-            3 => self.faces::<3>(),
-            4 => self.faces::<4>(),
-            5 => self.faces::<5>(),
-            _ => self.faces::<6>(),
-        };
-        self.status = if full {
-            ZonotopeStatus::FullDimensional
-        } else {
-            ZonotopeStatus::Degenerate {
-                rank: self.effective_rank(),
-            }
-        };
-        Ok(self.status)
+        Ok(())
     }
 
     /// Enumerates the (n-1)-subsets of effective generators; returns whether the generators

@@ -8,7 +8,7 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use wec_zonotope::{TensionDistributor, WrenchZonotope};
+use wec_zonotope::{DirectWec, TensionDistributor, WecSolver, WrenchZonotope};
 
 struct Counting;
 
@@ -55,6 +55,8 @@ fn hot_path_does_not_allocate() {
         let cases: Vec<common::Case> = (0..20).map(|k| common::case(&mut r, n, m, k)).collect();
         let mut z = WrenchZonotope::new(n, m).unwrap();
         let mut dist = TensionDistributor::new(n, m).unwrap();
+        let mut direct = DirectWec::new(n, m).unwrap();
+        let (mut da, mut db) = (vec![0.0; m], vec![0.0; m]);
         let (mut a, mut b, mut t) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         let zero = vec![0.0; n];
         let mut mask = vec![true; n];
@@ -67,6 +69,17 @@ fn hot_path_does_not_allocate() {
             let _ = z.capacity_margin(None).unwrap();
             let _ = z.capacity_margin_subspace(Some(&zero), &mask).unwrap();
             let _ = z.contains(None).unwrap();
+            let _ = direct
+                .solve_wec(
+                    c.s.as_view(),
+                    &c.lo,
+                    &c.hi,
+                    Some(&c.w_ext),
+                    &c.d,
+                    &mut da,
+                    &mut db,
+                )
+                .unwrap();
             let _ = dist
                 .distribute(c.s.as_view(), &c.lo, &c.hi, &zero, Some(&c.w_ext), &mut t)
                 .unwrap();

@@ -2,6 +2,8 @@
 //! robots covering every (n, m) with n = 2..=6, m = n..=12 (225 per size), random per-cable
 //! limits, random external wrench and random direction.
 //!
+//! The direct method (exact bounded simplex, no H-rep) is checked the same way.
+//!
 //! Asserts: same feasibility verdict; `lambda_max`, `lambda_min` agree to 1e-6 relative to
 //! `|lambda_lp| + |lambda_geo| + lambda_scale` (lambda_scale = sum (tau_max_i - tau_min_i)|s_i| / |d|);
 //! the geometric tensions satisfy `S tau + w_ext = lambda d` to 1e-9 relative and lie in bounds.
@@ -10,7 +12,7 @@
 mod common;
 
 use rayon::prelude::*;
-use wec_zonotope::{ClarabelWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope};
+use wec_zonotope::{ClarabelWec, DirectWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope};
 
 const PER_SIZE: usize = 225;
 
@@ -28,6 +30,8 @@ fn run_size(n: usize, m: usize) -> Tally {
     let mut r = common::rng(1000 * n as u64 + m as u64);
     let mut geo = WrenchZonotope::new(n, m).unwrap();
     let mut lp = ClarabelWec::new(n, m).unwrap();
+    let mut direct = DirectWec::new(n, m).unwrap();
+    let (mut dmax, mut dmin) = (vec![0.0; m], vec![0.0; m]);
     let mut t = Tally::default();
     let (mut gmax, mut gmin, mut lmax, mut lmin) =
         (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
@@ -55,7 +59,22 @@ fn run_size(n: usize, m: usize) -> Tally {
                 &mut lmin,
             )
             .unwrap();
+        let dr = direct
+            .solve_wec(
+                c.s.as_view(),
+                &c.lo,
+                &c.hi,
+                Some(&c.w_ext),
+                &c.d,
+                &mut dmax,
+                &mut dmin,
+            )
+            .unwrap();
         t.cases += 1;
+        assert_eq!(
+            dr.status, l.status,
+            "direct vs LP status (n={n}, m={m}, case {k})"
+        );
         let geo_inf = g.status == WecStatus::Infeasible;
         let lp_inf = l.status == WecStatus::Infeasible;
         assert_eq!(
@@ -75,7 +94,12 @@ fn run_size(n: usize, m: usize) -> Tally {
             "status differs (n={n}, m={m}, case {k})"
         );
         let sc = common::lambda_scale(&c);
-        for (a, b) in [(g.lambda_max, l.lambda_max), (g.lambda_min, l.lambda_min)] {
+        for (a, b) in [
+            (g.lambda_max, l.lambda_max),
+            (g.lambda_min, l.lambda_min),
+            (dr.lambda_max, l.lambda_max),
+            (dr.lambda_min, l.lambda_min),
+        ] {
             let rel = (a - b).abs() / (a.abs() + b.abs() + sc);
             t.max_rel_err = t.max_rel_err.max(rel);
             assert!(
@@ -84,7 +108,17 @@ fn run_size(n: usize, m: usize) -> Tally {
             );
         }
         assert_eq!(g.tensions, TensionStatus::Found, "n={n} m={m} case {k}");
-        for (tau, lam) in [(&gmax, g.lambda_max), (&gmin, g.lambda_min)] {
+        assert_eq!(
+            dr.tensions,
+            TensionStatus::Found,
+            "direct n={n} m={m} case {k}"
+        );
+        for (tau, lam) in [
+            (&gmax, g.lambda_max),
+            (&gmin, g.lambda_min),
+            (&dmax, dr.lambda_max),
+            (&dmin, dr.lambda_min),
+        ] {
             assert!(
                 common::in_bounds(&c, tau),
                 "tension out of bounds (n={n}, m={m}, case {k})"
