@@ -217,7 +217,14 @@ class VerifyReport:
 
 @final
 class EllipsePlanner:
-    def __new__(cls, robot: Robot, broken_cable: int, verify_dt: float | None = None) -> EllipsePlanner: ...
+    def __new__(
+        cls,
+        robot: Robot,
+        broken_cable: int,
+        verify_dt: float | None = None,
+        tension_min: float | None = None,
+        tension_max: float | None = None,
+    ) -> EllipsePlanner: ...
     @property
     def broken_cable(self) -> int: ...
     @property

@@ -5,13 +5,13 @@
 
 use std::io::Read;
 
-use _native::adapters::{default_safe_point, ellipse_geometry};
+use _native::adapters::default_safe_point;
 use cdpr_model::Robot;
 use cdpr_model::fk::{LmSolver, closed_form_fk};
 use cdpr_model::kinematics::Kinematics;
 use nalgebra::DMatrix;
 use recovery_ellipse::verify::with_duration;
-use recovery_ellipse::{EllipsePlanner, FailureState, PlannerSettings, Strategy, exact_min_duration, verify_plan};
+use recovery_ellipse::{EllipseGeometry, EllipsePlanner, FailureState, PlannerSettings, Strategy, exact_min_duration, verify_plan};
 use recovery_linear::{LinearRecovery, PlatformState, RecoverySettings};
 use serde_json::{Value, json};
 use wec_zonotope::{ClarabelWec, TensionDistributor, WecSolver, WrenchZonotope};
@@ -132,7 +132,7 @@ fn answer(r: &Value) -> Value {
         }
         "ellipse" => {
             let rb = robot(r);
-            let geo = ellipse_geometry(&rb, r["broken"].as_u64().unwrap() as usize).unwrap();
+            let geo = EllipseGeometry::from_robot(&rb, r["broken"].as_u64().unwrap() as usize, None).unwrap();
             let set = PlannerSettings::thesis(geo.planar);
             let pl = EllipsePlanner::new(geo, set).unwrap();
             let s = FailureState { position_in_world: p3(&fv(&r["p_f"])), velocity_in_world: p3(&fv(&r["v_f"])) };
@@ -160,7 +160,7 @@ fn answer(r: &Value) -> Value {
             let rep = verify_plan(&plan, &pl.verify_bounds(), f(&r["dt"]));
             let lim = pl.limits();
             json!({"status": "Feasible", "center": bv(&plan.landing_point_in_world()), "duration": b(plan.duration_s()),
-                   "omega": b(plan.ellipse.omega), "amplitude": bv(&plan.ellipse.r), "p": bv(&p), "v": bv(&v), "a": bv(&a),
+                   "omega": b(plan.ellipse().omega), "amplitude": bv(&plan.ellipse().r), "p": bv(&p), "v": bv(&v), "a": bv(&a),
                    "tau": bv(&tau), "min_tension": b(rep.min_tension_n), "max_tension": b(rep.max_tension_n),
                    "passed": rep.pass, "z_max": b(pl.z_max_in_world()), "cos_beta_max": b(lim.cos_beta_max),
                    "v_f_max": b(pl.max_failure_speed_m_s(s.position_in_world))})

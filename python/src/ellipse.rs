@@ -1,11 +1,12 @@
 //! `EllipsePlanner` and `EllipsePlan` (recovery-ellipse), built from a `Robot`.
-//! The robot is mapped onto `EllipseGeometry` by [`crate::adapters::ellipse_geometry`].
+//! The robot is mapped onto `EllipseGeometry` by `EllipseGeometry::from_robot` (tension window:
+//! the tightest over the intact cables unless `tension_min`/`tension_max` override it).
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use recovery_ellipse::{
     EllipseError, EllipseGeometry, EllipsePlan as RsPlan, EllipsePlanner as RsPlanner, FailureState, PlanStatus,
-    PlannerSettings, Strategy, VerifyReport, Violation, exact_min_duration, verify::with_duration, verify_plan,
+    PlannerSettings, Strategy, TensionOverride, VerifyReport, Violation, exact_min_duration, verify::with_duration, verify_plan,
 };
 
 use crate::convert::{array1, array2, scalar, vector};
@@ -16,9 +17,13 @@ fn plan_err(e: &EllipseError) -> PyErr {
     PlanError::new_err(e.to_string())
 }
 
-/// `EllipseGeometry` of `robot` after `broken_cable` breaks (see [`crate::adapters`]).
-pub(crate) fn geometry(robot: &cdpr_model::Robot, broken_cable: usize) -> PyResult<EllipseGeometry> {
-    crate::adapters::ellipse_geometry(robot, broken_cable).map_err(|e| plan_err(&e))
+/// `EllipseGeometry` of `robot` after `broken_cable` breaks (`EllipseGeometry::from_robot`).
+pub(crate) fn geometry(
+    robot: &cdpr_model::Robot,
+    broken_cable: usize,
+    tensions: Option<TensionOverride>,
+) -> PyResult<EllipseGeometry> {
+    EllipseGeometry::from_robot(robot, broken_cable, tensions).map_err(|e| plan_err(&e))
 }
 
 /// A position or velocity of the point mass in world: `dof` values (2 planar, 3 spatial), padded to 3.
@@ -148,11 +153,33 @@ pub struct EllipsePlanner {
 
 #[pymethods]
 impl EllipsePlanner {
-    /// Build the planner for `robot` after `broken_cable` (0-based) breaks. Raises `PlanError`.
+    /// Build the planner for `robot` after `broken_cable` (0-based) breaks. `tension_min` and
+    /// `tension_max` (N, both or neither) replace the config's tension window (e.g. 200 N for
+    /// the prototype's ellipse tests, thesis 7.2). Raises `PlanError`.
     #[new]
-    #[pyo3(signature = (robot, broken_cable, verify_dt = None))]
-    fn new(robot: &Robot, broken_cable: usize, verify_dt: Option<f64>) -> PyResult<Self> {
-        let geo = geometry(&robot.inner, broken_cable)?;
+    #[pyo3(signature = (robot, broken_cable, verify_dt = None, tension_min = None, tension_max = None))]
+    fn new(
+        robot: &Robot,
+        broken_cable: usize,
+        verify_dt: Option<f64>,
+        tension_min: Option<f64>,
+        tension_max: Option<f64>,
+    ) -> PyResult<Self> {
+        let over = match (tension_min, tension_max) {
+            (None, None) => None,
+            (Some(lo), Some(hi)) if lo.is_finite() && hi.is_finite() && lo < hi => {
+                Some(TensionOverride { tension_min_n: lo, tension_max_n: hi })
+            }
+            (lo, hi) => {
+                return Err(arg_err(
+                    ArgKind::Value,
+                    "tension_min/tension_max",
+                    "both finite with tension_min < tension_max, or neither",
+                    &format!("{lo:?}/{hi:?}"),
+                ));
+            }
+        };
+        let geo = geometry(&robot.inner, broken_cable, over)?;
         let mut set = PlannerSettings::thesis(geo.planar);
         if let Some(dt) = verify_dt {
             if !(dt.is_finite() && dt > 0.0) {
@@ -305,29 +332,29 @@ impl EllipsePlan {
     /// Natural frequency omega_n = sqrt(-g / z_c), rad/s.
     #[getter]
     fn omega(&self) -> PyResult<f64> {
-        Ok(self.get()?.ellipse.omega)
+        Ok(self.get()?.ellipse().omega)
     }
     /// Amplitudes r_i (5.3) along the canonical axes, m, shape (3,).
     #[getter]
     fn amplitude<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(array1(py, self.get()?.ellipse.r.to_vec()))
+        Ok(array1(py, self.get()?.ellipse().r.to_vec()))
     }
     /// Phases alpha_i (5.5) along the canonical axes, rad, shape (3,).
     #[getter]
     fn phase<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let e = &self.get()?.ellipse;
+        let e = self.get()?.ellipse();
         Ok(array1(py, (0..3).map(|i| e.sin_alpha[i].atan2(e.cos_alpha[i])).collect()))
     }
     /// Canonical axes in world (rows), shape (3, 3): `c = R (w - origin)`.
     #[getter]
     fn canonical_rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-        let r = self.get()?.canon.rot;
+        let r = self.get()?.canonical().rot;
         array2(py, 3, 3, r.iter().flatten().copied().collect())
     }
     /// Canonical origin in world, m, shape (3,).
     #[getter]
     fn canonical_origin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(array1(py, self.get()?.canon.origin.to_vec()))
+        Ok(array1(py, self.get()?.canonical().origin.to_vec()))
     }
     /// The verification done when planning (None when no candidate was verified).
     #[getter]
@@ -395,7 +422,7 @@ impl EllipsePlan {
                 "EllipsePlan(status={:?}, duration={}, omega={}, center={:?})",
                 self.status,
                 p.duration_s(),
-                p.ellipse.omega,
+                p.ellipse().omega,
                 p.landing_point_in_world()
             ),
             None => format!("EllipsePlan(status={:?})", self.status),
