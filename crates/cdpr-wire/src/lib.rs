@@ -54,8 +54,10 @@ pub use error::{Field, WireError};
 pub use header::{CRC_OFFSET, FLAG_TENSION_MEASURED, FrameHeader, FrameKind, WIRE_VERSION};
 pub use sample::{DriveState, EncoderSample};
 pub use service::{
-    IpcError, Qos, ServiceNames, iceoryx2_config, open_command_event, open_command_service,
-    open_sample_event, open_sample_service, open_status_service, quiet_iceoryx2_logs,
+    CommandService, EVENT_NEW_FRAME, EVENT_NOTIFIER_DEAD, EVENT_NOTIFIER_DROPPED, EventService,
+    IpcError, Qos, Role, SampleService, ServiceNames, StatusService, create_node, iceoryx2_config,
+    open_command_event, open_command_service, open_sample_event, open_sample_service,
+    open_status_service, quiet_iceoryx2_logs,
 };
 pub use status::{
     ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_FOREIGN_SESSION, ALARM_INVALID_INPUT,

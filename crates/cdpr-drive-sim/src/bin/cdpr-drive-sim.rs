@@ -1,0 +1,126 @@
+//! `cdpr-drive-sim`: the simulated drive process. Loads a scenario (and its robot), then
+//! runs [`cdpr_drive_sim::DriveSim`] at the scenario period on the wall clock, publishing
+//! one `EncoderSample` per cycle over iceoryx2 and applying the latest guard command. At the
+//! end (scenario duration, an `exit` fault, SIGINT / SIGTERM) it prints the ground truth as
+//! one JSON line on stdout (and to `--truth-json FILE` if given).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use cdpr_drive_sim::{DriveSim, GroundTruth, Publish, Scenario};
+use cdpr_wire::{DriveEndpoint, EncoderSample, TensionCommand};
+use clap::Parser;
+
+/// Simulated drive for cdpr-guard (iceoryx2).
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Scenario file (`configs/scenarios/*.toml`).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Robot file; default: the scenario's `robot`.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// RNG seed; default: the scenario's `seed`.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// iceoryx2 service instance (`cdpr-guard/<instance>/...`).
+    #[arg(long, default_value = cdpr_wire::ServiceNames::DEFAULT_INSTANCE)]
+    instance: String,
+    /// Also write the ground truth JSON to this file.
+    #[arg(long)]
+    truth_json: Option<PathBuf>,
+    /// Override the scenario duration, s.
+    #[arg(long)]
+    duration_s: Option<f64>,
+}
+
+fn emit(truth: &GroundTruth, path: Option<&PathBuf>) {
+    match serde_json::to_string(truth) {
+        Ok(js) => {
+            println!("{js}");
+            if let Some(p) = path
+                && let Err(e) = std::fs::write(p, js.as_bytes())
+            {
+                eprintln!("cdpr-drive-sim: writing {}: {e}", p.display());
+            }
+        }
+        Err(e) => eprintln!("cdpr-drive-sim: ground truth JSON: {e}"),
+    }
+}
+
+fn run(args: &Args) -> Result<i32, Box<dyn std::error::Error>> {
+    cdpr_wire::quiet_iceoryx2_logs();
+    let mut sc = Scenario::from_toml_path(&args.scenario)?;
+    if let Some(d) = args.duration_s {
+        sc.duration_s = d;
+    }
+    let robot_path = args.robot.clone().unwrap_or_else(|| sc.robot_path.clone());
+    let robot = cdpr_model::Robot::from_toml_path(&robot_path)?;
+    let mut sim = DriveSim::new(&robot, &sc, args.seed.unwrap_or(sc.seed))?;
+    sim.set_session_id(cdpr_wire::new_session_id());
+    let ep = DriveEndpoint::new(&args.instance, "cdpr-drive-sim", robot.config_hash())?;
+    eprintln!(
+        "cdpr-drive-sim: scenario {} robot {} session {:016x} instance {}",
+        sc.name,
+        robot.name(),
+        sim.session_id(),
+        args.instance
+    );
+
+    let period = Duration::from_secs_f64(sc.period_s);
+    let mut sample = EncoderSample::ZERO;
+    let mut latest = TensionCommand::ZERO;
+    let mut rx = TensionCommand::ZERO;
+    let mut next = Instant::now();
+    let code = loop {
+        let mut have = false;
+        while ep.receive_command(&mut rx)? {
+            latest = rx;
+            have = true;
+        }
+        let rep = sim.step_at(
+            have.then_some(&latest),
+            cdpr_wire::monotonic_ns(),
+            &mut sample,
+        );
+        match rep.publish {
+            Publish::Send => ep.publish_sample(&sample)?,
+            Publish::SendTwice => {
+                ep.publish_sample(&sample)?;
+                ep.publish_sample(&sample)?;
+            }
+            Publish::Skip => {}
+        }
+        if let Some(c) = rep.exit {
+            break c;
+        }
+        if rep.done {
+            break 0;
+        }
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            if ep.node().wait(next - now).is_err() {
+                break 0; // SIGINT / SIGTERM: clean stop
+            }
+        } else if now - next > period * 20 {
+            next = now; // fell far behind (machine stalled): do not burst
+        }
+    };
+    emit(sim.truth(), args.truth_json.as_ref());
+    Ok(code)
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(0) => ExitCode::SUCCESS,
+        Ok(c) => ExitCode::from(u8::try_from(c).unwrap_or(1)),
+        Err(e) => {
+            eprintln!("cdpr-drive-sim: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,42 @@
+//! Simulated drive process for cdpr-guard: the stand-in for a real winch drive.
+//!
+//! [`DriveSim`] couples a forward simulator of the robot (behind the [`Plant`] trait; the
+//! built-in [`PointMassPlant`] has elastic unilateral cables and winches with inertia and
+//! damping), the drive's own nominal controller (inverse-dynamics feed-forward + task-space
+//! PD, least-squares tension distribution clamped to the bounds, winch model 2.10), an
+//! encoder model (quantisation to the encoder resolution, seeded Gaussian noise), a
+//! drive-side command watchdog, and the timed faults of a [`Scenario`]. One
+//! [`DriveSim::step`] is one drive cycle: it takes the latest guard command and writes the
+//! next sealed `cdpr_wire::EncoderSample`. The same object runs in-process for lockstep
+//! tests (simulated time, no IPC) and inside the `cdpr-drive-sim` binary over iceoryx2.
+//!
+//! ```
+//! use cdpr_drive_sim::{DriveSim, Scenario};
+//! use cdpr_wire::{EncoderSample, Frame};
+//! let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+//! let sc = Scenario::from_toml_path(format!("{root}/configs/scenarios/planar_square_linear.toml")).unwrap();
+//! let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
+//! let mut sim = DriveSim::new(&robot, &sc, 1).unwrap();
+//! let mut s = EncoderSample::ZERO;
+//! sim.step(None, &mut s);
+//! assert_eq!(s.validate(), Ok(()));
+//! assert_eq!(s.header.seq, 1);
+//! ```
+#![forbid(unsafe_code)]
+
+pub mod control;
+mod error;
+pub mod plant;
+pub mod scenario;
+mod sim;
+pub mod trajectory;
+mod truth;
+
+pub use control::NominalController;
+pub use error::SimError;
+pub use plant::{Plant, PlantState, PointMassPlant};
+pub use scenario::{
+    BadValue, DriveSettings, EncoderModel, Fault, FaultKind, SampleField, Scenario, Waypoint,
+};
+pub use sim::{COMMAND_MAX_AGE_SAMPLES, DriveSim, Publish, StepReport};
+pub use truth::{CutEvent, GroundTruth};

@@ -1,0 +1,180 @@
+//! Two real processes over iceoryx2: the `cdpr-drive-sim` binary publishes samples at
+//! 1 kHz; this test is the guard. Checks sequence, session and CRC, the command path with the
+//! drive-side watchdog, and that a SIGKILLed drive is seen dead by polling and cleaned up.
+
+#![allow(clippy::unwrap_used)]
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cdpr_wire::{
+    CommandMode, DriveState, EncoderSample, Frame, FrameHeader, FrameKind, GuardEndpoint,
+    TensionCommand,
+};
+
+fn scenario(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../configs/scenarios/{name}.toml"))
+}
+
+fn spawn_drive(name: &str, instance: &str, duration_s: f64) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_cdpr-drive-sim"))
+        .arg("--scenario")
+        .arg(scenario(name))
+        .args([
+            "--instance",
+            instance,
+            "--duration-s",
+            &duration_s.to_string(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn robot_hash(name: &str) -> (u64, usize) {
+    let sc = cdpr_drive_sim::Scenario::from_toml_path(scenario(name)).unwrap();
+    let r = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
+    (r.config_hash(), r.n_cables())
+}
+
+/// Receives valid samples until `n` arrived (or the deadline), calling `f` on each.
+fn collect(
+    g: &GuardEndpoint,
+    n: usize,
+    secs: u64,
+    mut f: impl FnMut(&EncoderSample),
+) -> Vec<EncoderSample> {
+    let mut out = Vec::new();
+    let mut s = EncoderSample::ZERO;
+    let end = Instant::now() + Duration::from_secs(secs);
+    while out.len() < n && Instant::now() < end {
+        g.wait_sample(Duration::from_millis(50)).unwrap();
+        while g.receive_sample(&mut s).unwrap() {
+            f(&s);
+            out.push(s);
+        }
+    }
+    out
+}
+
+#[test]
+fn samples_over_iceoryx2_then_dead_drive_detected() {
+    cdpr_wire::quiet_iceoryx2_logs();
+    let name = "planar_square_linear";
+    let (hash, n_cables) = robot_hash(name);
+    let inst = format!("tp-{}-{}", std::process::id(), cdpr_wire::monotonic_ns());
+    let guard = GuardEndpoint::new(&inst, "test-guard", hash).unwrap();
+    let mut child = spawn_drive(name, &inst, 60.0);
+
+    let got = collect(&guard, 500, 20, |_| {});
+    assert!(got.len() >= 500, "only {} samples", got.len());
+    let session = got[0].header.session_id;
+    assert_ne!(session, 0);
+    for w in got.windows(2) {
+        assert!(w[1].header.seq > w[0].header.seq, "sequence must increase");
+        assert!(w[1].header.t_mono_ns >= w[0].header.t_mono_ns);
+    }
+    let consecutive = got
+        .windows(2)
+        .filter(|w| w[1].header.seq == w[0].header.seq + 1)
+        .count();
+    assert!(
+        consecutive * 10 >= got.len() * 9,
+        "mostly gap free: {consecutive}/{}",
+        got.len()
+    );
+    for s in &got {
+        assert_eq!(s.validate(), Ok(()));
+        assert_eq!(s.check_robot(hash, n_cables), Ok(()));
+        assert_eq!(s.header.session_id, session);
+        assert_eq!(s.drive_state(), Ok(DriveState::Nominal));
+    }
+    // timestamps are the drive's CLOCK_MONOTONIC, comparable with ours
+    let now = cdpr_wire::monotonic_ns();
+    assert!(got.last().unwrap().header.t_mono_ns <= now);
+
+    assert_eq!(guard.poll_drive().alive, 1);
+    child.kill().unwrap(); // SIGKILL: no chance to clean up
+    child.wait().unwrap();
+
+    // dead state must be polled; the poll that sees it cleans it up
+    let end = Instant::now() + Duration::from_secs(10);
+    let mut seen_dead = false;
+    let mut cleaned = 0;
+    while Instant::now() < end {
+        let st = guard.poll_drive();
+        seen_dead |= st.dead > 0;
+        cleaned += st.cleaned;
+        if seen_dead && cleaned > 0 && st.alive == 0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(seen_dead, "killed drive never showed as dead");
+    assert!(cleaned > 0, "dead drive not cleaned up");
+    let after = guard.poll_drive();
+    assert_eq!((after.alive, after.dead), (0, 0));
+    // after the cleanup the notifier-dead event wakes the guard's listener
+    let end = Instant::now() + Duration::from_secs(2);
+    let mut dead_event = false;
+    while !dead_event && Instant::now() < end {
+        dead_event = guard.wait_sample(Duration::from_millis(50)).unwrap().1;
+    }
+    assert!(dead_event, "no notifier-dead event after cleanup");
+}
+
+#[test]
+fn drive_follows_commands_then_watchdog_stops_it() {
+    cdpr_wire::quiet_iceoryx2_logs();
+    let name = "planar_square_linear";
+    let (hash, n_cables) = robot_hash(name);
+    let inst = format!("tw-{}-{}", std::process::id(), cdpr_wire::monotonic_ns());
+    let guard = GuardEndpoint::new(&inst, "test-guard", hash).unwrap();
+    let child = spawn_drive(name, &inst, 3.0);
+    let session = cdpr_wire::new_session_id();
+    let mut seq = 0;
+    // answer 300 samples with Hold commands carrying the drive's own torques
+    let following = collect(&guard, 300, 20, |s| {
+        seq += 1;
+        let mut c = TensionCommand::ZERO;
+        c.header = FrameHeader::new(
+            FrameKind::TensionCommand,
+            session,
+            seq,
+            cdpr_wire::monotonic_ns(),
+            hash,
+        );
+        c.mode = CommandMode::Hold as u32;
+        c.n_cables = n_cables as u32;
+        c.answers_seq = s.header.seq;
+        c.torque_nm = s.torque_nm;
+        c.seal();
+        guard.publish_command(&c).unwrap();
+    });
+    assert!(
+        following
+            .iter()
+            .rev()
+            .take(50)
+            .all(|s| s.drive_state() == Ok(DriveState::FollowingGuard))
+    );
+    // go silent: the drive's watchdog (T_cmd = 20 ms) must engage its local stop
+    let after = collect(&guard, 200, 10, |_| {});
+    let stop_at = after
+        .iter()
+        .position(|s| s.drive_state() == Ok(DriveState::LocalStop));
+    assert!(stop_at.is_some(), "watchdog never tripped");
+    assert!(
+        after[stop_at.unwrap()..]
+            .iter()
+            .all(|s| s.drive_state() == Ok(DriveState::LocalStop))
+    );
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let truth: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(truth["commands_valid"].as_u64().unwrap() >= 250);
+    assert!(truth["watchdog_tripped_at_s"].as_f64().is_some());
+    assert_eq!(truth["drive_state"], "local_stop");
+}
