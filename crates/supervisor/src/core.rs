@@ -217,6 +217,15 @@ impl Supervisor {
             }
             SeqVerdict::First => {}
         }
+        if self.seq.session() == Some(s.session_id) && self.has_estimate {
+            let dt = s.t_mono_ns.saturating_sub(self.last_sample.t_mono_ns) as f64 * 1e-9;
+            if let Err(r) = crate::validate::check_continuity(&self.last_sample, &s, n, dt) {
+                self.counters.invalid_samples += 1;
+                self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
+                ev.rejection = Some(r);
+                return None;
+            }
+        }
         if now_ns.saturating_sub(s.t_mono_ns) > self.cfg.max_sample_age_ns {
             self.counters.invalid_samples += 1;
             self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
@@ -336,6 +345,11 @@ impl Supervisor {
                 broken: self.broken,
                 expected_n: matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_))
                     .then_some(&self.last_command.tension_n),
+                debounce_cycles: if matches!(self.mode, Mode::Recovery(_)) {
+                    self.cfg.recovery_debounce_cycles
+                } else {
+                    self.cfg.debounce_cycles
+                },
             };
             let found = self.detector.step(&self.robot, &self.cfg, &d, &mut out.residuals);
             // (4) mode machine on a break

@@ -65,6 +65,9 @@ pub struct DetectInput<'a> {
     /// Tensions the drive was commanded to apply (recovery / hold), used as the expected
     /// level instead of the nominal-flight average.
     pub expected_n: Option<&'a [f64; MAX_CABLES]>,
+    /// Debounce to use this cycle (longer during a recovery: transient slack while the
+    /// drive switches to the commanded torques is not a second break).
+    pub debounce_cycles: u32,
 }
 
 impl Detector {
@@ -159,7 +162,7 @@ impl Detector {
                 || (measured.is_finite() && measured < thr);
             let vote = slack || loo_vote == Some(i);
             self.votes[i] = if vote { self.votes[i].saturating_add(1) } else { 0 };
-            if self.votes[i] >= cfg.debounce_cycles {
+            if self.votes[i] >= d.debounce_cycles.max(1) {
                 let score = tau_hat / thr;
                 if declared.is_none_or(|(_, best)| score < best) {
                     declared = Some((i, score));

@@ -34,6 +34,7 @@ pub mod plan;
 pub mod readiness;
 pub mod recovery;
 pub mod validate;
+pub mod wire;
 
 #[cfg(test)]
 mod testutil;

@@ -145,6 +145,8 @@ pub struct SupervisorConfig {
     pub noise_factor: f64,
     /// Consecutive voting cycles before `Break(i)` is declared (debounce).
     pub debounce_cycles: u32,
+    /// Debounce for a second break while a recovery executes (cycles).
+    pub recovery_debounce_cycles: u32,
     /// Leave-one-out FK residual threshold, m (redundancy >= 2 only).
     pub loo_residual_m: f64,
     /// Largest plausible pulley rate, rad/s (range check).
@@ -176,6 +178,7 @@ impl Default for SupervisorConfig {
             slack_floor_n: 0.5,
             noise_factor: 4.0,
             debounce_cycles: 2,
+            recovery_debounce_cycles: 100,
             loo_residual_m: 0.02,
             max_rate_rad_s: 2_000.0,
             max_torque_nm: 1.0e5,

@@ -29,6 +29,29 @@ pub enum Rejection {
     TooOld,
     /// Timestamp went backwards within a session.
     TimeBackwards,
+    /// The angle moved inconsistently with the reported rates since the last accepted sample
+    /// (step jump of the named cable).
+    AngleJump {
+        /// Cable index.
+        cable: usize,
+    },
+}
+
+/// Checks that each angle advanced by about the trapezoidal integral of the rates since the
+/// previous accepted sample (`dt_s` apart): catches step jumps in any angle field.
+pub fn check_continuity(prev: &Sample, s: &Sample, n: usize, dt_s: f64) -> Result<(), Rejection> {
+    if !(dt_s > 0.0 && dt_s < 0.2) {
+        return Ok(());
+    }
+    for i in 0..n.min(MAX_CABLES) {
+        let predicted = 0.5 * (prev.rate_rad_s[i] + s.rate_rad_s[i]) * dt_s;
+        let moved = s.angle_rad[i] - prev.angle_rad[i];
+        let tol = 0.05 + 0.5 * (s.rate_rad_s[i] - prev.rate_rad_s[i]).abs() * dt_s;
+        if (moved - predicted).abs() > tol {
+            return Err(Rejection::AngleJump { cable: i });
+        }
+    }
+    Ok(())
 }
 
 /// What the sequence/session tracker concluded about an incoming frame.

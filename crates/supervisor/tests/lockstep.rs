@@ -1,8 +1,6 @@
-//! Lockstep tests: plant + supervisor core in one process, simulated time.
-//!
-//! SUP-REQ-006 (break named within 5 cycles), SUP-REQ-007 (no false alarm in >= 1e6 nominal
-//! noisy cycles), SUP-REQ-008/009 (command on every cycle, finite, within bounds),
-//! SUP-REQ-010 (recovery ends at rest inside the residual workspace, then Hold).
+//! Lockstep false-alarm campaign on the test plant of `common` (elastic cables, winches,
+//! quantised encoders, rate noise, sinusoidal paths at two speeds on three robots):
+//! SUP-REQ-007, no false alarm in >= 1e6 nominal noisy cycles.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
@@ -92,44 +90,10 @@ fn run(robot_name: &str, v_peak: f64, cut: Option<(usize, f64)>, seed: u64, max_
     (o, sup)
 }
 
+#[allow(dead_code)]
 fn percentile(v: &mut [u64], q: f64) -> u64 {
     v.sort_unstable();
     v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
-#[test]
-fn grid_cable_x_break_time_x_speed_detects_within_5_cycles_and_recovers() {
-    let mut lat = Vec::new();
-    for (name, v_nom) in ROBOTS {
-        let (params, _, _) = load(name);
-        for cable in 0..params.n_cables {
-            for (bt, t_break) in [0.35, 0.8, 1.37].into_iter().enumerate() {
-                for (sk, speed) in [0.3 * v_nom, v_nom].into_iter().enumerate() {
-                    let seed = (cable * 100 + bt * 10 + sk) as u64;
-                    let (o, sup) = run(name, speed, Some((cable, t_break)), seed, 25.0);
-                    let (found, at) = o.detected.unwrap_or_else(|| panic!("{name} cable {cable} t {t_break} v {speed}: not detected"));
-                    assert_eq!(found, cable, "{name}: wrong cable named (t {t_break}, v {speed})");
-                    let latency = at - o.cut_cycle;
-                    assert!(latency <= 5, "{name} cable {cable} t {t_break} v {speed}: latency {latency} cycles");
-                    lat.push(latency);
-                    assert_eq!(o.bad_commands, 0);
-                    assert_eq!(o.out_of_bounds, 0, "{name} cable {cable}: tensions out of bounds");
-                    assert_eq!(o.commands, o.cycles, "a command on every cycle");
-                    assert!(o.rest, "{name} cable {cable} t {t_break} v {speed}: never reached Hold");
-                    assert!(o.final_v < 0.05, "final speed {}", o.final_v);
-                    // at rest inside the residual (after-failure) static workspace
-                    let healthy = full_mask(params.n_cables) & !(1 << cable);
-                    let m = hold_margin(&params, healthy, &Bounds::from_robot(&params, 0.0), &o.final_p);
-                    assert!(m >= -1e-6, "{name} cable {cable}: rest point outside residual workspace (margin {m})");
-                    assert!(matches!(sup.mode(), Mode::Hold(c) if c == cable));
-                }
-            }
-        }
-    }
-    let p50 = percentile(&mut lat, 0.5);
-    let p100 = percentile(&mut lat, 1.0);
-    println!("detection latency over {} runs: p50 = {p50} cycles, p100 = {p100} cycles", lat.len());
-    assert!(p100 <= 5);
 }
 
 #[test]

@@ -87,6 +87,8 @@ pub struct Plant {
     pub path: Path,
     bounds: Bounds,
     pub min_clearance_m: f64,
+    servo_n: [f64; MAX_CABLES],
+    servo_on: bool,
 }
 
 impl Plant {
@@ -119,6 +121,8 @@ impl Plant {
             path,
             bounds: Bounds::from_robot(&robot, 0.0),
             min_clearance_m: f64::INFINITY,
+            servo_n: [0.0; MAX_CABLES],
+            servo_on: false,
         };
         // static tensions and drum angles matching the pre-stretched lengths
         let mut g = CableGeometry::default();
@@ -195,17 +199,31 @@ impl Plant {
                 };
                 self.tension[i] = tau;
                 f += u * tau;
-                let (bdd, torque) = if follow || brake {
-                    // tension-servo drive (follow) or brakes (safe stop): the drum is
-                    // velocity-controlled; the motor torque follows from 2.10
-                    let target_bd = if brake {
-                        0.0
-                    } else {
-                        let tc = cmd.map_or(0.0, |c| c.tension_n[i]);
-                        let lu_d_target = l_d - (tc - tau) / (k * 0.01);
-                        -lu_d_target / c.drum_radius_m
-                    };
-                    let bdd = ((target_bd - self.beta_d[i]) / 0.002).clamp(-2000.0, 2000.0);
+                let (bdd, torque) = if follow {
+                    // ideal tension-servo drive: tension follows the command with a 10 ms lag,
+                    // the drum follows the (stretched) cable; the torque follows from 2.10
+                    let tc = if self.broken & (1 << i) != 0 { 0.0 } else { cmd.map_or(0.0, |c| c.tension_n[i]) };
+                    if !self.servo_on {
+                        self.servo_n[i] = tau;
+                    }
+                    self.servo_n[i] += (tc.max(0.0) - self.servo_n[i]) * h / 0.01;
+                    let tau_s = if self.broken & (1 << i) != 0 { 0.0 } else { self.servo_n[i] };
+                    // replace the elastic tension by the servoed one
+                    f -= u * tau;
+                    f += u * tau_s;
+                    self.tension[i] = tau_s;
+                    let lu_new = l / (1.0 + tau_s / self.ea_n[i]);
+                    let beta_new = (c.length_at_zero_angle_m - lu_new) / c.drum_radius_m;
+                    let bd_new = (beta_new - self.beta[i]) / h;
+                    let bdd = (bd_new - self.beta_d[i]) / h;
+                    let torque = c.winch_inertia_kg_m2 * bdd + c.winch_damping_nm_s_per_rad * bd_new + c.drum_radius_m * tau_s;
+                    self.beta_d[i] = bd_new;
+                    self.beta[i] = beta_new;
+                    torque_acc[i] += torque * 0.1;
+                    continue;
+                } else if brake {
+                    // brakes: the drum decelerates to a stop; the elastic cable carries the load
+                    let bdd = ((0.0 - self.beta_d[i]) / 0.002).clamp(-2000.0, 2000.0);
                     let torque = c.winch_inertia_kg_m2 * bdd + c.winch_damping_nm_s_per_rad * self.beta_d[i] + c.drum_radius_m * tau;
                     (bdd, torque)
                 } else {
@@ -216,6 +234,7 @@ impl Plant {
                 self.beta_d[i] += bdd * h;
                 self.beta[i] += self.beta_d[i] * h;
             }
+            self.servo_on = follow;
             let mut a = f / r.mass_kg;
             if r.planar {
                 a.z = 0.0;

@@ -1,0 +1,153 @@
+//! Adapter between the core's types and the `cdpr-wire` frames (decode -> [`Sample`] with a
+//! [`FrameCheck`]; [`Command`] / [`Status`] -> sealed frames). Allocation-free.
+
+use cdpr_wire::{
+    ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_NO_RECOVERY, ALARM_STALE_SAMPLES, EncoderSample,
+    Frame, FrameHeader, FrameKind, SupervisorMode, SupervisorStatus, TensionCommand, WireError,
+};
+
+use crate::frame::{FrameCheck, Sample};
+use crate::output::{Command, CommandMode, Mode, PlanKind, Status};
+use crate::params::MAX_CABLES;
+
+/// Decodes a received sample frame. Transport failures (version, kind, CRC, cable count)
+/// become a [`FrameCheck`]; content problems (NaN, ranges, config hash) are left to the
+/// core's validation stage so it can name the cable and count them.
+pub fn decode_sample(f: &EncoderSample) -> (Sample, FrameCheck) {
+    let check = match f.validate() {
+        Ok(()) | Err(WireError::NonFinite { .. }) => FrameCheck::Ok,
+        Err(WireError::Crc { .. }) => FrameCheck::BadCrc,
+        Err(WireError::Version { .. } | WireError::Kind { .. }) => FrameCheck::BadVersion,
+        Err(_) => FrameCheck::BadLayout,
+    };
+    let n = f.cables();
+    let mut s = Sample {
+        session_id: f.header.session_id,
+        seq: f.header.seq,
+        t_mono_ns: f.header.t_mono_ns,
+        config_hash: f.header.config_hash,
+        n_cables: f.n_cables as usize,
+        ..Sample::ZERO
+    };
+    s.angle_rad[..n].copy_from_slice(&f.angle_rad[..n]);
+    s.rate_rad_s[..n].copy_from_slice(&f.rate_rad_s[..n]);
+    s.torque_nm[..n].copy_from_slice(&f.torque_nm[..n]);
+    if f.tension_measured() {
+        s.tension_n[..n].copy_from_slice(&f.tension_n[..n]);
+    }
+    (s, check)
+}
+
+fn wire_mode(m: CommandMode) -> cdpr_wire::CommandMode {
+    match m {
+        CommandMode::Monitor => cdpr_wire::CommandMode::Monitor,
+        CommandMode::Recovery => cdpr_wire::CommandMode::Recovery,
+        CommandMode::Hold => cdpr_wire::CommandMode::Hold,
+        CommandMode::SafeStop => cdpr_wire::CommandMode::SafeStop,
+    }
+}
+
+/// Encodes and seals a command frame.
+pub fn encode_command(c: &Command, session_id: u64, seq: u64, t_mono_ns: u64, config_hash: u64) -> TensionCommand {
+    let n = c.n_cables.min(MAX_CABLES);
+    let mut f = TensionCommand::ZERO;
+    f.header = FrameHeader::new(FrameKind::TensionCommand, session_id, seq, t_mono_ns, config_hash);
+    f.mode = wire_mode(c.mode) as u32;
+    f.n_cables = n as u32;
+    f.answers_seq = c.answers_seq;
+    f.tension_n[..n].copy_from_slice(&c.tension_n[..n]);
+    f.torque_nm[..n].copy_from_slice(&c.torque_nm[..n]);
+    f.seal();
+    f
+}
+
+fn wire_plan(k: PlanKind) -> cdpr_wire::PlanKind {
+    match k {
+        PlanKind::None => cdpr_wire::PlanKind::None,
+        PlanKind::Ellipse => cdpr_wire::PlanKind::Ellipse,
+        PlanKind::Linear => cdpr_wire::PlanKind::Linear,
+        PlanKind::Fallback => cdpr_wire::PlanKind::Fallback,
+    }
+}
+
+/// Encodes and seals a status frame.
+#[allow(clippy::too_many_arguments)]
+pub fn encode_status(
+    st: &Status,
+    counters: &crate::output::Counters,
+    stale: bool,
+    drive_dead: bool,
+    session_id: u64,
+    seq: u64,
+    t_mono_ns: u64,
+    config_hash: u64,
+) -> SupervisorStatus {
+    let mut f = SupervisorStatus::ZERO;
+    f.header = FrameHeader::new(FrameKind::SupervisorStatus, session_id, seq, t_mono_ns, config_hash);
+    f.mode = match st.mode {
+        Mode::Disarmed => SupervisorMode::Disarmed,
+        Mode::Monitor => SupervisorMode::Monitor,
+        Mode::Recovery(_) => SupervisorMode::Recovery,
+        Mode::Hold(_) => SupervisorMode::Hold,
+        Mode::SafeStop => SupervisorMode::SafeStop,
+    } as u32;
+    f.detected_cable = st.detected_cable.map_or(-1, |c| c as i32);
+    f.plan_kind = wire_plan(st.plan_kind) as u32;
+    let n = st.readiness.n_cables.min(MAX_CABLES);
+    f.n_cables = n.max(1) as u32;
+    let mut ready = 0u32;
+    for i in 0..n {
+        let b = st.readiness.branch[i];
+        if b != PlanKind::Fallback && b != PlanKind::None {
+            ready |= 1 << i;
+        }
+        f.readiness_kind[i] = wire_plan(b) as u8;
+        let m = st.readiness.hold_margin[i];
+        f.margin[i] = if m.is_finite() { m } else { 0.0 };
+    }
+    f.ready_mask = ready;
+    let mut alarm = 0;
+    if st.readiness.warn_unrecoverable {
+        alarm |= ALARM_NO_RECOVERY;
+    }
+    if st.plan_kind == PlanKind::Fallback {
+        alarm |= ALARM_FALLBACK;
+    }
+    if stale {
+        alarm |= ALARM_STALE_SAMPLES;
+    }
+    if drive_dead {
+        alarm |= ALARM_DRIVE_DEAD;
+    }
+    f.alarm_flags = alarm;
+    f.invalid_samples = counters.invalid_samples;
+    f.gaps = counters.gaps;
+    f.duplicates = counters.duplicates;
+    f.deadline_misses = counters.deadline_misses;
+    f.commands_sent = counters.commands_sent;
+    f.seal();
+    f
+}
+
+/// Decodes a command frame back (tests, replay tools).
+pub fn decode_command(f: &TensionCommand) -> Option<Command> {
+    f.validate().ok()?;
+    let mode = match f.mode().ok()? {
+        cdpr_wire::CommandMode::Monitor => CommandMode::Monitor,
+        cdpr_wire::CommandMode::Recovery => CommandMode::Recovery,
+        cdpr_wire::CommandMode::Hold => CommandMode::Hold,
+        _ => CommandMode::SafeStop,
+    };
+    Some(Command {
+        mode,
+        answers_seq: f.answers_seq,
+        n_cables: f.cables(),
+        tension_n: f.tension_n,
+        torque_nm: f.torque_nm,
+    })
+}
+
+/// Inverse of [`encode_command`] into a wire command, used by in-process drives (lockstep).
+pub fn to_wire_command(c: &Command, config_hash: u64) -> TensionCommand {
+    encode_command(c, 1, c.answers_seq, 0, config_hash)
+}
