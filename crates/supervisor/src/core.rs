@@ -281,9 +281,19 @@ impl Supervisor {
             self.plan = plan;
             return;
         }
-        // braking time constant: initial deceleration 2 v / T kept below g / 2
-        let g = Vector3::from(self.robot.gravity_in_world_m_s2).norm().max(1.0);
-        let t_brake = self.cfg.brake_time_constant_s.max(4.0 * v_f.norm() / g);
+        // braking time constant: initial deceleration ~ 2 v / T kept below a_lim (g / 2 for
+        // suspended robots, a tenth of the tension capacity over the mass without gravity)
+        let g = Vector3::from(self.robot.gravity_in_world_m_s2).norm();
+        let a_lim = if g > 1.0 {
+            0.5 * g
+        } else {
+            let span: f64 = (0..self.robot.n_cables)
+                .filter(|i| in_mask(healthy, *i))
+                .map(|i| self.degraded.hi_n[i] - self.degraded.lo_n[i])
+                .sum();
+            (0.1 * span / self.robot.mass_kg).max(0.1)
+        };
+        let t_brake = self.cfg.brake_time_constant_s.max(2.0 * v_f.norm() / a_lim);
         let (target, _holdable) = fallback_target(
             &self.robot,
             healthy,
@@ -381,7 +391,9 @@ impl Supervisor {
         // rest detection ends the recovery
         if let Mode::Recovery(i) = self.mode {
             let t = (now_ns.saturating_sub(self.plan_start_ns)) as f64 * 1e-9;
-            if self.v.norm() < self.cfg.rest_speed_m_s && t >= self.plan.settle_time_s().min(30.0) {
+            let r = self.plan.sample(t);
+            let plan_at_rest = r.v.norm() < self.cfg.rest_speed_m_s || t >= self.plan.settle_time_s().min(60.0);
+            if self.v.norm() < self.cfg.rest_speed_m_s && plan_at_rest {
                 self.rest_count += 1;
             } else {
                 self.rest_count = 0;
