@@ -324,8 +324,24 @@ impl LinearRecovery {
         if self.mode == Mode::Connecting && frame.is_none_or(|f| f.v_t.abs() < vt_star) {
             self.mode = Mode::Straight;
         }
-        // residual-workspace membership (not needed while steering)
-        let inside = self.mode != Mode::Connecting && self.static_feasible(&moment);
+        // residual-workspace membership, not needed while steering. On the straight line it
+        // comes free with the WEC along the line: static equilibrium is lambda = 0 in
+        // [lambda_min, lambda_max] (no force along the line exertable: not inside).
+        let dir = if speed >= rest {
+            unit(&v, 1e-12)
+        } else {
+            frame.map(|f| f.r)
+        };
+        let mut line = None;
+        let inside = match (self.mode, dir) {
+            (Mode::Straight | Mode::Brake, Some(d)) => {
+                line = self.line_wec(&d, &moment);
+                line.as_ref()
+                    .is_some_and(|l| l.lmin <= 0.0 && l.lmax >= 0.0)
+            }
+            (Mode::Connecting, _) => false,
+            _ => self.static_feasible(&moment),
+        };
         self.report.in_residual_workspace = inside;
         if self.mode == Mode::Straight && speed >= rest && !inside {
             // outside the residual workspace the straight line must aim at the safe point
@@ -358,15 +374,13 @@ impl LinearRecovery {
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         }
         // straight line (or the initial braking): along v, or towards the safe point at rest
-        let dir = if speed >= rest {
-            unit(&v, 1e-12)
-        } else {
-            frame.map(|f| f.r)
-        };
         let Some(dir) = dir else {
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         };
-        let Some(line) = self.line_wec(&dir, &moment) else {
+        if line.is_none() {
+            line = self.line_wec(&dir, &moment);
+        }
+        let Some(line) = line else {
             // no force along the line is exertable: steer with the LP, else maximum deceleration
             if let Some(f) = frame
                 && self.connecting(&f, &moment, tensions_out).0
