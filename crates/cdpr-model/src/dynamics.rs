@@ -181,6 +181,7 @@ impl Dynamics {
     /// for the cables in `free` (bit mask), the others held at `fixed_n[i]`
     /// (e.g. 0 for a broken cable, a known tension for the thesis' third cable).
     /// m = n free cables: exact (`S^-1`, 6.42); more: minimum norm.
+    /// Updates the kinematics (not the Jacobian) to `x`.
     pub fn tensions_for_motion(
         &mut self,
         x: &[f64],
@@ -194,7 +195,8 @@ impl Dynamics {
         check_slice("xi_dot", xi_dot, n)?;
         check_slice("fixed_n", fixed_n, self.m)?;
         check_out("tau_out", tau_out, self.m)?;
-        self.update(x, xi)?;
+        check_slice("xi", xi, n)?;
+        self.ik.update(x)?; // J is not needed here (updated by inverse_dynamics)
         let w = self.required_wrench(xi, xi_dot);
         let ok = min_norm_tensions(
             self.ik.structure_slice(),
@@ -276,6 +278,7 @@ impl Dynamics {
         torque_out: &mut [f64],
     ) -> Result<TensionStatus, ModelError> {
         let st = self.tensions_for_motion(x, xi, xi_dot, free, fixed_n, tau_out)?;
+        self.jac.update(&self.ik, xi)?;
         self.motor_torques(xi, xi_dot, tau_out, torque_out)?;
         Ok(st)
     }
