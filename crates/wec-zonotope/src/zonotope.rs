@@ -204,6 +204,9 @@ impl WrenchZonotope {
         if me < k {
             return false;
         }
+        if N >= 4 {
+            return self.faces_dfs::<N>(&eff, me);
+        }
         let mut full = false;
         let mut idx = [0usize; MAX_DOF];
         for (t, v) in idx.iter_mut().enumerate().take(k) {
@@ -237,6 +240,89 @@ impl WrenchZonotope {
             for u in t + 1..k {
                 idx[u] = idx[u - 1] + 1;
             }
+        }
+    }
+
+    /// Depth-first enumeration of the (n-1)-subsets in lexicographic order sharing the Gaussian
+    /// elimination of common prefixes: the same arithmetic as `unit_normal` (pivoting on the
+    /// rows of `A^T`, relative-volume test), done once per prefix instead of once per subset.
+    fn faces_dfs<const N: usize>(&mut self, eff: &[usize; MAX_CABLES], me: usize) -> bool {
+        let k = N - 1;
+        let mut full = false;
+        let mut idx = [0usize; MAX_DOF];
+        let mut rows = [[0.0; N]; MAX_DOF];
+        let mut piv = [0usize; MAX_DOF];
+        let mut used = [0u8; MAX_DOF + 1];
+        let mut vol = [1.0; MAX_DOF + 1];
+        let mut mask = [0u16; MAX_DOF + 1];
+        let mut t = 0;
+        loop {
+            if idx[t] + k > me + t {
+                // depth t exhausted: back to the parent's next sibling
+                if t == 0 {
+                    return full;
+                }
+                t -= 1;
+                idx[t] += 1;
+                continue;
+            }
+            let c = eff[idx[t]];
+            let mut r = [0.0; N];
+            r.copy_from_slice(&self.s[c * N..c * N + N]);
+            for u in 0..t {
+                let pu = piv[u];
+                let f = r[pu] / rows[u][pu];
+                if f != 0.0 {
+                    for q in 0..N {
+                        r[q] -= f * rows[u][q];
+                    }
+                }
+                r[pu] = 0.0;
+            }
+            let mut p = usize::MAX;
+            let mut best = 0.0;
+            for q in 0..N {
+                if used[t] & (1 << q) == 0 && r[q].abs() > best {
+                    best = r[q].abs();
+                    p = q;
+                }
+            }
+            if p == usize::MAX {
+                idx[t] += 1;
+                continue;
+            }
+            rows[t] = r;
+            piv[t] = p;
+            used[t + 1] = used[t] | (1 << p);
+            vol[t + 1] = vol[t] * r[p] / self.norms[c];
+            mask[t + 1] = mask[t] | (1 << c);
+            if t + 1 < k {
+                t += 1;
+                idx[t] = idx[t - 1] + 1;
+                continue;
+            }
+            // leaf: left null vector by back-substitution, then the relative-volume test
+            let mut y = [0.0; N];
+            let free = (0..N).find(|q| used[k] & (1 << q) == 0).unwrap_or(0);
+            y[free] = 1.0;
+            for u in (0..k).rev() {
+                let pu = piv[u];
+                let mut acc = 0.0;
+                for q in 0..N {
+                    if q != pu {
+                        acc += rows[u][q] * y[q];
+                    }
+                }
+                y[pu] = -acc / rows[u][pu];
+            }
+            let nrm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if vol[k].abs() * nrm >= crate::linalg::RANK_TOL {
+                for v in &mut y {
+                    *v /= nrm;
+                }
+                full |= self.store_face::<N>(&y, mask[k]);
+            }
+            idx[t] += 1;
         }
     }
 
