@@ -89,32 +89,48 @@ impl Kinematics {
             Vector3::new(x[0], x[1], x[2])
         };
         let mut status = IkStatus::Regular;
+        let rot = self.rot;
+        let motion = self.motion;
         for i in 0..self.m {
-            let rho = self.rot * self.attach_p[i];
+            let rho = rot * self.attach_p[i];
             let s = self.anchors[i] - p - rho; // (2.1): s_i = a_i - x_G - r_i
             let l = s.norm();
-            self.lever[i] = rho;
-            self.cable_vec[i] = s;
-            self.lengths[i] = l;
-            if l > MIN_LENGTH_M {
-                self.unit[i] = s / l;
+            let u = if l > MIN_LENGTH_M {
+                s * (1.0 / l)
             } else {
-                self.unit[i] = Vector3::zeros();
                 if status == IkStatus::Regular {
                     status = IkStatus::ZeroLength { cable: i };
                 }
-            }
-            let u = self.unit[i];
-            let col = &mut self.s[i * n..(i + 1) * n];
-            match self.motion {
-                MotionType::PlanarPointMass => col.copy_from_slice(&[u.x, u.y]),
-                MotionType::PlanarRigidBody => {
-                    col.copy_from_slice(&[u.x, u.y, rho.x * u.y - rho.y * u.x]);
+                Vector3::zeros()
+            };
+            self.lever[i] = rho;
+            self.cable_vec[i] = s;
+            self.lengths[i] = l;
+            self.unit[i] = u;
+            // column i of S (2.8), stored contiguously (column-major dof x m)
+            let c = i * n;
+            match motion {
+                MotionType::PlanarPointMass => {
+                    self.s[c] = u.x;
+                    self.s[c + 1] = u.y;
                 }
-                MotionType::SpatialPointMass => col.copy_from_slice(&[u.x, u.y, u.z]),
+                MotionType::PlanarRigidBody => {
+                    self.s[c] = u.x;
+                    self.s[c + 1] = u.y;
+                    self.s[c + 2] = rho.x * u.y - rho.y * u.x;
+                }
+                MotionType::SpatialPointMass => {
+                    self.s[c] = u.x;
+                    self.s[c + 1] = u.y;
+                    self.s[c + 2] = u.z;
+                }
                 MotionType::SpatialRigidBody => {
                     let mo = rho.cross(&u);
-                    col.copy_from_slice(&[u.x, u.y, u.z, mo.x, mo.y, mo.z]);
+                    let col: &mut [f64; 6] = match (&mut self.s[c..c + 6]).try_into() {
+                        Ok(col) => col,
+                        Err(_) => continue, // unreachable: c + 6 <= MAX_DOF * MAX_CABLES
+                    };
+                    *col = [u.x, u.y, u.z, mo.x, mo.y, mo.z];
                 }
             }
         }
