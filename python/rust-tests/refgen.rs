@@ -11,7 +11,10 @@ use cdpr_model::fk::{LmSolver, closed_form_fk};
 use cdpr_model::kinematics::Kinematics;
 use nalgebra::DMatrix;
 use recovery_ellipse::verify::with_duration;
-use recovery_ellipse::{EllipseGeometry, EllipsePlanner, FailureState, PlannerSettings, Strategy, exact_min_duration, verify_plan};
+use recovery_ellipse::{
+    EllipseGeometry, EllipsePlanner, FailureState, PlannerSettings, Strategy, exact_min_duration,
+    verify_plan,
+};
 use recovery_linear::{LinearRecovery, PlatformState, RecoverySettings};
 use serde_json::{Value, json};
 use wec_zonotope::{ClarabelWec, TensionDistributor, WecSolver, WrenchZonotope};
@@ -60,8 +63,14 @@ fn answer(r: &Value) -> Value {
             let mut k = Kinematics::new(&rb);
             k.update(&fv(&r["pose"])).unwrap();
             let s = k.structure_matrix();
-            let rows: Vec<f64> = (0..s.nrows()).flat_map(|i| (0..s.ncols()).map(move |j| s[(i, j)])).collect();
-            let u: Vec<f64> = k.unit_vectors().iter().flat_map(|u| u.iter().copied()).collect();
+            let rows: Vec<f64> = (0..s.nrows())
+                .flat_map(|i| (0..s.ncols()).map(move |j| s[(i, j)]))
+                .collect();
+            let u: Vec<f64> = k
+                .unit_vectors()
+                .iter()
+                .flat_map(|u| u.iter().copied())
+                .collect();
             json!({"lengths": bv(k.lengths_m()), "S": bv(&rows), "u": bv(&u)})
         }
         "fk" => {
@@ -90,14 +99,29 @@ fn answer(r: &Value) -> Value {
         "wec" => {
             let s = mat(&r["S"]);
             let (n, m) = s.shape();
-            let (lo, hi, d, w) = (fv(&r["tau_min"]), fv(&r["tau_max"]), fv(&r["d"]), opt(&r["w_ext"]));
+            let (lo, hi, d, w) = (
+                fv(&r["tau_min"]),
+                fv(&r["tau_max"]),
+                fv(&r["d"]),
+                opt(&r["w_ext"]),
+            );
             let (mut tmax, mut tmin) = (vec![0.0; m], vec![0.0; m]);
             let mut solver: Box<dyn WecSolver> = if r["method"] == "lp" {
                 Box::new(ClarabelWec::new(n, m).unwrap())
             } else {
                 Box::new(WrenchZonotope::new(n, m).unwrap())
             };
-            let res = solver.solve_wec(s.as_view(), &lo, &hi, w.as_deref(), &d, &mut tmax, &mut tmin).unwrap();
+            let res = solver
+                .solve_wec(
+                    s.as_view(),
+                    &lo,
+                    &hi,
+                    w.as_deref(),
+                    &d,
+                    &mut tmax,
+                    &mut tmin,
+                )
+                .unwrap();
             json!({"lambda_max": b(res.lambda_max), "lambda_min": b(res.lambda_min),
                    "tau_at_max": bv(&tmax), "tau_at_min": bv(&tmin), "status": format!("{:?}", res.status)})
         }
@@ -105,7 +129,13 @@ fn answer(r: &Value) -> Value {
             let s = mat(&r["S"]);
             let (n, m) = s.shape();
             let mut z = WrenchZonotope::new(n, m).unwrap();
-            z.compute(s.as_view(), &fv(&r["tau_min"]), &fv(&r["tau_max"]), opt(&r["w_ext"]).as_deref()).unwrap();
+            z.compute(
+                s.as_view(),
+                &fv(&r["tau_min"]),
+                &fv(&r["tau_max"]),
+                opt(&r["w_ext"]).as_deref(),
+            )
+            .unwrap();
             let res = z.capacity_margin(opt(&r["w_req"]).as_deref()).unwrap();
             json!({"margin": b(res.margin)})
         }
@@ -113,7 +143,13 @@ fn answer(r: &Value) -> Value {
             let s = mat(&r["S"]);
             let (n, m) = s.shape();
             let mut z = WrenchZonotope::new(n, m).unwrap();
-            z.compute(s.as_view(), &fv(&r["tau_min"]), &fv(&r["tau_max"]), opt(&r["w_ext"]).as_deref()).unwrap();
+            z.compute(
+                s.as_view(),
+                &fv(&r["tau_min"]),
+                &fv(&r["tau_max"]),
+                opt(&r["w_ext"]).as_deref(),
+            )
+            .unwrap();
             let rows = z.n_half_spaces();
             let (mut nn, mut dd) = (vec![0.0; rows * n], vec![0.0; rows]);
             z.h_rep_into(&mut nn, &mut dd).unwrap();
@@ -126,16 +162,28 @@ fn answer(r: &Value) -> Value {
             let w_req = opt(&r["w_req"]).unwrap_or_else(|| vec![0.0; n]);
             TensionDistributor::new(n, m)
                 .unwrap()
-                .distribute(s.as_view(), &fv(&r["tau_min"]), &fv(&r["tau_max"]), &w_req, opt(&r["w_ext"]).as_deref(), &mut tau)
+                .distribute(
+                    s.as_view(),
+                    &fv(&r["tau_min"]),
+                    &fv(&r["tau_max"]),
+                    &w_req,
+                    opt(&r["w_ext"]).as_deref(),
+                    &mut tau,
+                )
                 .unwrap();
             json!({"tau": bv(&tau)})
         }
         "ellipse" => {
             let rb = robot(r);
-            let geo = EllipseGeometry::from_robot(&rb, r["broken"].as_u64().unwrap() as usize, None).unwrap();
+            let geo =
+                EllipseGeometry::from_robot(&rb, r["broken"].as_u64().unwrap() as usize, None)
+                    .unwrap();
             let set = PlannerSettings::thesis(geo.planar);
             let pl = EllipsePlanner::new(geo, set).unwrap();
-            let s = FailureState { position_in_world: p3(&fv(&r["p_f"])), velocity_in_world: p3(&fv(&r["v_f"])) };
+            let s = FailureState {
+                position_in_world: p3(&fv(&r["p_f"])),
+                velocity_in_world: p3(&fv(&r["v_f"])),
+            };
             let out = pl.plan(&s, strategy(r["strategy"].as_str().unwrap()));
             let Some(mut plan) = out.plan else {
                 return json!({"status": format!("{:?}", out.status)});
@@ -167,10 +215,20 @@ fn answer(r: &Value) -> Value {
         }
         "linear" => {
             let rb = robot(r);
-            let broken: Vec<usize> = r["broken"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap() as usize).collect();
-            let sp = opt(&r["safe_point"]).map_or_else(|| default_safe_point(&rb, &broken), |v| p3(&v));
+            let broken: Vec<usize> = r["broken"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_u64().unwrap() as usize)
+                .collect();
+            let sp =
+                opt(&r["safe_point"]).map_or_else(|| default_safe_point(&rb, &broken), |v| p3(&v));
             let mut set = RecoverySettings::new(sp);
-            set.tension_max_after_failure_n = if r["tension_max_after"].is_null() { None } else { Some(f(&r["tension_max_after"])) };
+            set.tension_max_after_failure_n = if r["tension_max_after"].is_null() {
+                None
+            } else {
+                Some(f(&r["tension_max_after"]))
+            };
             let mut lr = LinearRecovery::new(&rb, &broken, set).unwrap();
             let mut out = vec![];
             let mut tau = vec![0.0; rb.n_cables()];

@@ -37,26 +37,53 @@ fn dense(obj: &Bound<'_, PyAny>, name: &str, expected: &str) -> PyResult<Dense> 
     }
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
         let v: f64 = obj.extract()?;
-        return Ok(Dense { shape: vec![], data: vec![v] });
+        return Ok(Dense {
+            shape: vec![],
+            data: vec![v],
+        });
     }
     let arr: Bound<'_, PyAny> = if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>()
     {
         let np = py.import("numpy")?;
         let kwargs = pyo3::types::PyDict::new(py);
         kwargs.set_item("dtype", np.getattr("float64")?)?;
-        np.call_method("asarray", (obj,), Some(&kwargs)).map_err(|e| {
-            arg_err(ArgKind::Dtype, name, expected, &format!("a sequence numpy cannot turn into float64 ({e})"))
-        })?
+        np.call_method("asarray", (obj,), Some(&kwargs))
+            .map_err(|e| {
+                arg_err(
+                    ArgKind::Dtype,
+                    name,
+                    expected,
+                    &format!("a sequence numpy cannot turn into float64 ({e})"),
+                )
+            })?
     } else {
         obj.clone()
     };
     let Ok(untyped) = arr.cast::<PyUntypedArray>() else {
-        let tname = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
-        return Err(arg_err(ArgKind::Dtype, name, expected, &format!("object of type {tname}")));
+        let tname = obj
+            .get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default();
+        return Err(arg_err(
+            ArgKind::Dtype,
+            name,
+            expected,
+            &format!("object of type {tname}"),
+        ));
     };
     let Ok(typed) = untyped.cast::<PyArrayDyn<f64>>() else {
-        let dt = untyped.dtype().str().map(|s| s.to_string()).unwrap_or_default();
-        return Err(arg_err(ArgKind::Dtype, name, &format!("{expected} of dtype float64"), &format!("dtype {dt}")));
+        let dt = untyped
+            .dtype()
+            .str()
+            .map(|s| s.to_string())
+            .unwrap_or_default();
+        return Err(arg_err(
+            ArgKind::Dtype,
+            name,
+            &format!("{expected} of dtype float64"),
+            &format!("dtype {dt}"),
+        ));
     };
     if !(typed.is_c_contiguous() || typed.is_fortran_contiguous()) {
         return Err(arg_err(
@@ -66,13 +93,30 @@ fn dense(obj: &Bound<'_, PyAny>, name: &str, expected: &str) -> PyResult<Dense> 
             "a non-contiguous array (use numpy.ascontiguousarray)",
         ));
     }
-    let ro = typed.try_readonly().map_err(|e| {
-        arg_err(ArgKind::Dtype, name, expected, &format!("an array that cannot be borrowed ({e})"))
+    let shape = typed.shape().to_vec();
+    // `to_vec` copies the contiguous memory (no borrow tracking: we never hold a view).
+    let raw = typed.to_vec().map_err(|e| {
+        arg_err(
+            ArgKind::Dtype,
+            name,
+            expected,
+            &format!("an array that cannot be read ({e})"),
+        )
     })?;
-    let view = ro.as_array();
-    let shape = view.shape().to_vec();
-    // `iter()` walks in logical (C) order for both memory layouts.
-    let data: Vec<f64> = view.iter().copied().collect();
+    let data = if shape.len() == 2 && !typed.is_c_contiguous() {
+        // Fortran order: element (i, j) sits at i + j * rows; re-lay it row-major.
+        let (r, c) = (shape[0], shape[1]);
+        (0..r * c).map(|k| raw[(k % c) * r + k / c]).collect()
+    } else if shape.len() > 2 && !typed.is_c_contiguous() {
+        return Err(arg_err(
+            ArgKind::Shape,
+            name,
+            expected,
+            &format!("shape {}", shape_str(&shape)),
+        ));
+    } else {
+        raw
+    };
     Ok(Dense { shape, data })
 }
 
@@ -92,7 +136,12 @@ fn check_finite(d: &Dense, name: &str, expected: &str) -> PyResult<()> {
 pub(crate) fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     let d = dense(obj, name, "a float")?;
     if !d.shape.is_empty() {
-        return Err(arg_err(ArgKind::Shape, name, "a float", &format!("an array of shape {}", shape_str(&d.shape))));
+        return Err(arg_err(
+            ArgKind::Shape,
+            name,
+            "a float",
+            &format!("an array of shape {}", shape_str(&d.shape)),
+        ));
     }
     check_finite(&d, name, "a float")?;
     Ok(d.data[0])
@@ -107,34 +156,57 @@ pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> 
     let d = dense(obj, name, &expected)?;
     let ok = d.shape.len() == 1 && len.is_none_or(|n| d.shape[0] == n);
     if !ok {
-        return Err(arg_err(ArgKind::Shape, name, &expected, &format!("shape {}", shape_str(&d.shape))));
+        return Err(arg_err(
+            ArgKind::Shape,
+            name,
+            &expected,
+            &format!("shape {}", shape_str(&d.shape)),
+        ));
     }
     check_finite(&d, name, &expected)?;
     Ok(d.data)
 }
 
 /// A finite scalar broadcast to `len` elements, or a vector of exactly `len` elements.
-pub(crate) fn scalar_or_vector(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f64>> {
+pub(crate) fn scalar_or_vector(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    len: usize,
+) -> PyResult<Vec<f64>> {
     let expected = format!("a float or shape ({len},)");
     let d = dense(obj, name, &expected)?;
     check_finite(&d, name, &expected)?;
     match d.shape.as_slice() {
         [] => Ok(vec![d.data[0]; len]),
         [n] if *n == len => Ok(d.data),
-        _ => Err(arg_err(ArgKind::Shape, name, &expected, &format!("shape {}", shape_str(&d.shape)))),
+        _ => Err(arg_err(
+            ArgKind::Shape,
+            name,
+            &expected,
+            &format!("shape {}", shape_str(&d.shape)),
+        )),
     }
 }
 
 /// A finite 1-D vector or a 2-D batch of row vectors of `cols` elements each.
 /// Returns (rows, data in C order, was_batched).
-pub(crate) fn rows(obj: &Bound<'_, PyAny>, name: &str, cols: usize) -> PyResult<(usize, Vec<f64>, bool)> {
+pub(crate) fn rows(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    cols: usize,
+) -> PyResult<(usize, Vec<f64>, bool)> {
     let expected = format!("shape ({cols},) or (k, {cols})");
     let d = dense(obj, name, &expected)?;
     check_finite(&d, name, &expected)?;
     match d.shape.as_slice() {
         [n] if *n == cols => Ok((1, d.data, false)),
         [k, n] if *n == cols => Ok((*k, d.data, true)),
-        _ => Err(arg_err(ArgKind::Shape, name, &expected, &format!("shape {}", shape_str(&d.shape)))),
+        _ => Err(arg_err(
+            ArgKind::Shape,
+            name,
+            &expected,
+            &format!("shape {}", shape_str(&d.shape)),
+        )),
     }
 }
 
@@ -152,7 +224,12 @@ pub(crate) fn matrix(
         && nrows.is_none_or(|r| d.shape[0] == r)
         && ncols.is_none_or(|c| d.shape[1] == c);
     if !ok {
-        return Err(arg_err(ArgKind::Shape, name, &expected, &format!("shape {}", shape_str(&d.shape))));
+        return Err(arg_err(
+            ArgKind::Shape,
+            name,
+            &expected,
+            &format!("shape {}", shape_str(&d.shape)),
+        ));
     }
     check_finite(&d, name, &expected)?;
     Ok(DMatrix::from_row_slice(d.shape[0], d.shape[1], &d.data))
@@ -164,9 +241,13 @@ pub(crate) fn array1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f
 }
 
 /// A 2-D float64 numpy array (C order) from row-major data.
-pub(crate) fn array2<'py>(py: Python<'py>, nrows: usize, ncols: usize, row_major: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub(crate) fn array2<'py>(
+    py: Python<'py>,
+    nrows: usize,
+    ncols: usize,
+    row_major: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let a = Array2::from_shape_vec((nrows, ncols), row_major)
         .map_err(|e| crate::errors::InternalError::new_err(format!("array2 shape: {e}")))?;
     Ok(PyArray2::from_owned_array(py, a))
 }
-

@@ -5,8 +5,9 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use recovery_ellipse::{
-    EllipseError, EllipseGeometry, EllipsePlan as RsPlan, EllipsePlanner as RsPlanner, FailureState, PlanStatus,
-    PlannerSettings, Strategy, TensionOverride, VerifyReport, Violation, exact_min_duration, verify::with_duration, verify_plan,
+    EllipseError, EllipseGeometry, EllipsePlan as RsPlan, EllipsePlanner as RsPlanner,
+    FailureState, PlanStatus, PlannerSettings, Strategy, TensionOverride, VerifyReport, Violation,
+    exact_min_duration, verify::with_duration, verify_plan,
 };
 
 use crate::convert::{array1, array2, scalar, vector};
@@ -168,7 +169,10 @@ impl EllipsePlanner {
         let over = match (tension_min, tension_max) {
             (None, None) => None,
             (Some(lo), Some(hi)) if lo.is_finite() && hi.is_finite() && lo < hi => {
-                Some(TensionOverride { tension_min_n: lo, tension_max_n: hi })
+                Some(TensionOverride {
+                    tension_min_n: lo,
+                    tension_max_n: hi,
+                })
             }
             (lo, hi) => {
                 return Err(arg_err(
@@ -183,12 +187,22 @@ impl EllipsePlanner {
         let mut set = PlannerSettings::thesis(geo.planar);
         if let Some(dt) = verify_dt {
             if !(dt.is_finite() && dt > 0.0) {
-                return Err(arg_err(ArgKind::Value, "verify_dt", "a positive finite float (s)", &dt.to_string()));
+                return Err(arg_err(
+                    ArgKind::Value,
+                    "verify_dt",
+                    "a positive finite float (s)",
+                    &dt.to_string(),
+                ));
             }
             set.verify_dt_s = dt;
         }
         let inner = RsPlanner::new(geo, set).map_err(|e| plan_err(&e))?;
-        Ok(Self { inner, dim: robot.inner.motion().point_dim(), n_cables: robot.inner.n_cables(), broken_cable })
+        Ok(Self {
+            inner,
+            dim: robot.inner.motion().point_dim(),
+            n_cables: robot.inner.n_cables(),
+            broken_cable,
+        })
     }
 
     /// Height limit z_max (5.39 / 6.62) as a world vertical coordinate, m.
@@ -205,10 +219,17 @@ impl EllipsePlanner {
             Some(v) => point(v, "v_f", self.dim)?,
             None => [0.0; 3],
         };
-        let s = FailureState { position_in_world: p, velocity_in_world: v };
+        let s = FailureState {
+            position_in_world: p,
+            velocity_in_world: v,
+        };
         let lim = self.inner.limits();
         let (omega_min, omega_max, omega_status) = match self.inner.omega_range(&s) {
-            Ok(r) => (Some(r.w2_min.max(0.0).sqrt()), Some(r.w2_max.sqrt()), "feasible"),
+            Ok(r) => (
+                Some(r.w2_min.max(0.0).sqrt()),
+                Some(r.w2_max.sqrt()),
+                "feasible",
+            ),
             Err(st) => (None, None, status_str(st)),
         };
         Ok(PyLimits {
@@ -236,7 +257,11 @@ impl EllipsePlanner {
         };
         let st = self::strategy(strategy)?;
         let out = detached(py, || self.inner.select_landing(&s, st))?;
-        Ok((array1(py, out.landing_in_world.to_vec()), out.t_min_s, status_str(out.status)))
+        Ok((
+            array1(py, out.landing_in_world.to_vec()),
+            out.t_min_s,
+            status_str(out.status),
+        ))
     }
 
     /// Plan the recovery from failure state (`p_f`, `v_f`, world). `exact_time=True` shortens
@@ -281,7 +306,10 @@ impl EllipsePlanner {
     }
 
     fn __repr__(&self) -> String {
-        format!("EllipsePlanner(broken_cable={}, n_cables={})", self.broken_cable, self.n_cables)
+        format!(
+            "EllipsePlanner(broken_cable={}, n_cables={})",
+            self.broken_cable, self.n_cables
+        )
     }
 }
 
@@ -298,7 +326,9 @@ pub struct EllipsePlan {
 
 impl EllipsePlan {
     fn get(&self) -> PyResult<&RsPlan> {
-        self.plan.as_ref().ok_or_else(|| PlanError::new_err(format!("no plan: status {:?}", self.status)))
+        self.plan
+            .as_ref()
+            .ok_or_else(|| PlanError::new_err(format!("no plan: status {:?}", self.status)))
     }
 }
 
@@ -343,11 +373,19 @@ impl EllipsePlan {
     #[getter]
     fn phase<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let e = self.get()?.ellipse();
-        Ok(array1(py, (0..3).map(|i| e.sin_alpha[i].atan2(e.cos_alpha[i])).collect()))
+        Ok(array1(
+            py,
+            (0..3)
+                .map(|i| e.sin_alpha[i].atan2(e.cos_alpha[i]))
+                .collect(),
+        ))
     }
     /// Canonical axes in world (rows), shape (3, 3): `c = R (w - origin)`.
     #[getter]
-    fn canonical_rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn canonical_rotation<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         let r = self.get()?.canonical().rot;
         array2(py, 3, 3, r.iter().flatten().copied().collect())
     }
@@ -359,17 +397,28 @@ impl EllipsePlan {
     /// The verification done when planning (None when no candidate was verified).
     #[getter]
     fn report(&self) -> Option<PyReport> {
-        self.report.as_ref().map(|r| PyReport { violation: r.violation, ..*r })
+        self.report.as_ref().map(|r| PyReport {
+            violation: r.violation,
+            ..*r
+        })
     }
 
     /// Position, velocity, acceleration in world at `t` (s after detection): each shape (3,)
     /// for a float `t`, (k, 3) for an array of k times.
     #[allow(clippy::type_complexity)]
-    fn sample<'py>(&self, py: Python<'py>, t: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let plan = *self.get()?;
         let (ts, batched) = times(t)?;
         let k = ts.len();
-        let (mut p, mut v, mut a) = (Vec::with_capacity(3 * k), Vec::with_capacity(3 * k), Vec::with_capacity(3 * k));
+        let (mut p, mut v, mut a) = (
+            Vec::with_capacity(3 * k),
+            Vec::with_capacity(3 * k),
+            Vec::with_capacity(3 * k),
+        );
         for &ti in &ts {
             let (pi, vi, ai) = plan.sample(ti);
             p.extend_from_slice(&pi);
@@ -377,7 +426,11 @@ impl EllipsePlan {
             a.extend_from_slice(&ai);
         }
         let out = |d: Vec<f64>| -> PyResult<Bound<'py, PyAny>> {
-            if batched { Ok(array2(py, k, 3, d)?.into_any()) } else { Ok(array1(py, d).into_any()) }
+            if batched {
+                Ok(array2(py, k, 3, d)?.into_any())
+            } else {
+                Ok(array1(py, d).into_any())
+            }
         };
         Ok((out(p)?, out(v)?, out(a)?))
     }
@@ -394,7 +447,11 @@ impl EllipsePlan {
                 row.fill(f64::NAN);
             }
         }
-        if batched { Ok(array2(py, ts.len(), m, out)?.into_any()) } else { Ok(array1(py, out).into_any()) }
+        if batched {
+            Ok(array2(py, ts.len(), m, out)?.into_any())
+        } else {
+            Ok(array1(py, out).into_any())
+        }
     }
 
     /// Verify by inverse dynamics on a grid of step `dt` (s): tensions within the intact
@@ -402,7 +459,12 @@ impl EllipsePlan {
     #[pyo3(signature = (dt = 1e-3))]
     fn verify(&self, py: Python<'_>, dt: f64) -> PyResult<PyReport> {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(arg_err(ArgKind::Value, "dt", "a positive finite float (s)", &dt.to_string()));
+            return Err(arg_err(
+                ArgKind::Value,
+                "dt",
+                "a positive finite float (s)",
+                &dt.to_string(),
+            ));
         }
         let plan = *self.get()?;
         let b = self.bounds;
@@ -434,7 +496,9 @@ impl EllipsePlan {
 pub(crate) fn times(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
     match scalar(t, "t") {
         Ok(x) => Ok((vec![x], false)),
-        Err(e) if e.is_instance_of::<crate::errors::ShapeError>(t.py()) => Ok((vector(t, "t", None)?, true)),
+        Err(e) if e.is_instance_of::<crate::errors::ShapeError>(t.py()) => {
+            Ok((vector(t, "t", None)?, true))
+        }
         Err(e) => Err(e),
     }
 }

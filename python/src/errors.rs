@@ -108,7 +108,12 @@ pub(crate) enum ArgKind {
 /// Build the typed argument error `(message, argument, expected, got)`.
 pub(crate) fn arg_err(kind: ArgKind, argument: &str, expected: &str, got: &str) -> PyErr {
     let msg = format!("argument `{argument}`: expected {expected}, got {got}");
-    let args = (msg, argument.to_owned(), expected.to_owned(), got.to_owned());
+    let args = (
+        msg,
+        argument.to_owned(),
+        expected.to_owned(),
+        got.to_owned(),
+    );
     match kind {
         ArgKind::Shape => ShapeError::new_err(args),
         ArgKind::Dtype => DtypeError::new_err(args),

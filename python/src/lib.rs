@@ -10,9 +10,9 @@
 use pyo3::prelude::*;
 
 pub mod adapters;
-pub mod errors;
 mod convert;
 mod ellipse;
+pub mod errors;
 mod linear;
 mod robot;
 mod sim;

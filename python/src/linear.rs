@@ -3,7 +3,8 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use recovery_linear::{
-    ConnectingPathMethod, LinearRecovery as RsLinear, Phase, PlatformState, RecoverySettings, StepReport,
+    ConnectingPathMethod, LinearRecovery as RsLinear, Phase, PlatformState, RecoverySettings,
+    StepReport,
 };
 
 use crate::convert::{array1, vector};
@@ -29,7 +30,12 @@ fn broken_list(obj: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
         return Ok(vec![i]);
     }
     obj.extract::<Vec<usize>>().map_err(|_| {
-        arg_err(ArgKind::Dtype, "broken_cable", "a cable index (int >= 0) or a list of them", "another object")
+        arg_err(
+            ArgKind::Dtype,
+            "broken_cable",
+            "a cable index (int >= 0) or a list of them",
+            "another object",
+        )
     })
 }
 
@@ -93,11 +99,23 @@ impl LinearRecovery {
             "lp" => ConnectingPathMethod::ExactLp,
             "quadrant" => ConnectingPathMethod::QuadrantRule { v_max_m_s: v_max },
             other => {
-                return Err(arg_err(ArgKind::Value, "method", "\"lp\" or \"quadrant\"", &format!("{other:?}")));
+                return Err(arg_err(
+                    ArgKind::Value,
+                    "method",
+                    "\"lp\" or \"quadrant\"",
+                    &format!("{other:?}"),
+                ));
             }
         };
         let inner = RsLinear::new(r, &broken, set).map_err(|e| recovery_err(&e))?;
-        Ok(Self { inner, dof: r.dof(), m: r.n_cables(), phase: None, broken_cables: broken, safe_point: sp })
+        Ok(Self {
+            inner,
+            dof: r.dof(),
+            m: r.n_cables(),
+            phase: None,
+            broken_cables: broken,
+            safe_point: sp,
+        })
     }
 
     /// One control cycle at pose `position` and velocity `velocity` (each shape (dof,)):
@@ -112,7 +130,9 @@ impl LinearRecovery {
         let v = vector(velocity, "velocity", Some(self.dof))?;
         let st = PlatformState::from_slices(&p, &v).map_err(|e| recovery_err(&e))?;
         let mut tau = vec![0.0; self.m];
-        let phase = crate::errors::no_panic(|| self.inner.step(&st, &mut tau).map_err(|e| recovery_err(&e)))?;
+        let phase = crate::errors::no_panic(|| {
+            self.inner.step(&st, &mut tau).map_err(|e| recovery_err(&e))
+        })?;
         self.phase = Some(phase);
         Ok(array1(py, tau))
     }
@@ -198,7 +218,12 @@ impl LinearRecovery {
         let r = &*robot.inner;
         let (n, m) = (r.dof(), r.n_cables());
         if (n, m) != (self.dof, self.m) {
-            return Err(arg_err(ArgKind::Value, "robot", "the robot this planner was built for", "another robot"));
+            return Err(arg_err(
+                ArgKind::Value,
+                "robot",
+                "the robot this planner was built for",
+                "another robot",
+            ));
         }
         let x0 = vector(pose, "pose", Some(n))?;
         let xi0 = vector(twist, "twist", Some(n))?;
@@ -234,7 +259,10 @@ impl LinearRecovery {
     }
 
     fn __repr__(&self) -> String {
-        format!("LinearRecovery(broken_cables={:?}, safe_point={:?})", self.broken_cables, self.safe_point)
+        format!(
+            "LinearRecovery(broken_cables={:?}, safe_point={:?})",
+            self.broken_cables, self.safe_point
+        )
     }
 }
 

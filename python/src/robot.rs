@@ -9,9 +9,9 @@ use cdpr_model::fk::{FkStatus, LmSolver, closed_form_fk};
 use cdpr_model::kinematics::{IkStatus, Kinematics};
 
 use crate::convert::{array1, array2, rows, vector};
-use crate::errors::{ArgKind, arg_err};
 use crate::errors::ConfigError as PyConfigError;
 use crate::errors::ModelError as PyModelError;
+use crate::errors::{ArgKind, arg_err};
 
 /// Map a cdpr-model config error to `ConfigError(message, field_path)`.
 pub(crate) fn config_err(e: &cdpr_model::ConfigError) -> PyErr {
@@ -33,6 +33,7 @@ pub struct Robot {
 impl Robot {
     /// Read and validate a robot description (TOML file). Raises `ConfigError`.
     #[staticmethod]
+    #[allow(clippy::needless_pass_by_value)] // pyo3 extracts `os.PathLike` into an owned PathBuf
     fn from_toml(path: std::path::PathBuf) -> PyResult<Self> {
         cdpr_model::Robot::from_toml_path(&path)
             .map(|r| Self { inner: Arc::new(r) })
@@ -81,14 +82,19 @@ impl Robot {
     /// Gravity in world, m/s^2, shape (3,).
     #[getter]
     fn gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.gravity_in_world_m_s2().iter().copied().collect())
+        array1(
+            py,
+            self.inner.gravity_in_world_m_s2().iter().copied().collect(),
+        )
     }
 
     /// Platform inertia in the platform frame, kg m^2, shape (3, 3).
     #[getter]
     fn inertia_kg_m2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let i = self.inner.inertia_in_platform_kg_m2();
-        let v = (0..3).flat_map(|r| (0..3).map(move |c| i[(r, c)])).collect();
+        let v = (0..3)
+            .flat_map(|r| (0..3).map(move |c| i[(r, c)]))
+            .collect();
         array2(py, 3, 3, v)
     }
 
@@ -96,7 +102,10 @@ impl Robot {
     #[getter]
     fn anchors_in_world<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let c = self.inner.cables();
-        let v = c.iter().flat_map(|c| c.anchor_in_world.iter().copied()).collect();
+        let v = c
+            .iter()
+            .flat_map(|c| c.anchor_in_world.iter().copied())
+            .collect();
         array2(py, c.len(), 3, v)
     }
 
@@ -104,20 +113,37 @@ impl Robot {
     #[getter]
     fn attachments_in_platform<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let c = self.inner.cables();
-        let v = c.iter().flat_map(|c| c.attachment_in_platform.iter().copied()).collect();
+        let v = c
+            .iter()
+            .flat_map(|c| c.attachment_in_platform.iter().copied())
+            .collect();
         array2(py, c.len(), 3, v)
     }
 
     /// Minimum tension per cable, N, shape (m,).
     #[getter]
     fn tension_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.cables().iter().map(|c| c.tension_min_n).collect())
+        array1(
+            py,
+            self.inner
+                .cables()
+                .iter()
+                .map(|c| c.tension_min_n)
+                .collect(),
+        )
     }
 
     /// Maximum tension per cable, N, shape (m,).
     #[getter]
     fn tension_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.cables().iter().map(|c| c.tension_max_n).collect())
+        array1(
+            py,
+            self.inner
+                .cables()
+                .iter()
+                .map(|c| c.tension_max_n)
+                .collect(),
+        )
     }
 
     /// Cable names in config order.
@@ -128,7 +154,10 @@ impl Robot {
 
     /// Collision box (min corner, max corner) in world, m, each shape (3,).
     #[getter]
-    fn collision_box<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn collision_box<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
         let b = self.inner.collision_box();
         (
             array1(py, b.min_in_world.iter().copied().collect()),
@@ -141,7 +170,10 @@ impl Robot {
     fn safe_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let d = pyo3::types::PyDict::new(py);
         for p in self.inner.safe_points() {
-            d.set_item(&p.name, array1(py, p.position_in_world.iter().copied().collect()))?;
+            d.set_item(
+                &p.name,
+                array1(py, p.position_in_world.iter().copied().collect()),
+            )?;
         }
         Ok(d)
     }
@@ -162,16 +194,27 @@ impl Robot {
     /// vectors u_i from the attachment towards the anchor (world, shape (m, 3)), the
     /// structure matrix S (shape (dof, m), thesis 2.8) and the status ("regular" or
     /// "zero_length").
-    fn inverse_kinematics<'py>(&self, py: Python<'py>, pose: &Bound<'py, PyAny>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    fn inverse_kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let x = vector(pose, "pose", Some(self.inner.dof()))?;
         let mut k = Kinematics::new(&self.inner);
         let status = k.update(&x).map_err(|e| model_err(&e))?;
         let m = self.inner.n_cables();
         let d = pyo3::types::PyDict::new(py);
         d.set_item("lengths", array1(py, k.lengths_m().to_vec()))?;
-        let u: Vec<f64> = k.unit_vectors().iter().flat_map(|u| u.iter().copied()).collect();
+        let u: Vec<f64> = k
+            .unit_vectors()
+            .iter()
+            .flat_map(|u| u.iter().copied())
+            .collect();
         d.set_item("unit_vectors", array2(py, m, 3, u)?)?;
-        d.set_item("structure_matrix", matrix_view_to_py(py, &k.structure_matrix())?)?;
+        d.set_item(
+            "structure_matrix",
+            matrix_view_to_py(py, &k.structure_matrix())?,
+        )?;
         let (st, cable) = match status {
             IkStatus::Regular => ("regular", None),
             IkStatus::ZeroLength { cable } => ("zero_length", Some(cable)),
@@ -183,7 +226,11 @@ impl Robot {
     }
 
     /// Cable lengths at `pose`, m, shape (m,) (a (k, dof) batch gives (k, m)).
-    fn cable_lengths<'py>(&self, py: Python<'py>, pose: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn cable_lengths<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.inner.dof();
         let m = self.inner.n_cables();
         let (k, xs, batched) = rows(pose, "pose", n)?;
@@ -193,11 +240,19 @@ impl Robot {
             kin.update(x).map_err(|e| model_err(&e))?;
             out.extend_from_slice(kin.lengths_m());
         }
-        if batched { Ok(array2(py, k, m, out)?.into_any()) } else { Ok(array1(py, out).into_any()) }
+        if batched {
+            Ok(array2(py, k, m, out)?.into_any())
+        } else {
+            Ok(array1(py, out).into_any())
+        }
     }
 
     /// Structure matrix S at `pose` (shape (dof, m); thesis 2.8): wrench = S @ tensions.
-    fn structure_matrix<'py>(&self, py: Python<'py>, pose: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn structure_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = vector(pose, "pose", Some(self.inner.dof()))?;
         let mut k = Kinematics::new(&self.inner);
         k.update(&x).map_err(|e| model_err(&e))?;
@@ -222,7 +277,12 @@ impl Robot {
         let l = vector(lengths, "lengths", Some(m))?;
         let sel = cables.unwrap_or_else(|| (0..m).collect());
         if let Some(&bad) = sel.iter().find(|&&c| c >= m) {
-            return Err(arg_err(ArgKind::Value, "cables", &format!("cable indices < {m}"), &bad.to_string()));
+            return Err(arg_err(
+                ArgKind::Value,
+                "cables",
+                &format!("cable indices < {m}"),
+                &bad.to_string(),
+            ));
         }
         let x0 = match hint {
             Some(h) => vector(h, "hint", Some(n))?,
@@ -235,11 +295,16 @@ impl Robot {
             }
             let out = closed_form_fk(r, &sel, &l, Some(&h));
             let p = out.position_in_world;
-            return Ok((array1(py, p.iter().take(n).copied().collect()), fk_status(out.status)));
+            return Ok((
+                array1(py, p.iter().take(n).copied().collect()),
+                fk_status(out.status),
+            ));
         }
         let active = sel.iter().fold(0u16, |a, &c| a | (1u16 << c));
         let mut x = vec![0.0; n];
-        let rep = LmSolver::new(r).solve(&l, active, &x0, &mut x).map_err(|e| model_err(&e))?;
+        let rep = LmSolver::new(r)
+            .solve(&l, active, &x0, &mut x)
+            .map_err(|e| model_err(&e))?;
         Ok((array1(py, x), fk_status(rep.status)))
     }
 
@@ -278,14 +343,20 @@ impl Robot {
             None => init.clone(),
         };
         let cut = cut_cables.unwrap_or_default();
-        let timing = crate::sim::Timing { duration_s: duration, dt_s: dt, control_period_s: control_period };
+        let timing = crate::sim::Timing {
+            duration_s: duration,
+            dt_s: dt,
+            control_period_s: control_period,
+        };
         let trace = match controller {
-            Some(f) => crate::sim::closed_loop(r, &x0, &xi0, timing, &cut, &init, |t, x, xi, out| {
-                let ret = f.call1((t, array1(py, x.to_vec()), array1(py, xi.to_vec())))?;
-                let v = crate::convert::scalar_or_vector(&ret, "controller return value", m)?;
-                out.copy_from_slice(&v);
-                Ok(None)
-            })?,
+            Some(f) => {
+                crate::sim::closed_loop(r, &x0, &xi0, timing, &cut, &init, |t, x, xi, out| {
+                    let ret = f.call1((t, array1(py, x.to_vec()), array1(py, xi.to_vec())))?;
+                    let v = crate::convert::scalar_or_vector(&ret, "controller return value", m)?;
+                    out.copy_from_slice(&v);
+                    Ok(None)
+                })?
+            }
             None => {
                 let c = constant.clone();
                 py.detach(|| {
@@ -329,6 +400,8 @@ pub(crate) fn matrix_view_to_py<'py>(
     m: &nalgebra::DMatrixView<'_, f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let (r, c) = m.shape();
-    let v = (0..r).flat_map(|i| (0..c).map(move |j| m[(i, j)])).collect();
+    let v = (0..r)
+        .flat_map(|i| (0..c).map(move |j| m[(i, j)]))
+        .collect();
     array2(py, r, c, v)
 }

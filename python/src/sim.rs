@@ -26,9 +26,18 @@ pub(crate) struct Timing {
 
 impl Timing {
     pub(crate) fn check(self) -> PyResult<(usize, usize)> {
-        for (name, v) in [("duration", self.duration_s), ("dt", self.dt_s), ("control_period", self.control_period_s)] {
+        for (name, v) in [
+            ("duration", self.duration_s),
+            ("dt", self.dt_s),
+            ("control_period", self.control_period_s),
+        ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(arg_err(ArgKind::Value, name, "a positive finite float (s)", &v.to_string()));
+                return Err(arg_err(
+                    ArgKind::Value,
+                    name,
+                    "a positive finite float (s)",
+                    &v.to_string(),
+                ));
             }
         }
         let sub = (self.control_period_s / self.dt_s).round().max(1.0) as usize;
@@ -49,7 +58,12 @@ pub(crate) struct Trace {
 }
 
 impl Trace {
-    pub(crate) fn to_dict<'py>(&self, py: Python<'py>, n: usize, m: usize) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    pub(crate) fn to_dict<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        m: usize,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let k = self.t.len();
         let d = pyo3::types::PyDict::new(py);
         d.set_item("t", array1(py, self.t.clone()))?;
@@ -75,7 +89,16 @@ pub(crate) fn hold_tensions(robot: &Robot, x0: &[f64]) -> PyResult<Vec<f64>> {
     dy.bias_wrench(&vec![0.0; n], &mut w);
     let mut tau = vec![0.0; m];
     let ok = TensionDistributor::new(n, m)
-        .and_then(|mut td| td.distribute(dy.kinematics().structure_matrix(), &lo, &hi, &vec![0.0; n], Some(&w), &mut tau))
+        .and_then(|mut td| {
+            td.distribute(
+                dy.kinematics().structure_matrix(),
+                &lo,
+                &hi,
+                &vec![0.0; n],
+                Some(&w),
+                &mut tau,
+            )
+        })
         .map(|r| r.status == DistributionStatus::Feasible)
         .unwrap_or(false);
     Ok(if ok { tau } else { lo })
@@ -94,8 +117,12 @@ pub(crate) fn closed_loop(
 ) -> PyResult<Trace> {
     let (sub, cycles) = timing.check()?;
     let (n, m) = (robot.dof(), robot.n_cables());
-    let params = SimParams { dt_s: timing.dt_s, ..SimParams::default() };
-    let mut sim = Simulator::new(robot, x0, xi0, initial_tensions, params).map_err(|e| model_err(&e))?;
+    let params = SimParams {
+        dt_s: timing.dt_s,
+        ..SimParams::default()
+    };
+    let mut sim =
+        Simulator::new(robot, x0, xi0, initial_tensions, params).map_err(|e| model_err(&e))?;
     for &c in cut {
         sim.cut_cable(c).map_err(|e| model_err(&e))?;
     }
@@ -130,7 +157,8 @@ pub(crate) fn closed_loop(
         tr.commanded.extend_from_slice(&tau);
         dy.update(&x, &xi).map_err(|e| model_err(&e))?;
         let xdd = rigid_acceleration(&dy, &xi, &tau, n)?;
-        dy.motor_torques(&xi, &xdd, &tau, &mut torque).map_err(|e| model_err(&e))?;
+        dy.motor_torques(&xi, &xdd, &tau, &mut torque)
+            .map_err(|e| model_err(&e))?;
         sim.set_torques(&torque).map_err(|e| model_err(&e))?;
         sim.run_steps(sub);
     }
@@ -140,12 +168,17 @@ pub(crate) fn closed_loop(
 /// `M^-1 (S tau + w_ext - c(xi))` of the rigid-cable model at the last `Dynamics::update`.
 fn rigid_acceleration(dy: &Dynamics, xi: &[f64], tau: &[f64], n: usize) -> PyResult<Vec<f64>> {
     let mut w = vec![0.0; n];
-    dy.kinematics().wrench_from_tensions(tau, &mut w).map_err(|e| model_err(&e))?;
+    dy.kinematics()
+        .wrench_from_tensions(tau, &mut w)
+        .map_err(|e| model_err(&e))?;
     let mut b = vec![0.0; n];
     dy.bias_wrench(xi, &mut b);
     let mut mm = [[0.0; MAX_DOF]; MAX_DOF];
     dy.mass_matrix(&mut mm);
     let mat = DMatrix::from_fn(n, n, |r, c| mm[r][c]);
     let rhs = DVector::from_iterator(n, w.iter().zip(&b).map(|(a, c)| a + c));
-    Ok(mat.lu().solve(&rhs).map_or_else(|| vec![0.0; n], |v| v.iter().copied().collect()))
+    Ok(mat
+        .lu()
+        .solve(&rhs)
+        .map_or_else(|| vec![0.0; n], |v| v.iter().copied().collect()))
 }

@@ -6,8 +6,8 @@ use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use wec_zonotope::{
-    ClarabelWec, DistributionMethod, DistributionStatus, MarginStatus, TensionDistributor, TensionStatus,
-    WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
+    ClarabelWec, DistributionMethod, DistributionStatus, MarginStatus, TensionDistributor,
+    TensionStatus, WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
 };
 
 use crate::convert::{array1, array2, matrix, scalar_or_vector, vector};
@@ -62,8 +62,15 @@ impl Problem {
         let (n, m) = s.shape();
         let tau_min = scalar_or_vector(tau_min, "tau_min", m)?;
         let tau_max = scalar_or_vector(tau_max, "tau_max", m)?;
-        let w_ext = external_wrench.map(|w| vector(w, "external_wrench", Some(n))).transpose()?;
-        Ok(Self { s, tau_min, tau_max, w_ext })
+        let w_ext = external_wrench
+            .map(|w| vector(w, "external_wrench", Some(n)))
+            .transpose()?;
+        Ok(Self {
+            s,
+            tau_min,
+            tau_max,
+            w_ext,
+        })
     }
     fn n(&self) -> usize {
         self.s.nrows()
@@ -136,18 +143,39 @@ pub fn wec<'py>(
     let res = match method {
         "hyperplane" => crate::errors::no_panic(|| {
             with_zonotope(n, m, |z| {
-                z.solve_wec(p.s.as_view(), &p.tau_min, &p.tau_max, p.w_ext.as_deref(), &d, &mut hi, &mut lo)
+                z.solve_wec(
+                    p.s.as_view(),
+                    &p.tau_min,
+                    &p.tau_max,
+                    p.w_ext.as_deref(),
+                    &d,
+                    &mut hi,
+                    &mut lo,
+                )
             })
             .map_err(|e| wec_err(&e))
         })?,
         "lp" => detached(py, || {
             ClarabelWec::new(n, m).and_then(|mut s| {
-                s.solve_wec(p.s.as_view(), &p.tau_min, &p.tau_max, p.w_ext.as_deref(), &d, &mut hi, &mut lo)
+                s.solve_wec(
+                    p.s.as_view(),
+                    &p.tau_min,
+                    &p.tau_max,
+                    p.w_ext.as_deref(),
+                    &d,
+                    &mut hi,
+                    &mut lo,
+                )
             })
         })?
         .map_err(|e| wec_err(&e))?,
         other => {
-            return Err(arg_err(ArgKind::Value, "method", "\"hyperplane\" or \"lp\"", &format!("{other:?}")));
+            return Err(arg_err(
+                ArgKind::Value,
+                "method",
+                "\"hyperplane\" or \"lp\"",
+                &format!("{other:?}"),
+            ));
         }
     };
     let status = match res.status {
@@ -213,10 +241,17 @@ pub fn capacity_margin<'py>(
 ) -> PyResult<PyMarginResult> {
     let p = Problem::read(structure_matrix, tau_min, tau_max, external_wrench)?;
     let (n, m) = (p.n(), p.m());
-    let w_req = required_wrench.map(|w| vector(w, "required_wrench", Some(n))).transpose()?;
+    let w_req = required_wrench
+        .map(|w| vector(w, "required_wrench", Some(n)))
+        .transpose()?;
     let mask = mask.unwrap_or_else(|| vec![true; n]);
     if mask.len() != n {
-        return Err(arg_err(ArgKind::Shape, "mask", &format!("{n} booleans"), &format!("{} booleans", mask.len())));
+        return Err(arg_err(
+            ArgKind::Shape,
+            "mask",
+            &format!("{n} booleans"),
+            &format!("{} booleans", mask.len()),
+        ));
     }
     let (res, contains) = crate::errors::no_panic(|| {
         with_zonotope(n, m, |z| {
@@ -233,7 +268,12 @@ pub fn capacity_margin<'py>(
         MarginStatus::Degenerate { .. } => "degenerate",
         _ => "unknown",
     };
-    Ok(PyMarginResult { status, margin: res.margin, face: res.face, feasible: contains })
+    Ok(PyMarginResult {
+        status,
+        margin: res.margin,
+        face: res.face,
+        feasible: contains,
+    })
 }
 
 /// H-representation `normals @ w <= offsets` of the available wrench set (thesis 3.6-3.11).
@@ -254,7 +294,11 @@ pub struct PyZonotope {
 #[pymethods]
 impl PyZonotope {
     fn __repr__(&self) -> String {
-        format!("WrenchZonotope(status={:?}, half_spaces={})", self.status, self.generators.len())
+        format!(
+            "WrenchZonotope(status={:?}, half_spaces={})",
+            self.status,
+            self.generators.len()
+        )
     }
 }
 
@@ -319,7 +363,16 @@ pub fn tension_distribution<'py>(
     let mut tau = vec![0.0; m];
     let res = crate::errors::no_panic(|| {
         TensionDistributor::new(n, m)
-            .and_then(|mut d| d.distribute(p.s.as_view(), &p.tau_min, &p.tau_max, &w_req, p.w_ext.as_deref(), &mut tau))
+            .and_then(|mut d| {
+                d.distribute(
+                    p.s.as_view(),
+                    &p.tau_min,
+                    &p.tau_max,
+                    &w_req,
+                    p.w_ext.as_deref(),
+                    &mut tau,
+                )
+            })
             .map_err(|e| wec_err(&e))
     })?;
     let status = match res.status {
