@@ -19,6 +19,7 @@
 #![forbid(unsafe_code)]
 
 pub mod core;
+pub mod daemon;
 pub mod detect;
 pub mod error;
 pub mod exec;
