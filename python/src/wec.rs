@@ -314,7 +314,8 @@ pub fn wrench_zonotope<'py>(
 ) -> PyResult<PyZonotope> {
     let p = Problem::read(structure_matrix, tau_min, tau_max, external_wrench)?;
     let (n, m) = (p.n(), p.m());
-    let (status, rows, nrm, off, gens) = crate::errors::no_panic(|| {
+    // up to C(12, 5) = 792 face pairs: computed with the GIL released
+    let (status, rows, nrm, off, gens) = detached(py, || {
         with_zonotope(n, m, |z| {
             let status = z.compute(p.s.as_view(), &p.tau_min, &p.tau_max, p.w_ext.as_deref())?;
             let rows = z.n_half_spaces();
@@ -329,8 +330,8 @@ pub fn wrench_zonotope<'py>(
                 .collect();
             Ok((status, rows, nrm, off, gens))
         })
-        .map_err(|e| wec_err(&e))
-    })?;
+    })?
+    .map_err(|e| wec_err(&e))?;
     let (status, rank) = zonotope_status(status);
     Ok(PyZonotope {
         normals: array2(py, rows, n, nrm)?.unbind(),
