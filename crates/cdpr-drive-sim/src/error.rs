@@ -31,6 +31,9 @@ pub enum SimError {
     /// The robot description could not be loaded.
     #[error("robot: {0}")]
     Robot(#[from] cdpr_model::ConfigError),
+    /// The model simulator rejected its inputs.
+    #[error("model simulator: {0}")]
+    Model(#[from] cdpr_model::ModelError),
     /// This plant supports point-mass platforms only.
     #[error("motion type {motion} is not supported by the simulated plant (point masses only)")]
     UnsupportedMotion {

@@ -26,6 +26,7 @@
 
 pub mod control;
 mod error;
+pub mod model_plant;
 pub mod plant;
 pub mod scenario;
 mod sim;
@@ -34,6 +35,7 @@ mod truth;
 
 pub use control::NominalController;
 pub use error::SimError;
+pub use model_plant::ModelPlant;
 pub use plant::{Plant, PlantState, PointMassPlant};
 pub use scenario::{
     BadValue, DriveSettings, EncoderModel, Fault, FaultKind, SampleField, Scenario, Waypoint,

@@ -94,6 +94,24 @@ impl DriveSim<PointMassPlant> {
     }
 }
 
+impl DriveSim<crate::model_plant::ModelPlant> {
+    /// Like [`DriveSim::new`] but the plant is `cdpr-model`'s forward simulator (RK4,
+    /// 0.1 ms steps) through [`crate::ModelPlant`].
+    pub fn with_model_simulator(
+        robot: &Robot,
+        scenario: &Scenario,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        check_scenario(robot, scenario)?;
+        let d = scenario.drive;
+        let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
+        let p0 = scenario.waypoints[0].position_in_world_m;
+        let tau0 = ctrl.static_tensions(&p0);
+        let plant = crate::model_plant::ModelPlant::new(robot, p0, &tau0)?;
+        Ok(Self::with_plant(robot, scenario, seed, plant, ctrl))
+    }
+}
+
 fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
     let dim = robot.motion().point_dim();
     for (k, w) in s.waypoints.iter().enumerate() {
