@@ -70,9 +70,16 @@ fn scenarios_list_single_failures_and_surviving_pairs() {
     assert_eq!(singles.len(), 4);
     for (i, s) in singles.iter().enumerate() {
         assert_eq!(s.broken, vec![i]);
-        assert!(s.feasible_fraction > 0.1 && s.feasible_fraction < 0.5, "a triangle of the square: {s:?}");
+        assert!(
+            s.feasible_fraction > 0.1 && s.feasible_fraction < 0.5,
+            "a triangle of the square: {s:?}"
+        );
     }
-    let pairs: Vec<Vec<usize>> = sc.iter().filter(|s| s.broken.len() == 2).map(|s| s.broken.clone()).collect();
+    let pairs: Vec<Vec<usize>> = sc
+        .iter()
+        .filter(|s| s.broken.len() == 2)
+        .map(|s| s.broken.clone())
+        .collect();
     assert_eq!(pairs, vec![vec![0, 2], vec![1, 3]]);
     for s in sc.iter().filter(|s| s.broken.len() == 2) {
         // the diagonal of a 15 x 15 grid: 15 of 225 points
