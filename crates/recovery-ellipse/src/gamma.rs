@@ -88,30 +88,38 @@ impl Polygon {
         0.5 * s
     }
 
-    /// Area centroid (vertex mean for degenerate polygons); `None` if empty.
+    /// Area centroid (vertex mean for degenerate polygons); `None` if empty. Computed relative
+    /// to the first vertex (no cancellation on thin slivers) and projected back onto the
+    /// polygon, so the result always lies in it.
     pub fn centroid(&self) -> Option<[f64; 2]> {
         if self.n == 0 {
             return None;
         }
-        let a = self.area();
-        if a.abs() > 1e-12 {
-            let (mut cx, mut cy) = (0.0, 0.0);
-            for i in 0..self.n {
-                let (p, q) = (self.v[i], self.v[(i + 1) % self.n]);
-                let cr = p[0] * q[1] - q[0] * p[1];
-                cx += (p[0] + q[0]) * cr;
-                cy += (p[1] + q[1]) * cr;
-            }
-            Some([cx / (6.0 * a), cy / (6.0 * a)])
+        let o = self.v[0];
+        let rel = |i: usize| {
+            let q = self.v[i % self.n];
+            [q[0] - o[0], q[1] - o[1]]
+        };
+        let (mut a2, mut cx, mut cy) = (0.0, 0.0, 0.0);
+        for i in 1..self.n.saturating_sub(1) {
+            let (p, q) = (rel(i), rel(i + 1));
+            let cr = p[0] * q[1] - q[0] * p[1];
+            a2 += cr;
+            cx += (p[0] + q[0]) * cr;
+            cy += (p[1] + q[1]) * cr;
+        }
+        let c = if a2.abs() > 1e-12 {
+            [o[0] + cx / (3.0 * a2), o[1] + cy / (3.0 * a2)]
         } else {
-            let (mut cx, mut cy) = (0.0, 0.0);
+            let (mut mx, mut my) = (0.0, 0.0);
             for i in 0..self.n {
-                cx += self.v[i][0];
-                cy += self.v[i][1];
+                mx += self.v[i][0];
+                my += self.v[i][1];
             }
             let n = self.n as f64;
-            Some([cx / n, cy / n])
-        }
+            [mx / n, my / n]
+        };
+        self.project(c)
     }
 
     /// Closest point of the (convex, counter-clockwise) polygon to `p`.

@@ -11,10 +11,22 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only allocations of the measuring thread are counted (the test harness's own threads
+    // may allocate concurrently). `const` init: reading it never allocates.
+    static ACTIVE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if ACTIVE.with(std::cell::Cell::get) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 // SAFETY: forwards every call unchanged to the system allocator; only counts allocations.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same layout contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -23,7 +35,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: forwarded unchanged.
         unsafe { System.realloc(p, l, n) }
     }
@@ -53,6 +65,7 @@ fn hot_calls_do_not_allocate() {
     for k in 0..220 {
         if k == 20 {
             before = ALLOCS.load(Ordering::SeqCst); // after one full warm-up round
+            ACTIVE.with(|a| a.set(true));
         }
         let t = f64::from(k) * 0.05;
         let (p, v, a) = plan.sample(t);
@@ -75,6 +88,7 @@ fn hot_calls_do_not_allocate() {
             acc += verify_plan(&plan, &spatial.verify_bounds(), 1e-3).max_tension_n;
         }
     }
+    ACTIVE.with(|a| a.set(false));
     let after = ALLOCS.load(Ordering::SeqCst);
     assert!(acc.is_finite());
     assert_eq!(

@@ -393,3 +393,29 @@ fn too_fast_states_get_a_verified_braking_transition_or_a_status() {
     }
     assert!(transitions >= 1, "no braking transition exercised");
 }
+
+#[test]
+fn barycenter_of_thin_gamma_slivers_stays_inside_the_box() {
+    // Regression: two of the 12 campaign failures (OUT, barycenter): Gamma was a sliver of
+    // width ~1e-4 m and the area-centroid formula lost its precision (landing outside Gamma,
+    // ellipse 8e-5 m outside the box). Canonical = world for this layout.
+    let pl = config_planner("stadium_camera.toml", 3, false);
+    let states = [
+        (
+            [115.70694812189902, -79.88010396786012, -22.674341946565956],
+            [0.2800505624988125, 2.274665897423173, -0.5356467735707416],
+        ),
+        (
+            [118.56119366422567, -78.99644308278971, -19.62316014642812],
+            [0.8881066400097408, 7.6050399511681785, 0.8630300248041747],
+        ),
+    ];
+    for (p, v) in states {
+        let l = pl.select_canonical(p, v, Strategy::Barycenter).unwrap();
+        let plan = pl.plan_from_landing(p, v, &l, None).unwrap();
+        let rep = verify_plan(&plan, &pl.verify_bounds(), 1e-2);
+        assert!(rep.pass, "{rep:?}");
+        let e = plan.ellipse();
+        assert!(e.center[1] - e.r[1] >= -80.0 - 1e-9 && e.center[0] - e.r[0] >= -1e-9);
+    }
+}

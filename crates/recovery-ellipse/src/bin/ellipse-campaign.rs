@@ -207,7 +207,14 @@ fn run_point(
                         .flatten()
                     {
                         st.verified[k] += 1;
-                        st.passed[k] += u64::from(verify_plan(&plan, &bounds, 1e-2).pass);
+                        let rep = verify_plan(&plan, &bounds, 1e-2);
+                        st.passed[k] += u64::from(rep.pass);
+                        if !rep.pass {
+                            // printed for diagnosis (offline tool): canonical state and report
+                            eprintln!(
+                                "verification failed: strategy {k} p {p:?} v {v:?} landing {l:?} report {rep:?}"
+                            );
+                        }
                         if rng.random::<f64>() < 0.01 {
                             st.verified_fine += 1;
                             st.passed_fine += u64::from(verify_plan(&plan, &bounds, 1e-3).pass);
