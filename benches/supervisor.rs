@@ -14,7 +14,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use supervisor::exec::{Bounds, distribute};
 use supervisor::kin::{CableGeometry, fk_ls, full_mask, ik};
-use supervisor::{CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, RobotParams, Sample, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, RobotParams, Sample,
+    Supervisor, SupervisorConfig,
+};
 
 struct Gen {
     p: RobotParams,
@@ -37,7 +40,14 @@ impl Gen {
         ik(&self.p, &p, &mut g);
         let f = -Vector3::from(self.p.gravity_in_world_m_s2) * self.p.mass_kg;
         let mut tau = [0.0; 12];
-        distribute(&self.p, &g, full_mask(self.p.n_cables), &Bounds::from_robot(&self.p, 0.0), &f, &mut tau);
+        distribute(
+            &self.p,
+            &g,
+            full_mask(self.p.n_cables),
+            &Bounds::from_robot(&self.p, 0.0),
+            &f,
+            &mut tau,
+        );
         self.seq += 1;
         let mut out = Sample {
             session_id: 9,
@@ -50,9 +60,11 @@ impl Gen {
         for i in 0..self.p.n_cables {
             let c = &self.p.cables[i];
             out.angle_rad[i] = (c.length_at_zero_angle_m - g.length_m[i]) / c.drum_radius_m;
-            out.rate_rad_s[i] = g.unit[i].dot(&v) / c.drum_radius_m + 1e-3 * (self.rng.random::<f64>() - 0.5);
+            out.rate_rad_s[i] =
+                g.unit[i].dot(&v) / c.drum_radius_m + 1e-3 * (self.rng.random::<f64>() - 0.5);
             let t_i = if slack == Some(i) { 0.0 } else { tau[i] };
-            out.torque_nm[i] = c.winch_damping_nm_s_per_rad * out.rate_rad_s[i] + c.drum_radius_m * t_i;
+            out.torque_nm[i] =
+                c.winch_damping_nm_s_per_rad * out.rate_rad_s[i] + c.drum_radius_m * t_i;
         }
         out
     }
@@ -62,15 +74,32 @@ fn setup(name: &str) -> (Supervisor, Gen, u64) {
     let path = format!("{}/configs/robots/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let robot = cdpr_model::Robot::from_toml_path(path).unwrap();
     let (p, safe) = supervisor::model::params_from_robot(&robot).unwrap();
-    let mut sup = Supervisor::new(p, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&robot)).unwrap();
+    let mut sup = Supervisor::new(
+        p,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(&robot),
+    )
+    .unwrap();
     let mut c = Vector3::zeros();
     for (k, v) in robot.home_pose().iter().enumerate() {
         c[k] = *v;
     }
     let span = Vector3::from(p.box_max_in_world_m) - Vector3::from(p.box_min_in_world_m);
-    let d = if p.planar { Vector3::new(0.2 * span.x, 0.1 * span.y, 0.0) } else { Vector3::new(0.1 * span.x, -0.1 * span.y, 0.0) };
+    let d = if p.planar {
+        Vector3::new(0.2 * span.x, 0.1 * span.y, 0.0)
+    } else {
+        Vector3::new(0.1 * span.x, -0.1 * span.y, 0.0)
+    };
     let w = 1.0 / d.norm();
-    let mut g = Gen { p, c, d, w, rng: ChaCha8Rng::seed_from_u64(7), seq: 0 };
+    let mut g = Gen {
+        p,
+        c,
+        d,
+        w,
+        rng: ChaCha8Rng::seed_from_u64(7),
+        seq: 0,
+    };
     let mut out = CycleOutput::default();
     let mut k = 0;
     for _ in 0..300 {
@@ -87,7 +116,10 @@ fn setup(name: &str) -> (Supervisor, Gen, u64) {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("supervisor");
-    group.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1)).sample_size(30);
+    group
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1))
+        .sample_size(30);
     for name in ["stadium_camera", "planar_square_4"] {
         let (sup, mut g, k0) = setup(name);
         // baseline: one FK least-squares solve
@@ -99,7 +131,15 @@ fn bench(c: &mut Criterion) {
         }
         let p0 = g.c;
         group.bench_function(format!("{name}/baseline_fk_ls"), |b| {
-            b.iter(|| black_box(fk_ls(&g.p, black_box(&lengths), full_mask(g.p.n_cables), &p0, 4)))
+            b.iter(|| {
+                black_box(fk_ls(
+                    &g.p,
+                    black_box(&lengths),
+                    full_mask(g.p.n_cables),
+                    &p0,
+                    4,
+                ))
+            })
         });
         // nominal cycle: a stream of fresh samples
         let samples: Vec<Sample> = (0..4000).map(|j| g.sample(k0 + j, None)).collect();
@@ -113,7 +153,11 @@ fn bench(c: &mut Criterion) {
                 if j % samples.len() == 0 {
                     s_nom = sup.clone();
                 }
-                let st = s_nom.step(&CycleInput::with_sample(smp), smp.t_mono_ns + 100_000, &mut out);
+                let st = s_nom.step(
+                    &CycleInput::with_sample(smp),
+                    smp.t_mono_ns + 100_000,
+                    &mut out,
+                );
                 black_box(st)
             })
         });
@@ -122,16 +166,32 @@ fn bench(c: &mut Criterion) {
         let first = g2.sample(k2, Some(0));
         let second = g2.sample(k2 + 1, Some(0));
         let mut tmp = CycleOutput::default();
-        primed.step(&CycleInput::with_sample(first), first.t_mono_ns + 100_000, &mut tmp);
+        primed.step(
+            &CycleInput::with_sample(first),
+            first.t_mono_ns + 100_000,
+            &mut tmp,
+        );
         let mut check = primed.clone();
-        check.step(&CycleInput::with_sample(second), second.t_mono_ns + 100_000, &mut tmp);
-        assert!(matches!(check.mode(), Mode::Recovery(0)), "{name}: break cycle not reached: {:?}", check.mode());
+        check.step(
+            &CycleInput::with_sample(second),
+            second.t_mono_ns + 100_000,
+            &mut tmp,
+        );
+        assert!(
+            matches!(check.mode(), Mode::Recovery(0)),
+            "{name}: break cycle not reached: {:?}",
+            check.mode()
+        );
         println!("{name}: break cycle plan {:?}", check.plan().kind);
         group.bench_function(format!("{name}/break_cycle_with_planning"), |b| {
             b.iter_batched(
                 || primed.clone(),
                 |mut s| {
-                    let st = s.step(&CycleInput::with_sample(second), second.t_mono_ns + 100_000, &mut out);
+                    let st = s.step(
+                        &CycleInput::with_sample(second),
+                        second.t_mono_ns + 100_000,
+                        &mut out,
+                    );
                     black_box(st)
                 },
                 BatchSize::SmallInput,

@@ -9,7 +9,9 @@ use crate::detect::{DetectInput, Detector};
 use crate::error::SupervisorError;
 use crate::exec::{Bounds, distribute, winch_torque};
 use crate::frame::{CycleInput, OperatorRequest, Sample};
-use crate::kin::{CableGeometry, CableMask, fk_ls, full_mask, ik, in_mask, length_accel, velocity_ls};
+use crate::kin::{
+    CableGeometry, CableMask, fk_ls, full_mask, ik, in_mask, length_accel, velocity_ls,
+};
 use crate::output::{Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind};
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 use crate::plan::{Plan, fallback_target};
@@ -238,7 +240,12 @@ impl Supervisor {
     }
 
     /// Estimation stage: lengths from angles, FK (LS), velocity via the Jacobian.
-    fn estimate(&mut self, s: &Sample, lengths: &mut [f64; MAX_CABLES], rates: &mut [f64; MAX_CABLES]) -> f64 {
+    fn estimate(
+        &mut self,
+        s: &Sample,
+        lengths: &mut [f64; MAX_CABLES],
+        rates: &mut [f64; MAX_CABLES],
+    ) -> f64 {
         let n = self.robot.n_cables;
         for i in 0..n {
             let c = &self.robot.cables[i];
@@ -250,10 +257,15 @@ impl Supervisor {
             // fewer trusted cables than DOF (second break): use every cable rather than none
             trusted = full_mask(n);
         }
-        let start = if self.has_estimate { self.p } else { self.initial_guess() };
+        let start = if self.has_estimate {
+            self.p
+        } else {
+            self.initial_guess()
+        };
         let iters = if self.has_estimate { 4 } else { 40 };
         let fk = fk_ls(&self.robot, lengths, trusted, &start, iters);
-        let jump_ok = !self.has_estimate || (fk.position_m - self.p).norm() < 0.05 * crate::plan::box_scale(&self.robot);
+        let jump_ok = !self.has_estimate
+            || (fk.position_m - self.p).norm() < 0.05 * crate::plan::box_scale(&self.robot);
         if fk.ok && jump_ok {
             self.p = fk.position_m;
             ik(&self.robot, &self.p, &mut self.geom);
@@ -361,7 +373,9 @@ impl Supervisor {
                     self.cfg.debounce_cycles
                 },
             };
-            let found = self.detector.step(&self.robot, &self.cfg, &d, &mut out.residuals);
+            let found = self
+                .detector
+                .step(&self.robot, &self.cfg, &d, &mut out.residuals);
             // (4) mode machine on a break
             if let Some(i) = found {
                 match self.mode {
@@ -392,7 +406,8 @@ impl Supervisor {
         if let Mode::Recovery(i) = self.mode {
             let t = (now_ns.saturating_sub(self.plan_start_ns)) as f64 * 1e-9;
             let r = self.plan.sample(t);
-            let plan_at_rest = r.v.norm() < self.cfg.rest_speed_m_s || t >= self.plan.settle_time_s().min(60.0);
+            let plan_at_rest =
+                r.v.norm() < self.cfg.rest_speed_m_s || t >= self.plan.settle_time_s().min(60.0);
             if self.v.norm() < self.cfg.rest_speed_m_s && plan_at_rest {
                 self.rest_count += 1;
             } else {
@@ -455,9 +470,15 @@ impl Supervisor {
             ..Command::ZERO
         };
         out.reference_m = [f64::NAN; 3];
-        let active_plan = matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_) | Mode::SafeStop)
-            || (self.mode == Mode::Disarmed && self.hold_latched);
-        let bounds = if self.broken != 0 { self.degraded } else { self.bounds };
+        let active_plan = matches!(
+            self.mode,
+            Mode::Recovery(_) | Mode::Hold(_) | Mode::SafeStop
+        ) || (self.mode == Mode::Disarmed && self.hold_latched);
+        let bounds = if self.broken != 0 {
+            self.degraded
+        } else {
+            self.bounds
+        };
         let healthy = full_mask(n) & !self.broken;
         if self.has_estimate {
             let reference = if active_plan {
@@ -485,7 +506,8 @@ impl Supervisor {
             for i in 0..n {
                 let beta_d = self.last_sample.rate_rad_s[i];
                 if in_mask(healthy, i) {
-                    let ldd = length_accel(&self.geom.unit[i], self.geom.length_m[i], &self.v, &a_cmd);
+                    let ldd =
+                        length_accel(&self.geom.unit[i], self.geom.length_m[i], &self.v, &a_cmd);
                     cmd.tension_n[i] = tau[i];
                     cmd.torque_nm[i] = winch_torque(&self.robot, i, tau[i], ldd, beta_d);
                 } else {
@@ -520,7 +542,11 @@ impl Supervisor {
 fn sanitize(cmd: &mut Command, bounds: &Bounds, healthy: CableMask) {
     for i in 0..cmd.n_cables {
         if !cmd.tension_n[i].is_finite() {
-            cmd.tension_n[i] = if in_mask(healthy, i) { bounds.lo_n[i] } else { 0.0 };
+            cmd.tension_n[i] = if in_mask(healthy, i) {
+                bounds.lo_n[i]
+            } else {
+                0.0
+            };
         }
         if !cmd.torque_nm[i].is_finite() {
             cmd.torque_nm[i] = 0.0;

@@ -83,7 +83,11 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
     let hash = sup.robot().config_hash;
     let ep = GuardEndpoint::new(&opts.instance, "cdpr-guard", hash).map_err(ipc_err)?;
     let mut rec = match &opts.mcap {
-        Some(p) => Some(RecorderHandle::start(p, opts.queue_capacity, opts.meta.clone())?),
+        Some(p) => Some(RecorderHandle::start(
+            p,
+            opts.queue_capacity,
+            opts.meta.clone(),
+        )?),
         None => None,
     };
     let session = new_session_id();
@@ -114,13 +118,25 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
             }
         }
         let mut stepped = false;
-        let mut step_one = |input: &CycleInput, sup: &mut Supervisor, out: &mut CycleOutput, rec: &mut Option<RecorderHandle>| {
+        let mut step_one = |input: &CycleInput,
+                            sup: &mut Supervisor,
+                            out: &mut CycleOutput,
+                            rec: &mut Option<RecorderHandle>| {
             let now_ns = monotonic_ns();
             sup.step(input, now_ns, out);
             cmd_seq += 1;
             let cmd = encode_command(&out.command, session, cmd_seq, now_ns, hash);
             let _ = ep.publish_command(&cmd);
-            let st = encode_status(&out.status, &out.counters, false, !drive_alive, session, cmd_seq, now_ns, hash);
+            let st = encode_status(
+                &out.status,
+                &out.counters,
+                false,
+                !drive_alive,
+                session,
+                cmd_seq,
+                now_ns,
+                hash,
+            );
             let _ = ep.publish_status(&st);
             if let Some(r) = rec.as_mut() {
                 r.push(&CycleRecord {
@@ -137,7 +153,8 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
                 request: OperatorRequest::None,
                 drive_alive,
             };
-            if opts.auto_arm && !armed_requested && sup.mode() == Mode::Disarmed && report.steps > 0 {
+            if opts.auto_arm && !armed_requested && sup.mode() == Mode::Disarmed && report.steps > 0
+            {
                 input.request = OperatorRequest::Arm;
             }
             step_one(&input, sup, &mut out, &mut rec);
@@ -180,10 +197,14 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
         }
         let in_mode = now_i.duration_since(mode_since.1);
         let p = &opts.stop;
-        let stop = matches!(sup.mode(), Mode::Hold(_)) && p.after_hold.is_some_and(|d| in_mode >= d)
+        let stop = matches!(sup.mode(), Mode::Hold(_))
+            && p.after_hold.is_some_and(|d| in_mode >= d)
             || sup.mode() == Mode::SafeStop && p.after_safe_stop.is_some_and(|d| in_mode >= d)
-            || p.max_duration.is_some_and(|d| now_i.duration_since(start) >= d)
-            || drive_seen && p.drive_gone_for.is_some_and(|d| now_i.duration_since(last_sample_at) >= d);
+            || p.max_duration
+                .is_some_and(|d| now_i.duration_since(start) >= d)
+            || drive_seen
+                && p.drive_gone_for
+                    .is_some_and(|d| now_i.duration_since(last_sample_at) >= d);
         if stop {
             break;
         }

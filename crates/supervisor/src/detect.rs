@@ -110,7 +110,8 @@ impl Detector {
                 / c.drum_radius_m;
             res.tension_est_n[i] = tau_hat;
             let mask_wo = active & !(1u16 << i);
-            res.rate_residual_m_s[i] = match velocity_ls(robot, d.geom, d.length_rate_m_s, mask_wo) {
+            res.rate_residual_m_s[i] = match velocity_ls(robot, d.geom, d.length_rate_m_s, mask_wo)
+            {
                 Some(v) if in_mask(active, i) => d.length_rate_m_s[i] + d.geom.unit[i].dot(&v),
                 _ => f64::NAN,
             };
@@ -128,14 +129,12 @@ impl Detector {
             };
         }
         // unique consistent exclusion while the full fit is inconsistent
-        let loo_vote = if redundancy >= 2
-            && full.rms_residual_m > cfg.loo_residual_m
-            && best_loo.2 == 1
-        {
-            Some(best_loo.0)
-        } else {
-            None
-        };
+        let loo_vote =
+            if redundancy >= 2 && full.rms_residual_m > cfg.loo_residual_m && best_loo.2 == 1 {
+                Some(best_loo.0)
+            } else {
+                None
+            };
         let mut declared: Option<(usize, f64)> = None;
         for i in 0..n {
             if !in_mask(active, i) {
@@ -161,7 +160,11 @@ impl Detector {
             let slack = (accel_ok && self.has_ref && tau_hat < thr && clear_drop)
                 || (measured.is_finite() && measured < thr);
             let vote = slack || loo_vote == Some(i);
-            self.votes[i] = if vote { self.votes[i].saturating_add(1) } else { 0 };
+            self.votes[i] = if vote {
+                self.votes[i].saturating_add(1)
+            } else {
+                0
+            };
             if self.votes[i] >= d.debounce_cycles.max(1) {
                 let score = tau_hat / thr;
                 if declared.is_none_or(|(_, best)| score < best) {

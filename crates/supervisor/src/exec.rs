@@ -108,7 +108,13 @@ pub fn distribute(
     if r.is_finite() { r } else { f64::INFINITY }
 }
 
-fn residual(robot: &RobotParams, geom: &CableGeometry, n: usize, tau: &[f64; MAX_CABLES], f_n: &Vector3<f64>) -> Vector3<f64> {
+fn residual(
+    robot: &RobotParams,
+    geom: &CableGeometry,
+    n: usize,
+    tau: &[f64; MAX_CABLES],
+    f_n: &Vector3<f64>,
+) -> Vector3<f64> {
     let mut res = -*f_n;
     for i in 0..n {
         res += geom.unit[i] * tau[i];
@@ -155,13 +161,23 @@ fn refine(
 
 /// Motor torque from the winch model (thesis 2.10): `T = I beta_dd + C beta_d + r tau`,
 /// with `beta_dd = -Ldd / r`. `beta_d` is the measured pulley rate, rad/s.
-pub fn winch_torque(robot: &RobotParams, i: usize, tension_n: f64, ldd_m_s2: f64, beta_d: f64) -> f64 {
+pub fn winch_torque(
+    robot: &RobotParams,
+    i: usize,
+    tension_n: f64,
+    ldd_m_s2: f64,
+    beta_d: f64,
+) -> f64 {
     let c = &robot.cables[i];
     let beta_dd = -ldd_m_s2 / c.drum_radius_m;
     let t = c.winch_inertia_kg_m2 * beta_dd
         + c.winch_damping_nm_s_per_rad * beta_d
         + c.drum_radius_m * tension_n;
-    if t.is_finite() { t } else { c.drum_radius_m * tension_n }
+    if t.is_finite() {
+        t
+    } else {
+        c.drum_radius_m * tension_n
+    }
 }
 
 #[cfg(test)]

@@ -26,14 +26,14 @@ pub mod exec;
 pub mod frame;
 pub mod kin;
 pub mod model;
-pub mod record;
-pub mod recorder;
-pub mod summary;
 pub mod output;
 pub mod params;
 pub mod plan;
 pub mod readiness;
+pub mod record;
+pub mod recorder;
 pub mod recovery;
+pub mod summary;
 pub mod validate;
 pub mod wire;
 
@@ -51,7 +51,10 @@ pub use recovery::RecoveryPlanners;
 #[doc(hidden)]
 pub fn params_example() -> RobotParams {
     let mut cables = [CableParams::ZERO; MAX_CABLES];
-    for (i, a) in [[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, -1.0, 0.0]].iter().enumerate() {
+    for (i, a) in [[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, -1.0, 0.0]]
+        .iter()
+        .enumerate()
+    {
         cables[i] = CableParams {
             anchor_eff_in_world_m: *a,
             tension_min_n: 1.0,

@@ -12,7 +12,9 @@ use crate::params::{CableParams, MAX_CABLES, RobotParams};
 ///
 /// # Errors
 /// [`SupervisorError::UnsupportedMotion`] for rigid-body platforms (the core estimates a point).
-pub fn params_from_robot(robot: &cdpr_model::Robot) -> Result<(RobotParams, Vec<[f64; 3]>), SupervisorError> {
+pub fn params_from_robot(
+    robot: &cdpr_model::Robot,
+) -> Result<(RobotParams, Vec<[f64; 3]>), SupervisorError> {
     let motion = robot.motion();
     if motion.is_rigid() {
         return Err(SupervisorError::UnsupportedMotion {

@@ -50,7 +50,13 @@ impl Plan {
     }
 
     /// Critically damped approach from `(p_f, v_f)` to `target` with time constant `t_s`.
-    pub fn approach(p_f: Vector3<f64>, v_f: Vector3<f64>, target: Vector3<f64>, t_s: f64, kind: PlanKind) -> Self {
+    pub fn approach(
+        p_f: Vector3<f64>,
+        v_f: Vector3<f64>,
+        target: Vector3<f64>,
+        t_s: f64,
+        kind: PlanKind,
+    ) -> Self {
         Self {
             kind,
             target_m: target,
@@ -115,7 +121,12 @@ impl Plan {
 /// Static hold check: can the remaining cables hold the platform still at `p` within `bounds`?
 /// Returns the tension margin (min over cables of the distance to a bound over the range;
 /// negative when the force balance is not met).
-pub fn hold_margin(robot: &RobotParams, healthy: CableMask, bounds: &Bounds, p: &Vector3<f64>) -> f64 {
+pub fn hold_margin(
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+    p: &Vector3<f64>,
+) -> f64 {
     let mut g = CableGeometry::default();
     if !ik(robot, p, &mut g) {
         return -1.0;
@@ -238,9 +249,17 @@ mod tests {
         for t in [0.0, 0.1, 0.7, 2.0] {
             let h = 1e-6;
             let (a, b, c) = (p.sample(t + h), p.sample(t), p.sample((t - h).max(0.0)));
-            let dv = if t == 0.0 { (a.p - b.p) / h } else { (a.p - c.p) / (2.0 * h) };
+            let dv = if t == 0.0 {
+                (a.p - b.p) / h
+            } else {
+                (a.p - c.p) / (2.0 * h)
+            };
             assert!((dv - b.v).norm() < 1e-4);
-            let da = if t == 0.0 { (a.v - b.v) / h } else { (a.v - c.v) / (2.0 * h) };
+            let da = if t == 0.0 {
+                (a.v - b.v) / h
+            } else {
+                (a.v - c.v) / (2.0 * h)
+            };
             assert!((da - b.a).norm() < 1e-3);
         }
         let end = p.sample(p.settle_time_s());

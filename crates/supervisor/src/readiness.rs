@@ -27,7 +27,11 @@ pub fn assess(
     let n = robot.n_cables;
     out.n_cables = n;
     out.warn_unrecoverable = false;
-    let stop = clamp_to_box(robot, &(p + v * cfg.brake_time_constant_s), 0.05 * box_scale(robot));
+    let stop = clamp_to_box(
+        robot,
+        &(p + v * cfg.brake_time_constant_s),
+        0.05 * box_scale(robot),
+    );
     for j in 0..n {
         let healthy = full_mask(n) & !(1u16 << j);
         let here = hold_margin(robot, healthy, bounds, p);

@@ -155,7 +155,11 @@ impl Writer {
         for (k, topic) in TOPICS.iter().enumerate() {
             let schema = schema_for(topic);
             let sid = w
-                .add_schema(&format!("cdpr_guard{}", topic.replace('/', ".")), "jsonschema", schema.as_bytes())
+                .add_schema(
+                    &format!("cdpr_guard{}", topic.replace('/', ".")),
+                    "jsonschema",
+                    schema.as_bytes(),
+                )
                 .map_err(mcap_err("add_schema"))?;
             channels[k] = w
                 .add_channel(sid, topic, "json", &BTreeMap::new())
@@ -219,9 +223,18 @@ impl Writer {
             t,
             &ResidualsMsg {
                 now_ns: t,
-                tension_est_n: o.residuals.tension_est_n[..rn].iter().map(|v| opt(*v)).collect(),
-                rate_residual_m_s: o.residuals.rate_residual_m_s[..rn].iter().map(|v| opt(*v)).collect(),
-                loo_residual_m: o.residuals.loo_residual_m[..rn].iter().map(|v| opt(*v)).collect(),
+                tension_est_n: o.residuals.tension_est_n[..rn]
+                    .iter()
+                    .map(|v| opt(*v))
+                    .collect(),
+                rate_residual_m_s: o.residuals.rate_residual_m_s[..rn]
+                    .iter()
+                    .map(|v| opt(*v))
+                    .collect(),
+                loo_residual_m: o.residuals.loo_residual_m[..rn]
+                    .iter()
+                    .map(|v| opt(*v))
+                    .collect(),
                 votes: o.residuals.votes[..rn].to_vec(),
             },
         )?;

@@ -7,7 +7,9 @@
 //! The linear strategy (`recovery-linear`) is not wired in yet: see `docs/safety.md`.
 
 use nalgebra::Vector3;
-use recovery_ellipse::{EllipseGeometry, EllipsePlanner, FailureState, PlanStatus, PlannerSettings, Strategy};
+use recovery_ellipse::{
+    EllipseGeometry, EllipsePlanner, FailureState, PlanStatus, PlannerSettings, Strategy,
+};
 
 use crate::kin::CableMask;
 use crate::params::{MAX_CABLES, RobotParams};
@@ -33,7 +35,12 @@ impl RecoveryPlanners {
     pub fn from_robot(robot: &cdpr_model::Robot) -> Self {
         let mut s = Self::default();
         let planar = robot.motion().is_planar();
-        for (i, slot) in s.ellipse.iter_mut().enumerate().take(robot.n_cables().min(MAX_CABLES)) {
+        for (i, slot) in s
+            .ellipse
+            .iter_mut()
+            .enumerate()
+            .take(robot.n_cables().min(MAX_CABLES))
+        {
             if let Ok(geo) = EllipseGeometry::from_robot(robot, i, None) {
                 let mut set = PlannerSettings::thesis(planar);
                 set.verify_dt_s = 0.01;

@@ -80,7 +80,13 @@ pub struct SummaryBuilder {
 
 impl SummaryBuilder {
     /// Starts a summary for a robot with the given collision box (`dims` motion axes).
-    pub fn new(robot: &str, scenario: &str, box_min: [f64; 3], box_max: [f64; 3], dims: usize) -> Self {
+    pub fn new(
+        robot: &str,
+        scenario: &str,
+        box_min: [f64; 3],
+        box_max: [f64; 3],
+        dims: usize,
+    ) -> Self {
         Self {
             s: Summary {
                 robot: robot.into(),
@@ -106,10 +112,21 @@ impl SummaryBuilder {
     }
 
     /// Feeds one cycle.
-    pub fn cycle(&mut self, input: &InputMsg, cmd: &CommandMsg, est: &EstimateMsg, mode: Option<&ModeMsg>, plan: Option<&PlanMsg>) {
+    pub fn cycle(
+        &mut self,
+        input: &InputMsg,
+        cmd: &CommandMsg,
+        est: &EstimateMsg,
+        mode: Option<&ModeMsg>,
+        plan: Option<&PlanMsg>,
+    ) {
         if input.has_sample && input.frame_check == 0 {
             if self.drive_t0_ns.is_none() {
-                self.drive_t0_ns = Some(input.t_mono_ns.saturating_sub(input.seq.saturating_sub(1) * 1_000_000));
+                self.drive_t0_ns = Some(
+                    input
+                        .t_mono_ns
+                        .saturating_sub(input.seq.saturating_sub(1) * 1_000_000),
+                );
             }
             self.last_sample_t_ns = self.last_sample_t_ns.max(input.t_mono_ns);
         }
@@ -186,7 +203,13 @@ pub struct LogContents {
     /// Run metadata.
     pub meta: BTreeMap<String, String>,
     /// `(input, command, estimate, mode, plan)` per cycle, in log order.
-    pub cycles: Vec<(InputMsg, CommandMsg, EstimateMsg, Option<ModeMsg>, Option<PlanMsg>)>,
+    pub cycles: Vec<(
+        InputMsg,
+        CommandMsg,
+        EstimateMsg,
+        Option<ModeMsg>,
+        Option<PlanMsg>,
+    )>,
     /// Last counters.
     pub counters: Option<CountersMsg>,
 }
@@ -210,21 +233,39 @@ pub fn read_log(path: &Path) -> Result<LogContents, SupervisorError> {
     })?;
     let mut out = LogContents::default();
     // metadata records
-    for rec in mcap::read::LinearReader::new(&bytes).map_err(|source| SupervisorError::Mcap { action: "open", source })? {
+    for rec in mcap::read::LinearReader::new(&bytes).map_err(|source| SupervisorError::Mcap {
+        action: "open",
+        source,
+    })? {
         match rec {
             Ok(mcap::records::Record::Metadata(m)) => out.meta.extend(m.metadata),
             Ok(_) => {}
             Err(_) => break, // truncated tail of a crashed recording
         }
     }
-    let mut pending: Option<(InputMsg, Option<CommandMsg>, Option<EstimateMsg>, Option<ModeMsg>, Option<PlanMsg>)> = None;
-    let flush = |p: &mut Option<(InputMsg, Option<CommandMsg>, Option<EstimateMsg>, Option<ModeMsg>, Option<PlanMsg>)>,
+    let mut pending: Option<(
+        InputMsg,
+        Option<CommandMsg>,
+        Option<EstimateMsg>,
+        Option<ModeMsg>,
+        Option<PlanMsg>,
+    )> = None;
+    let flush = |p: &mut Option<(
+        InputMsg,
+        Option<CommandMsg>,
+        Option<EstimateMsg>,
+        Option<ModeMsg>,
+        Option<PlanMsg>,
+    )>,
                  out: &mut LogContents| {
         if let Some((i, Some(c), Some(e), m, pl)) = p.take() {
             out.cycles.push((i, c, e, m, pl));
         }
     };
-    let stream = mcap::MessageStream::new(&bytes).map_err(|source| SupervisorError::Mcap { action: "open", source })?;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|source| SupervisorError::Mcap {
+        action: "open",
+        source,
+    })?;
     for msg in stream {
         let Ok(msg) = msg else { break };
         match msg.channel.topic.as_str() {
@@ -276,8 +317,17 @@ pub fn summarize_log(path: &Path) -> Result<Summary, SupervisorError> {
         a
     };
     let dims = get("dims").parse().unwrap_or(3);
-    let mut b = SummaryBuilder::new(&get("robot"), &get("scenario"), parse3("box_min_m"), parse3("box_max_m"), dims);
-    b.injected(get("injected_cable").parse().ok(), get("injected_at_s").parse().ok());
+    let mut b = SummaryBuilder::new(
+        &get("robot"),
+        &get("scenario"),
+        parse3("box_min_m"),
+        parse3("box_max_m"),
+        dims,
+    );
+    b.injected(
+        get("injected_cable").parse().ok(),
+        get("injected_at_s").parse().ok(),
+    );
     for (i, c, e, m, p) in &log.cycles {
         b.cycle(i, c, e, m.as_ref(), p.as_ref());
     }

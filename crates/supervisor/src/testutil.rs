@@ -2,7 +2,14 @@
 
 use crate::params::{CableParams, MAX_CABLES, RobotParams};
 
-fn robot(planar: bool, anchors: &[[f64; 3]], mass: f64, g: [f64; 3], t: (f64, f64), winch: (f64, f64, f64)) -> RobotParams {
+fn robot(
+    planar: bool,
+    anchors: &[[f64; 3]],
+    mass: f64,
+    g: [f64; 3],
+    t: (f64, f64),
+    winch: (f64, f64, f64),
+) -> RobotParams {
     let mut cables = [CableParams::ZERO; MAX_CABLES];
     for (i, a) in anchors.iter().enumerate() {
         cables[i] = CableParams {
@@ -31,7 +38,12 @@ fn robot(planar: bool, anchors: &[[f64; 3]], mass: f64, g: [f64; 3], t: (f64, f6
 pub fn stadium() -> RobotParams {
     let mut r = robot(
         false,
-        &[[0.0, 0.0, 0.0], [120.0, 0.0, 0.0], [120.0, -80.0, 0.0], [0.0, -80.0, 0.0]],
+        &[
+            [0.0, 0.0, 0.0],
+            [120.0, 0.0, 0.0],
+            [120.0, -80.0, 0.0],
+            [0.0, -80.0, 0.0],
+        ],
         30.0,
         [0.0, 0.0, -9.81],
         (10.0, 12_000.0),
@@ -46,7 +58,12 @@ pub fn stadium() -> RobotParams {
 pub fn square_planar() -> RobotParams {
     let mut r = robot(
         true,
-        &[[-0.5, 0.5, 0.0], [0.5, 0.5, 0.0], [0.5, -0.5, 0.0], [-0.5, -0.5, 0.0]],
+        &[
+            [-0.5, 0.5, 0.0],
+            [0.5, 0.5, 0.0],
+            [0.5, -0.5, 0.0],
+            [-0.5, -0.5, 0.0],
+        ],
         1.0,
         [0.0, -9.81, 0.0],
         (1.0, 50.0),

@@ -129,7 +129,12 @@ pub fn check_content(
         return Err(Rejection::CableCount);
     }
     for i in 0..n_cables {
-        let (a, r, q, t) = (s.angle_rad[i], s.rate_rad_s[i], s.torque_nm[i], s.tension_n[i]);
+        let (a, r, q, t) = (
+            s.angle_rad[i],
+            s.rate_rad_s[i],
+            s.torque_nm[i],
+            s.tension_n[i],
+        );
         if !(a.is_finite() && r.is_finite() && q.is_finite()) || t.is_infinite() {
             return Err(Rejection::NonFinite { cable: i });
         }

@@ -2,8 +2,8 @@
 //! [`FrameCheck`]; [`Command`] / [`Status`] -> sealed frames). Allocation-free.
 
 use cdpr_wire::{
-    ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_NO_RECOVERY, ALARM_STALE_SAMPLES, EncoderSample,
-    Frame, FrameHeader, FrameKind, SupervisorMode, SupervisorStatus, TensionCommand, WireError,
+    ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_NO_RECOVERY, ALARM_STALE_SAMPLES, EncoderSample, Frame,
+    FrameHeader, FrameKind, SupervisorMode, SupervisorStatus, TensionCommand, WireError,
 };
 
 use crate::frame::{FrameCheck, Sample};
@@ -48,10 +48,22 @@ fn wire_mode(m: CommandMode) -> cdpr_wire::CommandMode {
 }
 
 /// Encodes and seals a command frame.
-pub fn encode_command(c: &Command, session_id: u64, seq: u64, t_mono_ns: u64, config_hash: u64) -> TensionCommand {
+pub fn encode_command(
+    c: &Command,
+    session_id: u64,
+    seq: u64,
+    t_mono_ns: u64,
+    config_hash: u64,
+) -> TensionCommand {
     let n = c.n_cables.min(MAX_CABLES);
     let mut f = TensionCommand::ZERO;
-    f.header = FrameHeader::new(FrameKind::TensionCommand, session_id, seq, t_mono_ns, config_hash);
+    f.header = FrameHeader::new(
+        FrameKind::TensionCommand,
+        session_id,
+        seq,
+        t_mono_ns,
+        config_hash,
+    );
     f.mode = wire_mode(c.mode) as u32;
     f.n_cables = n as u32;
     f.answers_seq = c.answers_seq;
@@ -83,7 +95,13 @@ pub fn encode_status(
     config_hash: u64,
 ) -> SupervisorStatus {
     let mut f = SupervisorStatus::ZERO;
-    f.header = FrameHeader::new(FrameKind::SupervisorStatus, session_id, seq, t_mono_ns, config_hash);
+    f.header = FrameHeader::new(
+        FrameKind::SupervisorStatus,
+        session_id,
+        seq,
+        t_mono_ns,
+        config_hash,
+    );
     f.mode = match st.mode {
         Mode::Disarmed => SupervisorMode::Disarmed,
         Mode::Monitor => SupervisorMode::Monitor,

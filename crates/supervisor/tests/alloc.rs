@@ -8,7 +8,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
 use cdpr_wire::{EncoderSample, TensionCommand};
 use supervisor::wire::{decode_sample, encode_command};
-use supervisor::{CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
 
 struct Counting;
 static ALLOCS: AtomicU64 = AtomicU64::new(0);
@@ -36,13 +38,26 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn step_allocates_nothing_on_any_branch() {
-    for name in ["stadium_camera_ellipse", "planar_square_linear", "fault_nan_sample"] {
-        let p = format!("{}/../../configs/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    for name in [
+        "stadium_camera_ellipse",
+        "planar_square_linear",
+        "fault_nan_sample",
+    ] {
+        let p = format!(
+            "{}/../../configs/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
         let sc = Scenario::from_toml_path(p).unwrap();
         let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
         let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
         let mut sim = DriveSim::new(&robot, &sc, sc.seed).unwrap();
-        let mut sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&robot)).unwrap();
+        let mut sup = Supervisor::new(
+            params,
+            SupervisorConfig::default(),
+            &safe,
+            RecoveryPlanners::from_robot(&robot),
+        )
+        .unwrap();
         let mut out = CycleOutput::default();
         let mut frame = EncoderSample::ZERO;
         let mut cmd: Option<TensionCommand> = None;
@@ -51,7 +66,11 @@ fn step_allocates_nothing_on_any_branch() {
         for k in 0..(sc.duration_s * 1000.0) as u64 {
             let rep = sim.step(cmd.as_ref(), &mut frame);
             let (s, chk) = decode_sample(&frame);
-            let mut input = if rep.publish == Publish::Skip { CycleInput::EMPTY } else { CycleInput::with_sample(s) };
+            let mut input = if rep.publish == Publish::Skip {
+                CycleInput::EMPTY
+            } else {
+                CycleInput::with_sample(s)
+            };
             if let Some((_, c)) = input.sample.as_mut() {
                 *c = chk;
             }
@@ -64,12 +83,21 @@ fn step_allocates_nothing_on_any_branch() {
             if modes.last() != Some(&out.status.mode) && modes.len() < 16 {
                 modes.push(out.status.mode);
             }
-            cmd = Some(encode_command(&out.command, 1, k + 1, 0, params.config_hash));
+            cmd = Some(encode_command(
+                &out.command,
+                1,
+                k + 1,
+                0,
+                params.config_hash,
+            ));
         }
         println!("{name}: modes {modes:?}, allocations inside step: {in_step}");
         assert_eq!(in_step, 0, "{name}: the cycle allocated");
         if name != "fault_nan_sample" {
-            assert!(modes.iter().any(|m| matches!(m, Mode::Hold(_))), "{name}: the break branch was exercised");
+            assert!(
+                modes.iter().any(|m| matches!(m, Mode::Hold(_))),
+                "{name}: the break branch was exercised"
+            );
         }
     }
 }

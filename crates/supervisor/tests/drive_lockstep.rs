@@ -11,10 +11,15 @@ use supervisor::kin::full_mask;
 use supervisor::plan::hold_margin;
 use supervisor::validate::Rejection;
 use supervisor::wire::{decode_sample, encode_command};
-use supervisor::{CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
 
 fn scenario(name: &str) -> Scenario {
-    let p = format!("{}/../../configs/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let p = format!(
+        "{}/../../configs/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     Scenario::from_toml_path(p).unwrap()
 }
 
@@ -42,7 +47,13 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
     let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
     let mut sim = DriveSim::new(&robot, sc, seed).unwrap();
-    let mut sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&robot)).unwrap();
+    let mut sup = Supervisor::new(
+        params,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(&robot),
+    )
+    .unwrap();
     let mut out = CycleOutput::default();
     let mut frame = EncoderSample::ZERO;
     let mut cmd: Option<TensionCommand> = None;
@@ -58,7 +69,11 @@ fn run(sc: &Scenario, seed: u64) -> Run {
             Publish::Skip => 0,
         };
         for f in 0..feeds.max(1) {
-            let mut input = if feeds == 0 { CycleInput::EMPTY } else { CycleInput::with_sample(s) };
+            let mut input = if feeds == 0 {
+                CycleInput::EMPTY
+            } else {
+                CycleInput::with_sample(s)
+            };
             if let Some((_, c)) = input.sample.as_mut() {
                 *c = chk;
             }
@@ -73,13 +88,28 @@ fn run(sc: &Scenario, seed: u64) -> Run {
                 r.rejections.push(rj);
             }
             if std::env::var("DBG").is_ok() && (out.events.mode_changed || k % 500 == 0) {
-                println!("{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?}", out.status.mode, out.events.break_detected, st.rejection, out.estimate.position_m, out.estimate.velocity_m_s, out.reference_m, &out.residuals.tension_est_n[..n], &out.command.tension_n[..n], &sim.truth().tension_n[..n]);
+                println!(
+                    "{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?}",
+                    out.status.mode,
+                    out.events.break_detected,
+                    st.rejection,
+                    out.estimate.position_m,
+                    out.estimate.velocity_m_s,
+                    out.reference_m,
+                    &out.residuals.tension_est_n[..n],
+                    &out.command.tension_n[..n],
+                    &sim.truth().tension_n[..n]
+                );
             }
             if r.modes.last() != Some(&out.status.mode) {
                 r.modes.push(out.status.mode);
             }
             let c = &out.command;
-            if c.tension_n[..n].iter().chain(&c.torque_nm[..n]).any(|x| !x.is_finite()) {
+            if c.tension_n[..n]
+                .iter()
+                .chain(&c.torque_nm[..n])
+                .any(|x| !x.is_finite())
+            {
                 r.non_finite += 1;
             }
             if let (Some(i), None) = (out.events.break_detected, r.detected) {
@@ -89,7 +119,9 @@ fn run(sc: &Scenario, seed: u64) -> Run {
                 for i in 0..n {
                     let cp = &params.cables[i];
                     let t = c.tension_n[i];
-                    if Some(i) != out.status.detected_cable && (t < cp.tension_min_n - 1e-9 || t > cp.tension_max_n + 1e-9) {
+                    if Some(i) != out.status.detected_cable
+                        && (t < cp.tension_min_n - 1e-9 || t > cp.tension_max_n + 1e-9)
+                    {
                         r.out_of_bounds += 1;
                     }
                 }
@@ -113,37 +145,61 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     r.final_v = Vector3::from(t.velocity_in_world_m_s).norm();
     if let Some((c, _)) = r.cut {
         let healthy = full_mask(n) & !(1 << c);
-        r.margin = hold_margin(&params, healthy, &Bounds::from_robot(&params, 0.0), &r.final_p);
+        r.margin = hold_margin(
+            &params,
+            healthy,
+            &Bounds::from_robot(&params, 0.0),
+            &r.final_p,
+        );
     }
     r
 }
 
 fn check_break_run(name: &str, r: &Run) -> u64 {
     let (cable, first_seq) = r.cut.unwrap_or_else(|| panic!("{name}: no cut happened"));
-    let (found, seq) = r.detected.unwrap_or_else(|| panic!("{name}: break of cable {cable} not detected"));
+    let (found, seq) = r
+        .detected
+        .unwrap_or_else(|| panic!("{name}: break of cable {cable} not detected"));
     assert_eq!(found, cable, "{name}: wrong cable named");
     let latency = seq + 1 - first_seq;
     assert!(latency <= 5, "{name}: detection latency {latency} cycles");
     assert_eq!(r.non_finite, 0, "{name}: non-finite command");
     assert_eq!(r.out_of_bounds, 0, "{name}: tension out of bounds");
     assert_eq!(r.commands, r.cycles, "{name}: a command on every cycle");
-    assert!(matches!(r.final_mode, Mode::Hold(c) if c == cable), "{name}: final mode {:?} (modes {:?})", r.final_mode, r.modes);
+    assert!(
+        matches!(r.final_mode, Mode::Hold(c) if c == cable),
+        "{name}: final mode {:?} (modes {:?})",
+        r.final_mode,
+        r.modes
+    );
     assert!(r.final_v < 0.05, "{name}: final speed {}", r.final_v);
-    assert!(r.margin >= -1e-6, "{name}: rest point {:?} outside the residual workspace ({})", r.final_p, r.margin);
+    assert!(
+        r.margin >= -1e-6,
+        "{name}: rest point {:?} outside the residual workspace ({})",
+        r.final_p,
+        r.margin
+    );
     latency
 }
 
 #[test]
 fn shipped_break_scenarios_detect_name_recover_and_rest() {
     let only = std::env::var("ONLY").ok();
-    for name in ["stadium_camera_ellipse", "planar_square_linear", "prototype_2dof_break"] {
+    for name in [
+        "stadium_camera_ellipse",
+        "planar_square_linear",
+        "prototype_2dof_break",
+    ] {
         if only.as_deref().is_some_and(|o| o != name) {
             continue;
         }
         let sc = scenario(name);
         let r = run(&sc, sc.seed);
         let lat = check_break_run(name, &r);
-        println!("{name}: latency {lat} cycles, plan {}, final {:?}", r.plan, r.final_p);
+        println!(
+            "{name}: latency {lat} cycles, plan {}, final {:?}",
+            r.plan, r.final_p
+        );
         if name == "stadium_camera_ellipse" {
             assert_eq!(r.plan, "ellipse");
         }
@@ -158,7 +214,11 @@ fn percentile(v: &mut [u64], q: f64) -> u64 {
 #[test]
 fn grid_cable_x_break_time_x_speed() {
     let mut lat = Vec::new();
-    for name in ["stadium_camera_ellipse", "planar_square_linear", "prototype_2dof_break"] {
+    for name in [
+        "stadium_camera_ellipse",
+        "planar_square_linear",
+        "prototype_2dof_break",
+    ] {
         let base = scenario(name);
         let robot = cdpr_model::Robot::from_toml_path(&base.robot_path).unwrap();
         let (t0, t1) = (base.waypoints[0].t_s, base.waypoints[1].t_s);
@@ -169,15 +229,24 @@ fn grid_cable_x_break_time_x_speed() {
                     sc.waypoints[1].t_s = t0 + (t1 - t0) * slow;
                     sc.duration_s = base.duration_s + (t1 - t0) * (slow - 1.0) + 10.0;
                     let at_s = t0 + (t1 - t0) * slow * frac;
-                    sc.faults = vec![Fault { at_s, kind: FaultKind::CutCable { cable } }];
+                    sc.faults = vec![Fault {
+                        at_s,
+                        kind: FaultKind::CutCable { cable },
+                    }];
                     let r = run(&sc, 100 + cable as u64);
-                    lat.push(check_break_run(&format!("{name} cable {cable} at {at_s:.2} s slow x{slow}"), &r));
+                    lat.push(check_break_run(
+                        &format!("{name} cable {cable} at {at_s:.2} s slow x{slow}"),
+                        &r,
+                    ));
                 }
             }
         }
     }
     let (p50, p100) = (percentile(&mut lat, 0.5), percentile(&mut lat, 1.0));
-    println!("grid: {} runs, detection latency p50 = {p50} cycles, p100 = {p100} cycles", lat.len());
+    println!(
+        "grid: {} runs, detection latency p50 = {p50} cycles, p100 = {p100} cycles",
+        lat.len()
+    );
     assert!(p100 <= 5);
 }
 
@@ -189,9 +258,21 @@ fn nan_inf_huge_and_step_samples_are_rejected_without_false_alarm() {
     assert_eq!(r.commands, r.cycles);
     // 3 NaN + 1 Inf + 2 huge + 2 step samples rejected; the subnormal angle is a valid number
     assert!(r.invalid >= 8, "invalid counted: {}", r.invalid);
-    assert!(r.rejections.iter().any(|x| matches!(x, Rejection::NonFinite { cable: 2 })));
-    assert!(r.rejections.iter().any(|x| matches!(x, Rejection::OutOfRange { cable: 3 })));
-    assert!(r.rejections.iter().any(|x| matches!(x, Rejection::AngleJump { cable: 0 })));
+    assert!(
+        r.rejections
+            .iter()
+            .any(|x| matches!(x, Rejection::NonFinite { cable: 2 }))
+    );
+    assert!(
+        r.rejections
+            .iter()
+            .any(|x| matches!(x, Rejection::OutOfRange { cable: 3 }))
+    );
+    assert!(
+        r.rejections
+            .iter()
+            .any(|x| matches!(x, Rejection::AngleJump { cable: 0 }))
+    );
     assert_eq!(r.final_mode, Mode::Monitor);
 }
 
@@ -199,12 +280,23 @@ fn nan_inf_huge_and_step_samples_are_rejected_without_false_alarm() {
 fn stalls_below_threshold_are_tolerated_and_long_stalls_force_safe_stop() {
     let r = run(&scenario("fault_stall"), 42);
     assert!(r.detected.is_none());
-    assert_eq!(r.commands, r.cycles, "a command on every cycle, samples or not");
+    assert_eq!(
+        r.commands, r.cycles,
+        "a command on every cycle, samples or not"
+    );
     assert_eq!(r.non_finite, 0);
     // the 5 ms stall is tolerated (still Monitor afterwards), the 300 ms stall is not
-    let first_safe = r.modes.iter().position(|m| *m == Mode::SafeStop).expect("SafeStop after the long stall");
+    let first_safe = r
+        .modes
+        .iter()
+        .position(|m| *m == Mode::SafeStop)
+        .expect("SafeStop after the long stall");
     assert!(r.modes[..first_safe].contains(&Mode::Monitor));
-    assert_eq!(r.final_mode, Mode::SafeStop, "no motion resumes without re-arm");
+    assert_eq!(
+        r.final_mode,
+        Mode::SafeStop,
+        "no motion resumes without re-arm"
+    );
 }
 
 #[test]
@@ -214,7 +306,11 @@ fn duplicates_gaps_bit_flips_wrong_hash_and_new_session() {
     assert_eq!(r.non_finite, 0);
     assert!(r.duplicates >= 3, "duplicates {}", r.duplicates);
     assert!(r.gaps >= 5, "gaps {}", r.gaps);
-    assert!(r.rejections.iter().any(|x| matches!(x, Rejection::Frame(supervisor::FrameCheck::BadCrc))));
+    assert!(
+        r.rejections
+            .iter()
+            .any(|x| matches!(x, Rejection::Frame(supervisor::FrameCheck::BadCrc)))
+    );
     assert!(r.rejections.contains(&Rejection::ConfigHash));
     // the new session disarms (the restarted drive is not supervised until re-armed)
     assert_eq!(r.final_mode, Mode::Disarmed);

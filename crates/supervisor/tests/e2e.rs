@@ -24,7 +24,8 @@ fn demo_two_processes_per_shipped_scenario() {
         ("planar_square_4", "planar_square_linear"),
         ("prototype_2dof", "prototype_2dof_break"),
     ] {
-        let out = std::env::temp_dir().join(format!("cdpr-guard-e2e-{}-{scenario}", std::process::id()));
+        let out =
+            std::env::temp_dir().join(format!("cdpr-guard-e2e-{}-{scenario}", std::process::id()));
         let r = root();
         let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
             .env("CDPR_GUARD_NO_RT", "1")
@@ -37,34 +38,67 @@ fn demo_two_processes_per_shipped_scenario() {
             .arg(&out)
             .output()
             .unwrap();
-        assert!(st.status.success(), "{scenario}: demo failed: {}", String::from_utf8_lossy(&st.stderr));
-        let s: Summary = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert!(
+            st.status.success(),
+            "{scenario}: demo failed: {}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        let s: Summary =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
         println!("{scenario}: {}", serde_json::to_string(&s).unwrap());
         assert!(out.join("run.mcap").exists());
-        let model = cdpr_model::Robot::from_toml_path(r.join(format!("configs/robots/{robot}.toml"))).unwrap();
+        let model =
+            cdpr_model::Robot::from_toml_path(r.join(format!("configs/robots/{robot}.toml")))
+                .unwrap();
         let (params, _) = supervisor::model::params_from_robot(&model).unwrap();
         let cable = s.injected_cable.expect("scenario cuts a cable");
-        assert_eq!(s.detected_cable, Some(cable), "{scenario}: right cable named");
+        assert_eq!(
+            s.detected_cable,
+            Some(cable),
+            "{scenario}: right cable named"
+        );
         let lat = s.detection_latency_cycles.unwrap();
         assert!((0..=5).contains(&lat), "{scenario}: latency {lat} cycles");
-        assert_eq!(s.counters.commands_sent, s.counters.cycles, "{scenario}: a command on every cycle");
+        assert_eq!(
+            s.counters.commands_sent, s.counters.cycles,
+            "{scenario}: a command on every cycle"
+        );
         for i in 0..params.n_cables {
             if i == cable {
                 continue;
             }
             let c = &params.cables[i];
-            assert!(s.tension_min_n[i] >= c.tension_min_n - 1e-9 && s.tension_max_n[i] <= c.tension_max_n + 1e-9, "{scenario}: cable {i} tensions out of bounds");
+            assert!(
+                s.tension_min_n[i] >= c.tension_min_n - 1e-9
+                    && s.tension_max_n[i] <= c.tension_max_n + 1e-9,
+                "{scenario}: cable {i} tensions out of bounds"
+            );
         }
-        assert_eq!(s.final_mode, "Hold", "{scenario}: the platform rests (Hold)");
+        assert_eq!(
+            s.final_mode, "Hold",
+            "{scenario}: the platform rests (Hold)"
+        );
         assert!(s.final_speed_m_s < 0.05);
         // the drive's own ground truth agrees: at rest inside the residual workspace
-        let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("truth.json")).unwrap()).unwrap();
+        let truth: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("truth.json")).unwrap()).unwrap();
         let p: Vec<f64> = serde_json::from_value(truth["position_in_world_m"].clone()).unwrap();
         let v: Vec<f64> = serde_json::from_value(truth["velocity_in_world_m_s"].clone()).unwrap();
-        assert!(v.iter().map(|x| x * x).sum::<f64>().sqrt() < 0.05, "{scenario}: truth speed {v:?}");
+        assert!(
+            v.iter().map(|x| x * x).sum::<f64>().sqrt() < 0.05,
+            "{scenario}: truth speed {v:?}"
+        );
         let healthy = full_mask(params.n_cables) & !(1 << cable);
-        let m = hold_margin(&params, healthy, &Bounds::from_robot(&params, 0.0), &nalgebra::Vector3::new(p[0], p[1], p[2]));
-        assert!(m >= -1e-6, "{scenario}: truth rest point {p:?} outside the residual workspace");
+        let m = hold_margin(
+            &params,
+            healthy,
+            &Bounds::from_robot(&params, 0.0),
+            &nalgebra::Vector3::new(p[0], p[1], p[2]),
+        );
+        assert!(
+            m >= -1e-6,
+            "{scenario}: truth rest point {p:?} outside the residual workspace"
+        );
         std::fs::remove_dir_all(&out).ok();
     }
 }

@@ -10,9 +10,15 @@ use nalgebra::Vector3;
 use supervisor::exec::Bounds;
 use supervisor::kin::full_mask;
 use supervisor::plan::hold_margin;
-use supervisor::{CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
 
-const ROBOTS: [(&str, f64); 3] = [("stadium_camera", 6.0), ("planar_square_4_ch4", 0.6), ("prototype_2dof", 0.3)];
+const ROBOTS: [(&str, f64); 3] = [
+    ("stadium_camera", 6.0),
+    ("planar_square_4_ch4", 0.6),
+    ("prototype_2dof", 0.3),
+];
 
 struct Outcome {
     detected: Option<(usize, u64)>,
@@ -26,12 +32,24 @@ struct Outcome {
     commands: u64,
 }
 
-fn run(robot_name: &str, v_peak: f64, cut: Option<(usize, f64)>, seed: u64, max_s: f64) -> (Outcome, Supervisor) {
+fn run(
+    robot_name: &str,
+    v_peak: f64,
+    cut: Option<(usize, f64)>,
+    seed: u64,
+    max_s: f64,
+) -> (Outcome, Supervisor) {
     let (params, safe, model) = load(robot_name);
     let path = path_for(&params, model.home_pose(), v_peak);
     let mut plant = Plant::new(params, &model, path, seed);
     plant.cut_at_s = cut;
-    let mut sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&model)).unwrap();
+    let mut sup = Supervisor::new(
+        params,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(&model),
+    )
+    .unwrap();
     let mut out = CycleOutput::default();
     let mut cmd = None;
     let mut o = Outcome {
@@ -58,7 +76,11 @@ fn run(robot_name: &str, v_peak: f64, cut: Option<(usize, f64)>, seed: u64, max_
         o.cycles += 1;
         o.commands += 1;
         let c = out.command;
-        if c.tension_n[..n].iter().chain(&c.torque_nm[..n]).any(|x| !x.is_finite()) {
+        if c.tension_n[..n]
+            .iter()
+            .chain(&c.torque_nm[..n])
+            .any(|x| !x.is_finite())
+        {
             o.bad_commands += 1;
         }
         if let Some(i) = out.events.break_detected {
@@ -102,7 +124,12 @@ fn no_false_alarm_in_a_million_nominal_noisy_cycles() {
     for (r, (name, v_nom)) in ROBOTS.iter().enumerate() {
         for (k, speed) in [0.5 * v_nom, *v_nom].iter().enumerate() {
             let (o, sup) = run(name, *speed, None, 1000 + (r * 10 + k) as u64, 170.0);
-            assert!(o.detected.is_none(), "{name} v {speed}: false alarm {:?} after {} cycles", o.detected, o.cycles);
+            assert!(
+                o.detected.is_none(),
+                "{name} v {speed}: false alarm {:?} after {} cycles",
+                o.detected,
+                o.cycles
+            );
             assert_eq!(sup.mode(), Mode::Monitor);
             assert_eq!(o.bad_commands, 0);
             total += o.cycles;

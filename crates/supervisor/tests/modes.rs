@@ -5,7 +5,10 @@
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
 use cdpr_wire::{EncoderSample, TensionCommand};
 use supervisor::wire::{decode_sample, encode_command};
-use supervisor::{CommandMode, CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CommandMode, CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor,
+    SupervisorConfig,
+};
 
 struct Rig {
     sim: DriveSim,
@@ -19,13 +22,22 @@ struct Rig {
 
 impl Rig {
     fn new(name: &str) -> Self {
-        let p = format!("{}/../../configs/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let p = format!(
+            "{}/../../configs/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
         let sc = Scenario::from_toml_path(p).unwrap();
         let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
         let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
         Self {
             sim: DriveSim::new(&robot, &sc, sc.seed).unwrap(),
-            sup: Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&robot)).unwrap(),
+            sup: Supervisor::new(
+                params,
+                SupervisorConfig::default(),
+                &safe,
+                RecoveryPlanners::from_robot(&robot),
+            )
+            .unwrap(),
             out: CycleOutput::default(),
             frame: EncoderSample::ZERO,
             cmd: None,
@@ -37,13 +49,18 @@ impl Rig {
     fn cycle(&mut self, request: OperatorRequest, drive_alive: bool) -> Mode {
         let rep = self.sim.step(self.cmd.as_ref(), &mut self.frame);
         let (s, chk) = decode_sample(&self.frame);
-        let mut input = if rep.publish == Publish::Skip { CycleInput::EMPTY } else { CycleInput::with_sample(s) };
+        let mut input = if rep.publish == Publish::Skip {
+            CycleInput::EMPTY
+        } else {
+            CycleInput::with_sample(s)
+        };
         if let Some((_, c)) = input.sample.as_mut() {
             *c = chk;
         }
         input.request = request;
         input.drive_alive = drive_alive;
-        self.sup.step(&input, (rep.t_s * 1e9) as u64 + 200_000, &mut self.out);
+        self.sup
+            .step(&input, (rep.t_s * 1e9) as u64 + 200_000, &mut self.out);
         self.k += 1;
         self.cmd = Some(encode_command(&self.out.command, 1, self.k, 0, self.hash));
         self.sup.mode()
@@ -93,7 +110,14 @@ fn dead_drive_forces_safe_stop_and_arm_needs_a_fresh_sample() {
     // arming before any sample is refused
     let mut sup2 = r.sup.clone();
     let mut o = CycleOutput::default();
-    sup2.step(&CycleInput { request: OperatorRequest::Arm, ..CycleInput::EMPTY }, 1, &mut o);
+    sup2.step(
+        &CycleInput {
+            request: OperatorRequest::Arm,
+            ..CycleInput::EMPTY
+        },
+        1,
+        &mut o,
+    );
     assert_eq!(sup2.mode(), Mode::Disarmed);
     for _ in 0..10 {
         r.cycle(OperatorRequest::None, true);
@@ -116,7 +140,10 @@ fn new_session_during_recovery_stops() {
         r.cycle(OperatorRequest::None, true);
     }
     r.cycle(OperatorRequest::Arm, true);
-    assert!(matches!(r.run_until(|m| matches!(m, Mode::Recovery(_)), 5000), Mode::Recovery(1)));
+    assert!(matches!(
+        r.run_until(|m| matches!(m, Mode::Recovery(_)), 5000),
+        Mode::Recovery(1)
+    ));
     r.sim.set_session_id(0xDEAD_BEEF);
     assert_eq!(r.cycle(OperatorRequest::None, true), Mode::SafeStop);
     assert_eq!(r.sup.counters().session_changes, 1);

@@ -10,20 +10,32 @@ use supervisor::record::{CommandMsg, CycleRecord};
 use supervisor::recorder::{RecorderHandle, RunMeta};
 use supervisor::summary::{read_log, summarize_log};
 use supervisor::wire::{decode_sample, encode_command};
-use supervisor::{CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
 
 fn build(robot: &cdpr_model::Robot) -> Supervisor {
     let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
-    Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(robot)).unwrap()
+    Supervisor::new(
+        params,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(robot),
+    )
+    .unwrap()
 }
 
 #[test]
 fn recorded_inputs_replay_to_identical_commands() {
     for name in ["prototype_2dof_break", "fault_nan_sample"] {
-        let p = format!("{}/../../configs/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let p = format!(
+            "{}/../../configs/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
         let sc = Scenario::from_toml_path(p).unwrap();
         let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
-        let dir = std::env::temp_dir().join(format!("cdpr-guard-replay-{}-{name}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("cdpr-guard-replay-{}-{name}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("run.mcap");
         let mut meta = RunMeta::default();
@@ -44,7 +56,11 @@ fn recorded_inputs_replay_to_identical_commands() {
         loop {
             let rep = sim.step(cmd.as_ref(), &mut frame);
             let (s, chk) = decode_sample(&frame);
-            let mut input = if rep.publish == Publish::Skip { CycleInput::EMPTY } else { CycleInput::with_sample(s) };
+            let mut input = if rep.publish == Publish::Skip {
+                CycleInput::EMPTY
+            } else {
+                CycleInput::with_sample(s)
+            };
             if let Some((_, c)) = input.sample.as_mut() {
                 *c = chk;
             }
@@ -53,9 +69,19 @@ fn recorded_inputs_replay_to_identical_commands() {
             }
             let now = (rep.t_s * 1e9) as u64 + 200_000;
             sup.step(&input, now, &mut out);
-            assert!(rec.push(&CycleRecord { now_ns: now, input, output: out }));
+            assert!(rec.push(&CycleRecord {
+                now_ns: now,
+                input,
+                output: out
+            }));
             live.push(CommandMsg::from_output(now, &out));
-            cmd = Some(encode_command(&out.command, 1, k + 1, now, robot.config_hash()));
+            cmd = Some(encode_command(
+                &out.command,
+                1,
+                k + 1,
+                now,
+                robot.config_hash(),
+            ));
             k += 1;
             if rep.done {
                 break;
@@ -76,9 +102,18 @@ fn recorded_inputs_replay_to_identical_commands() {
             assert_eq!(replayed.supervisor_mode, cmd.supervisor_mode);
             assert_eq!(replayed.answers_seq, cmd.answers_seq);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&replayed.tension_n), bits(&cmd.tension_n), "{name}: tensions differ at {}", input.now_ns);
+            assert_eq!(
+                bits(&replayed.tension_n),
+                bits(&cmd.tension_n),
+                "{name}: tensions differ at {}",
+                input.now_ns
+            );
             assert_eq!(bits(&replayed.torque_nm), bits(&cmd.torque_nm));
-            assert_eq!(bits(&cmd.tension_n), bits(&l.tension_n), "{name}: log differs from the live command");
+            assert_eq!(
+                bits(&cmd.tension_n),
+                bits(&l.tension_n),
+                "{name}: log differs from the live command"
+            );
             if let Some(m) = mode {
                 assert_eq!(m.break_detected, o2.events.break_detected);
                 breaks += usize::from(m.break_detected.is_some());

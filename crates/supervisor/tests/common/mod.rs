@@ -14,7 +14,10 @@ use supervisor::{Command, CommandMode, MAX_CABLES, RobotParams, Sample};
 
 /// Loads a shipped robot config into core parameters.
 pub fn load(name: &str) -> (RobotParams, Vec<[f64; 3]>, cdpr_model::Robot) {
-    let path = format!("{}/../../configs/robots/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../../configs/robots/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let robot = cdpr_model::Robot::from_toml_path(&path).unwrap();
     let (p, s) = supervisor::model::params_from_robot(&robot).unwrap();
     (p, s, robot)
@@ -35,7 +38,11 @@ impl Path {
     /// Reference (p, v, a) at time t.
     pub fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let (s, c) = (self.w * t).sin_cos();
-        (self.c + self.d * s, self.d * (self.w * c), self.d * (-self.w * self.w * s))
+        (
+            self.c + self.d * s,
+            self.d * (self.w * c),
+            self.d * (-self.w * self.w * s),
+        )
     }
 }
 
@@ -130,7 +137,14 @@ impl Plant {
         let (_, v0, a0) = path.at(0.0);
         let f = (a0 - Vector3::from(robot.gravity_in_world_m_s2)) * robot.mass_kg;
         let mut tau = [0.0; MAX_CABLES];
-        distribute(&robot, &g, full_mask(robot.n_cables), &pl.bounds, &f, &mut tau);
+        distribute(
+            &robot,
+            &g,
+            full_mask(robot.n_cables),
+            &pl.bounds,
+            &f,
+            &mut tau,
+        );
         for i in 0..robot.n_cables {
             let c = &robot.cables[i];
             let lu = g.length_m[i] / (1.0 + tau[i] / ea[i]);
@@ -202,12 +216,20 @@ impl Plant {
                 let (bdd, torque) = if follow {
                     // ideal tension-servo drive: tension follows the command with a 10 ms lag,
                     // the drum follows the (stretched) cable; the torque follows from 2.10
-                    let tc = if self.broken & (1 << i) != 0 { 0.0 } else { cmd.map_or(0.0, |c| c.tension_n[i]) };
+                    let tc = if self.broken & (1 << i) != 0 {
+                        0.0
+                    } else {
+                        cmd.map_or(0.0, |c| c.tension_n[i])
+                    };
                     if !self.servo_on {
                         self.servo_n[i] = tau;
                     }
                     self.servo_n[i] += (tc.max(0.0) - self.servo_n[i]) * h / 0.01;
-                    let tau_s = if self.broken & (1 << i) != 0 { 0.0 } else { self.servo_n[i] };
+                    let tau_s = if self.broken & (1 << i) != 0 {
+                        0.0
+                    } else {
+                        self.servo_n[i]
+                    };
                     // replace the elastic tension by the servoed one
                     f -= u * tau;
                     f += u * tau_s;
@@ -216,7 +238,9 @@ impl Plant {
                     let beta_new = (c.length_at_zero_angle_m - lu_new) / c.drum_radius_m;
                     let bd_new = (beta_new - self.beta[i]) / h;
                     let bdd = (bd_new - self.beta_d[i]) / h;
-                    let torque = c.winch_inertia_kg_m2 * bdd + c.winch_damping_nm_s_per_rad * bd_new + c.drum_radius_m * tau_s;
+                    let torque = c.winch_inertia_kg_m2 * bdd
+                        + c.winch_damping_nm_s_per_rad * bd_new
+                        + c.drum_radius_m * tau_s;
                     self.beta_d[i] = bd_new;
                     self.beta[i] = beta_new;
                     torque_acc[i] += torque * 0.1;
@@ -224,11 +248,19 @@ impl Plant {
                 } else if brake {
                     // brakes: the drum decelerates to a stop; the elastic cable carries the load
                     let bdd = ((0.0 - self.beta_d[i]) / 0.002).clamp(-2000.0, 2000.0);
-                    let torque = c.winch_inertia_kg_m2 * bdd + c.winch_damping_nm_s_per_rad * self.beta_d[i] + c.drum_radius_m * tau;
+                    let torque = c.winch_inertia_kg_m2 * bdd
+                        + c.winch_damping_nm_s_per_rad * self.beta_d[i]
+                        + c.drum_radius_m * tau;
                     (bdd, torque)
                 } else {
                     let torque = nominal[i];
-                    ((torque - c.winch_damping_nm_s_per_rad * self.beta_d[i] - c.drum_radius_m * tau) / c.winch_inertia_kg_m2, torque)
+                    (
+                        (torque
+                            - c.winch_damping_nm_s_per_rad * self.beta_d[i]
+                            - c.drum_radius_m * tau)
+                            / c.winch_inertia_kg_m2,
+                        torque,
+                    )
                 };
                 torque_acc[i] += torque * 0.1;
                 self.beta_d[i] += bdd * h;
@@ -261,7 +293,9 @@ impl Plant {
         };
         for i in 0..r.n_cables {
             s.angle_rad[i] = (self.beta[i] / q).round() * q;
-            let n: f64 = self.rng.random::<f64>() + self.rng.random::<f64>() + self.rng.random::<f64>() - 1.5;
+            let n: f64 =
+                self.rng.random::<f64>() + self.rng.random::<f64>() + self.rng.random::<f64>()
+                    - 1.5;
             s.rate_rad_s[i] = self.beta_d[i] + n * 2.0 * self.noise.rate_sigma_rad_s;
             s.torque_nm[i] = self.torque[i];
             s.tension_n[i] = f64::NAN;

@@ -19,7 +19,10 @@ use supervisor::summary::summarize_log;
 use supervisor::{RecoveryPlanners, Supervisor, SupervisorConfig, SupervisorError};
 
 #[derive(Debug, Parser)]
-#[command(version, about = "cdpr-guard: cable-break detection and recovery supervisor")]
+#[command(
+    version,
+    about = "cdpr-guard: cable-break detection and recovery supervisor"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -86,7 +89,12 @@ fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError
         message: e.to_string(),
     })?;
     let (params, safe) = supervisor::model::params_from_robot(&model)?;
-    let sup = Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&model))?;
+    let sup = Supervisor::new(
+        params,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(&model),
+    )?;
     Ok((model, sup))
 }
 
@@ -96,11 +104,29 @@ fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
     let e = &mut m.entries;
     e.insert("robot".into(), model.name().to_string());
     e.insert("robot_path".into(), robot_path.display().to_string());
-    e.insert("config_hash".into(), format!("{:016x}", model.config_hash()));
+    e.insert(
+        "config_hash".into(),
+        format!("{:016x}", model.config_hash()),
+    );
     e.insert("dims".into(), model.motion().point_dim().to_string());
-    e.insert("box_min_m".into(), format!("[{},{},{}]", b.min_in_world.x, b.min_in_world.y, b.min_in_world.z));
-    e.insert("box_max_m".into(), format!("[{},{},{}]", b.max_in_world.x, b.max_in_world.y, b.max_in_world.z));
-    e.insert("supervisor_config".into(), format!("{:?}", SupervisorConfig::default()));
+    e.insert(
+        "box_min_m".into(),
+        format!(
+            "[{},{},{}]",
+            b.min_in_world.x, b.min_in_world.y, b.min_in_world.z
+        ),
+    );
+    e.insert(
+        "box_max_m".into(),
+        format!(
+            "[{},{},{}]",
+            b.max_in_world.x, b.max_in_world.y, b.max_in_world.z
+        ),
+    );
+    e.insert(
+        "supervisor_config".into(),
+        format!("{:?}", SupervisorConfig::default()),
+    );
     e
         .insert("replay".into(), "feed /input through Supervisor::new(robot, SupervisorConfig::default(), safe points, RecoveryPlanners::from_robot) with now_ns".into());
     m
@@ -121,7 +147,13 @@ fn pose(robot: &Path, pose: &str) -> Result<(), SupervisorError> {
     Ok(())
 }
 
-fn run(robot: &Path, instance: &str, mcap: Option<PathBuf>, arm: bool, duration_s: Option<f64>) -> Result<(), SupervisorError> {
+fn run(
+    robot: &Path,
+    instance: &str,
+    mcap: Option<PathBuf>,
+    arm: bool,
+    duration_s: Option<f64>,
+) -> Result<(), SupervisorError> {
     let (model, mut sup) = load(robot)?;
     let tuning = rt::tune();
     eprintln!("cdpr-guard: {tuning}");
@@ -166,11 +198,16 @@ fn drive_sim_binary() -> Result<PathBuf, SupervisorError> {
     if release {
         c.arg("--release");
     }
-    let st = c.status().map_err(|e| err("cargo build cdpr-drive-sim", e))?;
+    let st = c
+        .status()
+        .map_err(|e| err("cargo build cdpr-drive-sim", e))?;
     if st.success() && candidate.exists() {
         Ok(candidate)
     } else {
-        Err(err("cdpr-drive-sim", format!("not found next to {}", exe.display())))
+        Err(err(
+            "cdpr-drive-sim",
+            format!("not found next to {}", exe.display()),
+        ))
     }
 }
 
@@ -188,9 +225,11 @@ fn stop_child(child: &mut Child) {
 
 fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError> {
     let (model, mut sup) = load(robot)?;
-    let sc = cdpr_drive_sim::Scenario::from_toml_path(scenario).map_err(|e| SupervisorError::Config {
-        path: scenario.display().to_string(),
-        message: e.to_string(),
+    let sc = cdpr_drive_sim::Scenario::from_toml_path(scenario).map_err(|e| {
+        SupervisorError::Config {
+            path: scenario.display().to_string(),
+            message: e.to_string(),
+        }
     })?;
     std::fs::create_dir_all(out).map_err(|source| SupervisorError::Io {
         action: "create",
@@ -271,7 +310,11 @@ fn main() -> ExitCode {
             arm,
             duration_s,
         } => run(&robot, &instance, mcap, arm, duration_s),
-        Cmd::Demo { robot, scenario, out } => demo(&robot, &scenario, &out),
+        Cmd::Demo {
+            robot,
+            scenario,
+            out,
+        } => demo(&robot, &scenario, &out),
         Cmd::Inspect { file } => summarize_log(&file).and_then(|s| {
             let js = serde_json::to_string_pretty(&s).map_err(|source| SupervisorError::Json {
                 context: "summary",

@@ -24,9 +24,18 @@ impl fmt::Display for Tuning {
         write!(
             f,
             "real-time: SCHED_FIFO {}, mlockall {}, CPU pinning {}",
-            self.sched_fifo.map_or("not obtained".to_string(), |p| format!("obtained (priority {p})")),
-            if self.mlockall { "obtained" } else { "not obtained" },
-            self.cpu.map_or("not obtained".to_string(), |c| format!("obtained (CPU {c})")),
+            self.sched_fifo
+                .map_or("not obtained".to_string(), |p| format!(
+                    "obtained (priority {p})"
+                )),
+            if self.mlockall {
+                "obtained"
+            } else {
+                "not obtained"
+            },
+            self.cpu.map_or("not obtained".to_string(), |c| format!(
+                "obtained (CPU {c})"
+            )),
         )
     }
 }
@@ -43,7 +52,9 @@ pub fn tune() -> Tuning {
         return t;
     }
     let prio = 80;
-    let param = libc::sched_param { sched_priority: prio };
+    let param = libc::sched_param {
+        sched_priority: prio,
+    };
     // SAFETY: `param` is a valid, initialised sched_param on the stack; pid 0 = this thread.
     if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
         t.sched_fifo = Some(prio);
