@@ -161,19 +161,22 @@ impl Supervisor {
                 self.plan = Plan::hold(self.p, self.plan.kind);
                 self.set_mode(Mode::Disarmed, ev);
             }
-            (OperatorRequest::Arm, Mode::Disarmed) if self.hold_latched && self.broken == 0 => {
+            (OperatorRequest::Arm, Mode::Disarmed)
+                if self.hold_latched
+                    && self.broken == 0
+                    && self.has_estimate
+                    && self.cycles_since_valid == 0 =>
+            {
                 // an explicit arm after a latched hold clears the latch only when no cable is broken
-                if self.has_estimate && self.cycles_since_valid == 0 {
-                    self.hold_latched = false;
-                    self.detector.reset_history();
-                    self.set_mode(Mode::Monitor, ev);
-                }
+                self.hold_latched = false;
+                self.detector.reset_history();
+                self.set_mode(Mode::Monitor, ev);
             }
             _ => {}
         }
     }
 
-    fn to_safe_stop(&mut self, ev: &mut Events) {
+    fn enter_safe_stop(&mut self, ev: &mut Events) {
         if !matches!(self.mode, Mode::Disarmed) || self.hold_latched {
             if self.mode != Mode::SafeStop {
                 self.plan = Plan::hold(self.p, self.plan.kind);
@@ -204,7 +207,7 @@ impl Supervisor {
                 self.has_estimate = false;
                 match self.mode {
                     Mode::Monitor => self.set_mode(Mode::Disarmed, ev),
-                    Mode::Recovery(_) | Mode::Hold(_) => self.to_safe_stop(ev),
+                    Mode::Recovery(_) | Mode::Hold(_) => self.enter_safe_stop(ev),
                     _ => {}
                 }
             }
@@ -353,7 +356,7 @@ impl Supervisor {
         // liveness and input-health transitions
         let stale = self.cycles_since_valid > self.cfg.stale_cycles;
         if !input.drive_alive || stale || self.consecutive_invalid > self.cfg.invalid_limit {
-            self.to_safe_stop(&mut ev);
+            self.enter_safe_stop(&mut ev);
         }
 
         // (3) detect
@@ -393,7 +396,7 @@ impl Supervisor {
                         // second break: most conservative branch
                         self.broken |= 1u16 << i;
                         ev.break_detected = Some(i);
-                        self.to_safe_stop(&mut ev);
+                        self.enter_safe_stop(&mut ev);
                     }
                     _ => {}
                 }

@@ -86,7 +86,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
         Some(p) => Some(RecorderHandle::start(
             p,
             opts.queue_capacity,
-            opts.meta.clone(),
+            &opts.meta,
         )?),
         None => None,
     };

@@ -91,7 +91,7 @@ pub fn distribute(
                     bounds.lo_n[i]
                 };
                 out[i] = c;
-                if c != t {
+                if c.to_bits() != t.to_bits() {
                     clamped_any = true;
                     free &= !(1u16 << i);
                 }
@@ -211,7 +211,7 @@ mod tests {
             let mut tau2 = [0.0; MAX_CABLES];
             let healthy = full_mask(robot.n_cables) & !1;
             let r2 = distribute(&robot, &g, healthy, &b, &f, &mut tau2);
-            assert_eq!(tau2[0], 0.0);
+            assert!(tau2[0].abs() < f64::MIN_POSITIVE);
             assert!(r2.is_finite());
         }
     }

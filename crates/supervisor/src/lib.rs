@@ -17,6 +17,9 @@
 //! assert!(out.command.tension_n.iter().all(|t| t.is_finite()));
 //! ```
 #![forbid(unsafe_code)]
+// Per-cable loops index several fixed-capacity arrays by the same cable index; iterator
+// chains over 3-4 zipped arrays would obscure the equations.
+#![allow(clippy::needless_range_loop)]
 
 pub mod core;
 pub mod daemon;

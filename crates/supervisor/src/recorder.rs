@@ -46,6 +46,9 @@ pub struct RunMeta {
     pub entries: BTreeMap<String, String>,
 }
 
+// Records travel by value so the real-time side never allocates (the channel slots are
+// preallocated); the size difference is intended.
+#[allow(clippy::large_enum_variant)]
 enum Msg {
     Cycle(CycleRecord),
     Finish,
@@ -63,13 +66,13 @@ impl RecorderHandle {
     ///
     /// # Errors
     /// I/O or MCAP errors while creating the file.
-    pub fn start(path: &Path, capacity: usize, meta: RunMeta) -> Result<Self, SupervisorError> {
+    pub fn start(path: &Path, capacity: usize, meta: &RunMeta) -> Result<Self, SupervisorError> {
         let file = File::create(path).map_err(|source| SupervisorError::Io {
             action: "create",
             path: path.display().to_string(),
             source,
         })?;
-        let mut w = Writer::new(BufWriter::new(file), &meta)?;
+        let mut w = Writer::new(BufWriter::new(file), meta)?;
         let (tx, rx) = sync_channel::<Msg>(capacity.max(1));
         let drops = Arc::new(AtomicU64::new(0));
         let d2 = Arc::clone(&drops);

@@ -142,10 +142,10 @@ impl SummaryBuilder {
                     self.s.detection_latency_cycles = Some(((t - inj) * 1000.0).round() as i64);
                 }
             }
-            if m.to == "Hold" && self.s.time_to_rest_s.is_none() {
-                if let Some(d) = self.detect_now_ns {
-                    self.s.time_to_rest_s = Some(m.now_ns.saturating_sub(d) as f64 * 1e-9);
-                }
+            if let (true, None, Some(d)) =
+                (m.to == "Hold", self.s.time_to_rest_s, self.detect_now_ns)
+            {
+                self.s.time_to_rest_s = Some(m.now_ns.saturating_sub(d) as f64 * 1e-9);
             }
         }
         if let Some(p) = plan {
@@ -197,19 +197,30 @@ impl SummaryBuilder {
     }
 }
 
+/// One logged cycle: input, command, estimate, mode change, plan selection.
+pub type LoggedCycle = (
+    InputMsg,
+    CommandMsg,
+    EstimateMsg,
+    Option<ModeMsg>,
+    Option<PlanMsg>,
+);
+
+type PendingCycle = (
+    InputMsg,
+    Option<CommandMsg>,
+    Option<EstimateMsg>,
+    Option<ModeMsg>,
+    Option<PlanMsg>,
+);
+
 /// Everything read back from a log: metadata, per-cycle messages in order.
 #[derive(Debug, Default)]
 pub struct LogContents {
     /// Run metadata.
     pub meta: BTreeMap<String, String>,
     /// `(input, command, estimate, mode, plan)` per cycle, in log order.
-    pub cycles: Vec<(
-        InputMsg,
-        CommandMsg,
-        EstimateMsg,
-        Option<ModeMsg>,
-        Option<PlanMsg>,
-    )>,
+    pub cycles: Vec<LoggedCycle>,
     /// Last counters.
     pub counters: Option<CountersMsg>,
 }
@@ -243,21 +254,8 @@ pub fn read_log(path: &Path) -> Result<LogContents, SupervisorError> {
             Err(_) => break, // truncated tail of a crashed recording
         }
     }
-    let mut pending: Option<(
-        InputMsg,
-        Option<CommandMsg>,
-        Option<EstimateMsg>,
-        Option<ModeMsg>,
-        Option<PlanMsg>,
-    )> = None;
-    let flush = |p: &mut Option<(
-        InputMsg,
-        Option<CommandMsg>,
-        Option<EstimateMsg>,
-        Option<ModeMsg>,
-        Option<PlanMsg>,
-    )>,
-                 out: &mut LogContents| {
+    let mut pending: Option<PendingCycle> = None;
+    let flush = |p: &mut Option<PendingCycle>, out: &mut LogContents| {
         if let Some((i, Some(c), Some(e), m, pl)) = p.take() {
             out.cycles.push((i, c, e, m, pl));
         }

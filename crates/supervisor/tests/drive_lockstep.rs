@@ -87,7 +87,7 @@ fn run(sc: &Scenario, seed: u64) -> Run {
             if let Some(rj) = st.rejection {
                 r.rejections.push(rj);
             }
-            if std::env::var("DBG").is_ok() && (out.events.mode_changed || k % 500 == 0) {
+            if std::env::var("DBG").is_ok() && (out.events.mode_changed || k.is_multiple_of(500)) {
                 println!(
                     "{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?}",
                     out.status.mode,

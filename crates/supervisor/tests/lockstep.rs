@@ -7,9 +7,6 @@ mod common;
 
 use common::{Plant, load, path_for};
 use nalgebra::Vector3;
-use supervisor::exec::Bounds;
-use supervisor::kin::full_mask;
-use supervisor::plan::hold_margin;
 use supervisor::{
     CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
 };
@@ -20,6 +17,7 @@ const ROBOTS: [(&str, f64); 3] = [
     ("prototype_2dof", 0.3),
 ];
 
+#[allow(dead_code)] // fields kept for failure messages
 struct Outcome {
     detected: Option<(usize, u64)>,
     cut_cycle: u64,
@@ -83,10 +81,8 @@ fn run(
         {
             o.bad_commands += 1;
         }
-        if let Some(i) = out.events.break_detected {
-            if o.detected.is_none() {
-                o.detected = Some((i, k + 1));
-            }
+        if let (Some(i), None) = (out.events.break_detected, o.detected) {
+            o.detected = Some((i, k + 1));
         }
         if matches!(out.status.mode, Mode::Recovery(_) | Mode::Hold(_)) {
             for i in 0..n {

@@ -13,7 +13,7 @@ fn full_queue_drops_and_counts_instead_of_blocking() {
     let dir = std::env::temp_dir().join(format!("cdpr-guard-rec-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("burst.mcap");
-    let mut rec = RecorderHandle::start(&path, 4, RunMeta::default()).unwrap();
+    let mut rec = RecorderHandle::start(&path, 4, &RunMeta::default()).unwrap();
     let mut accepted = 0u64;
     let n = 20_000u64;
     for k in 0..n {

@@ -45,7 +45,7 @@ fn recorded_inputs_replay_to_identical_commands() {
             meta.entries.insert("injected_cable".into(), c.to_string());
             meta.entries.insert("injected_at_s".into(), t.to_string());
         }
-        let mut rec = RecorderHandle::start(&path, 8192, meta).unwrap();
+        let mut rec = RecorderHandle::start(&path, 8192, &meta).unwrap();
         let mut sim = DriveSim::new(&robot, &sc, sc.seed).unwrap();
         let mut sup = build(&robot);
         let mut out = CycleOutput::default();

@@ -105,7 +105,7 @@ impl Plant {
         for (i, c) in model.cables().iter().enumerate() {
             ea[i] = c.axial_stiffness_n;
         }
-        let counts = model.cables()[0].encoder_counts_per_rev as f64;
+        let counts = f64::from(model.cables()[0].encoder_counts_per_rev);
         let mut pl = Self {
             robot,
             p: path.c,
@@ -184,10 +184,10 @@ impl Plant {
     pub fn step(&mut self, cmd: Option<&Command>) -> Sample {
         let r = self.robot;
         let t = self.elapsed_s();
-        if let Some((k, tc)) = self.cut_at_s {
-            if t >= tc {
-                self.broken |= 1 << k;
-            }
+        if let Some((k, tc)) = self.cut_at_s
+            && t >= tc
+        {
+            self.broken |= 1 << k;
         }
         let mode = cmd.map(|c| c.mode);
         let follow = matches!(mode, Some(CommandMode::Recovery | CommandMode::Hold));
