@@ -222,3 +222,23 @@ fn closed_form_reports_unreachable_lengths() {
     let fk = closed_form_fk(&rb, &[0, 1, 2, 3, 4, 5], &[1.0; 8], None);
     assert_eq!(fk.status, FkStatus::Unsupported);
 }
+
+/// (2.2a) and its inverse round-trip, with the sign of the thesis: winding in
+/// (shorter cable) is a positive angle.
+#[test]
+fn pulley_angles_round_trip_with_thesis_sign() {
+    use cdpr_model::kinematics::lengths_from_pulley_angles;
+    let r = robot("prototype_2dof");
+    let l0 = [0.5, 0.6, 0.7];
+    let l = [0.45, 0.65, 0.7];
+    let mut beta = [0.0; 3];
+    pulley_angles_from_lengths(&r, &l0, &l, &mut beta).unwrap();
+    assert!(beta[0] > 0.0 && beta[1] < 0.0 && beta[2] == 0.0);
+    assert!((beta[0] - 0.05 / 0.03825).abs() < 1e-12);
+    let mut back = [0.0; 3];
+    lengths_from_pulley_angles(&r, &l0, &beta, &mut back).unwrap();
+    for i in 0..3 {
+        assert!((back[i] - l[i]).abs() < 1e-15);
+    }
+    assert!(pulley_angles_from_lengths(&r, &l0, &l[..2], &mut beta).is_err());
+}
