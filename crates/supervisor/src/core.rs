@@ -223,8 +223,14 @@ impl Supervisor {
             SeqVerdict::First => {}
         }
         if self.seq.session() == Some(s.session_id) && self.has_estimate {
+            // consistent with either the timestamps or the sequence numbers at the nominal
+            // period (a drive delayed by its host stamps late but integrates one period)
             let dt = s.t_mono_ns.saturating_sub(self.last_sample.t_mono_ns) as f64 * 1e-9;
-            if let Err(r) = crate::validate::check_continuity(&self.last_sample, &s, n, dt) {
+            let dt_seq =
+                s.seq.saturating_sub(self.last_sample.seq) as f64 * self.cfg.cycle_ns as f64 * 1e-9;
+            let c1 = crate::validate::check_continuity(&self.last_sample, &s, n, dt);
+            let c2 = crate::validate::check_continuity(&self.last_sample, &s, n, dt_seq);
+            if let (Err(r), Err(_)) = (c1, c2) {
                 self.counters.invalid_samples += 1;
                 self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
                 ev.rejection = Some(r);

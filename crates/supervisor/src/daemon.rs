@@ -83,11 +83,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
     let hash = sup.robot().config_hash;
     let ep = GuardEndpoint::new(&opts.instance, "cdpr-guard", hash).map_err(ipc_err)?;
     let mut rec = match &opts.mcap {
-        Some(p) => Some(RecorderHandle::start(
-            p,
-            opts.queue_capacity,
-            &opts.meta,
-        )?),
+        Some(p) => Some(RecorderHandle::start(p, opts.queue_capacity, &opts.meta)?),
         None => None,
     };
     let session = new_session_id();

@@ -90,7 +90,10 @@ impl Detector {
         res.n_cables = n;
         let s = d.sample;
         let dt = (s.t_mono_ns.saturating_sub(self.prev_t_ns)) as f64 * 1e-9;
-        let accel_ok = self.has_prev && dt > 1e-6 && dt < 0.05;
+        // the finite-difference acceleration is trusted only between two samples about one
+        // period apart (no gap, no scheduling hiccup of the drive)
+        let period = cfg.cycle_ns as f64 * 1e-9;
+        let accel_ok = self.has_prev && dt > 0.5 * period && dt < 1.5 * period;
         let all = full_mask(n);
         let active = all & !d.broken;
         // full fit over the still-trusted cables

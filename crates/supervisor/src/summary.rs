@@ -41,7 +41,7 @@ pub struct Summary {
     pub injected_at_s: Option<f64>,
     /// Cable named by the detector.
     pub detected_cable: Option<usize>,
-    /// Drive time of the detection, s (same clock as `injected_at_s`).
+    /// Drive time of the detection, s (sample sequence x period, same clock as `injected_at_s`).
     pub detected_at_s: Option<f64>,
     /// Detection latency in 1 ms cycles.
     pub detection_latency_cycles: Option<i64>,
@@ -74,6 +74,7 @@ pub struct SummaryBuilder {
     dims: usize,
     drive_t0_ns: Option<u64>,
     last_sample_t_ns: u64,
+    last_sample_seq: u64,
     detect_now_ns: Option<u64>,
     broken: bool,
 }
@@ -100,6 +101,7 @@ impl SummaryBuilder {
             dims,
             drive_t0_ns: None,
             last_sample_t_ns: 0,
+            last_sample_seq: 0,
             detect_now_ns: None,
             broken: false,
         }
@@ -129,13 +131,15 @@ impl SummaryBuilder {
                 );
             }
             self.last_sample_t_ns = self.last_sample_t_ns.max(input.t_mono_ns);
+            self.last_sample_seq = self.last_sample_seq.max(input.seq);
         }
         if let Some(m) = mode {
             if let (Some(c), None) = (m.break_detected, self.s.detected_cable) {
                 self.s.detected_cable = Some(c);
                 self.detect_now_ns = Some(m.now_ns);
-                let t0 = self.drive_t0_ns.unwrap_or(0);
-                let t = self.last_sample_t_ns.saturating_sub(t0) as f64 * 1e-9;
+                // drive time of the sample = sequence number x 1 ms period (the simulated
+                // drive integrates one period per sample even when its host delays it)
+                let t = self.last_sample_seq as f64 * 1e-3;
                 self.s.detected_at_s = Some(t);
                 self.broken = true;
                 if let Some(inj) = self.s.injected_at_s {

@@ -83,6 +83,16 @@ fn err(context: &'static str, e: impl std::fmt::Display) -> SupervisorError {
     }
 }
 
+/// Tuning of the real daemon: the stale watchdog allows 100 ms (a shared 2-core host can stall
+/// a process for tens of ms); the lockstep tests use the 20-cycle default.
+fn daemon_config() -> SupervisorConfig {
+    SupervisorConfig {
+        stale_cycles: 100,
+        max_sample_age_ns: 200_000_000,
+        ..SupervisorConfig::default()
+    }
+}
+
 fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError> {
     let model = cdpr_model::Robot::from_toml_path(robot).map_err(|e| SupervisorError::Config {
         path: robot.display().to_string(),
@@ -91,7 +101,7 @@ fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError
     let (params, safe) = supervisor::model::params_from_robot(&model)?;
     let sup = Supervisor::new(
         params,
-        SupervisorConfig::default(),
+        daemon_config(),
         &safe,
         RecoveryPlanners::from_robot(&model),
     )?;
