@@ -52,7 +52,12 @@ fn check_valid(r: &Robot) {
     assert!(r.mass_kg().is_finite() && r.mass_kg() > 0.0);
     assert!(r.gravity_in_world_m_s2().iter().all(|g| g.is_finite()));
     let b = r.collision_box();
-    assert!(b.min_in_world.iter().chain(b.max_in_world.iter()).all(|v| v.is_finite()));
+    assert!(
+        b.min_in_world
+            .iter()
+            .chain(b.max_in_world.iter())
+            .all(|v| v.is_finite())
+    );
     let dim = if r.motion().is_planar() { 2 } else { 3 };
     for k in 0..dim {
         assert!(b.min_in_world[k] < b.max_in_world[k], "empty box axis {k}");
@@ -76,7 +81,11 @@ fn check_valid(r: &Robot) {
 #[test]
 fn every_mutation_is_rejected_with_its_field_path_and_no_panic() {
     let files = toml_files(&root().join("configs/mutations"));
-    assert!(files.len() >= 100, "mutation corpus too small: {}", files.len());
+    assert!(
+        files.len() >= 100,
+        "mutation corpus too small: {}",
+        files.len()
+    );
     let mut panics = Vec::new();
     let mut accepted = Vec::new();
     let mut wrong_path = Vec::new();
@@ -105,15 +114,27 @@ fn every_mutation_is_rejected_with_its_field_path_and_no_panic() {
                 let shown = e.to_string();
                 let path = e.field_path().unwrap_or("<none>").to_owned();
                 if path != expect || !shown.contains(&expect) {
-                    wrong_path.push(format!("{}: expected `{expect}`, got `{path}` ({shown})", f.display()));
+                    wrong_path.push(format!(
+                        "{}: expected `{expect}`, got `{path}` ({shown})",
+                        f.display()
+                    ));
                 }
                 covered.insert(variant(&e));
             }
         }
     }
     assert!(panics.is_empty(), "{} panics: {panics:#?}", panics.len());
-    assert!(accepted.is_empty(), "{} of {} accepted: {accepted:#?}", accepted.len(), files.len());
-    assert!(wrong_path.is_empty(), "{} wrong field paths: {wrong_path:#?}", wrong_path.len());
+    assert!(
+        accepted.is_empty(),
+        "{} of {} accepted: {accepted:#?}",
+        accepted.len(),
+        files.len()
+    );
+    assert!(
+        wrong_path.is_empty(),
+        "{} wrong field paths: {wrong_path:#?}",
+        wrong_path.len()
+    );
     let all = [
         "MissingField",
         "UnknownField",
@@ -131,13 +152,31 @@ fn every_mutation_is_rejected_with_its_field_path_and_no_panic() {
         "DuplicateName",
     ];
     for v in all {
-        assert!(covered.contains(v), "no mutation exercises ConfigError::{v}");
+        assert!(
+            covered.contains(v),
+            "no mutation exercises ConfigError::{v}"
+        );
     }
 }
 
 const SPECIALS: &[&str] = &[
-    "nan", "-nan", "inf", "-inf", "0", "-0.0", "1e308", "-1e308", "5e-324", "2.2e-308", "\"x\"", "[]",
-    "true", "9223372036854775807", "-1", "[nan, inf]", "{}",
+    "nan",
+    "-nan",
+    "inf",
+    "-inf",
+    "0",
+    "-0.0",
+    "1e308",
+    "-1e308",
+    "5e-324",
+    "2.2e-308",
+    "\"x\"",
+    "[]",
+    "true",
+    "9223372036854775807",
+    "-1",
+    "[nan, inf]",
+    "{}",
 ];
 
 #[derive(Debug, Clone)]

@@ -16,7 +16,9 @@ use std::sync::OnceLock;
 
 use cdpr_wire::{EncoderSample, Frame, FrameKind, WIRE_VERSION};
 use libfuzzer_sys::fuzz_target;
-use supervisor::{CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig};
+use supervisor::{
+    CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
 
 const ROBOTS: [&str; 2] = [
     include_str!("../../../../configs/robots/prototype_2dof.toml"),
@@ -30,8 +32,13 @@ fn template(i: usize) -> &'static Supervisor {
     CORES[i].get_or_init(|| {
         let robot = cdpr_model::Robot::from_toml_str(ROBOTS[i], "fuzz").expect("shipped robot");
         let (params, safe) = supervisor::model::params_from_robot(&robot).expect("params");
-        Supervisor::new(params, SupervisorConfig::default(), &safe, RecoveryPlanners::from_robot(&robot))
-            .expect("supervisor")
+        Supervisor::new(
+            params,
+            SupervisorConfig::default(),
+            &safe,
+            RecoveryPlanners::from_robot(&robot),
+        )
+        .expect("supervisor")
     })
 }
 
@@ -90,8 +97,14 @@ fuzz_target!(|data: &[u8]| {
         for i in 0..n {
             let t = c.tension_n[i];
             let tmax = robot.cables[i].tension_max_n;
-            assert!(t.is_finite() && c.torque_nm[i].is_finite(), "non-finite command {c:?}");
-            assert!(t >= 0.0 && t <= tmax * (1.0 + 1e-9), "tension {t} N of cable {i} outside [0, {tmax}]");
+            assert!(
+                t.is_finite() && c.torque_nm[i].is_finite(),
+                "non-finite command {c:?}"
+            );
+            assert!(
+                t >= 0.0 && t <= tmax * (1.0 + 1e-9),
+                "tension {t} N of cable {i} outside [0, {tmax}]"
+            );
         }
     }
 });
