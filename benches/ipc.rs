@@ -17,7 +17,8 @@ use cdpr_wire::{
     CommandMode, DriveEndpoint, DriveState, EncoderSample, Frame, FrameHeader, FrameKind,
     GuardEndpoint, TensionCommand,
 };
-use criterion::{Criterion, black_box};
+use criterion::Criterion;
+use std::hint::black_box;
 
 const ECHO_ENV: &str = "CDPR_IPC_BENCH_ECHO";
 const MODE_ENV: &str = "CDPR_IPC_BENCH_MODE";

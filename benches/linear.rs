@@ -121,8 +121,8 @@ fn bench(c: &mut Criterion) {
             .map(|k| s.safe_point_in_world_m[k] - sl_state.pose[k])
             .collect();
         let dn = d.iter().map(|x| x * x).sum::<f64>().sqrt();
-        for k in 0..nf {
-            sl_state.twist[k] = 0.3 * d[k] / dn;
+        for (twist_k, d_k) in sl_state.twist.iter_mut().zip(&d) {
+            *twist_k = 0.3 * d_k / dn;
         }
         let mut sl = LinearRecovery::new(&case.robot, &[case.broken], s).unwrap();
         let ph = sl.step(&sl_state, &mut tau).unwrap();

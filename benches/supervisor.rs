@@ -3,7 +3,12 @@
 //! and the break cycle including recovery planning (ellipse for the stadium camera, fallback
 //! for the planar square), on the shipped robot configs with seeded samples.
 //! Baseline in the same run: one bare FK least-squares solve.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![allow(
+    clippy::needless_range_loop,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs
+)]
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -150,7 +155,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let smp = samples[j % samples.len()];
                 j += 1;
-                if j % samples.len() == 0 {
+                if j.is_multiple_of(samples.len()) {
                     s_nom = sup.clone();
                 }
                 let st = s_nom.step(
