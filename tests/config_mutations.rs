@@ -4,6 +4,7 @@
 //! Plus a property test: random line- and byte-level mutations of the shipped robots never
 //! make the parser panic, and whatever it accepts satisfies the documented invariants.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(clippy::needless_range_loop)]
 
 use cdpr_model::{ConfigError, Robot};
 use proptest::prelude::*;
@@ -205,7 +206,6 @@ fn edit() -> impl Strategy<Value = Edit> {
 
 fn apply(text: &str, edits: &[Edit]) -> String {
     let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
-    let mut bytes: Vec<u8> = Vec::new();
     for e in edits {
         let n = lines.len().max(1);
         match *e {
@@ -226,7 +226,7 @@ fn apply(text: &str, edits: &[Edit]) -> String {
             _ => {}
         }
     }
-    bytes.extend_from_slice(lines.join("\n").as_bytes());
+    let mut bytes = lines.join("\n").into_bytes();
     for e in edits {
         let n = bytes.len().max(1);
         match *e {
