@@ -128,7 +128,7 @@ impl Supervisor {
 
     /// Adds deadline misses observed by the adapter (wall time is not visible to the core).
     pub fn note_deadline_misses(&mut self, n: u64) {
-        self.counters.deadline_misses += n;
+        self.counters.deadline_misses = self.counters.deadline_misses.saturating_add(n);
     }
 
     /// The executing plan (kind `None` in nominal flight).
@@ -190,19 +190,19 @@ impl Supervisor {
         let (s, chk) = input.sample?;
         let n = self.robot.n_cables;
         if let Err(r) = check_content(&s, chk, n, self.robot.config_hash, &self.cfg) {
-            self.counters.invalid_samples += 1;
+            self.counters.invalid_samples = self.counters.invalid_samples.saturating_add(1);
             self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
             ev.rejection = Some(r);
             return None;
         }
         match self.seq.classify(s.session_id, s.seq) {
             SeqVerdict::DuplicateOrOld => {
-                self.counters.duplicates += 1;
+                self.counters.duplicates = self.counters.duplicates.saturating_add(1);
                 ev.rejection = Some(Rejection::DuplicateOrOld);
                 return None;
             }
             SeqVerdict::NewSession => {
-                self.counters.session_changes += 1;
+                self.counters.session_changes = self.counters.session_changes.saturating_add(1);
                 self.detector.reset_history();
                 self.has_estimate = false;
                 match self.mode {
@@ -213,12 +213,12 @@ impl Supervisor {
             }
             SeqVerdict::InOrder { gap } => {
                 if s.t_mono_ns < self.seq.last_t_ns() {
-                    self.counters.invalid_samples += 1;
+                    self.counters.invalid_samples = self.counters.invalid_samples.saturating_add(1);
                     self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
                     ev.rejection = Some(Rejection::TimeBackwards);
                     return None;
                 }
-                self.counters.gaps += gap;
+                self.counters.gaps = self.counters.gaps.saturating_add(gap);
             }
             SeqVerdict::First => {}
         }
@@ -231,14 +231,14 @@ impl Supervisor {
             let c1 = crate::validate::check_continuity(&self.last_sample, &s, n, dt);
             let c2 = crate::validate::check_continuity(&self.last_sample, &s, n, dt_seq);
             if let (Err(r), Err(_)) = (c1, c2) {
-                self.counters.invalid_samples += 1;
+                self.counters.invalid_samples = self.counters.invalid_samples.saturating_add(1);
                 self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
                 ev.rejection = Some(r);
                 return None;
             }
         }
         if now_ns.saturating_sub(s.t_mono_ns) > self.cfg.max_sample_age_ns {
-            self.counters.invalid_samples += 1;
+            self.counters.invalid_samples = self.counters.invalid_samples.saturating_add(1);
             self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
             ev.rejection = Some(Rejection::TooOld);
             return None;
@@ -333,7 +333,7 @@ impl Supervisor {
             previous_mode: self.mode,
             ..Events::default()
         };
-        self.counters.cycles += 1;
+        self.counters.cycles = self.counters.cycles.saturating_add(1);
         let dt_s = (now_ns.saturating_sub(self.last_now_ns)) as f64 * 1e-9;
         self.last_now_ns = now_ns;
 
@@ -349,7 +349,7 @@ impl Supervisor {
             self.last_sample = *s;
         } else {
             self.cycles_since_valid = self.cycles_since_valid.saturating_add(1);
-            self.counters.missed_samples += 1;
+            self.counters.missed_samples = self.counters.missed_samples.saturating_add(1);
             if self.has_estimate && dt_s > 0.0 && dt_s < 0.1 {
                 self.p += self.v * dt_s; // dead reckoning between samples
             }
@@ -449,7 +449,7 @@ impl Supervisor {
             );
         }
 
-        self.counters.commands_sent += 1;
+        self.counters.commands_sent = self.counters.commands_sent.saturating_add(1);
         out.status.mode = self.mode;
         out.status.detected_cable = self.detected;
         out.status.plan_kind = self.plan.kind;
