@@ -3,7 +3,7 @@
 #![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
 use cdpr_wire::{EncoderSample, TensionCommand};
@@ -13,12 +13,24 @@ use supervisor::{
 };
 
 struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    // Per thread: only the thread running the cycle is counted (libtest's own threads may
+    // allocate at any time, which made a process-wide counter flaky).
+    static THREAD_ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs() -> u64 {
+    THREAD_ALLOCS.with(Cell::get)
+}
 
 // SAFETY: forwards every call to the system allocator unchanged; only counts allocations.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count_alloc();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -27,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count_alloc();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(p, l, n) }
     }
@@ -77,9 +89,9 @@ fn step_allocates_nothing_on_any_branch() {
             if k == 10 {
                 input.request = OperatorRequest::Arm;
             }
-            let before = ALLOCS.load(Ordering::Relaxed);
+            let before = allocs();
             sup.step(&input, (rep.t_s * 1e9) as u64 + 200_000, &mut out);
-            in_step += ALLOCS.load(Ordering::Relaxed) - before;
+            in_step += allocs() - before;
             if modes.last() != Some(&out.status.mode) && modes.len() < 16 {
                 modes.push(out.status.mode);
             }
