@@ -68,6 +68,34 @@ fn drain_events(listener: &Listener<ipc::Service>, role: Role) -> Result<(bool, 
     Ok((new, dead))
 }
 
+/// The node and the five services of one instance, opened identically by both endpoints
+/// (same names, same QoS, same robot-hash attribute).
+struct Services {
+    node: Node<ipc::Service>,
+    samples: SampleService,
+    commands: CommandService,
+    status: StatusService,
+    sample_event: EventService,
+    command_event: EventService,
+}
+
+impl Services {
+    /// Creates the node `node_name` and opens every service of `instance` for `robot_hash`
+    /// (allocates; start-up only).
+    fn open(instance: &str, node_name: &str, robot_hash: u64) -> Result<Self, IpcError> {
+        let names = ServiceNames::new(instance);
+        let node = create_node(node_name)?;
+        Ok(Self {
+            samples: open_sample_service(&node, &names, robot_hash)?,
+            commands: open_command_service(&node, &names, robot_hash)?,
+            status: open_status_service(&node, &names, robot_hash)?,
+            sample_event: open_sample_event(&node, &names, robot_hash)?,
+            command_event: open_command_event(&node, &names, robot_hash)?,
+            node,
+        })
+    }
+}
+
 /// Drive side: publishes samples (+ notify), receives commands and status.
 #[derive(Debug)]
 pub struct DriveEndpoint {
@@ -88,13 +116,14 @@ impl DriveEndpoint {
     /// Creates the node `node_name` and opens all services of `instance` for the robot with
     /// `robot_hash` (allocates; call once at start-up).
     pub fn new(instance: &str, node_name: &str, robot_hash: u64) -> Result<Self, IpcError> {
-        let names = ServiceNames::new(instance);
-        let node = create_node(node_name)?;
-        let samples = open_sample_service(&node, &names, robot_hash)?;
-        let commands = open_command_service(&node, &names, robot_hash)?;
-        let status = open_status_service(&node, &names, robot_hash)?;
-        let sample_event = open_sample_event(&node, &names, robot_hash)?;
-        let command_event = open_command_event(&node, &names, robot_hash)?;
+        let Services {
+            node,
+            samples,
+            commands,
+            status,
+            sample_event,
+            command_event,
+        } = Services::open(instance, node_name, robot_hash)?;
         let sample_pub =
             samples
                 .publisher_builder()
@@ -262,13 +291,14 @@ impl GuardEndpoint {
     /// Creates the node and opens all services of `instance`; fails with
     /// [`IpcError::Publisher`] if another guard already publishes commands.
     pub fn new(instance: &str, node_name: &str, robot_hash: u64) -> Result<Self, IpcError> {
-        let names = ServiceNames::new(instance);
-        let node = create_node(node_name)?;
-        let samples = open_sample_service(&node, &names, robot_hash)?;
-        let commands = open_command_service(&node, &names, robot_hash)?;
-        let status = open_status_service(&node, &names, robot_hash)?;
-        let sample_event = open_sample_event(&node, &names, robot_hash)?;
-        let command_event = open_command_event(&node, &names, robot_hash)?;
+        let Services {
+            node,
+            samples,
+            commands,
+            status,
+            sample_event,
+            command_event,
+        } = Services::open(instance, node_name, robot_hash)?;
         let sample_sub =
             samples
                 .subscriber_builder()
