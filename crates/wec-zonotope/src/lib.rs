@@ -38,6 +38,8 @@
 mod direct;
 mod distribution;
 mod error;
+mod facets;
+mod fused;
 mod linalg;
 mod lp;
 mod map;
@@ -95,6 +97,8 @@ pub trait WecSolver {
     ) -> Result<WecResult, WecError>;
 }
 
+/// The fused hyperplane-shifting WEC ([`WrenchZonotope::wec_fused`]): no H-representation is
+/// stored.
 impl WecSolver for WrenchZonotope {
     fn solve_wec(
         &mut self,
@@ -106,8 +110,7 @@ impl WecSolver for WrenchZonotope {
         tau_at_max: &mut [f64],
         tau_at_min: &mut [f64],
     ) -> Result<WecResult, WecError> {
-        self.compute(s, tau_min, tau_max, w_ext)?;
-        self.wec_with_tensions(d, tau_at_max, tau_at_min)
+        self.wec_fused(s, tau_min, tau_max, w_ext, d, tau_at_max, tau_at_min)
     }
 }
 

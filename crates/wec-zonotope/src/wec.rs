@@ -124,7 +124,7 @@ impl WrenchZonotope {
         self.finish(range, None, None)
     }
 
-    fn finish(
+    pub(crate) fn finish(
         &self,
         range: Option<(f64, f64)>,
         fmin: Option<usize>,
@@ -211,17 +211,35 @@ impl WrenchZonotope {
         let Some((f, sign)) = self.split_index(k) else {
             return false;
         };
+        let n = self.n;
+        let mut p = [0.0; MAX_CABLES];
+        for (i, pi) in p.iter_mut().enumerate().take(self.m) {
+            let col = self.column(i);
+            *pi = sign * (0..n).map(|r| self.normals[f][r] * col[r]).sum::<f64>();
+        }
+        self.tensions_on_face(&p, self.generators[f], lambda, d, tau)
+    }
+
+    /// Tensions at `w = lambda d` on the face with outward unit normal `n_k`, given
+    /// `p[i] = n_k . s_i` and the spanning generators `mask` (3.15)-(3.17).
+    pub(crate) fn tensions_on_face(
+        &mut self,
+        p: &[f64; MAX_CABLES],
+        mask: u16,
+        lambda: f64,
+        d: &[f64],
+        tau: &mut [f64; MAX_CABLES],
+    ) -> bool {
         let (n, m) = (self.n, self.m);
         let mut target = [0.0; MAX_DOF];
         for r in 0..n {
             target[r] = lambda * d[r] - self.w_ext[r];
         }
-        let mask = self.generators[f];
         let mut free = [0usize; MAX_CABLES];
         let mut nfree = 0;
         for i in 0..m {
             let col = self.column(i);
-            let p: f64 = sign * (0..n).map(|r| self.normals[f][r] * col[r]).sum::<f64>();
+            let p = p[i];
             let is_free =
                 mask & (1 << i) != 0 || (self.effective[i] && p.abs() <= PLANE_TOL * self.norms[i]);
             if is_free {
@@ -277,7 +295,7 @@ impl WrenchZonotope {
     }
 
     /// Fallback: any bounded tau with `S tau = lambda d - w_ext` (exact bounded simplex).
-    fn fixed_lambda_tensions(
+    pub(crate) fn fixed_lambda_tensions(
         &mut self,
         lambda: f64,
         d: &[f64],

@@ -11,7 +11,7 @@
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
-use crate::linalg::unit_normal;
+use crate::facets::{Columns, FaceSink, MAXC, enumerate};
 use crate::simplex::BoundedSimplex;
 use crate::{MAX_CABLES, MAX_DOF, validate};
 
@@ -188,202 +188,65 @@ impl WrenchZonotope {
         Ok(())
     }
 
-    /// Enumerates the (n-1)-subsets of effective generators; returns whether the generators
-    /// span the whole wrench space.
-    fn faces<const N: usize>(&mut self) -> bool {
-        let (m, k) = (self.m, N - 1);
-        let mut eff = [0usize; MAX_CABLES];
-        let mut me = 0;
+    /// The carried columns for the facet enumeration: S, `w_ext` (column m), then `d` (column
+    /// m + 1) or the N identity columns (m + 1 ..), and the effective generators.
+    pub(crate) fn columns<const N: usize>(&self, d: Option<&[f64]>) -> Columns<N> {
+        let m = self.m;
+        let mut cols = Columns::<N> {
+            rows: [[0.0; MAXC]; N],
+            cols: m + 1 + if d.is_some() { 1 } else { N },
+            eff: [0; MAX_CABLES],
+            n_eff: 0,
+            norms: self.norms,
+        };
+        for (r, row) in cols.rows.iter_mut().enumerate() {
+            for j in 0..m {
+                row[j] = self.s[j * N + r];
+            }
+            row[m] = self.w_ext[r];
+            match d {
+                Some(d) => row[m + 1] = d[r],
+                None => row[m + 1 + r] = 1.0,
+            }
+        }
         for c in 0..m {
             if self.effective[c] {
-                eff[me] = c;
-                me += 1;
+                cols.eff[cols.n_eff] = c;
+                cols.n_eff += 1;
             }
         }
-        self.n_faces = 0;
-        if me < k {
-            return false;
-        }
-        if N >= 4 {
-            return self.faces_dfs::<N>(&eff, me);
-        }
-        let mut full = false;
-        let mut idx = [0usize; MAX_DOF];
-        for (t, v) in idx.iter_mut().enumerate().take(k) {
-            *v = t;
-        }
-        let mut cols = [[0.0; N]; MAX_DOF];
-        let mut norms = [0.0; MAX_DOF];
-        loop {
-            let mut mask = 0u16;
-            for t in 0..k {
-                let c = eff[idx[t]];
-                cols[t].copy_from_slice(&self.s[c * N..c * N + N]);
-                norms[t] = self.norms[c];
-                mask |= 1 << c;
-            }
-            if let Some(nrm) = unit_normal::<N>(&cols, &norms) {
-                full |= self.store_face::<N>(&nrm, mask);
-            }
-            // next combination in lexicographic order
-            let mut t = k;
-            loop {
-                if t == 0 {
-                    return full;
-                }
-                t -= 1;
-                if idx[t] < me - k + t {
-                    break;
-                }
-            }
-            idx[t] += 1;
-            for u in t + 1..k {
-                idx[u] = idx[u - 1] + 1;
-            }
-        }
+        cols
     }
 
-    /// Depth-first enumeration of the (n-1)-subsets in lexicographic order sharing the Gaussian
-    /// elimination of common prefixes: the same arithmetic as `unit_normal` (pivoting on the
-    /// rows of `A^T`, relative-volume test), done once per prefix instead of once per subset.
-    fn faces_dfs<const N: usize>(&mut self, eff: &[usize; MAX_CABLES], me: usize) -> bool {
-        let k = N - 1;
-        let mut full = false;
-        let mut idx = [0usize; MAX_DOF];
-        let mut rows = [[0.0; N]; MAX_DOF];
-        let mut piv = [0usize; MAX_DOF];
-        let mut used = [0u8; MAX_DOF + 1];
-        let mut vol = [1.0; MAX_DOF + 1];
-        let mut mask = [0u16; MAX_DOF + 1];
-        let mut t = 0;
-        loop {
-            if idx[t] + k > me + t {
-                // depth t exhausted: back to the parent's next sibling
-                if t == 0 {
-                    return full;
-                }
-                t -= 1;
-                idx[t] += 1;
-                continue;
-            }
-            let c = eff[idx[t]];
-            let mut r = [0.0; N];
-            r.copy_from_slice(&self.s[c * N..c * N + N]);
-            for u in 0..t {
-                let pu = piv[u];
-                let f = r[pu] / rows[u][pu];
-                if f != 0.0 {
-                    for q in 0..N {
-                        r[q] -= f * rows[u][q];
-                    }
-                }
-                r[pu] = 0.0;
-            }
-            let mut p = usize::MAX;
-            let mut best = 0.0;
-            for q in 0..N {
-                if used[t] & (1 << q) == 0 && r[q].abs() > best {
-                    best = r[q].abs();
-                    p = q;
-                }
-            }
-            if p == usize::MAX {
-                idx[t] += 1;
-                continue;
-            }
-            rows[t] = r;
-            piv[t] = p;
-            used[t + 1] = used[t] | (1 << p);
-            vol[t + 1] = vol[t] * r[p] / self.norms[c];
-            mask[t + 1] = mask[t] | (1 << c);
-            if t + 1 < k {
-                t += 1;
-                idx[t] = idx[t - 1] + 1;
-                continue;
-            }
-            // leaf: left null vector by back-substitution, then the relative-volume test
-            let mut y = [0.0; N];
-            let free = (0..N).find(|q| used[k] & (1 << q) == 0).unwrap_or(0);
-            y[free] = 1.0;
-            for u in (0..k).rev() {
-                let pu = piv[u];
-                let mut acc = 0.0;
-                for q in 0..N {
-                    if q != pu {
-                        acc += rows[u][q] * y[q];
-                    }
-                }
-                y[pu] = -acc / rows[u][pu];
-            }
-            let nrm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if vol[k].abs() * nrm >= crate::linalg::RANK_TOL {
-                for v in &mut y {
-                    *v /= nrm;
-                }
-                full |= self.store_face::<N>(&y, mask[k]);
-            }
-            idx[t] += 1;
-        }
-    }
-
-    /// Computes the offsets of one face pair and stores it unless it duplicates an earlier one.
-    /// Returns whether some generator lies off the hyperplane.
-    #[inline]
-    fn store_face<const N: usize>(&mut self, c: &[f64; N], mask: u16) -> bool {
-        let mut cw = 0.0;
-        for r in 0..N {
-            cw += c[r] * self.w_ext[r];
-        }
-        let (mut dp, mut dm) = (cw, -cw);
-        let (mut copl, mut off) = (false, false);
+    /// In-plane tolerance per cable for [`PLANE_TOL`]: `PLANE_TOL |s_i|` for a generator, -1
+    /// (never in plane) for a fixed contribution.
+    pub(crate) fn plane_tolerances(&self) -> [f64; MAX_CABLES] {
+        let mut tol = [-1.0; MAX_CABLES];
         for i in 0..self.m {
-            if mask & (1 << i) != 0 {
-                continue;
-            }
-            let col = &self.s[i * N..i * N + N];
-            let mut p = 0.0;
-            for r in 0..N {
-                p += c[r] * col[r];
-            }
-            if p > 0.0 {
-                dp += p * self.hi[i];
-                dm -= p * self.lo[i];
-            } else {
-                dp += p * self.lo[i];
-                dm -= p * self.hi[i];
-            }
             if self.effective[i] {
-                if p.abs() <= PLANE_TOL * self.norms[i] {
-                    copl = true;
-                } else {
-                    off = true;
-                }
+                tol[i] = PLANE_TOL * self.norms[i];
             }
         }
-        if copl {
-            for f in 0..self.n_faces {
-                if self.coplanar[f] {
-                    let dot: f64 = (0..N).map(|r| self.normals[f][r] * c[r]).sum();
-                    if dot.abs() >= 1.0 - 1e-12 {
-                        return off;
-                    }
-                }
-            }
-        }
-        let f = self.n_faces;
-        if f < self.normals.len() {
-            self.normals[f][..N].copy_from_slice(c);
-            self.delta_plus[f] = dp;
-            self.delta_minus[f] = dm;
-            self.generators[f] = mask;
-            self.coplanar[f] = copl;
-            self.n_faces += 1;
-        }
-        off
+        tol
+    }
+
+    /// Enumerates the (n-1)-subsets of effective generators and stores the face pairs;
+    /// returns whether the generators span the whole wrench space.
+    fn faces<const N: usize>(&mut self) -> bool {
+        self.n_faces = 0;
+        let cols = self.columns::<N>(None);
+        let mut sink = HrepSink::<N> {
+            tol: self.plane_tolerances(),
+            n_eff: cols.n_eff,
+            full: false,
+            z: self,
+        };
+        enumerate(&cols, &mut sink);
+        sink.full
     }
 
     /// Numerical rank of the effective generators (Gram-Schmidt, relative tolerance 1e-9).
-    fn effective_rank(&self) -> usize {
+    pub(crate) fn effective_rank(&self) -> usize {
         let n = self.n;
         let mut basis = [[0.0; MAX_DOF]; MAX_DOF];
         let mut rank = 0;
@@ -489,5 +352,73 @@ impl WrenchZonotope {
             return Err(WecError::NotComputed);
         }
         Ok(())
+    }
+}
+
+/// Offsets of one face from `c[j] = n . x_j` (3.7-3.10 with per-cable limits):
+/// `(delta+, delta-, number of generators within the plane tolerance)`.
+#[inline]
+pub(crate) fn offsets(
+    c: &[f64; MAXC],
+    lo: &[f64],
+    hi: &[f64],
+    tol: &[f64; MAX_CABLES],
+) -> (f64, f64, usize) {
+    let m = lo.len();
+    let (mut sp, mut sm) = (0.0, 0.0);
+    let mut inplane = 0;
+    for (((&p, &l), &h), &t) in c[..m].iter().zip(lo).zip(hi).zip(&tol[..m]) {
+        let (a, b) = (p * l, p * h);
+        if a > b {
+            sp += a;
+            sm += b;
+        } else {
+            sp += b;
+            sm += a;
+        }
+        inplane += usize::from(p.abs() <= t);
+    }
+    let cw = c[m];
+    (cw + sp, -cw - sm, inplane)
+}
+
+/// Stores every face pair into the zonotope, removing duplicate normals of coplanar generators.
+struct HrepSink<'a, const N: usize> {
+    z: &'a mut WrenchZonotope,
+    tol: [f64; MAX_CABLES],
+    n_eff: usize,
+    full: bool,
+}
+
+impl<const N: usize> FaceSink for HrepSink<'_, N> {
+    #[inline]
+    fn face(&mut self, c: &[f64; MAXC], mask: u16) {
+        let z = &mut *self.z;
+        let m = z.m;
+        let (dp, dm, inplane) = offsets(c, &z.lo[..m], &z.hi[..m], &self.tol);
+        // the N - 1 spanning generators are in the plane; any other generator is either
+        // coplanar (a duplicate normal elsewhere) or off the plane (the set is full-dimensional)
+        self.full |= inplane < self.n_eff;
+        let copl = inplane > N - 1;
+        let nrm = &c[m + 1..m + 1 + N];
+        if copl {
+            for f in 0..z.n_faces {
+                if z.coplanar[f] {
+                    let dot: f64 = (0..N).map(|r| z.normals[f][r] * nrm[r]).sum();
+                    if dot.abs() >= 1.0 - 1e-12 {
+                        return;
+                    }
+                }
+            }
+        }
+        let f = z.n_faces;
+        if f < z.normals.len() {
+            z.normals[f][..N].copy_from_slice(nrm);
+            z.delta_plus[f] = dp;
+            z.delta_minus[f] = dm;
+            z.generators[f] = mask;
+            z.coplanar[f] = copl;
+            z.n_faces += 1;
+        }
     }
 }
