@@ -51,8 +51,10 @@ impl Polygon {
         if all_in {
             return;
         }
-        let src_v = self.v;
+        // copy only the live vertices (not the whole fixed-capacity array)
         let src_n = self.n;
+        let mut src_v = [[0.0; 2]; POLY_CAP];
+        src_v[..src_n].copy_from_slice(&self.v[..src_n]);
         self.n = 0;
         for i in 0..src_n {
             let p = src_v[i];
@@ -127,15 +129,23 @@ impl Polygon {
         if self.n == 0 {
             return None;
         }
-        let mut inside = true;
+        let edge = |i: usize| {
+            let a = self.v[i];
+            let b = self.v[if i + 1 == self.n { 0 } else { i + 1 }];
+            (a, [b[0] - a[0], b[1] - a[1]])
+        };
+        // inside (the common case for centroids): no distance computations
+        let inside = (0..self.n).all(|i| {
+            let (a, e) = edge(i);
+            e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0]) >= 0.0
+        });
+        if inside {
+            return Some(p);
+        }
         let mut best = (f64::INFINITY, p);
         for i in 0..self.n {
-            let (a, b) = (self.v[i], self.v[(i + 1) % self.n]);
-            let e = [b[0] - a[0], b[1] - a[1]];
+            let (a, e) = edge(i);
             let w = [p[0] - a[0], p[1] - a[1]];
-            if e[0] * w[1] - e[1] * w[0] < 0.0 {
-                inside = false;
-            }
             let ee = e[0] * e[0] + e[1] * e[1];
             let t = if ee > 0.0 {
                 ((e[0] * w[0] + e[1] * w[1]) / ee).clamp(0.0, 1.0)
@@ -148,7 +158,7 @@ impl Polygon {
                 best = (d, q);
             }
         }
-        Some(if inside { p } else { best.1 })
+        Some(best.1)
     }
 }
 

@@ -54,6 +54,7 @@ pub mod quintic;
 pub mod status;
 pub mod strategies;
 pub mod verify;
+mod verify_kernel;
 
 pub use ellipse::{BoundCoeffs, Ellipse, KWindow, bound_coeffs, t_min};
 pub use error::EllipseError;

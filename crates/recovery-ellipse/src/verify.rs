@@ -2,13 +2,19 @@
 //! fine time grid must stay in `[tension_min, tension_max]` and the path inside the collision
 //! box; and the "exact" minimum time by bisection on verified plans.
 //!
-//! Tensions are evaluated with the closed form (D.1)-(D.2) of the inverse dynamics
-//! `S tau = m (pdd - g)` (`tau_j = -m rho_j k_j / (D z)`; equal to the direct 3x3 / 2x2 solve,
-//! see `tests/bounds.rs::pseudo_tensions_equal_inverse_dynamics`), compared squared (no square
-//! root), over chunks of 64 samples laid out for vectorisation.
+//! Grid: the braking segment (if any) at `k dt`, `k dt < t_brake`; then the ellipse at
+//! ellipse time `k dt`, `k = 0 .. ceil(T / dt) - 1`, plus the final instant `T`.
+//! Tensions on the ellipse come from the closed form (D.1)-(D.2) of the inverse dynamics
+//! `S tau = m (pdd - g)` (`tau_j = -m rho_j k_j / (D z)`, equal to the direct 3x3 / 2x2 solve,
+//! see `tests/bounds.rs::pseudo_tensions_equal_inverse_dynamics`), evaluated squared over
+//! blocks of 64 samples laid out for vectorisation (`verify_kernel`); blocks with a possible
+//! violation are rescanned sample by sample, so the report names the first violating sample.
+//! `tests/verify.rs` checks the result against a straightforward per-sample evaluation
+//! (`EllipsePlan::sample_canonical` + the Cramer solve of `tensions_canonical`).
 
 use crate::plan::{EllipsePlan, tensions_canonical};
 use crate::status::Violation;
+use crate::verify_kernel::{Block, CHUNK, Kernel, min_max_finite};
 
 /// Bounds checked by the verifier.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,197 +30,202 @@ pub struct VerifyBounds {
 pub struct VerifyReport {
     /// Every sample inside the bounds.
     pub pass: bool,
-    /// First violation found (`Violation::None` if it passed).
+    /// Violation of the first violating sample (`Violation::None` if it passed). Per sample
+    /// the order is: `Collision`, `NonFinite` (a tension), `TensionLow`, `TensionHigh`.
     pub violation: Violation,
-    /// Time of the chunk with the first violation, s (NaN if none).
+    /// Time of the first violating sample, s after detection (NaN if none).
     pub t_violation_s: f64,
-    /// Smallest tension seen (up to the violation), N.
+    /// Smallest finite tension over the samples checked (up to and including the first
+    /// violating one), N.
     pub min_tension_n: f64,
-    /// Largest tension seen (up to the violation), N.
+    /// Largest finite tension over the samples checked, N.
     pub max_tension_n: f64,
-    /// Samples checked.
+    /// Samples checked (up to and including the first violating one).
     pub samples: usize,
 }
-
-const CHUNK: usize = 64;
 
 fn signed_sqrt(x: f64) -> f64 {
     if x >= 0.0 { x.sqrt() } else { -(-x).sqrt() }
 }
 
-/// Verify `plan` on a grid of step `dt_s` (plus the final instant). Allocation-free.
+/// Box test with the verifier's 1e-9 m tolerance (canonical `y` ignored when planar).
+#[inline]
+fn in_box(c: &crate::geometry::Canonical, p: [f64; 3]) -> bool {
+    let (lo, hi) = (c.lo, c.hi);
+    p[0] >= lo[0] - 1e-9
+        && p[0] <= hi[0] + 1e-9
+        && (c.planar || (p[1] >= lo[1] - 1e-9 && p[1] <= hi[1] + 1e-9))
+        && p[2] >= lo[2] - 1e-9
+        && p[2] <= hi[2] + 1e-9
+}
+
+/// Running state of one verification.
+struct Run {
+    rep: VerifyReport,
+    /// Signed squared tension extremes, N^2.
+    smin: f64,
+    smax: f64,
+    /// Signed squared bounds `tau_min |tau_min|`, `tau_max |tau_max|` (monotone in tau).
+    lo2: f64,
+    hi2: f64,
+}
+
+impl Run {
+    fn fail(&mut self, v: Violation, t: f64) -> VerifyReport {
+        self.rep.violation = v;
+        self.rep.t_violation_s = t;
+        self.finish(false)
+    }
+
+    fn finish(&mut self, pass: bool) -> VerifyReport {
+        self.rep.pass = pass;
+        if self.smin <= self.smax {
+            self.rep.min_tension_n = signed_sqrt(self.smin);
+            self.rep.max_tension_n = signed_sqrt(self.smax);
+        }
+        self.rep
+    }
+
+    /// Classify one sample from its box test and signed squared tensions, accumulating the
+    /// finite ones.
+    fn sample(&mut self, inside: bool, t2: &[f64]) -> Violation {
+        self.rep.samples += 1;
+        let (mut nonfinite, mut low, mut high) = (false, false, false);
+        for &x in t2 {
+            if x.is_finite() {
+                self.smin = self.smin.min(x);
+                self.smax = self.smax.max(x);
+                low |= x < self.lo2;
+                high |= x > self.hi2;
+            } else {
+                nonfinite = true;
+            }
+        }
+        if !inside {
+            Violation::Collision
+        } else if nonfinite {
+            Violation::NonFinite
+        } else if low {
+            Violation::TensionLow
+        } else if high {
+            Violation::TensionHigh
+        } else {
+            Violation::None
+        }
+    }
+
+    /// Check samples `0 .. m` of a kernel block; `time(i)` is sample `i`'s time after
+    /// detection. Returns the report if a sample violates.
+    fn block(
+        &mut self,
+        c: &crate::geometry::Canonical,
+        blk: &Block,
+        m: usize,
+        check_box: bool,
+        time: impl Fn(usize) -> f64,
+    ) -> Option<VerifyReport> {
+        let na = c.n_active;
+        let (mut lo, mut hi, mut ok) = (f64::INFINITY, f64::NEG_INFINITY, true);
+        for j in 0..na {
+            let (l, h, f) = min_max_finite(&blk.t2[j][..m]);
+            lo = lo.min(l);
+            hi = hi.max(h);
+            ok &= f;
+        }
+        ok &= !(lo < self.lo2) && !(hi > self.hi2);
+        if check_box && ok {
+            for ax in 0..3 {
+                if ax == 1 && c.planar {
+                    continue;
+                }
+                let (l, h, f) = min_max_finite(&blk.p[ax][..m]);
+                ok &= f && l >= c.lo[ax] - 1e-9 && h <= c.hi[ax] + 1e-9;
+            }
+        }
+        if ok {
+            self.rep.samples += m;
+            self.smin = self.smin.min(lo);
+            self.smax = self.smax.max(hi);
+            return None;
+        }
+        // rescan: the first violating sample of the block
+        let mut t2 = [0.0; 3];
+        for i in 0..m {
+            let p = [blk.p[0][i], blk.p[1][i], blk.p[2][i]];
+            for j in 0..na {
+                t2[j] = blk.t2[j][i];
+            }
+            let v = self.sample(!check_box || in_box(c, p), &t2[..na]);
+            if v != Violation::None {
+                return Some(self.fail(v, time(i)));
+            }
+        }
+        None
+    }
+}
+
+/// Verify `plan` on a grid of step `dt_s` (see the module doc). Allocation-free.
 pub fn verify_plan(plan: &EllipsePlan, bounds: &VerifyBounds, dt_s: f64) -> VerifyReport {
-    let mut rep = VerifyReport {
-        pass: false,
-        violation: Violation::None,
-        t_violation_s: f64::NAN,
-        min_tension_n: f64::INFINITY,
-        max_tension_n: f64::NEG_INFINITY,
-        samples: 0,
+    let mut run = Run {
+        rep: VerifyReport {
+            pass: false,
+            violation: Violation::None,
+            t_violation_s: f64::NAN,
+            min_tension_n: f64::INFINITY,
+            max_tension_n: f64::NEG_INFINITY,
+            samples: 0,
+        },
+        smin: f64::INFINITY,
+        smax: f64::NEG_INFINITY,
+        lo2: bounds.tension_min_n * bounds.tension_min_n.abs(),
+        hi2: bounds.tension_max_n * bounds.tension_max_n.abs(),
     };
     if !(dt_s > 0.0) || !plan.duration_s().is_finite() {
-        rep.violation = Violation::NonFinite;
-        return rep;
+        return run.fail(Violation::NonFinite, f64::NAN);
     }
     let c = plan.canonical();
-    let lo = c.lo;
-    let hi = c.hi;
-    let box_ok = |p: [f64; 3]| {
-        p[0] >= lo[0] - 1e-9
-            && p[0] <= hi[0] + 1e-9
-            && (c.planar || (p[1] >= lo[1] - 1e-9 && p[1] <= hi[1] + 1e-9))
-            && p[2] >= lo[2] - 1e-9
-            && p[2] <= hi[2] + 1e-9
-    };
     // braking segment: direct solve (short)
     if let Some(bs) = plan.brake() {
         let n = (bs.duration_s / dt_s).ceil() as usize;
         for k in 0..n {
             let t = k as f64 * dt_s;
             let (p, _, a) = bs.state(t);
-            rep.samples += 1;
-            let v = if !box_ok(p) {
-                Violation::Collision
-            } else if let Some(tau) = tensions_canonical(c, p, a) {
-                let mut v = Violation::None;
-                for &tj in tau.iter().take(c.n_active) {
-                    rep.min_tension_n = rep.min_tension_n.min(tj);
-                    rep.max_tension_n = rep.max_tension_n.max(tj);
-                    if !tj.is_finite() {
-                        v = Violation::NonFinite;
-                    } else if tj < bounds.tension_min_n {
-                        v = Violation::TensionLow;
-                    } else if tj > bounds.tension_max_n {
-                        v = Violation::TensionHigh;
-                    }
-                }
-                v
-            } else {
-                Violation::NonFinite
-            };
+            let tau = tensions_canonical(c, p, a).unwrap_or([f64::NAN; 3]);
+            let t2: [f64; 3] = core::array::from_fn(|j| tau[j] * tau[j].abs());
+            let v = run.sample(in_box(c, p), &t2[..c.n_active]);
             if v != Violation::None {
-                rep.violation = v;
-                rep.t_violation_s = t;
-                return rep;
+                return run.fail(v, t);
             }
         }
     }
     let t0 = plan.ellipse_start_s();
     let e = plan.ellipse();
     let tt = e.duration_s;
-    let n_total = (tt / dt_s).ceil() as usize + 1; // samples k = 0..=n, last one at t = T
-    let (sd, cd) = (e.omega * dt_s).sin_cos();
-    let w = e.omega;
-    let w2 = w * w;
-    let inv_t = 1.0 / tt;
-    let ea: [f64; 3] = core::array::from_fn(|i| e.r[i] * e.cos_alpha[i]);
-    let eb: [f64; 3] = core::array::from_fn(|i| e.r[i] * e.sin_alpha[i]);
-    let g = c.g;
-    let na = c.n_active;
-    let coef2 = (c.mass / c.d).powi(2); // tau^2 = coef2 rho^2 k^2 / z^2
-    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY); // signed squared tensions
-    let (mut pmin, mut pmax) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    let mut ts = [0.0; CHUNK];
-    let mut sn = [0.0; CHUNK];
-    let mut cs = [0.0; CHUNK];
-    let mut k0 = 0usize;
-    while k0 < n_total {
-        let m = (n_total - k0).min(CHUNK);
-        // sequential part: times and exact-rotation recurrence, resynchronised per chunk
-        let t_start = k0 as f64 * dt_s;
-        let (mut s, mut co) = (w * t_start).sin_cos();
-        for i in 0..m {
-            let k = k0 + i;
-            ts[i] = if k + 1 == n_total {
-                tt
-            } else {
-                (k as f64 * dt_s).min(tt)
-            };
-            if k + 1 == n_total {
-                (s, co) = (w * tt).sin_cos();
-            }
-            sn[i] = s;
-            cs[i] = co;
-            let ns = s * cd + co * sd;
-            co = co * cd - s * sd;
-            s = ns;
+    let n_grid = (tt / dt_s).ceil() as usize; // k = 0 .. n_grid - 1, then t = T
+    let kern = Kernel::new(c, e, dt_s);
+    // |p_i - c_i| <= U r_i <= r_i: if the amplitude box is inside the collision box, so is
+    // every sample, and the per-sample box test is skipped (same outcome, fewer operations).
+    let check_box = !(0..3).all(|ax| {
+        (ax == 1 && c.planar) || {
+            let r = e.r[ax] * (1.0 + 1e-12);
+            e.center[ax] - r >= c.lo[ax] - 1e-9 && e.center[ax] + r <= c.hi[ax] + 1e-9
         }
-        // data-parallel part
-        let (mut cmin, mut cmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut qmin, mut qmax) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for i in 0..m {
-            let phi = 1.0 - ts[i] * inv_t;
-            let p2 = phi * phi;
-            let u = p2 * phi * (10.0 + phi * (-15.0 + 6.0 * phi));
-            let om = 1.0 - phi;
-            let u1 = 30.0 * p2 * om * om;
-            let u2 = 60.0 * phi * (2.0 * phi - 1.0) * (phi - 1.0);
-            let du = -u1 * inv_t;
-            let ka = u2 * inv_t * inv_t - u * w2;
-            let kb = 2.0 * du * w;
-            let mut p = [0.0; 3];
-            let mut a = [0.0; 3];
-            for ax in 0..3 {
-                let ss = sn[i] * ea[ax] + cs[i] * eb[ax];
-                let cc = cs[i] * ea[ax] - sn[i] * eb[ax];
-                p[ax] = e.center[ax] + u * ss;
-                a[ax] = ka * ss + kb * cc;
-                qmin[ax] = qmin[ax].min(p[ax]);
-                qmax[ax] = qmax[ax].max(p[ax]);
-            }
-            let wz = a[2] + g;
-            let qx = p[0] * wz - p[2] * a[0];
-            let qy = p[1] * wz - p[2] * a[1];
-            let inv_z2 = 1.0 / (p[2] * p[2]);
-            for j in 0..na {
-                let nj = c.n[j];
-                let k = nj[0] * qx + nj[1] * qy + nj[2] * wz;
-                let an = c.anchors[j];
-                let rho2 =
-                    (an[0] - p[0]) * (an[0] - p[0]) + (an[1] - p[1]) * (an[1] - p[1]) + p[2] * p[2];
-                // tau = -m rho k / (D z) with z < 0: sign(tau) = sign(k)
-                let t2 = coef2 * rho2 * k * k.abs() * inv_z2;
-                cmin = cmin.min(t2);
-                cmax = cmax.max(t2);
-            }
-        }
-        rep.samples += m;
-        smin = smin.min(cmin);
-        smax = smax.max(cmax);
-        for ax in 0..3 {
-            pmin[ax] = pmin[ax].min(qmin[ax]);
-            pmax[ax] = pmax[ax].max(qmax[ax]);
-        }
-        let tmin = bounds.tension_min_n;
-        let low = if tmin > 0.0 {
-            cmin < tmin * tmin
-        } else {
-            cmin < 0.0
-        };
-        let high = cmax > bounds.tension_max_n * bounds.tension_max_n;
-        let coll = !(box_ok(qmin) && box_ok(qmax));
-        let nonfinite = !(cmin.is_finite() && cmax.is_finite());
-        if low || high || coll || nonfinite {
-            rep.violation = if nonfinite {
-                Violation::NonFinite
-            } else if coll {
-                Violation::Collision
-            } else if low {
-                Violation::TensionLow
-            } else {
-                Violation::TensionHigh
-            };
-            rep.t_violation_s = t0 + ts[0];
-            rep.min_tension_n = signed_sqrt(smin).min(rep.min_tension_n);
-            rep.max_tension_n = signed_sqrt(smax).max(rep.max_tension_n);
-            return rep;
+    });
+    let mut blk = Block::new();
+    let mut k0 = 0;
+    while k0 < n_grid {
+        let m = (n_grid - k0).min(CHUNK);
+        kern.block(k0, m, &mut blk);
+        if let Some(r) = run.block(c, &blk, m, check_box, |i| t0 + (k0 + i) as f64 * dt_s) {
+            return r;
         }
         k0 += m;
     }
-    rep.pass = true;
-    rep.min_tension_n = signed_sqrt(smin).min(rep.min_tension_n);
-    rep.max_tension_n = signed_sqrt(smax).max(rep.max_tension_n);
-    rep
+    kern.single(tt, &mut blk);
+    if let Some(r) = run.block(c, &blk, 1, check_box, |_| t0 + tt) {
+        return r;
+    }
+    run.finish(true)
 }
 
 /// The same plan with the ellipse duration replaced by `t_s`.

@@ -228,7 +228,30 @@ fn run_point(
     st
 }
 
-fn run(pl: &EllipsePlanner, args: &Args, inside: bool, verify: bool) -> (Stats, f64) {
+/// CPU time (user + system) of the whole process so far, s (Linux `/proc/self/stat`, in
+/// scheduler ticks of 10 ms; `NaN` elsewhere). With other processes on the machine the wall
+/// time overstates the cost; CPU time / cores is what an idle machine would take.
+fn process_cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // fields after the ")" of the command name: state is field 3, utime 14, stime 15
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    if f.len() == 2 {
+        (f[0] + f[1]) / 100.0
+    } else {
+        f64::NAN
+    }
+}
+
+/// Returns the stats, the wall time and the process CPU time of the pass, s.
+fn run(pl: &EllipsePlanner, args: &Args, inside: bool, verify: bool) -> (Stats, f64, f64) {
     let pb = ProgressBar::new(args.n as u64);
     if let Ok(style) = ProgressStyle::with_template(
         "{prefix:>14} [{elapsed_precise}] {wide_bar} {pos}/{len} pts (eta {eta})",
@@ -241,6 +264,7 @@ fn run(pl: &EllipsePlanner, args: &Args, inside: bool, verify: bool) -> (Stats, 
         if verify { " verify" } else { " plan" }
     ));
     let done = AtomicU64::new(0);
+    let cpu0 = process_cpu_s();
     let t0 = Instant::now();
     let st = (0..args.n as u64)
         .into_par_iter()
@@ -253,7 +277,7 @@ fn run(pl: &EllipsePlanner, args: &Args, inside: bool, verify: bool) -> (Stats, 
         })
         .reduce(Stats::default, Stats::merge);
     pb.finish();
-    (st, t0.elapsed().as_secs_f64())
+    (st, t0.elapsed().as_secs_f64(), process_cpu_s() - cpu0)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -272,12 +296,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let names = ["Bar", "Heu", "3Var"];
     let mut total_plan_s = 0.0;
+    let mut total_plan_cpu_s = 0.0;
+    let states = (args.n * args.nv) as f64;
     for inside in [true, false] {
-        let (st, wall) = run(&pl, &args, inside, false);
+        let (st, wall, cpu) = run(&pl, &args, inside, false);
         total_plan_s += wall;
+        total_plan_cpu_s += cpu;
         let side = if inside { "IN " } else { "OUT" };
         println!(
-            "{side} planning wall time {wall:.1} s for {} states",
+            "{side} planning wall time {wall:.1} s, CPU time {cpu:.1} s ({:.1} us per state, all 3 strategies) for {} states",
+            1e6 * cpu / states,
             args.n * args.nv
         );
         println!(
@@ -315,8 +343,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             row(&|k| format!("{:>22}", st.infeasible[k]))
         );
         if !args.no_verify {
-            let (sv, vwall) = run(&pl, &args, inside, true);
-            println!("{side} verification wall time {vwall:.1} s");
+            let (sv, vwall, vcpu) = run(&pl, &args, inside, true);
+            println!("{side} verification wall time {vwall:.1} s, CPU time {vcpu:.1} s");
             println!(
                 "{side} 10 ms grid pass {}",
                 row(&|k| format!("{:>22}", format!("{}/{}", sv.passed[k], sv.verified[k])))
@@ -327,6 +355,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    println!("total planning wall time {total_plan_s:.1} s");
+    let cores = rayon::current_num_threads() as f64;
+    println!(
+        "total planning wall time {total_plan_s:.1} s, CPU time {total_plan_cpu_s:.1} s = {:.1} s on {cores} idle cores",
+        total_plan_cpu_s / cores
+    );
     Ok(())
 }
