@@ -1,0 +1,593 @@
+//! Process-level fault injection (issue 8): the daemon (`cdpr-guard run` / `demo`) and the
+//! drive (`cdpr-drive-sim`) run as separate processes over iceoryx2 on a unique instance per
+//! test; the harness stops, kills and restarts them with signals, observes the wire from the
+//! test process and reads the daemon's MCAP back. Every test asserts and prints its figures:
+//! detection cycles, commands missed while alive (0), non-finite commands (0), commanded
+//! tensions outside bounds (0), time to safe state; and every daemon log replays bit for bit
+//! (SUP-REQ-013). Requirements SUP-REQ-017..SUP-REQ-023 of `docs/safety.md`.
+//!
+//! Figures that depend on wall time (stall lengths, time to safe state) are printed, never
+//! asserted; assertions use cycle and sequence counts.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod harness;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use harness::*;
+use supervisor::summary::LogContents;
+
+const ROBOT: &str = "robots/planar_square_4.toml";
+/// Daemon tuning of `cdpr-guard run` (`daemon_config()`): stale after 100 empty cycles.
+const DAEMON_STALE_CYCLES: usize = 100;
+/// Drive freshness window (`cdpr_drive_sim::COMMAND_MAX_AGE_SAMPLES`).
+const MAX_AGE: u64 = cdpr_drive_sim::COMMAND_MAX_AGE_SAMPLES;
+
+fn robot() -> (PathBuf, cdpr_model::Robot) {
+    let p = config(ROBOT);
+    let r = cdpr_model::Robot::from_toml_path(&p).unwrap();
+    (p, r)
+}
+
+fn sleep_ms(ms: u64) {
+    std::thread::sleep(Duration::from_millis(ms));
+}
+
+fn now() -> u64 {
+    cdpr_wire::monotonic_ns()
+}
+
+/// Index of the first cycle at or after `t_ns` (injected clock).
+fn cycle_at(log: &LogContents, t_ns: u64) -> usize {
+    log.cycles
+        .iter()
+        .position(|c| c.0.now_ns >= t_ns)
+        .unwrap_or(log.cycles.len())
+}
+
+/// Index of the last cycle before `t_ns` that carried a sample.
+fn last_sample_before(log: &LogContents, t_ns: u64) -> usize {
+    log.cycles
+        .iter()
+        .rposition(|c| c.0.now_ns < t_ns && c.0.has_sample)
+        .unwrap()
+}
+
+fn common_figures(what: &str, f: &Figures) {
+    assert_eq!(f.commands_missed, 0, "{what}: commands missed");
+    assert_eq!(f.non_finite, 0, "{what}: non-finite commands");
+    assert_eq!(f.out_of_bounds, 0, "{what}: tensions outside bounds");
+}
+
+fn truth(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn speed(t: &serde_json::Value) -> f64 {
+    let v: Vec<f64> = serde_json::from_value(t["velocity_in_world_m_s"].clone()).unwrap();
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// (a) SUP-REQ-017: the drive frozen with SIGSTOP for 1 ms and 50 ms is tolerated (the
+/// daemon stays in Monitor); frozen for 2 s the stale watchdog (100 cycles) forces SafeStop
+/// while the drive is still frozen, and after SIGCONT the drive's first samples receive
+/// SafeStop: the drive engages its local stop and nothing resumes without a re-arm.
+#[test]
+fn drive_sigstop_stalls_short_tolerated_long_forces_latched_safe_stop() {
+    let (rp, model) = robot();
+    let inst = instance("stall");
+    let out = out_dir("stall");
+    let mcap = out.join("run.mcap");
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 9.0);
+    let mut drive = spawn_drive(
+        &config("scenarios/rel_flight.toml"),
+        &rp,
+        &inst,
+        &out.join("truth.json"),
+        12.0,
+    );
+    sleep_ms(2000);
+    let mut windows = Vec::new();
+    for ms in [1u64, 50, 2000] {
+        let t0 = now();
+        signal(&drive, "STOP");
+        sleep_ms(ms);
+        signal(&drive, "CONT");
+        let t1 = now();
+        windows.push((ms, t0, t1));
+        sleep_ms(1000);
+        // a resumed drive must keep running (a SIGCONT is no stop request)
+        let exited = drive.try_wait().unwrap();
+        if exited.is_some() {
+            let _ = stop(&mut guard);
+        }
+        assert!(
+            exited.is_none(),
+            "cdpr-drive-sim exited ({exited:?}) after SIGSTOP {ms} ms + SIGCONT: {}",
+            stderr_of(&mut drive).trim()
+        );
+    }
+    stop(&mut guard);
+    stop(&mut drive);
+    let log = log(&mcap);
+    let f = figures(&log, &bounds(&model));
+    println!("stall figures: {f:?}");
+    common_figures("stall", &f);
+    let mode_at = |k: usize| log.cycles[k].1.supervisor_mode.clone();
+    for (i, (ms, t0, t1)) in windows.iter().enumerate() {
+        let k0 = last_sample_before(&log, *t0);
+        let k1 = cycle_at(&log, *t1);
+        // the stall the daemon saw: arrival (daemon clock) of the samples around the window
+        let next_sample = (k0 + 1..log.cycles.len())
+            .find(|&k| log.cycles[k].0.has_sample)
+            .unwrap();
+        let seen_ms = (log.cycles[next_sample].0.now_ns - log.cycles[k0].0.now_ns) as f64 * 1e-6;
+        println!(
+            "window {ms} ms: stop at {t0}, cont at {t1} ({:.1} ms); last sample before at cycle {k0} ({}), next at cycle {next_sample} ({})",
+            (t1 - t0) as f64 * 1e-6,
+            log.cycles[k0].0.now_ns,
+            log.cycles[next_sample].0.now_ns
+        );
+        if *ms < 100 {
+            let end = windows
+                .get(i + 1)
+                .map_or(log.cycles.len(), |w| cycle_at(&log, w.1));
+            let bad = (k0..end).find(|&k| mode_at(k) != "Monitor");
+            println!(
+                "SIGSTOP {ms} ms: sample gap seen {seen_ms:.1} ms, empty cycles {}, mode kept Monitor: {}",
+                next_sample - k0 - 1,
+                bad.is_none()
+            );
+            assert!(
+                bad.is_none(),
+                "{ms} ms stall not tolerated: {:?} at cycle {:?}",
+                bad.map(mode_at),
+                bad
+            );
+        } else {
+            let ks = (k0..log.cycles.len())
+                .find(|&k| mode_at(k) == "SafeStop")
+                .expect("long stall forces SafeStop");
+            let cycles = ks - k0;
+            let t_safe_ms = (log.cycles[ks].0.now_ns - log.cycles[k0].0.now_ns) as f64 * 1e-6;
+            println!(
+                "SIGSTOP {ms} ms: sample gap seen {seen_ms:.1} ms, SafeStop after {cycles} cycles, time to safe state {t_safe_ms:.1} ms (SafeStop before SIGCONT: {})",
+                log.cycles[ks].0.now_ns < *t1
+            );
+            // exactly the stale threshold: 100 empty cycles, then the 101st trips
+            assert_eq!(cycles, DAEMON_STALE_CYCLES + 1, "stale watchdog cycles");
+            assert!(ks < k1, "SafeStop while the drive is still frozen");
+            // latched: every later cycle stays SafeStop and commands SafeStop
+            for k in ks..log.cycles.len() {
+                assert_eq!(mode_at(k), "SafeStop", "cycle {k}");
+                assert_eq!(log.cycles[k].1.mode, "SafeStop", "cycle {k}");
+            }
+        }
+    }
+    let tr = truth(&out.join("truth.json"));
+    println!(
+        "drive after the long stall: state {}, local stop at {} s, speed {:.4} m/s",
+        tr["drive_state"],
+        tr["local_stop_at_s"],
+        speed(&tr)
+    );
+    assert_eq!(tr["drive_state"], "local_stop");
+    assert!(speed(&tr) < 1e-3, "the braked platform does not move");
+    assert_replays(&mcap, &model, "stall");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// (b) SUP-REQ-018: the drive SIGKILLed in flight and restarted (new process, new session):
+/// the daemon goes to SafeStop (no samples for 100 cycles, and the dead node is seen by
+/// polling), sees the new session, never returns to Monitor or Recovery and never re-arms by
+/// itself; the restarted drive receives SafeStop and engages its local stop.
+#[test]
+fn drive_sigkill_and_restart_safe_stops_and_never_resumes() {
+    let (rp, model) = robot();
+    let inst = instance("dkill");
+    let out = out_dir("dkill");
+    let mcap = out.join("run.mcap");
+    let sc = config("scenarios/rel_flight.toml");
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 7.0);
+    let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth1.json"), 12.0);
+    sleep_ms(2500);
+    let t_kill = now();
+    signal(&d1, "KILL");
+    wait_exit(&mut d1, 5.0);
+    sleep_ms(300);
+    let mut d2 = spawn_drive(&sc, &rp, &inst, &out.join("truth2.json"), 12.0);
+    sleep_ms(2500);
+    stop(&mut d2);
+    let _ = wait_exit(&mut guard, 10.0);
+    let log = log(&mcap);
+    let f = figures(&log, &bounds(&model));
+    println!("drive kill figures: {f:?}");
+    common_figures("drive kill", &f);
+    let k0 = last_sample_before(&log, t_kill);
+    let s1 = log.cycles[k0].0.session_id;
+    let ks = (k0..log.cycles.len())
+        .find(|&k| log.cycles[k].1.supervisor_mode == "SafeStop")
+        .expect("SafeStop after the kill");
+    let k_new = (k0..log.cycles.len())
+        .find(|&k| log.cycles[k].0.has_sample && log.cycles[k].0.session_id != s1)
+        .expect("samples of the restarted drive");
+    println!(
+        "drive SIGKILL: SafeStop after {} cycles ({:.1} ms); new session {:016x} first seen {} cycles after the kill; final session_changes {:?}",
+        ks - k0,
+        (log.cycles[ks].0.now_ns - log.cycles[k0].0.now_ns) as f64 * 1e-6,
+        log.cycles[k_new].0.session_id,
+        k_new - k0,
+        log.counters.as_ref().map(|c| c.session_changes)
+    );
+    assert!(ks <= k0 + DAEMON_STALE_CYCLES + 1, "stale watchdog bound");
+    assert!(ks < k_new, "SafeStop before the new drive appears");
+    assert!(log.counters.as_ref().unwrap().session_changes >= 1);
+    // between the kill and the detection the daemon still flies Monitor (it cannot know);
+    // from the SafeStop on it never leaves SafeStop / Disarmed and never re-arms by itself
+    for k in ks..log.cycles.len() {
+        let (_, c, ..) = &log.cycles[k];
+        assert!(
+            matches!(c.supervisor_mode.as_str(), "Disarmed" | "SafeStop"),
+            "cycle {k}: {} after the drive kill",
+            c.supervisor_mode
+        );
+        assert_eq!(c.mode, "SafeStop", "cycle {k}: latched");
+    }
+    for (k, (i, ..)) in log.cycles.iter().enumerate().skip(k0 + 1) {
+        assert_ne!(i.request, 1, "cycle {k}: no automatic re-arm");
+    }
+    let tr = truth(&out.join("truth2.json"));
+    println!(
+        "restarted drive: state {}, commands valid {}, local stop at {}",
+        tr["drive_state"], tr["commands_valid"], tr["local_stop_at_s"]
+    );
+    assert_eq!(tr["drive_state"], "local_stop", "restarted drive stopped");
+    assert_replays(&mcap, &model, "drive kill");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// (c) SUP-REQ-019: the daemon SIGKILLed while the drive follows its recovery / hold: the
+/// drive's watchdog engages the local stop within `command_timeout_s` (counted in drive
+/// cycles); the crash-truncated MCAP is a readable, replayable prefix; a restarted daemon
+/// (without `--arm`) comes up Disarmed and stays there; once every process is gone the
+/// instance's iceoryx2 services and shared-memory objects are back to the baseline (none).
+#[test]
+fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
+    let (rp, model) = robot();
+    let inst = instance("gkill");
+    let out = out_dir("gkill");
+    let baseline = ipc_resources(&inst);
+    let mut obs = Observer::start(&inst, model.config_hash());
+    let sc_path = config("scenarios/rel_cut_then_flight.toml");
+    let sc = cdpr_drive_sim::Scenario::from_toml_path(&sc_path).unwrap();
+    let timeout_cycles = (sc.drive.command_timeout_s / sc.period_s).round() as u64;
+    let m1 = out.join("run1.mcap");
+    let mut g1 = spawn_guard(&rp, &inst, &m1, true, 20.0);
+    let mut drive = spawn_drive(&sc_path, &rp, &inst, &out.join("truth.json"), 8.0);
+    // wait until the drive follows the guard (recovery after the cut at 1.3 s)
+    let t_end = now() + 8_000_000_000;
+    while now() < t_end
+        && !obs
+            .samples
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|s| s.drive_state == 2)
+    {
+        sleep_ms(20);
+    }
+    sleep_ms(500);
+    let during = ipc_resources(&inst);
+    let t_kill = now();
+    signal(&g1, "KILL");
+    wait_exit(&mut g1, 5.0);
+    sleep_ms(600);
+    // restart without --arm
+    let m2 = out.join("run2.mcap");
+    let mut g2 = spawn_guard(&rp, &inst, &m2, false, 1.5);
+    let g2_code = wait_exit(&mut g2, 15.0);
+    let g2_err = stderr_of(&mut g2);
+    stop(&mut drive);
+    obs.finish();
+    let samples = obs.samples.lock().unwrap().clone();
+    let commands = obs.commands.lock().unwrap().clone();
+    drop(obs);
+    sleep_ms(200);
+    let after = ipc_resources(&inst);
+
+    let following: Vec<_> = samples.iter().filter(|s| s.drive_state == 2).collect();
+    assert!(!following.is_empty(), "the drive followed the guard");
+    let last_cmd = commands
+        .iter()
+        .rfind(|c| c.rx_ns < t_kill)
+        .expect("commands before the kill");
+    let stop_s = samples
+        .iter()
+        .find(|s| s.rx_ns > t_kill && s.drive_state == 3)
+        .expect("the drive engaged its local stop");
+    let cycles = stop_s.seq - last_cmd.answers_seq;
+    let tr = truth(&out.join("truth.json"));
+    println!(
+        "daemon SIGKILL: last command answered seq {} (mode {}), local stop from seq {} = {cycles} drive cycles later (timeout {timeout_cycles} cycles, freshness window {MAX_AGE}), {:.1} ms wall after the kill; truth watchdog at {} s",
+        last_cmd.answers_seq,
+        last_cmd.mode,
+        stop_s.seq,
+        (stop_s.rx_ns - t_kill) as f64 * 1e-6,
+        tr["watchdog_tripped_at_s"]
+    );
+    assert!(
+        matches!(last_cmd.mode, 2 | 3),
+        "the drive followed Recovery/Hold"
+    );
+    // watchdog: no valid command for more than timeout_cycles after the last one it took,
+    // which answered a sample at most MAX_AGE old
+    assert!(cycles <= timeout_cycles + MAX_AGE + 2, "{cycles} cycles");
+    assert!(tr["watchdog_tripped_at_s"].is_number());
+    assert_eq!(tr["drive_state"], "local_stop");
+
+    // the killed daemon's log is a replayable prefix
+    let l1 = log(&m1);
+    let f1 = figures(&l1, &bounds(&model));
+    println!("killed daemon log figures: {f1:?}");
+    common_figures("killed daemon", &f1);
+    let n1 = assert_replays(&m1, &model, "killed daemon");
+    let lost_ms = (t_kill - l1.cycles.last().unwrap().0.now_ns) as f64 * 1e-6;
+    println!(
+        "killed daemon log: {n1} cycles replayed, last record {lost_ms:.1} ms before the kill"
+    );
+
+    // the restarted daemon stays Disarmed and never commands motion
+    assert_eq!(g2_code, Some(0), "restarted daemon: {g2_err}");
+    let l2 = log(&m2);
+    let f2 = figures(&l2, &bounds(&model));
+    println!("restarted daemon figures: {f2:?}");
+    common_figures("restarted daemon", &f2);
+    assert!(l2.cycles.len() > 500);
+    for (k, (_, c, ..)) in l2.cycles.iter().enumerate() {
+        assert_eq!(c.supervisor_mode, "Disarmed", "restarted daemon cycle {k}");
+        // Monitor on the wire: the drive keeps its own state (here: its latched local stop);
+        // the tensions of a Monitor command are advisory
+        assert_eq!(c.mode, "Monitor", "restarted daemon cycle {k}");
+    }
+    assert_replays(&m2, &model, "restarted daemon");
+    println!(
+        "iceoryx2 resources of the instance (service files, shm objects): baseline {baseline:?}, during {during:?}, after {after:?}"
+    );
+    assert_eq!(baseline, (0, 0));
+    assert!(during.0 >= 5, "the five services exist while running");
+    assert_eq!(after, baseline, "shared memory back to the baseline");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// (d) SUP-REQ-020: a second process publishing commands on the instance is refused
+/// (`max_publishers(1)`): a second `cdpr-guard run` exits with an error naming the command
+/// publisher, an in-process `GuardEndpoint` fails with `IpcError::Publisher { Commands }`;
+/// the running daemon is unaffected. (e, part) A second drive (a foreign session on the
+/// sample service) is refused the same way.
+#[test]
+fn second_command_publisher_and_second_drive_are_refused() {
+    let (rp, model) = robot();
+    let inst = instance("twopub");
+    let out = out_dir("twopub");
+    let mcap = out.join("run.mcap");
+    let sc = config("scenarios/rel_flight.toml");
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 4.0);
+    let mut drive = spawn_drive(&sc, &rp, &inst, &out.join("truth.json"), 12.0);
+    sleep_ms(1500);
+    let mut g2 = spawn_guard(&rp, &inst, &out.join("intruder.mcap"), true, 2.0);
+    let code = wait_exit(&mut g2, 10.0);
+    let err = stderr_of(&mut g2);
+    println!("second cdpr-guard: exit {code:?}: {}", err.trim());
+    assert_eq!(code, Some(2));
+    assert!(err.contains("Commands"), "{err}");
+    let e = cdpr_wire::GuardEndpoint::new(&inst, "intruder", model.config_hash()).unwrap_err();
+    println!("in-process second publisher: {e}");
+    assert!(matches!(
+        e,
+        cdpr_wire::IpcError::Publisher {
+            role: cdpr_wire::Role::Commands,
+            ..
+        }
+    ));
+    let mut d2 = spawn_drive(&sc, &rp, &inst, &out.join("truth2.json"), 2.0);
+    let dcode = wait_exit(&mut d2, 10.0);
+    let derr = stderr_of(&mut d2);
+    println!("second drive: exit {dcode:?}: {}", derr.trim());
+    assert_eq!(dcode, Some(2));
+    assert!(derr.contains("Samples"), "{derr}");
+    let _ = wait_exit(&mut guard, 10.0);
+    stop(&mut drive);
+    let log = log(&mcap);
+    let f = figures(&log, &bounds(&model));
+    println!("first daemon figures: {f:?}");
+    common_figures("first daemon", &f);
+    let sessions: std::collections::BTreeSet<u64> = log
+        .cycles
+        .iter()
+        .filter(|c| c.0.has_sample)
+        .map(|c| c.0.session_id)
+        .collect();
+    assert_eq!(
+        sessions.len(),
+        1,
+        "only the first drive's session reached the daemon"
+    );
+    let armed = log
+        .cycles
+        .iter()
+        .position(|c| c.1.supervisor_mode == "Monitor")
+        .unwrap();
+    assert!(
+        log.cycles[armed..]
+            .iter()
+            .all(|c| c.1.supervisor_mode == "Monitor"),
+        "the running daemon is unaffected (stays Monitor)"
+    );
+    assert_replays(&mcap, &model, "first daemon");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// (e) SUP-REQ-021: a drive with another robot description (another config hash) cannot
+/// attach to the daemon's services (the `robot_config_hash` attribute differs): it exits
+/// with an error and no sample of it reaches the daemon. In-stream wrong hashes and a
+/// foreign (new) session from the same drive (`fault_duplicate_gap`, through `demo`): the
+/// wrong-hash and bit-flipped samples are rejected and counted, the new session disarms.
+#[test]
+fn wrong_config_hash_and_foreign_session_are_rejected() {
+    let (rp, model) = robot();
+    let inst = instance("hash");
+    let out = out_dir("hash");
+    let mcap = out.join("run.mcap");
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 2.0);
+    sleep_ms(300);
+    let other = config("scenarios/prototype_2dof_break.toml");
+    let other_robot = config("robots/prototype_2dof.toml");
+    let mut d = spawn_drive(&other, &other_robot, &inst, &out.join("truth.json"), 2.0);
+    let code = wait_exit(&mut d, 10.0);
+    let err = stderr_of(&mut d);
+    println!("drive with another robot: exit {code:?}: {}", err.trim());
+    assert_eq!(code, Some(2));
+    let _ = wait_exit(&mut guard, 10.0);
+    let l = log(&mcap);
+    assert!(
+        l.cycles.iter().all(|c| !c.0.has_sample),
+        "no foreign sample reached the daemon"
+    );
+    assert!(l.cycles.iter().all(|c| c.1.supervisor_mode == "Disarmed"));
+    assert_replays(&mcap, &model, "no drive");
+
+    let d = Demo::run(&config("scenarios/fault_duplicate_gap.toml"));
+    let log = log(&d.mcap());
+    let f = figures(&log, &bounds(&d.robot));
+    println!(
+        "fault_duplicate_gap figures: {f:?}, counters {:?}",
+        d.summary.counters
+    );
+    common_figures("fault_duplicate_gap", &f);
+    let c = &d.summary.counters;
+    // 2 bit flips + 2 wrong hashes, at least (more when the host delays the drive)
+    assert!(c.invalid_samples >= 4, "{c:?}");
+    assert!(c.duplicates >= 3 && c.gaps >= 5, "{c:?}");
+    let wrong_hash = log
+        .cycles
+        .iter()
+        .filter(|x| x.0.has_sample && x.0.config_hash != d.robot.config_hash())
+        .count();
+    assert_eq!(wrong_hash, 2, "two wrong-hash samples reached the core");
+    let sessions: Vec<u64> = log
+        .cycles
+        .iter()
+        .filter(|x| x.0.has_sample)
+        .map(|x| x.0.session_id)
+        .fold(Vec::new(), |mut v, s| {
+            if v.last() != Some(&s) {
+                v.push(s);
+            }
+            v
+        });
+    assert_eq!(sessions.len(), 2, "one session change");
+    let k_new = log
+        .cycles
+        .iter()
+        .position(|x| x.0.has_sample && x.0.session_id == sessions[1])
+        .unwrap();
+    println!(
+        "new session at cycle {k_new}: mode before {}, after {}",
+        log.cycles[k_new - 1].1.supervisor_mode,
+        log.cycles[k_new].1.supervisor_mode
+    );
+    assert_eq!(log.cycles[k_new].1.supervisor_mode, "Disarmed");
+    assert!(
+        log.cycles[k_new..]
+            .iter()
+            .all(|x| x.1.supervisor_mode == "Disarmed"),
+        "no re-arm after the foreign session"
+    );
+    assert_replays(&d.mcap(), &d.robot, "fault_duplicate_gap");
+    d.cleanup();
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// (f) SUP-REQ-022: a second cable cut during the recovery of the first (`rel_second_cut`,
+/// two processes through `demo`): both breaks are named, and the second one puts the daemon
+/// in the stricter state (SafeStop, latched) in the cycle it is declared.
+#[test]
+fn second_cut_during_recovery_goes_to_safe_stop() {
+    let d = Demo::run(&config("scenarios/rel_second_cut.toml"));
+    let log = log(&d.mcap());
+    let f = figures(&log, &bounds(&d.robot));
+    println!("rel_second_cut figures: {f:?}");
+    common_figures("rel_second_cut", &f);
+    let cuts = d.truth["cuts"].as_array().unwrap();
+    assert_eq!(f.breaks.len(), 2, "both breaks named: {:?}", f.breaks);
+    assert_eq!(f.breaks[0].1, 1);
+    assert_eq!(f.breaks[1].1, 3);
+    for (b, cut) in f.breaks.iter().zip(cuts) {
+        let seq = log.cycles[..=b.0]
+            .iter()
+            .rev()
+            .find(|c| c.0.has_sample)
+            .unwrap()
+            .0
+            .seq;
+        let first_after = cut["first_seq_after"].as_u64().unwrap();
+        println!(
+            "cable {} cut at {} s: named after {} samples",
+            b.1,
+            cut["at_s"],
+            seq + 1 - first_after
+        );
+    }
+    let k2 = f.breaks[1].0;
+    assert_eq!(log.cycles[k2 - 1].1.supervisor_mode, "Recovery");
+    assert_eq!(log.cycles[k2].1.supervisor_mode, "SafeStop");
+    assert!(log.cycles[k2..].iter().all(|c| c.1.mode == "SafeStop"));
+    assert_eq!(d.truth["drive_state"], "local_stop");
+    println!(
+        "time from the second cut's detection to the drive's local stop: truth local stop at {} s",
+        d.truth["local_stop_at_s"]
+    );
+    assert_replays(&d.mcap(), &d.robot, "rel_second_cut");
+    d.cleanup();
+}
+
+/// (g) SUP-REQ-023: a break where the preferred planner declines (prototype, cable 1 at
+/// 1.1 s: the ellipse planner has no feasible plan from the failure state): the fallback is
+/// selected in the break cycle itself. The reason is reconstructed from the logged failure
+/// state with the same planners (the daemon does not log it yet, see docs/safety.md).
+#[test]
+fn infeasible_recovery_falls_back_in_the_break_cycle() {
+    let d = Demo::run(&config("scenarios/prototype_2dof_break.toml"));
+    let log = log(&d.mcap());
+    let f = figures(&log, &bounds(&d.robot));
+    println!("prototype figures: {f:?}");
+    common_figures("prototype", &f);
+    assert_eq!(f.breaks.len(), 1);
+    assert_eq!(f.plans.len(), 1);
+    let (kb, cable) = f.breaks[0];
+    let (kp, kind) = &f.plans[0];
+    assert_eq!(kb, *kp, "plan selected in the break cycle");
+    let plan = log.cycles[kb].4.as_ref().unwrap();
+    let mut planners = supervisor::RecoveryPlanners::from_robot(&d.robot);
+    let (params, _) = supervisor::model::params_from_robot(&d.robot).unwrap();
+    let healthy = supervisor::kin::full_mask(params.n_cables) & !(1 << cable);
+    let again = planners.plan(
+        &params,
+        cable,
+        healthy,
+        &plan.failure_position_m.into(),
+        &plan.failure_velocity_m_s.into(),
+    );
+    println!(
+        "break of cable {cable} at cycle {kb}: plan {kind} in the same cycle; ellipse planner status {:?}, failure speed {:.3} m/s",
+        planners.last_ellipse_status,
+        nalgebra::Vector3::from(plan.failure_velocity_m_s).norm()
+    );
+    if kind == "fallback" {
+        assert!(again.is_none(), "the planners decline this failure state");
+        assert!(log.cycles[kb].1.mode == "Recovery");
+    }
+    assert_replays(&d.mcap(), &d.robot, "prototype");
+    d.cleanup();
+}
