@@ -36,6 +36,7 @@ pub mod readiness;
 pub mod record;
 pub mod recorder;
 pub mod recovery;
+pub mod replay;
 pub mod summary;
 pub mod validate;
 pub mod wire;
