@@ -1,6 +1,8 @@
-//! wec-zonotope benches: WEC latency of the geometric method (hyperplane shifting: H-rep +
-//! lambda range + tension configurations, and the H-rep alone) against the Clarabel LP baseline
-//! in the same group (and the direct exact bounded-simplex WEC without H-rep), for (n, m) = (2,3), (2,4), (3,3), (3,4), (6,8), (6,10), on seeded random
+//! wec-zonotope benches: WEC latency of the geometric method (hyperplane shifting: the fused
+//! WEC + tension configurations without storing the H-rep (`solve_wec`), the H-rep followed by
+//! the lambda range + tensions, and the H-rep alone) against the Clarabel LP baseline in the
+//! same group (and the direct exact bounded-simplex WEC without H-rep), for
+//! (n, m) = (2,3), (2,4), (3,3), (3,4), (6,8), (6,10), on seeded random
 //! poses of the robots in configs/robots; plus the tension distribution on the 6x8 robot.
 //! Also writes the benchmarked matrices to `<target>/wec_bench_matrices.json` for
 //! `benches/pycapacity_compare.py`.
@@ -147,6 +149,8 @@ fn dump(sizes: &[Size]) {
                 "structure_matrices_row_major": s.poses.iter().map(|p| {
                     (0..s.n).map(|i| (0..s.m).map(|j| p.s[(i, j)]).collect::<Vec<f64>>()).collect::<Vec<_>>()
                 }).collect::<Vec<_>>(),
+                "w_ext": s.poses.iter().map(|p| p.w_ext.clone()).collect::<Vec<_>>(),
+                "d": s.poses.iter().map(|p| p.d.clone()).collect::<Vec<_>>(),
             })
         })
         .collect();
@@ -166,22 +170,34 @@ fn bench(c: &mut Criterion) {
         let mut z = WrenchZonotope::new(sz.n, sz.m).unwrap();
         let (mut a, mut b) = (vec![0.0; sz.m], vec![0.0; sz.m]);
         let mut k = 0;
+        g.bench_function(
+            BenchmarkId::new("hyperplane", "fused wec+tensions"),
+            |bch| {
+                bch.iter(|| {
+                    let p = &sz.poses[k % POSES];
+                    k += 1;
+                    black_box(
+                        z.solve_wec(
+                            p.s.as_view(),
+                            &sz.lo,
+                            &sz.hi,
+                            Some(&p.w_ext),
+                            &p.d,
+                            &mut a,
+                            &mut b,
+                        )
+                        .unwrap(),
+                    )
+                })
+            },
+        );
         g.bench_function(BenchmarkId::new("hyperplane", "hrep+wec+tensions"), |bch| {
             bch.iter(|| {
                 let p = &sz.poses[k % POSES];
                 k += 1;
-                black_box(
-                    z.solve_wec(
-                        p.s.as_view(),
-                        &sz.lo,
-                        &sz.hi,
-                        Some(&p.w_ext),
-                        &p.d,
-                        &mut a,
-                        &mut b,
-                    )
-                    .unwrap(),
-                )
+                z.compute(p.s.as_view(), &sz.lo, &sz.hi, Some(&p.w_ext))
+                    .unwrap();
+                black_box(z.wec_with_tensions(&p.d, &mut a, &mut b).unwrap())
             })
         });
         g.bench_function(BenchmarkId::new("hyperplane", "hrep"), |bch| {

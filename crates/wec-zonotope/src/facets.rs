@@ -3,129 +3,215 @@
 //!
 //! The normal of the face pair spanned by the (n-1)-subset `{s_a, s_b, ...}` of the generators
 //! is their generalised cross product. The subsets are visited depth-first in lexicographic
-//! order; each prefix of `k` columns carries the carried columns `X` (the m columns of S plus a
-//! few extra ones: `w_ext`, the direction `d`, or the identity) projected on an orthonormal
-//! basis `Q_k` of the complement of the prefix span, `R_k = Q_k^T X` ((n-k) x cols). One
-//! Householder reflection per prefix takes `R_k` to `R_{k+1}`. At the last level the complement
-//! is 2-D: for the last column `e` with `v = R_{n-2} e`, the unit normal is `Q_{n-2} rot90(v)/|v|`
-//! and every `n . x_j` is the 2-D cross product `(v x R_{n-2} x_j) / |v|` (3 flops per column).
-//! Carrying `w_ext` and `d` as columns gives `n . w_ext` and `n . d` the same way; carrying the
-//! identity gives the normal itself in world coordinates.
+//! order; each prefix of `k` columns carries the columns `X` (the m columns of S plus a few
+//! extra ones: the zonotope centre, the direction `d`, or the identity) projected on an
+//! orthonormal basis `Q_k` of the complement of the prefix span, `R_k = Q_k^T X`
+//! ((n-k) x cols). One Householder reflection per prefix takes `R_k` to `R_{k+1}`. When the
+//! complement is 3-D (the last two columns `a < e` of the subset are left), the normal in the
+//! complement is the 3-D cross product `g = R a x R e` and every `n . x_j = g . R x_j / |g|`
+//! (5 flops per column, no reflection at that level); for n = 2 the complement is the plane and
+//! `n . x_j = (s_a x x_j) / |s_a|`. Carrying the centre and `d` as columns gives `n . centre`
+//! and `n . d` the same way; carrying the identity gives the normal itself in world coordinates.
 //!
 //! The relative volume of the subset (the product of the sines between each column and the
 //! span of the previous ones, `sigma_k / |s_k|`) only decreases along a branch, so a prefix
 //! below `RANK_TOL` prunes its whole subtree: dependent (parallel, duplicate, rank-deficient)
-//! subsets produce no face. Stack arrays only, no allocation.
+//! subsets produce no face. The column count W is a compile-time multiple of 4 (zero padded)
+//! so the column loops unroll and vectorise. Stack arrays only, no allocation.
 
+use crate::MAX_CABLES;
 use crate::linalg::RANK_TOL;
-use crate::{MAX_CABLES, MAX_DOF};
 
-/// Maximum number of carried columns: m cables, w_ext, and d or the n identity columns.
-pub(crate) const MAXC: usize = MAX_CABLES + 1 + MAX_DOF;
+/// Block width of the column loops: the carried columns are zero padded to a multiple of it.
+pub(crate) const LANES: usize = 4;
 
-/// The carried columns (row-major: `rows[r][j]` is row r of column j) and the selectable
-/// generators.
+/// Evaluates `$body` with `const $N: usize` = the wrench dimension `$n` (2..=6) and
+/// `const $W: usize` = the padded column count `$w` (a multiple of [`LANES`], 4..=20).
+macro_rules! with_size {
+    ($n:expr, $w:expr, $N:ident, $W:ident, $body:expr) => {
+        with_size!(@arms ($n, $w), $N $W $body;
+            (2, 4) (2, 8) (2, 12) (2, 16) (2, 20)
+            (3, 4) (3, 8) (3, 12) (3, 16) (3, 20)
+            (4, 4) (4, 8) (4, 12) (4, 16) (4, 20)
+            (5, 4) (5, 8) (5, 12) (5, 16) (5, 20)
+            (6, 4) (6, 8) (6, 12) (6, 16))
+    };
+    (@arms $sel:expr, $N:ident $W:ident $body:expr; $(($nv:literal, $wv:literal))*) => {
+        match $sel {
+            $(($nv, $wv) => {
+                const $N: usize = $nv;
+                const $W: usize = $wv;
+                $body
+            })*
+            _ => {
+                const $N: usize = 6;
+                const $W: usize = 20;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_size;
+
+/// Padded column count for `carried` columns.
+pub(crate) const fn padded(carried: usize) -> usize {
+    carried.div_ceil(LANES) * LANES
+}
+
+/// The carried columns (row-major: `rows[r][j]` is row r of column j, W a multiple of
+/// [`LANES`], zero padded) and the selectable generators.
 #[derive(Debug, Clone)]
-pub(crate) struct Columns<const N: usize> {
+pub(crate) struct Columns<const N: usize, const W: usize> {
     /// Row-major copy of the carried columns.
-    pub(crate) rows: [[f64; MAXC]; N],
-    /// Number of carried columns.
-    pub(crate) cols: usize,
+    pub(crate) rows: [[f64; W]; N],
     /// Column indices of the generators the subsets are drawn from (increasing).
     pub(crate) eff: [usize; MAX_CABLES],
     /// Number of generators.
     pub(crate) n_eff: usize,
-    /// Euclidean norms of the carried columns (only the generators' are used).
+    /// Euclidean norms of the columns (only the generators' are used).
     pub(crate) norms: [f64; MAX_CABLES],
 }
 
 /// Receives every face pair found.
-pub(crate) trait FaceSink {
+pub(crate) trait FaceSink<const W: usize> {
     /// `c[j] = n . x_j` for the unit normal `n` of the hyperplane spanned by the generators in
     /// `mask` (bit i = column i) and every carried column `x_j` (`c[j] = 0` exactly for the
-    /// generators in `mask`).
-    fn face(&mut self, c: &[f64; MAXC], mask: u16);
+    /// generators in `mask`, and for the padding).
+    fn face(&mut self, c: &[f64; W], mask: u16);
 }
 
 /// Visits every linearly independent (N-1)-subset of the generators once, in lexicographic
 /// order. Does not allocate.
-pub(crate) fn enumerate<const N: usize, S: FaceSink>(cols: &Columns<N>, sink: &mut S) {
+pub(crate) fn enumerate<const N: usize, const W: usize, S: FaceSink<W>>(
+    cols: &Columns<N, W>,
+    sink: &mut S,
+) {
     if cols.n_eff + 1 < N {
         return;
     }
-    descend::<N, S>(cols, &cols.rows, N, 0, 0, 1.0, sink);
+    if N == 2 {
+        line_leaves(cols, sink);
+    } else {
+        descend::<N, W, S>(cols, &cols.rows, N, 0, 0, 1.0, sink);
+    }
 }
 
-/// One level: `r` holds `rows` valid rows (`R_k`, k = N - rows), `start` is the first
+/// n = 2: every generator is a face, `n = rot90(s_a) / |s_a|`.
+fn line_leaves<const N: usize, const W: usize, S: FaceSink<W>>(cols: &Columns<N, W>, sink: &mut S) {
+    let (r0, r1) = (&cols.rows[0], &cols.rows[1]);
+    let mut c = [0.0; W];
+    for &a in &cols.eff[..cols.n_eff] {
+        let (v0, v1) = (r0[a], r1[a]);
+        let sigma = (v0 * v0 + v1 * v1).sqrt();
+        if !(sigma >= RANK_TOL * cols.norms[a]) || sigma == 0.0 {
+            continue;
+        }
+        let (u0, u1) = (v0 / sigma, v1 / sigma);
+        for j in 0..W {
+            c[j] = u0 * r1[j] - u1 * r0[j];
+        }
+        c[a] = 0.0;
+        sink.face(&c, 1 << a);
+    }
+}
+
+/// One level: `r` holds `rows >= 3` valid rows (`R_k`, k = N - rows), `start` is the first
 /// selectable generator, `vol` the relative volume of the prefix.
-fn descend<const N: usize, S: FaceSink>(
-    cols: &Columns<N>,
-    r: &[[f64; MAXC]; N],
+fn descend<const N: usize, const W: usize, S: FaceSink<W>>(
+    cols: &Columns<N, W>,
+    r: &[[f64; W]; N],
     rows: usize,
     start: usize,
     mask: u16,
     vol: f64,
     sink: &mut S,
 ) {
-    let nc = cols.cols;
-    if rows == 2 {
-        let mut c = [0.0; MAXC];
-        let (r0, r1) = (&r[0][..nc], &r[1][..nc]);
-        for &a in &cols.eff[start..cols.n_eff] {
-            let (v0, v1) = (r0[a], r1[a]);
-            let sigma = (v0 * v0 + v1 * v1).sqrt();
-            if !(vol * sigma >= RANK_TOL * cols.norms[a]) {
-                continue;
-            }
-            let (u0, u1) = (v0 / sigma, v1 / sigma);
-            for ((cj, &x0), &x1) in c[..nc].iter_mut().zip(r0).zip(r1) {
-                *cj = u0 * x1 - u1 * x0;
-            }
-            c[a] = 0.0;
-            sink.face(&c, mask | 1 << a);
-        }
+    if rows == 3 {
+        pair_leaves(cols, r, start, mask, vol, sink);
         return;
     }
     // this level picks one column, rows - 2 more follow it
     let end = (cols.n_eff + 2).saturating_sub(rows);
-    let mut next = [[0.0; MAXC]; N];
+    let mut next = [[0.0; W]; N];
     for t in start..end {
         let a = cols.eff[t];
-        let mut w = [0.0; N];
+        let mut h = [0.0; N];
         let mut sig2 = 0.0;
         for i in 0..rows {
-            w[i] = r[i][a];
-            sig2 += w[i] * w[i];
+            h[i] = r[i][a];
+            sig2 += h[i] * h[i];
         }
         let sigma = sig2.sqrt();
         let vol_next = vol * sigma / cols.norms[a];
-        if !(vol_next >= RANK_TOL) {
+        if !(vol_next >= RANK_TOL) || sigma == 0.0 {
             continue;
         }
-        // Householder reflection H = I - beta w w^T taking v to -sign(v0) sigma e_0:
-        // w = v + sign(v0) sigma e_0, beta = 2 / (w.w) = 1 / (sigma (sigma + |v0|)).
-        let v0 = w[0];
-        w[0] += if v0 >= 0.0 { sigma } else { -sigma };
+        // Householder reflection I - beta h h^T taking v to -sign(v0) sigma e_0:
+        // h = v + sign(v0) sigma e_0, beta = 2 / (h.h) = 1 / (sigma (sigma + |v0|)).
+        let v0 = h[0];
+        h[0] += if v0 >= 0.0 { sigma } else { -sigma };
         let beta = 1.0 / (sigma * (sigma + v0.abs()));
-        let mut f = [0.0; MAXC];
+        let mut f = [0.0; W];
         for i in 0..rows {
-            let wi = w[i];
-            for (fj, &x) in f[..nc].iter_mut().zip(&r[i][..nc]) {
-                *fj += wi * x;
+            let hi = h[i] * beta;
+            let ri = &r[i];
+            for j in 0..W {
+                f[j] += hi * ri[j];
             }
         }
-        for fj in &mut f[..nc] {
-            *fj *= beta;
-        }
-        // rows 1.. of H R_k are R_{k+1}
+        // rows 1.. of the reflected R_k are R_{k+1}
         for i in 1..rows {
-            let wi = w[i];
-            for ((y, &x), &fj) in next[i - 1][..nc].iter_mut().zip(&r[i][..nc]).zip(&f[..nc]) {
-                *y = x - fj * wi;
+            let hi = h[i];
+            let (ri, y) = (&r[i], &mut next[i - 1]);
+            for j in 0..W {
+                y[j] = ri[j] - f[j] * hi;
             }
-            next[i - 1][a] = 0.0;
+            y[a] = 0.0;
         }
-        descend::<N, S>(cols, &next, rows - 1, t + 1, mask | 1 << a, vol_next, sink);
+        descend::<N, W, S>(cols, &next, rows - 1, t + 1, mask | 1 << a, vol_next, sink);
+    }
+}
+
+/// The last two columns `a < e` in a 3-D complement: `g = R a x R e`, `c_j = g . R x_j / |g|`.
+fn pair_leaves<const N: usize, const W: usize, S: FaceSink<W>>(
+    cols: &Columns<N, W>,
+    r: &[[f64; W]; N],
+    start: usize,
+    mask: u16,
+    vol: f64,
+    sink: &mut S,
+) {
+    let (r0, r1, r2) = (&r[0], &r[1], &r[2]);
+    let mut c = [0.0; W];
+    let n_eff = cols.n_eff;
+    for (t, &a) in cols.eff[..n_eff].iter().enumerate().skip(start) {
+        let va = [r0[a], r1[a], r2[a]];
+        let sa = (va[0] * va[0] + va[1] * va[1] + va[2] * va[2]).sqrt();
+        let vol_a = vol * sa / cols.norms[a];
+        if !(vol_a >= RANK_TOL) || sa == 0.0 {
+            continue;
+        }
+        for &e in &cols.eff[t + 1..n_eff] {
+            let ve = [r0[e], r1[e], r2[e]];
+            let g = [
+                va[1] * ve[2] - va[2] * ve[1],
+                va[2] * ve[0] - va[0] * ve[2],
+                va[0] * ve[1] - va[1] * ve[0],
+            ];
+            let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+            // |g| / |v_a| is the sine part of e: relative volume vol * |g| / (|s_a| |s_e|)
+            if !(vol * gn >= RANK_TOL * cols.norms[a] * cols.norms[e]) || gn == 0.0 {
+                continue;
+            }
+            let inv = 1.0 / gn;
+            let (g0, g1, g2) = (g[0] * inv, g[1] * inv, g[2] * inv);
+            for j in 0..W {
+                c[j] = g0 * r0[j] + g1 * r1[j] + g2 * r2[j];
+            }
+            c[a] = 0.0;
+            c[e] = 0.0;
+            sink.face(&c, mask | 1 << a | 1 << e);
+        }
     }
 }
 
@@ -133,12 +219,14 @@ fn descend<const N: usize, S: FaceSink>(
 mod tests {
     use super::*;
 
-    struct Collect<const N: usize> {
-        faces: Vec<([f64; MAXC], u16)>,
+    const WT: usize = 20;
+
+    struct Collect {
+        faces: Vec<([f64; WT], u16)>,
     }
 
-    impl<const N: usize> FaceSink for Collect<N> {
-        fn face(&mut self, c: &[f64; MAXC], mask: u16) {
+    impl FaceSink<WT> for Collect {
+        fn face(&mut self, c: &[f64; WT], mask: u16) {
             self.faces.push((*c, mask));
         }
     }
@@ -146,9 +234,9 @@ mod tests {
     /// m generators in R^N plus the N identity columns: the identity part of `c` is the
     /// normal itself; it must be unit, orthogonal to its subset, and `c_j` must equal `n . s_j`.
     fn check<const N: usize>(m: usize, dup: bool) {
-        let mut cols = Columns::<N> {
-            rows: [[0.0; MAXC]; N],
-            cols: m + N,
+        assert!(m + N <= WT);
+        let mut cols = Columns::<N, WT> {
+            rows: [[0.0; WT]; N],
             eff: [0; MAX_CABLES],
             n_eff: m,
             norms: [0.0; MAX_CABLES],
@@ -172,7 +260,7 @@ mod tests {
         for r in 0..N {
             cols.rows[r][m + r] = 1.0;
         }
-        let mut sink = Collect::<N> { faces: Vec::new() };
+        let mut sink = Collect { faces: Vec::new() };
         enumerate(&cols, &mut sink);
         // every independent subset once; with columns 0 and 1 parallel, no subset holds both
         let all = crate::binomial(m, N - 1);

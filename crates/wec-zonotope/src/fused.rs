@@ -7,9 +7,9 @@
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
-use crate::facets::{FaceSink, MAXC, enumerate};
+use crate::facets::{FaceSink, enumerate, padded, with_size};
 use crate::wec::{TensionStatus, WecResult, WecStatus};
-use crate::zonotope::{WrenchZonotope, ZonotopeStatus, offsets};
+use crate::zonotope::{WrenchZonotope, ZonotopeStatus, in_plane, offsets};
 use crate::{MAX_CABLES, validate};
 
 /// The active face of one extreme: spanning generators and `p[i] = n_out . s_i`.
@@ -20,10 +20,10 @@ struct Active {
 }
 
 /// Running WEC over the face pairs.
-struct WecSink<'a> {
-    lo: &'a [f64],
-    hi: &'a [f64],
-    tol: [f64; MAX_CABLES],
+struct WecSink<const W: usize> {
+    m: usize,
+    half: [f64; W],
+    tol: [f64; W],
     n_eff: usize,
     /// `1e-12 |d|`: faces with `|n . d|` below it are parallel to d.
     par_tol: f64,
@@ -37,9 +37,9 @@ struct WecSink<'a> {
     at_min: Option<Active>,
 }
 
-impl WecSink<'_> {
+impl<const W: usize> WecSink<W> {
     #[inline]
-    fn active(c: &[f64; MAXC], m: usize, mask: u16, sign: f64) -> Option<Active> {
+    fn active(c: &[f64; W], m: usize, mask: u16, sign: f64) -> Option<Active> {
         let mut p = [0.0; MAX_CABLES];
         for (pi, &ci) in p[..m].iter_mut().zip(&c[..m]) {
             *pi = sign * ci;
@@ -48,34 +48,37 @@ impl WecSink<'_> {
     }
 }
 
-impl FaceSink for WecSink<'_> {
-    #[inline]
-    fn face(&mut self, c: &[f64; MAXC], mask: u16) {
-        let m = self.lo.len();
-        let (dp, dm, inplane) = offsets(c, self.lo, self.hi, &self.tol);
-        self.full |= inplane < self.n_eff;
+impl<const W: usize> FaceSink<W> for WecSink<W> {
+    #[inline(always)]
+    fn face(&mut self, c: &[f64; W], mask: u16) {
+        let m = self.m;
+        let (dp, dm) = offsets(c, &self.half, m);
+        if !self.full {
+            self.full = in_plane(c, &self.tol) < self.n_eff;
+        }
         let t = c[m + 1];
         if t.abs() <= self.par_tol {
             self.miss |= dp < -self.atol || dm < -self.atol;
             return;
         }
-        let (a, b) = (dp / t, -dm / t);
+        // candidates dp / t and -dm / t, compared without dividing (t != 0; the bounds start
+        // at -inf / +inf, whose products with t keep the comparisons valid)
         if t > 0.0 {
-            if a < self.lambda_up {
-                self.lambda_up = a;
+            if dp < self.lambda_up * t {
+                self.lambda_up = dp / t;
                 self.at_max = Self::active(c, m, mask, 1.0);
             }
-            if b > self.lambda_lo {
-                self.lambda_lo = b;
+            if -dm > self.lambda_lo * t {
+                self.lambda_lo = -dm / t;
                 self.at_min = Self::active(c, m, mask, -1.0);
             }
         } else {
-            if a > self.lambda_lo {
-                self.lambda_lo = a;
+            if dp < self.lambda_lo * t {
+                self.lambda_lo = dp / t;
                 self.at_min = Self::active(c, m, mask, 1.0);
             }
-            if b < self.lambda_up {
-                self.lambda_up = b;
+            if -dm > self.lambda_up * t {
+                self.lambda_up = -dm / t;
                 self.at_max = Self::active(c, m, mask, -1.0);
             }
         }
@@ -112,18 +115,19 @@ impl WrenchZonotope {
         self.load(s, tau_min, tau_max, w_ext)?;
         validate::direction(d, self.n)?;
         self.n_faces = 0;
-        let res = match self.n {
-            2 => self.fused::<2>(d, tau_at_max, tau_at_min),
-            3 => self.fused::<3>(d, tau_at_max, tau_at_min),
-            4 => self.fused::<4>(d, tau_at_max, tau_at_min),
-            5 => self.fused::<5>(d, tau_at_max, tau_at_min),
-            _ => self.fused::<6>(d, tau_at_max, tau_at_min),
-        };
+        let w = padded(m + 2);
+        let res = with_size!(
+            self.n,
+            w,
+            N,
+            W,
+            self.fused::<N, W>(d, tau_at_max, tau_at_min)
+        );
         self.status = ZonotopeStatus::NotComputed;
         Ok(res)
     }
 
-    fn fused<const N: usize>(
+    fn fused<const N: usize, const W: usize>(
         &mut self,
         d: &[f64],
         tau_at_max: &mut [f64],
@@ -131,10 +135,10 @@ impl WrenchZonotope {
     ) -> WecResult {
         let m = self.m;
         let dn = d.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let cols = self.columns::<N>(Some(d));
-        let mut sink = WecSink {
-            lo: &self.lo[..m],
-            hi: &self.hi[..m],
+        let cols = self.columns::<N, W>(Some(d));
+        let mut sink = WecSink::<W> {
+            m,
+            half: self.half_widths(),
             tol: self.plane_tolerances(),
             n_eff: cols.n_eff,
             par_tol: 1e-12 * dn,

@@ -19,8 +19,8 @@ pub(crate) fn vector(v: &[f64], len: usize, input: Input) -> Result<(), WecError
     }
 }
 
-/// Checks the structure matrix shape (n x m) and finiteness.
-pub(crate) fn structure(s: &DMatrixView<'_, f64>, n: usize, m: usize) -> Result<(), WecError> {
+/// Checks the structure matrix shape (n x m).
+pub(crate) fn shape(s: &DMatrixView<'_, f64>, n: usize, m: usize) -> Result<(), WecError> {
     if s.nrows() != n || s.ncols() != m {
         return Err(WecError::SizeMismatch {
             input: Input::StructureMatrix,
@@ -28,6 +28,12 @@ pub(crate) fn structure(s: &DMatrixView<'_, f64>, n: usize, m: usize) -> Result<
             got: s.nrows() * s.ncols(),
         });
     }
+    Ok(())
+}
+
+/// Checks the structure matrix shape (n x m) and finiteness.
+pub(crate) fn structure(s: &DMatrixView<'_, f64>, n: usize, m: usize) -> Result<(), WecError> {
+    shape(s, n, m)?;
     for c in 0..m {
         for r in 0..n {
             if !s[(r, c)].is_finite() {

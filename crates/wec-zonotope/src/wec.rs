@@ -3,7 +3,7 @@
 //! extreme points on edges/faces and several hypercube vertices mapping to one zonotope vertex).
 
 use crate::error::WecError;
-use crate::linalg::least_squares;
+use crate::linalg::face_solve;
 use crate::simplex::LpOutcome;
 use crate::zonotope::{PLANE_TOL, WrenchZonotope, ZonotopeStatus};
 use crate::{MAX_CABLES, MAX_DOF, validate};
@@ -261,7 +261,7 @@ impl WrenchZonotope {
             for (t, &i) in free.iter().enumerate().take(nfree) {
                 cols[t][..n].copy_from_slice(self.column(i));
             }
-            if let Some(x) = least_squares(&cols, nfree, n, &target) {
+            if let Some(x) = face_solve(&cols, nfree, n, &target) {
                 let inside = free.iter().take(nfree).zip(x.iter()).all(|(&i, &v)| {
                     let tol = 1e-9 * self.lo[i].abs().max(self.hi[i].abs()).max(1.0);
                     v >= self.lo[i] - tol && v <= self.hi[i] + tol

@@ -11,7 +11,7 @@
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
-use crate::facets::{Columns, FaceSink, MAXC, enumerate};
+use crate::facets::{Columns, FaceSink, LANES, enumerate, padded, with_size};
 use crate::simplex::BoundedSimplex;
 use crate::{MAX_CABLES, MAX_DOF, validate};
 
@@ -136,13 +136,8 @@ impl WrenchZonotope {
     ) -> Result<ZonotopeStatus, WecError> {
         self.load(s, tau_min, tau_max, w_ext)?;
         let n = self.n;
-        let full = match n {
-            2 => self.faces::<2>(),
-            3 => self.faces::<3>(),
-            4 => self.faces::<4>(),
-            5 => self.faces::<5>(),
-            _ => self.faces::<6>(),
-        };
+        let w = padded(self.m + 1 + n);
+        let full = with_size!(n, w, N, W, self.faces::<N, W>());
         self.status = if full {
             ZonotopeStatus::FullDimensional
         } else {
@@ -154,6 +149,7 @@ impl WrenchZonotope {
     }
 
     /// Validates and copies the inputs (S contiguous, bounds, w_ext, norms, generators, scale).
+    /// Errors in the order shape of S, non-finite S, bounds, w_ext.
     pub(crate) fn load(
         &mut self,
         s: DMatrixView<'_, f64>,
@@ -163,7 +159,22 @@ impl WrenchZonotope {
     ) -> Result<(), WecError> {
         let (n, m) = (self.n, self.m);
         self.status = ZonotopeStatus::NotComputed;
-        validate::structure(&s, n, m)?;
+        validate::shape(&s, n, m)?;
+        for c in 0..m {
+            let mut nn = 0.0;
+            let col = s.column(c);
+            for (r, &v) in col.as_slice().iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(WecError::NonFinite {
+                        input: Input::StructureMatrix,
+                        index: c * n + r,
+                    });
+                }
+                self.s[c * n + r] = v;
+                nn += v * v;
+            }
+            self.norms[c] = nn.sqrt();
+        }
         validate::bounds(tau_min, tau_max, m)?;
         self.w_ext = [0.0; MAX_DOF];
         if let Some(w) = w_ext {
@@ -171,39 +182,38 @@ impl WrenchZonotope {
             self.w_ext[..n].copy_from_slice(w);
         }
         let mut scale = self.w_ext[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
-        for c in 0..m {
-            let mut nn = 0.0;
-            for r in 0..n {
-                let v = s[(r, c)];
-                self.s[c * n + r] = v;
-                nn += v * v;
-            }
-            self.norms[c] = nn.sqrt();
-            self.lo[c] = tau_min[c];
-            self.hi[c] = tau_max[c];
-            self.effective[c] = self.norms[c] > 0.0 && tau_max[c] > tau_min[c];
-            scale += self.norms[c] * tau_min[c].abs().max(tau_max[c].abs());
+        for (c, (&lo, &hi)) in tau_min.iter().zip(tau_max).enumerate() {
+            self.lo[c] = lo;
+            self.hi[c] = hi;
+            self.effective[c] = self.norms[c] > 0.0 && hi > lo;
+            scale += self.norms[c] * lo.abs().max(hi.abs());
         }
         self.scale = scale.max(f64::MIN_POSITIVE);
         Ok(())
     }
 
-    /// The carried columns for the facet enumeration: S, `w_ext` (column m), then `d` (column
-    /// m + 1) or the N identity columns (m + 1 ..), and the effective generators.
-    pub(crate) fn columns<const N: usize>(&self, d: Option<&[f64]>) -> Columns<N> {
+    /// The carried columns for the facet enumeration: S, the zonotope centre
+    /// `S (tau_min + tau_max) / 2 + w_ext` (column m), then `d` (column m + 1) or the N identity
+    /// columns (m + 1 ..), and the effective generators. W must hold them.
+    pub(crate) fn columns<const N: usize, const W: usize>(
+        &self,
+        d: Option<&[f64]>,
+    ) -> Columns<N, W> {
         let m = self.m;
-        let mut cols = Columns::<N> {
-            rows: [[0.0; MAXC]; N],
-            cols: m + 1 + if d.is_some() { 1 } else { N },
+        let mut cols = Columns::<N, W> {
+            rows: [[0.0; W]; N],
             eff: [0; MAX_CABLES],
             n_eff: 0,
             norms: self.norms,
         };
         for (r, row) in cols.rows.iter_mut().enumerate() {
+            let mut centre = self.w_ext[r];
             for j in 0..m {
-                row[j] = self.s[j * N + r];
+                let v = self.s[j * N + r];
+                row[j] = v;
+                centre += v * (0.5 * (self.lo[j] + self.hi[j]));
             }
-            row[m] = self.w_ext[r];
+            row[m] = centre;
             match d {
                 Some(d) => row[m + 1] = d[r],
                 None => row[m + 1 + r] = 1.0,
@@ -218,10 +228,19 @@ impl WrenchZonotope {
         cols
     }
 
-    /// In-plane tolerance per cable for [`PLANE_TOL`]: `PLANE_TOL |s_i|` for a generator, -1
-    /// (never in plane) for a fixed contribution.
-    pub(crate) fn plane_tolerances(&self) -> [f64; MAX_CABLES] {
-        let mut tol = [-1.0; MAX_CABLES];
+    /// Half-widths `(tau_max_i - tau_min_i) / 2` of the cables (N), zero for the other columns.
+    pub(crate) fn half_widths<const W: usize>(&self) -> [f64; W] {
+        let mut h = [0.0; W];
+        for i in 0..self.m {
+            h[i] = 0.5 * (self.hi[i] - self.lo[i]);
+        }
+        h
+    }
+
+    /// In-plane tolerance per column for [`PLANE_TOL`]: `PLANE_TOL |s_i|` for a generator, -1
+    /// (never in plane) for a fixed contribution and the other columns.
+    pub(crate) fn plane_tolerances<const W: usize>(&self) -> [f64; W] {
+        let mut tol = [-1.0; W];
         for i in 0..self.m {
             if self.effective[i] {
                 tol[i] = PLANE_TOL * self.norms[i];
@@ -232,10 +251,11 @@ impl WrenchZonotope {
 
     /// Enumerates the (n-1)-subsets of effective generators and stores the face pairs;
     /// returns whether the generators span the whole wrench space.
-    fn faces<const N: usize>(&mut self) -> bool {
+    fn faces<const N: usize, const W: usize>(&mut self) -> bool {
         self.n_faces = 0;
-        let cols = self.columns::<N>(None);
-        let mut sink = HrepSink::<N> {
+        let cols = self.columns::<N, W>(None);
+        let mut sink = HrepSink::<N, W> {
+            half: self.half_widths(),
             tol: self.plane_tolerances(),
             n_eff: cols.n_eff,
             full: false,
@@ -355,47 +375,49 @@ impl WrenchZonotope {
     }
 }
 
-/// Offsets of one face from `c[j] = n . x_j` (3.7-3.10 with per-cable limits):
-/// `(delta+, delta-, number of generators within the plane tolerance)`.
-#[inline]
-pub(crate) fn offsets(
-    c: &[f64; MAXC],
-    lo: &[f64],
-    hi: &[f64],
-    tol: &[f64; MAX_CABLES],
-) -> (f64, f64, usize) {
-    let m = lo.len();
-    let (mut sp, mut sm) = (0.0, 0.0);
-    let mut inplane = 0;
-    for (((&p, &l), &h), &t) in c[..m].iter().zip(lo).zip(hi).zip(&tol[..m]) {
-        let (a, b) = (p * l, p * h);
-        if a > b {
-            sp += a;
-            sm += b;
-        } else {
-            sp += b;
-            sm += a;
+/// Offsets of one face pair from `c[j] = n . x_j` (3.7-3.10 with per-cable limits and w_ext):
+/// with the centre `w_c` (column m) and half-widths `h_i`,
+/// `delta+ = n . w_c + sum_i |n . s_i| h_i` and `delta- = -n . w_c + sum_i |n . s_i| h_i`.
+#[inline(always)]
+pub(crate) fn offsets<const W: usize>(c: &[f64; W], half: &[f64; W], m: usize) -> (f64, f64) {
+    let mut acc = [0.0; LANES];
+    for q in 0..W / LANES {
+        for l in 0..LANES {
+            acc[l] += c[q * LANES + l].abs() * half[q * LANES + l];
         }
-        inplane += usize::from(p.abs() <= t);
     }
-    let cw = c[m];
-    (cw + sp, -cw - sm, inplane)
+    let spread = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let centre = c[m];
+    (centre + spread, spread - centre)
+}
+
+/// Number of generators within the plane tolerance (`|c_i| <= tol_i`; `tol_i < 0` for the
+/// fixed contributions and the other columns).
+#[inline]
+pub(crate) fn in_plane<const W: usize>(c: &[f64; W], tol: &[f64; W]) -> usize {
+    let mut k = 0;
+    for j in 0..W {
+        k += usize::from(c[j].abs() <= tol[j]);
+    }
+    k
 }
 
 /// Stores every face pair into the zonotope, removing duplicate normals of coplanar generators.
-struct HrepSink<'a, const N: usize> {
+struct HrepSink<'a, const N: usize, const W: usize> {
     z: &'a mut WrenchZonotope,
-    tol: [f64; MAX_CABLES],
+    half: [f64; W],
+    tol: [f64; W],
     n_eff: usize,
     full: bool,
 }
 
-impl<const N: usize> FaceSink for HrepSink<'_, N> {
+impl<const N: usize, const W: usize> FaceSink<W> for HrepSink<'_, N, W> {
     #[inline]
-    fn face(&mut self, c: &[f64; MAXC], mask: u16) {
+    fn face(&mut self, c: &[f64; W], mask: u16) {
         let z = &mut *self.z;
         let m = z.m;
-        let (dp, dm, inplane) = offsets(c, &z.lo[..m], &z.hi[..m], &self.tol);
+        let (dp, dm) = offsets(c, &self.half, m);
+        let inplane = in_plane(c, &self.tol);
         // the N - 1 spanning generators are in the plane; any other generator is either
         // coplanar (a duplicate normal elsewhere) or off the plane (the set is full-dimensional)
         self.full |= inplane < self.n_eff;

@@ -57,6 +57,7 @@ fn hot_path_does_not_allocate() {
         let mut dist = TensionDistributor::new(n, m).unwrap();
         let mut direct = DirectWec::new(n, m).unwrap();
         let (mut da, mut db) = (vec![0.0; m], vec![0.0; m]);
+        let (mut fa, mut fb) = (vec![0.0; m], vec![0.0; m]);
         let (mut a, mut b, mut t) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         let zero = vec![0.0; n];
         let mut mask = vec![true; n];
@@ -65,6 +66,20 @@ fn hot_path_does_not_allocate() {
             z.compute(c.s.as_view(), &c.lo, &c.hi, Some(&c.w_ext))
                 .unwrap();
             let _ = z.wec(&c.d).unwrap();
+            let _ = z.capacity_margin(None).unwrap();
+            let _ = z
+                .wec_fused(
+                    c.s.as_view(),
+                    &c.lo,
+                    &c.hi,
+                    Some(&c.w_ext),
+                    &c.d,
+                    &mut fa,
+                    &mut fb,
+                )
+                .unwrap();
+            z.compute(c.s.as_view(), &c.lo, &c.hi, Some(&c.w_ext))
+                .unwrap();
             let _ = z.wec_with_tensions(&c.d, &mut a, &mut b).unwrap();
             let _ = z.capacity_margin(None).unwrap();
             let _ = z.capacity_margin_subspace(Some(&zero), &mask).unwrap();

@@ -2,7 +2,9 @@
 //! robots covering every (n, m) with n = 2..=6, m = n..=12 (225 per size), random per-cable
 //! limits, random external wrench and random direction.
 //!
-//! The direct method (exact bounded simplex, no H-rep) is checked the same way.
+//! Three geometric paths are checked: the fused WEC (`solve_wec`, no H-rep stored), the
+//! H-representation followed by `wec_with_tensions`, and the direct method (exact bounded
+//! simplex, no H-rep).
 //!
 //! Asserts: same feasibility verdict; `lambda_max`, `lambda_min` agree to 1e-6 relative to
 //! `|lambda_lp| + |lambda_geo| + lambda_scale` (lambda_scale = sum (tau_max_i - tau_min_i)|s_i| / |d|);
@@ -31,7 +33,9 @@ fn run_size(n: usize, m: usize) -> Tally {
     let mut geo = WrenchZonotope::new(n, m).unwrap();
     let mut lp = ClarabelWec::new(n, m).unwrap();
     let mut direct = DirectWec::new(n, m).unwrap();
+    let mut hrep = WrenchZonotope::new(n, m).unwrap();
     let (mut dmax, mut dmin) = (vec![0.0; m], vec![0.0; m]);
+    let (mut hmax, mut hmin) = (vec![0.0; m], vec![0.0; m]);
     let mut t = Tally::default();
     let (mut gmax, mut gmin, mut lmax, mut lmin) =
         (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
@@ -70,6 +74,17 @@ fn run_size(n: usize, m: usize) -> Tally {
                 &mut dmin,
             )
             .unwrap();
+        hrep.compute(c.s.as_view(), &c.lo, &c.hi, Some(&c.w_ext))
+            .unwrap();
+        let h = hrep.wec_with_tensions(&c.d, &mut hmax, &mut hmin).unwrap();
+        assert_eq!(
+            h.status, g.status,
+            "H-rep vs fused status (n={n}, m={m}, case {k})"
+        );
+        assert_eq!(
+            h.zonotope, g.zonotope,
+            "zonotope shape (n={n}, m={m}, case {k})"
+        );
         t.cases += 1;
         assert_eq!(
             dr.status, l.status,
@@ -99,6 +114,8 @@ fn run_size(n: usize, m: usize) -> Tally {
             (g.lambda_min, l.lambda_min),
             (dr.lambda_max, l.lambda_max),
             (dr.lambda_min, l.lambda_min),
+            (h.lambda_max, l.lambda_max),
+            (h.lambda_min, l.lambda_min),
         ] {
             let rel = (a - b).abs() / (a.abs() + b.abs() + sc);
             t.max_rel_err = t.max_rel_err.max(rel);
@@ -113,11 +130,18 @@ fn run_size(n: usize, m: usize) -> Tally {
             TensionStatus::Found,
             "direct n={n} m={m} case {k}"
         );
+        assert_eq!(
+            h.tensions,
+            TensionStatus::Found,
+            "H-rep n={n} m={m} case {k}"
+        );
         for (tau, lam) in [
             (&gmax, g.lambda_max),
             (&gmin, g.lambda_min),
             (&dmax, dr.lambda_max),
             (&dmin, dr.lambda_min),
+            (&hmax, h.lambda_max),
+            (&hmin, h.lambda_min),
         ] {
             assert!(
                 common::in_bounds(&c, tau),

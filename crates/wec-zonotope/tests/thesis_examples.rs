@@ -48,6 +48,25 @@ fn example2_wec_and_tension_configurations_match_the_thesis() {
             assert!((w - lam * d[k]).abs() < 1e-10);
         }
     }
+    // the fused WEC (no H-representation stored) gives the same extremes and configurations
+    let mut fused = WrenchZonotope::new(2, 4).unwrap();
+    let (mut fmax, mut fmin) = ([0.0; 4], [0.0; 4]);
+    let f = fused
+        .solve_wec(s.as_view(), &lo, &hi, None, &d, &mut fmax, &mut fmin)
+        .unwrap();
+    assert_eq!(f.status, WecStatus::Feasible);
+    assert_eq!(f.tensions, TensionStatus::Found);
+    assert!((f.lambda_max - 61.7).abs() < 0.1 && (f.lambda_min - -34.5).abs() < 0.1);
+    for i in 0..4 {
+        assert!(
+            (fmax[i] - expect_max[i]).abs() < 0.5,
+            "fused tau_max {fmax:?}"
+        );
+        assert!(
+            (fmin[i] - expect_min[i]).abs() < 0.5,
+            "fused tau_min {fmin:?}"
+        );
+    }
     // and the LP agrees
     let mut lp = ClarabelWec::new(2, 4).unwrap();
     let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
