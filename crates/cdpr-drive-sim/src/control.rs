@@ -18,6 +18,8 @@ struct Winch {
     r: f64,
     inertia: f64,
     damping: f64,
+    /// Cable axial stiffness EA, N.
+    ea: f64,
     /// Winch velocity gain damping the cable-winch mode, N m s/rad.
     kw: f64,
 }
@@ -64,6 +66,7 @@ impl NominalController {
                 r: c.drum_radius_m,
                 inertia: c.winch_inertia_kg_m2,
                 damping: c.winch_damping_nm_s_per_rad,
+                ea: c.axial_stiffness_n,
                 kw: 1.4 * (k_rot * c.winch_inertia_kg_m2).sqrt(),
             };
         }
@@ -155,10 +158,13 @@ impl NominalController {
             // beta = (L0 - L)/r, L_dot = -u.v  =>  beta_dot = u.v / r (rigid cable)
             let beta_dot_d = u[i].dot(&vd) / w.r;
             let beta_dd_d = u[i].dot(&ad) / w.r;
-            // thesis 2.10: T = I beta_dd + C beta_d + r tau, plus winch velocity damping
+            // thesis 2.10: T = I beta_dd + C beta_d + r f, plus winch velocity damping; f =
+            // tau (1 + tau / (2 EA)) is the elastic cable's drum-side force (cdpr-model's
+            // simulator), so that the drive holds a static pose exactly
+            let f = tau[i] * (1.0 + 0.5 * tau[i] / w.ea);
             torque[i] = w.inertia * beta_dd_d
                 + w.damping * beta_rate[i]
-                + w.r * tau[i]
+                + w.r * f
                 + w.kw * (beta_dot_d - beta_rate[i]);
         }
         ControlOutput {

@@ -1,8 +1,8 @@
 //! Simulated drive process for cdpr-guard: the stand-in for a real winch drive.
 //!
-//! [`DriveSim`] couples a forward simulator of the robot (behind the [`Plant`] trait; the
-//! built-in [`PointMassPlant`] has elastic unilateral cables and winches with inertia and
-//! damping), the drive's own nominal controller (inverse-dynamics feed-forward + task-space
+//! [`DriveSim`] couples `cdpr-model`'s forward simulator ([`Plant`]: RK4, elastic
+//! unilateral cables, winches with inertia and viscous damping, cuts through the model), the
+//! drive's own nominal controller (inverse-dynamics feed-forward + task-space
 //! PD, least-squares tension distribution clamped to the bounds, winch model 2.10), an
 //! encoder model (quantisation to the encoder resolution, seeded Gaussian noise), a
 //! drive-side command watchdog, and the timed faults of a [`Scenario`]. One
@@ -26,8 +26,10 @@
 
 pub mod control;
 mod error;
-pub mod model_plant;
+mod fault;
+mod inject;
 pub mod plant;
+mod sample;
 pub mod scenario;
 mod sim;
 pub mod trajectory;
@@ -35,8 +37,7 @@ mod truth;
 
 pub use control::NominalController;
 pub use error::SimError;
-pub use model_plant::ModelPlant;
-pub use plant::{Plant, PlantState, PointMassPlant};
+pub use plant::{Plant, PlantState};
 pub use scenario::{
     BadValue, DriveSettings, EncoderModel, Fault, FaultKind, SampleField, Scenario, Waypoint,
 };

@@ -1,23 +1,31 @@
-//! The simulated plant behind a small trait: point-mass platform on elastic, unilateral
-//! cables wound on winches with inertia and damping.
+//! The drive's plant: `cdpr_model::sim::Simulator` (RK4, elastic unilateral cables,
+//! torque-controlled winches with inertia and viscous damping, thesis 2.10 / 6.25) behind the
+//! few operations a drive needs: motor torques in, a cut, a brake, a slipping transmission.
 //!
-//! Platform (thesis 2.1 for a point mass): `m p_dd = sum_i tau_i u_i + m g`, `u_i` the unit
-//! vector from the platform towards anchor i. Pulley (thesis 2.10):
-//! `I_m beta_dd + C_m beta_d + r tau = T` with `T` the motor torque. Cable i is an elastic
-//! rope whose unstretched length is `l0_i = L_i0 - r beta_i` (`L_i0` = geometric length at
-//! the home pose, the encoder zero): `tau_i = max(0, EA eps + D eps_dot)` with
-//! `eps = (L_i - l0_i) / l0_i`; a cut or slack cable carries no tension. Integrated with
-//! semi-implicit Euler in sub-steps small enough for the stiffest cable-winch mode.
+//! * Winch angles: the model counts them from 0 at the start pose; the wire convention is 0 at
+//!   the robot's home pose for an unstretched cable (`beta_i = (L_i0 - L_u,i) / r_i`, see
+//!   `docs/ipc.md`), so the adapter adds the constant offset `(L_i0 - L_u,i(start)) / r_i`.
+//! * Cable cuts go through the model's `cut_cable` (zero tension from then on; the drum spins
+//!   free under its motor torque: `T = I beta_dd + C beta_d`).
+//! * Slip (fault `slip_cable`): only a fraction `k` of motor torque `T_i` reaches drum i
+//!   (`k T_i = I beta_dd + C beta_d + r f_i`), so at rest the cable carries `k` times the
+//!   tension the drive commands (`tau_i r = k T_i`); the drum pays cable out until it does.
+//! * Brake: the model has none; engaged brakes are a stiff drum-position servo (100 Hz drum
+//!   mode, critically damped, plus the cable's holding torque `r f_i`) holding the angle at
+//!   which the brake engaged. The motor is off then: the reported motor torque is 0.
 //!
-//! This is the crate's stand-in until `cdpr-model` exposes its forward simulator; anything
-//! implementing [`Plant`] can replace it.
+//! [`Plant::step`] is allocation free (fixed-size arrays only).
 
 #![allow(clippy::needless_range_loop)] // per-cable loops index several parallel arrays
 
+use cdpr_model::sim::{SimParams, Simulator};
 use cdpr_model::{MAX_CABLES, MotionType, Robot};
 use nalgebra::Vector3;
 
 use crate::error::SimError;
+
+/// Largest RK4 step the plant uses, s (the model's default).
+pub const MAX_SUBSTEP_S: f64 = 1e-4;
 
 /// True physical state of the plant (ground truth; the drive publishes only encoder data).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,68 +36,87 @@ pub struct PlantState {
     pub position_in_world_m: [f64; 3],
     /// Platform velocity in world, m/s.
     pub velocity_in_world_m_s: [f64; 3],
-    /// Pulley angles beta_i, rad (0 at the home pose for an unstretched cable).
+    /// Pulley angles beta_i, rad (wire convention: 0 at the home pose for an unstretched cable).
     pub beta_rad: [f64; MAX_CABLES],
     /// Pulley rates, rad/s.
     pub beta_rate_rad_s: [f64; MAX_CABLES],
     /// Cable tensions, N.
     pub tension_n: [f64; MAX_CABLES],
-    /// Motor torques applied in the last step, N m.
+    /// Motor torques applied in the last step, N m (0 while braked).
     pub motor_torque_nm: [f64; MAX_CABLES],
+    /// Fraction of the motor torque reaching each drum (1 = no slip).
+    pub slip_factor: [f64; MAX_CABLES],
     /// Cables that are cut.
     pub cut: [bool; MAX_CABLES],
-    /// Winch brakes engaged (drums locked).
+    /// Winch brakes engaged (drums held).
     pub braked: bool,
 }
 
-/// What the drive simulator needs from a plant.
-pub trait Plant {
-    /// Number of cables.
-    fn n_cables(&self) -> usize;
-    /// Current true state.
-    fn state(&self) -> &PlantState;
-    /// Advances by `dt_s` with constant motor torques `torque_nm[..n]`. Allocation free.
-    fn step(&mut self, torque_nm: &[f64; MAX_CABLES], dt_s: f64);
-    /// Cuts cable `i` (no tension from now on; its drum spins free unless braked).
-    fn cut_cable(&mut self, i: usize);
-    /// Engages / releases all winch brakes.
-    fn set_brake(&mut self, on: bool);
-}
-
-#[derive(Debug, Clone, Copy)]
-struct CableModel {
-    anchor_eff: Vector3<f64>,
-    l_i0_m: f64,
-    r_m: f64,
-    inertia: f64,
-    damping: f64,
-    ea_n: f64,
-    d_n_s: f64,
-}
-
-/// Elastic point-mass plant (planar or spatial point mass).
+/// `cdpr-model`'s simulator as the drive's plant (point-mass platforms: the drive's nominal
+/// controller is a point-mass controller).
 #[derive(Debug, Clone)]
-pub struct PointMassPlant {
+pub struct Plant {
+    sim: Simulator,
     n: usize,
-    planar: bool,
-    mass_kg: f64,
-    gravity: Vector3<f64>,
-    cables: [Option<CableModel>; MAX_CABLES],
-    substeps_per_s: f64,
+    dim: usize,
+    offset_rad: [f64; MAX_CABLES],
+    r_m: [f64; MAX_CABLES],
+    ea_n: [f64; MAX_CABLES],
+    k_brake: [f64; MAX_CABLES],
+    d_brake: [f64; MAX_CABLES],
+    lock_rad: [f64; MAX_CABLES],
+    drum_torque: [f64; MAX_CABLES],
     st: PlantState,
 }
 
-fn v3(a: &[f64; 3]) -> Vector3<f64> {
-    Vector3::new(a[0], a[1], a[2])
+/// RK4 sub-steps per drive period: at least `period / MAX_SUBSTEP_S`, and enough for the
+/// stiffest cable-winch mode (cable shortened to 5 % of its home length, platform mass and
+/// the drum's reflected mass in series): `omega h <= 0.2`, `gamma h <= 0.5`.
+pub fn substeps_per_period(robot: &Robot, period_s: f64) -> usize {
+    let home = home(robot);
+    let mut rate: f64 = 1.0 / MAX_SUBSTEP_S;
+    for c in robot.cables() {
+        let a = c.anchor_in_world - c.attachment_in_platform;
+        let l_min = (0.05 * (a - home).norm()).max(0.02);
+        let inv_m = 1.0 / robot.mass_kg() + c.drum_radius_m.powi(2) / c.winch_inertia_kg_m2;
+        let omega = (c.axial_stiffness_n / l_min * inv_m).sqrt();
+        let gamma = c.axial_damping_n_s / l_min * inv_m;
+        rate = rate.max(omega / 0.2).max(gamma / 0.5);
+    }
+    ((period_s * rate).ceil() as usize).clamp(1, 10_000)
 }
 
-impl PointMassPlant {
-    /// Builds the plant at rest at `position_in_world_m` with the given initial tensions
-    /// (pulley angles chosen so each cable is stretched to exactly that tension).
+fn home(robot: &Robot) -> Vector3<f64> {
+    let mut h = Vector3::zeros();
+    for (k, v) in robot.home_pose().iter().take(3).enumerate() {
+        h[k] = *v;
+    }
+    h
+}
+
+impl Plant {
+    /// At rest at `position_in_world_m` with cables pre-stretched to `tension_n`, RK4 steps of
+    /// `period_s / substeps_per_period(robot, period_s)`. Allocates (once).
     pub fn new(
         robot: &Robot,
         position_in_world_m: [f64; 3],
         tension_n: &[f64; MAX_CABLES],
+        period_s: f64,
+    ) -> Result<Self, SimError> {
+        let k = substeps_per_period(robot, period_s);
+        let params = SimParams {
+            dt_s: period_s / k as f64,
+            ..SimParams::default()
+        };
+        Self::with_params(robot, position_in_world_m, tension_n, params)
+    }
+
+    /// Like [`Plant::new`] with explicit simulator settings (step, damping scales).
+    pub fn with_params(
+        robot: &Robot,
+        position_in_world_m: [f64; 3],
+        tension_n: &[f64; MAX_CABLES],
+        params: SimParams,
     ) -> Result<Self, SimError> {
         let motion = robot.motion();
         if !matches!(
@@ -100,150 +127,149 @@ impl PointMassPlant {
                 motion: motion.as_str(),
             });
         }
-        let planar = motion.is_planar();
-        let mut home = Vector3::zeros();
-        for (k, v) in robot.home_pose().iter().take(3).enumerate() {
-            home[k] = *v;
-        }
+        let dim = robot.dof();
         let n = robot.n_cables().min(MAX_CABLES);
-        let mut cables = [None; MAX_CABLES];
-        let mut st = PlantState {
-            t_s: 0.0,
-            position_in_world_m,
-            velocity_in_world_m_s: [0.0; 3],
-            beta_rad: [0.0; MAX_CABLES],
-            beta_rate_rad_s: [0.0; MAX_CABLES],
-            tension_n: [0.0; MAX_CABLES],
-            motor_torque_nm: [0.0; MAX_CABLES],
-            cut: [false; MAX_CABLES],
-            braked: false,
+        let zeros = [0.0; 3];
+        let mut tau = [0.0; MAX_CABLES];
+        for i in 0..n {
+            tau[i] = tension_n[i].max(0.0);
+        }
+        let sim = Simulator::new(
+            robot,
+            &position_in_world_m[..dim],
+            &zeros[..dim],
+            &tau[..n],
+            params,
+        )?;
+        let home = home(robot);
+        let mut p = Self {
+            sim,
+            n,
+            dim,
+            offset_rad: [0.0; MAX_CABLES],
+            r_m: [1.0; MAX_CABLES],
+            ea_n: [1.0; MAX_CABLES],
+            k_brake: [0.0; MAX_CABLES],
+            d_brake: [0.0; MAX_CABLES],
+            lock_rad: [0.0; MAX_CABLES],
+            drum_torque: [0.0; MAX_CABLES],
+            st: PlantState {
+                t_s: 0.0,
+                position_in_world_m,
+                velocity_in_world_m_s: [0.0; 3],
+                beta_rad: [0.0; MAX_CABLES],
+                beta_rate_rad_s: [0.0; MAX_CABLES],
+                tension_n: [0.0; MAX_CABLES],
+                motor_torque_nm: [0.0; MAX_CABLES],
+                slip_factor: [1.0; MAX_CABLES],
+                cut: [false; MAX_CABLES],
+                braked: false,
+            },
         };
-        let p = v3(&position_in_world_m);
-        let mut rate_max: f64 = 1.0;
+        let omega = 2.0 * core::f64::consts::PI * 100.0;
         for (i, c) in robot.cables().iter().take(n).enumerate() {
             let a = c.anchor_in_world - c.attachment_in_platform;
-            let m = CableModel {
-                anchor_eff: a,
-                l_i0_m: (a - home).norm(),
-                r_m: c.drum_radius_m,
-                inertia: c.winch_inertia_kg_m2,
-                damping: c.winch_damping_nm_s_per_rad,
-                ea_n: c.axial_stiffness_n,
-                d_n_s: c.axial_damping_n_s,
-            };
-            let l = (a - p).norm();
-            let tau = tension_n[i].max(0.0);
-            let l0 = l / (1.0 + tau / m.ea_n);
-            st.beta_rad[i] = (m.l_i0_m - l0) / m.r_m;
-            st.tension_n[i] = tau;
-            st.motor_torque_nm[i] = m.r_m * tau;
-            // stiffest mode: cable spring between platform mass and winch reflected mass
-            let l_min = (0.05 * m.l_i0_m).max(0.02);
-            let inv_m = 1.0 / robot.mass_kg() + m.r_m * m.r_m / m.inertia;
-            let omega = (m.ea_n / l_min * inv_m).sqrt();
-            let gamma = m.d_n_s / l_min * inv_m;
-            rate_max = rate_max.max(omega / 0.2).max(gamma / 0.5);
-            cables[i] = Some(m);
+            let l_home = (a - home).norm();
+            let rest = p.sim.initial_lengths_m()[i] / (1.0 + tau[i] / c.axial_stiffness_n);
+            p.offset_rad[i] = (l_home - rest) / c.drum_radius_m;
+            p.r_m[i] = c.drum_radius_m;
+            p.ea_n[i] = c.axial_stiffness_n;
+            p.k_brake[i] = c.winch_inertia_kg_m2 * omega * omega;
+            p.d_brake[i] = 2.0 * omega * c.winch_inertia_kg_m2;
         }
-        Ok(Self {
-            n,
-            planar,
-            mass_kg: robot.mass_kg(),
-            gravity: robot.gravity_in_world_m_s2(),
-            cables,
-            substeps_per_s: rate_max,
-            st,
-        })
+        p.drum_torque[..n].copy_from_slice(&p.sim.torques_nm()[..n]);
+        p.st.motor_torque_nm[..n].copy_from_slice(&p.sim.torques_nm()[..n]);
+        p.refresh();
+        Ok(p)
     }
 
-    fn tensions(&mut self, p: &Vector3<f64>, v: &Vector3<f64>, u: &mut [Vector3<f64>; MAX_CABLES]) {
+    fn refresh(&mut self) {
+        let mut x = [0.0; 3];
+        let mut v = [0.0; 3];
+        // lengths match `dim` by construction, so these cannot fail
+        let _ = self.sim.pose(&mut x[..self.dim]);
+        let _ = self.sim.twist(&mut v[..self.dim]);
+        self.st.t_s = self.sim.time_s();
+        self.st.position_in_world_m = x;
+        self.st.velocity_in_world_m_s = v;
         for i in 0..self.n {
-            let Some(c) = self.cables[i] else { continue };
-            let d = c.anchor_eff - *p;
-            let l = d.norm();
-            u[i] = if l > 1e-9 { d / l } else { Vector3::zeros() };
-            let l0 = (c.l_i0_m - c.r_m * self.st.beta_rad[i]).max(1e-6);
-            let eps = (l - l0) / l0;
-            let l_dot = -u[i].dot(v);
-            let l0_dot = -c.r_m * self.st.beta_rate_rad_s[i];
-            let eps_dot = (l_dot - l0_dot) / l0;
-            let tau = if self.st.cut[i] || eps <= 0.0 {
-                0.0
-            } else {
-                (c.ea_n * eps + c.d_n_s * eps_dot).max(0.0)
-            };
-            self.st.tension_n[i] = tau;
+            self.st.beta_rad[i] = self.sim.winch_angles_rad()[i] + self.offset_rad[i];
+            self.st.beta_rate_rad_s[i] = self.sim.winch_rates_rad_s()[i];
+            self.st.tension_n[i] = self.sim.tensions_n()[i];
         }
     }
-}
 
-impl Plant for PointMassPlant {
-    fn n_cables(&self) -> usize {
+    /// Number of cables.
+    pub fn n_cables(&self) -> usize {
         self.n
     }
 
-    fn state(&self) -> &PlantState {
+    /// Current true state.
+    pub fn state(&self) -> &PlantState {
         &self.st
     }
 
-    fn step(&mut self, torque_nm: &[f64; MAX_CABLES], dt_s: f64) {
+    /// The model simulator (e.g. for `energy_j`).
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+
+    /// Advances by `dt_s` (rounded to whole RK4 steps, at least one) with constant motor
+    /// torques `torque_nm[..n]` (non-finite entries act as 0). Allocation free.
+    pub fn step(&mut self, torque_nm: &[f64; MAX_CABLES], dt_s: f64) {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;
         }
-        let k = ((dt_s * self.substeps_per_s).ceil() as usize).clamp(1, 2000);
-        let h = dt_s / k as f64;
-        let mut p = v3(&self.st.position_in_world_m);
-        let mut v = v3(&self.st.velocity_in_world_m_s);
-        let mut u = [Vector3::zeros(); MAX_CABLES];
-        for _ in 0..k {
-            self.tensions(&p, &v, &mut u);
-            let mut f = self.gravity * self.mass_kg;
-            for i in 0..self.n {
-                f += u[i] * self.st.tension_n[i];
-            }
-            let mut a = f / self.mass_kg;
-            if self.planar {
-                a.z = 0.0;
-            }
-            v += a * h;
-            p += v * h;
-            for i in 0..self.n {
-                let Some(c) = self.cables[i] else { continue };
-                if self.st.braked {
-                    self.st.beta_rate_rad_s[i] = 0.0;
-                    continue;
-                }
-                let t = if torque_nm[i].is_finite() {
-                    torque_nm[i]
-                } else {
-                    0.0
-                };
-                let w = self.st.beta_rate_rad_s[i];
-                let acc = (t - c.damping * w - c.r_m * self.st.tension_n[i]) / c.inertia;
-                self.st.beta_rate_rad_s[i] = w + acc * h;
-                self.st.beta_rad[i] += self.st.beta_rate_rad_s[i] * h;
-            }
-        }
-        self.tensions(&p, &v, &mut u);
+        let k = ((dt_s / self.sim.dt_s()).round() as usize).max(1);
         for i in 0..self.n {
-            self.st.motor_torque_nm[i] = if self.st.braked { 0.0 } else { torque_nm[i] };
+            self.st.motor_torque_nm[i] = if self.st.braked || !torque_nm[i].is_finite() {
+                0.0
+            } else {
+                torque_nm[i]
+            };
         }
-        self.st.position_in_world_m = p.into();
-        self.st.velocity_in_world_m_s = v.into();
-        self.st.t_s += dt_s;
+        for _ in 0..k {
+            for i in 0..self.n {
+                self.drum_torque[i] = if self.st.braked {
+                    let beta = self.sim.winch_angles_rad()[i];
+                    let rate = self.sim.winch_rates_rad_s()[i];
+                    let tau = self.sim.tensions_n()[i];
+                    // drum-side force f = tau (1 + strain / 2), strain ~ tau / EA (model docs)
+                    let f = tau * (1.0 + 0.5 * tau / self.ea_n[i]);
+                    self.r_m[i] * f + self.k_brake[i] * (self.lock_rad[i] - beta)
+                        - self.d_brake[i] * rate
+                } else {
+                    self.st.slip_factor[i] * self.st.motor_torque_nm[i]
+                };
+            }
+            let _ = self.sim.set_torques(&self.drum_torque[..self.n]);
+            self.sim.step();
+        }
+        self.refresh();
     }
 
-    fn cut_cable(&mut self, i: usize) {
-        if i < self.n {
+    /// Cuts cable `i` through the model (no tension from now on; its drum spins free unless
+    /// braked). Out-of-range indices are ignored.
+    pub fn cut_cable(&mut self, i: usize) {
+        if i < self.n && self.sim.cut_cable(i).is_ok() {
             self.st.cut[i] = true;
-            self.st.tension_n[i] = 0.0;
+            self.refresh();
         }
     }
 
-    fn set_brake(&mut self, on: bool) {
-        self.st.braked = on;
-        if on {
-            self.st.beta_rate_rad_s = [0.0; MAX_CABLES];
+    /// From now on only `factor` (clamped to [0, 1]; 1 = no slip) of cable `i`'s motor torque
+    /// reaches its drum. Out-of-range indices and NaN are ignored.
+    pub fn set_slip(&mut self, i: usize, factor: f64) {
+        if i < self.n && !factor.is_nan() {
+            self.st.slip_factor[i] = factor.clamp(0.0, 1.0);
         }
+    }
+
+    /// Engages (holding the drums at their current angles) or releases all winch brakes.
+    pub fn set_brake(&mut self, on: bool) {
+        if on && !self.st.braked {
+            self.lock_rad[..self.n].copy_from_slice(&self.sim.winch_angles_rad()[..self.n]);
+        }
+        self.st.braked = on;
     }
 }

@@ -1,12 +1,32 @@
 //! Scenario files (`configs/scenarios/*.toml`): trajectory, encoder model, drive watchdog and
 //! timed faults. Parsed into raw serde structs (`deny_unknown_fields`), then validated into
-//! [`Scenario`]. The schema is documented in `configs/scenarios/README.md`.
+//! [`Scenario`]; an error names the field (`faults[2].cable`). The full schema (top level,
+//! `[trajectory]`, `[encoder]`, `[drive]`) is documented in `configs/scenarios/README.md`.
+//!
+//! Faults: `[[faults]]` tables with `at_s` (simulated time, s), `kind` and its keys:
+//!
+//! | `kind` | keys | effect |
+//! |---|---|---|
+//! | `cut_cable` | `cable` | the cable breaks (model cut: tension 0 from now on, its drum spins free under its motor torque); several cuts of different cables are allowed (a second cut during a recovery), the same cable twice is rejected |
+//! | `slip_cable` | `cable`, `factor` in (0, 1] | from now on only `factor` of the motor torque reaches the drum (slipping transmission): the drum pays cable out until the tension is `factor` times the commanded one (`tau r = factor T` at rest); `factor = 1` stops the slip |
+//! | `bad_value` | `field`, `cable`, `value`, `count` (1) | overwrites `field[cable]` in `count` samples, sealed with a valid CRC. `field`: `angle_rad`, `rate_rad_s`, `tension_n`, `torque_nm`, or `t_mono_ns` (the header timestamp; `step:X` only, X in s, may be negative). `value`: `nan`, `inf`, `neg_inf`, `huge` (1e308), `subnormal` (the smallest positive subnormal, 4.9e-324), `step:X` (the true value + X: a step jump; a large `count` makes it persistent) |
+//! | `stall` | `duration_s` | no sample for round(duration / period) cycles; the plant runs on; no sequence numbers used |
+//! | `drop` | `count` (1) | `count` samples not published (a sequence gap) |
+//! | `duplicate` | `count` (1) | `count` samples each published twice |
+//! | `reorder` | `count` (1) | `count` pairs of consecutive samples swapped: sample k is held back and published right after sample k+1 ([`crate::StepReport::late`]) |
+//! | `bit_flip` | `count` (1) | `count` samples get one bit flipped after sealing (CRC error) |
+//! | `wrong_config_hash` | `count` (1) | `count` samples carry a wrong robot config hash (bitwise NOT of the real one) |
+//! | `new_session` | - | the stream restarts: new session id, sequence from 1; the drive keeps its state and flight |
+//! | `restart` | `duration_s` (0) | in-place drive restart: for `duration_s` the process is down (no samples, no commands read, motors off, brakes hold the drums); then it comes up as a fresh process: new session id, sequence from 1, no command memory (watchdog reset), drive state `Nominal`, its own controller holding the platform where it is |
+//! | `exit` | `exit_code` (3) | the process exits (in-process: [`crate::StepReport::exit`]) |
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
 use crate::error::{SimError, invalid};
+pub use crate::fault::{BadValue, Fault, FaultKind, SampleField};
+use crate::fault::{RawFault, parse_fault};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -113,111 +133,6 @@ impl Default for RawDrive {
     }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawFault {
-    at_s: f64,
-    kind: String,
-    cable: Option<usize>,
-    field: Option<String>,
-    value: Option<String>,
-    count: Option<u32>,
-    duration_s: Option<f64>,
-    exit_code: Option<i32>,
-}
-
-/// A sample field a [`FaultKind::BadValue`] fault overwrites.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SampleField {
-    /// `angle_rad`.
-    Angle,
-    /// `rate_rad_s`.
-    Rate,
-    /// `tension_n`.
-    Tension,
-    /// `torque_nm`.
-    Torque,
-}
-
-/// The value a [`FaultKind::BadValue`] fault writes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BadValue {
-    /// NaN.
-    Nan,
-    /// +infinity.
-    Inf,
-    /// 1e308.
-    Huge,
-    /// The smallest positive subnormal.
-    Subnormal,
-    /// The true value plus this step.
-    Step(f64),
-}
-
-/// What a fault does.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub enum FaultKind {
-    /// Cable `cable` breaks (tension 0 from now on).
-    CutCable {
-        /// 0-based cable index.
-        cable: usize,
-    },
-    /// `field[cable]` is overwritten for `count` samples (then sealed: a valid CRC).
-    BadValue {
-        /// Field.
-        field: SampleField,
-        /// Cable slot.
-        cable: usize,
-        /// Written value.
-        value: BadValue,
-        /// Number of consecutive samples.
-        count: u32,
-    },
-    /// No sample is published for `duration_s` (`round(duration_s / period_s)` cycles; the
-    /// plant keeps running and no sequence numbers are used).
-    Stall {
-        /// Stall length, s.
-        duration_s: f64,
-    },
-    /// `count` samples are not published (their sequence numbers are skipped: a gap).
-    Drop {
-        /// Number of samples.
-        count: u32,
-    },
-    /// `count` samples are each published twice.
-    Duplicate {
-        /// Number of samples.
-        count: u32,
-    },
-    /// `count` samples get a flipped bit after sealing (CRC error).
-    BitFlip {
-        /// Number of samples.
-        count: u32,
-    },
-    /// `count` samples carry a wrong robot config hash.
-    WrongConfigHash {
-        /// Number of samples.
-        count: u32,
-    },
-    /// The drive starts a new session (new session id, sequence restarts at 1).
-    NewSession,
-    /// The drive process exits with `exit_code` (in-process: reported to the caller).
-    Exit {
-        /// Process exit code.
-        exit_code: i32,
-    },
-}
-
-/// A fault at a given simulated time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fault {
-    /// Simulated time of injection, s.
-    pub at_s: f64,
-    /// What happens.
-    pub kind: FaultKind,
-}
-
 /// A rest-to-rest waypoint of the nominal trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Waypoint {
@@ -278,7 +193,7 @@ pub struct Scenario {
     pub faults: Vec<Fault>,
 }
 
-fn pos(x: f64, field: &str) -> Result<(), SimError> {
+pub(crate) fn pos(x: f64, field: &str) -> Result<(), SimError> {
     if x.is_finite() && x > 0.0 {
         Ok(())
     } else {
@@ -286,7 +201,7 @@ fn pos(x: f64, field: &str) -> Result<(), SimError> {
     }
 }
 
-fn nonneg(x: f64, field: &str) -> Result<(), SimError> {
+pub(crate) fn nonneg(x: f64, field: &str) -> Result<(), SimError> {
     if x.is_finite() && x >= 0.0 {
         Ok(())
     } else {
@@ -376,6 +291,18 @@ impl Scenario {
         for (k, f) in raw.faults.iter().enumerate() {
             faults.push(parse_fault(f, k)?);
         }
+        for (k, f) in faults.iter().enumerate() {
+            if let FaultKind::CutCable { cable } = f.kind
+                && faults[..k]
+                    .iter()
+                    .any(|g| g.kind == FaultKind::CutCable { cable })
+            {
+                return Err(invalid(
+                    format!("faults[{k}].cable"),
+                    format!("cable {cable} is cut twice"),
+                ));
+            }
+        }
         faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
         Ok(Self {
             name: raw.name,
@@ -408,83 +335,4 @@ impl Scenario {
             _ => None,
         })
     }
-}
-
-fn parse_fault(f: &RawFault, k: usize) -> Result<Fault, SimError> {
-    let field = |s: &str| format!("faults[{k}].{s}");
-    nonneg(f.at_s, &field("at_s"))?;
-    let count = || -> Result<u32, SimError> {
-        match f.count {
-            Some(0) => Err(invalid(field("count"), "must be >= 1")),
-            Some(c) => Ok(c),
-            None => Ok(1),
-        }
-    };
-    let cable = || {
-        f.cable
-            .ok_or_else(|| invalid(field("cable"), "required for this kind"))
-    };
-    let kind = match f.kind.as_str() {
-        "cut_cable" => FaultKind::CutCable { cable: cable()? },
-        "bad_value" => {
-            let sf = match f.field.as_deref() {
-                Some("angle_rad") => SampleField::Angle,
-                Some("rate_rad_s") => SampleField::Rate,
-                Some("tension_n") => SampleField::Tension,
-                Some("torque_nm") => SampleField::Torque,
-                other => {
-                    return Err(invalid(
-                        field("field"),
-                        format!("angle_rad, rate_rad_s, tension_n or torque_nm, got {other:?}"),
-                    ));
-                }
-            };
-            let v = match f.value.as_deref() {
-                Some("nan") => BadValue::Nan,
-                Some("inf") => BadValue::Inf,
-                Some("huge") => BadValue::Huge,
-                Some("subnormal") => BadValue::Subnormal,
-                Some(s) if s.starts_with("step:") => match s[5..].trim().parse::<f64>() {
-                    Ok(x) if x.is_finite() => BadValue::Step(x),
-                    _ => return Err(invalid(field("value"), format!("bad step value {s:?}"))),
-                },
-                other => {
-                    return Err(invalid(
-                        field("value"),
-                        format!("nan, inf, huge, subnormal or step:X, got {other:?}"),
-                    ));
-                }
-            };
-            FaultKind::BadValue {
-                field: sf,
-                cable: cable()?,
-                value: v,
-                count: count()?,
-            }
-        }
-        "stall" => {
-            let d = f
-                .duration_s
-                .ok_or_else(|| invalid(field("duration_s"), "required for stall"))?;
-            pos(d, &field("duration_s"))?;
-            FaultKind::Stall { duration_s: d }
-        }
-        "drop" => FaultKind::Drop { count: count()? },
-        "duplicate" => FaultKind::Duplicate { count: count()? },
-        "bit_flip" => FaultKind::BitFlip { count: count()? },
-        "wrong_config_hash" => FaultKind::WrongConfigHash { count: count()? },
-        "new_session" => FaultKind::NewSession,
-        "exit" => FaultKind::Exit {
-            exit_code: f.exit_code.unwrap_or(3),
-        },
-        other => {
-            return Err(invalid(
-                field("kind"),
-                format!(
-                    "unknown fault kind {other:?} (cut_cable, bad_value, stall, drop, duplicate, bit_flip, wrong_config_hash, new_session, exit)"
-                ),
-            ));
-        }
-    };
-    Ok(Fault { at_s: f.at_s, kind })
 }

@@ -3,19 +3,16 @@
 //! `cdpr-drive-sim` binary (iceoryx2, wall clock).
 
 use cdpr_model::{MAX_CABLES, Robot};
-use cdpr_wire::{
-    CommandMode, DriveState, EncoderSample, FLAG_TENSION_MEASURED, Frame, FrameHeader, FrameKind,
-    TensionCommand,
-};
+use cdpr_wire::{CommandMode, DriveState, EncoderSample, Frame, TensionCommand};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::control::NominalController;
 use crate::error::{SimError, invalid};
-use crate::plant::{Plant, PointMassPlant};
-use crate::scenario::{BadValue, FaultKind, SampleField, Scenario};
-use crate::trajectory::reference;
-use crate::truth::{CutEvent, GroundTruth};
+use crate::plant::Plant;
+use crate::scenario::{FaultKind, Scenario};
+use crate::trajectory::{Reference, reference};
+use crate::truth::GroundTruth;
 
 /// A command is fresh if it answers one of the last this many samples.
 pub const COMMAND_MAX_AGE_SAMPLES: u64 = 50;
@@ -27,7 +24,7 @@ pub enum Publish {
     Send,
     /// Publish it twice (duplicate fault).
     SendTwice,
-    /// Do not publish (stall or drop fault).
+    /// Do not publish (stall, drop, restart downtime, or held back by a reorder fault).
     Skip,
 }
 
@@ -36,6 +33,10 @@ pub enum Publish {
 pub struct StepReport {
     /// Publishing action for the sample.
     pub publish: Publish,
+    /// After acting on `publish`, also publish [`DriveSim::late_sample`]: the previous
+    /// cycle's sample, held back by a `reorder` fault, now arriving after its successor.
+    /// A caller that ignores this sees the held sample as dropped (a sequence gap).
+    pub late: bool,
     /// `Some(code)`: the scenario says the drive process exits now.
     pub exit: Option<i32>,
     /// Simulated time after the step, s.
@@ -44,72 +45,28 @@ pub struct StepReport {
     pub done: bool,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct ActiveBad {
-    field: SampleField,
-    cable: usize,
-    value: BadValue,
-    left: u32,
-}
-
-const MAX_ACTIVE_BAD: usize = 8;
-
-/// The simulated drive.
+/// The simulated drive around `cdpr-model`'s simulator ([`Plant`]).
 #[derive(Debug)]
-pub struct DriveSim<P: Plant = PointMassPlant> {
-    scenario: Scenario,
-    n: usize,
-    config_hash: u64,
-    rad_per_count: [f64; MAX_CABLES],
-    plant: P,
+pub struct DriveSim {
+    pub(crate) scenario: Scenario,
+    pub(crate) n: usize,
+    pub(crate) config_hash: u64,
+    pub(crate) rad_per_count: [f64; MAX_CABLES],
+    pub(crate) plant: Plant,
     ctrl: NominalController,
-    rng: ChaCha8Rng,
-    session_id: u64,
-    seq: u64,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) session_id: u64,
+    pub(crate) seq: u64,
     cycle: u64,
-    next_fault: usize,
-    state: DriveState,
+    pub(crate) next_fault: usize,
+    pub(crate) state: DriveState,
     last_cmd: Option<TensionCommand>,
     last_valid_cmd_s: f64,
-    stall_left: u64,
-    drop_left: u32,
-    dup_left: u32,
-    flip_left: u32,
-    wrong_hash_left: u32,
-    bad: [Option<ActiveBad>; MAX_ACTIVE_BAD],
-    truth: GroundTruth,
-}
-
-impl DriveSim<PointMassPlant> {
-    /// Builds the simulator for `robot` and `scenario` with the built-in point-mass plant,
-    /// at rest at the first waypoint under static tensions. Allocates (once).
-    pub fn new(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
-        check_scenario(robot, scenario)?;
-        let d = scenario.drive;
-        let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
-        let p0 = scenario.waypoints[0].position_in_world_m;
-        let tau0 = ctrl.static_tensions(&p0);
-        let plant = PointMassPlant::new(robot, p0, &tau0)?;
-        Ok(Self::with_plant(robot, scenario, seed, plant, ctrl))
-    }
-}
-
-impl DriveSim<crate::model_plant::ModelPlant> {
-    /// Like [`DriveSim::new`] but the plant is `cdpr-model`'s forward simulator (RK4,
-    /// 0.1 ms steps) through [`crate::ModelPlant`].
-    pub fn with_model_simulator(
-        robot: &Robot,
-        scenario: &Scenario,
-        seed: u64,
-    ) -> Result<Self, SimError> {
-        check_scenario(robot, scenario)?;
-        let d = scenario.drive;
-        let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
-        let p0 = scenario.waypoints[0].position_in_world_m;
-        let tau0 = ctrl.static_tensions(&p0);
-        let plant = crate::model_plant::ModelPlant::new(robot, p0, &tau0)?;
-        Ok(Self::with_plant(robot, scenario, seed, plant, ctrl))
-    }
+    /// Nominal reference overridden by a hold point (after an in-place restart).
+    pub(crate) hold_at: Option<[f64; 3]>,
+    pub(crate) faults: crate::inject::Pending,
+    pub(crate) held: EncoderSample,
+    pub(crate) truth: GroundTruth,
 }
 
 fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
@@ -133,7 +90,9 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
     }
     for (k, f) in s.faults.iter().enumerate() {
         let cable = match f.kind {
-            FaultKind::CutCable { cable } | FaultKind::BadValue { cable, .. } => Some(cable),
+            FaultKind::CutCable { cable }
+            | FaultKind::SlipCable { cable, .. }
+            | FaultKind::BadValue { cable, .. } => Some(cable),
             _ => None,
         };
         if let Some(c) = cable
@@ -148,26 +107,22 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
     Ok(())
 }
 
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    // Box-Muller
-    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
-}
-
-fn nonzero(x: u64) -> u64 {
+pub(crate) fn nonzero(x: u64) -> u64 {
     if x == 0 { 1 } else { x }
 }
 
-impl<P: Plant> DriveSim<P> {
-    /// Builds the simulator around any [`Plant`] (e.g. the `cdpr-model` simulator).
-    pub fn with_plant(
-        robot: &Robot,
-        scenario: &Scenario,
-        seed: u64,
-        plant: P,
-        ctrl: NominalController,
-    ) -> Self {
+impl DriveSim {
+    /// Builds the simulator for `robot` and `scenario`: the plant is `cdpr-model`'s simulator
+    /// ([`Plant`]) at rest at the first waypoint under the nominal controller's static
+    /// tensions. The session id is drawn from the seeded RNG (the binary replaces it with an
+    /// OS-random one). Allocates (once).
+    pub fn new(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
+        check_scenario(robot, scenario)?;
+        let d = scenario.drive;
+        let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
+        let p0 = scenario.waypoints[0].position_in_world_m;
+        let tau0 = ctrl.static_tensions(&p0);
+        let plant = Plant::new(robot, p0, &tau0, scenario.period_s)?;
         let n = robot.n_cables().min(MAX_CABLES);
         let mut rad_per_count = [0.0; MAX_CABLES];
         for (i, c) in robot.cables().iter().take(n).enumerate() {
@@ -176,32 +131,8 @@ impl<P: Plant> DriveSim<P> {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let session_id = nonzero(rng.random::<u64>());
-        let st = *plant.state();
-        let truth = GroundTruth {
-            scenario: scenario.name.clone(),
-            robot: robot.name().to_owned(),
-            config_hash: robot.config_hash(),
-            seed,
-            session_id,
-            cycles: 0,
-            t_s: 0.0,
-            cuts: Vec::with_capacity(MAX_CABLES),
-            position_in_world_m: st.position_in_world_m,
-            velocity_in_world_m_s: st.velocity_in_world_m_s,
-            tension_n: st.tension_n,
-            tension_min_after_cut_n: [f64::NAN; MAX_CABLES],
-            tension_max_after_cut_n: [f64::NAN; MAX_CABLES],
-            drive_state: "nominal",
-            following_since_s: None,
-            watchdog_tripped_at_s: None,
-            local_stop_at_s: None,
-            samples_published: 0,
-            samples_withheld: 0,
-            commands_valid: 0,
-            commands_invalid: 0,
-            commands_stale: 0,
-        };
-        Self {
+        let truth = GroundTruth::new(scenario, robot, seed, session_id, plant.state());
+        Ok(Self {
             scenario: scenario.clone(),
             n,
             config_hash: robot.config_hash(),
@@ -216,14 +147,11 @@ impl<P: Plant> DriveSim<P> {
             state: DriveState::Nominal,
             last_cmd: None,
             last_valid_cmd_s: 0.0,
-            stall_left: 0,
-            drop_left: 0,
-            dup_left: 0,
-            flip_left: 0,
-            wrong_hash_left: 0,
-            bad: [None; MAX_ACTIVE_BAD],
+            hold_at: None,
+            faults: crate::inject::Pending::default(),
+            held: EncoderSample::ZERO,
             truth,
-        }
+        })
     }
 
     /// Replaces the session id (the binary draws a random one per process start).
@@ -243,7 +171,7 @@ impl<P: Plant> DriveSim<P> {
     }
 
     /// The plant (true state).
-    pub fn plant(&self) -> &P {
+    pub fn plant(&self) -> &Plant {
         &self.plant
     }
 
@@ -255,6 +183,12 @@ impl<P: Plant> DriveSim<P> {
     /// The scenario.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
+    }
+
+    /// The sample held back by a `reorder` fault; publish it when a step reports
+    /// [`StepReport::late`] (after the step's own sample).
+    pub fn late_sample(&self) -> &EncoderSample {
+        &self.held
     }
 
     /// Simulated time now, s.
@@ -272,9 +206,10 @@ impl<P: Plant> DriveSim<P> {
 
     /// One drive cycle: inject due faults, take `cmd` (the latest command received, if any),
     /// run the watchdog, compute motor torques (own controller in `Nominal`, the command's
-    /// torques when following the guard, brakes in `LocalStop`), advance the plant by one
-    /// period, and write the encoder sample (stamped `t_mono_ns`) into `out`, sealed.
-    /// Allocation free (a cut appends to a pre-reserved vector).
+    /// torques when following the guard, motors off and brakes on in `LocalStop` and during
+    /// a restart's downtime), advance the plant by one period, and write the encoder sample
+    /// (stamped `t_mono_ns`) into `out`, sealed. Allocation free (a cut appends to a
+    /// pre-reserved vector).
     pub fn step_at(
         &mut self,
         cmd: Option<&TensionCommand>,
@@ -284,24 +219,40 @@ impl<P: Plant> DriveSim<P> {
         let dt = self.scenario.period_s;
         let t = self.t_s();
         let exit = self.inject_faults(t);
-        if let Some(c) = cmd {
-            self.take_command(c, t);
+        let down = self.faults.restart_left > 0;
+        if down {
+            self.faults.restart_left -= 1;
+        } else {
+            if self.faults.coming_up {
+                self.come_up(t);
+            }
+            if let Some(c) = cmd {
+                self.take_command(c, t);
+            }
         }
+        // silence longer than T_cmd (the margin keeps `t` rounding from tripping a cycle early)
         if self.state == DriveState::FollowingGuard
-            && t - self.last_valid_cmd_s > self.scenario.drive.command_timeout_s
+            && t - self.last_valid_cmd_s > self.scenario.drive.command_timeout_s + 1e-6 * dt
         {
             self.truth.watchdog_tripped_at_s.get_or_insert(t);
             self.local_stop(t);
         }
         let st = *self.plant.state();
         let torque = match self.state {
+            _ if down => [0.0; MAX_CABLES],
             DriveState::FollowingGuard => self
                 .last_cmd
                 .map(|c| c.torque_nm)
                 .unwrap_or(st.motor_torque_nm),
             DriveState::LocalStop => [0.0; MAX_CABLES],
             _ => {
-                let r = reference(&self.scenario.waypoints, t + dt);
+                let r = match self.hold_at {
+                    Some(p) => Reference {
+                        p,
+                        ..Reference::default()
+                    },
+                    None => reference(&self.scenario.waypoints, t + dt),
+                };
                 self.ctrl
                     .compute(
                         &r,
@@ -317,40 +268,49 @@ impl<P: Plant> DriveSim<P> {
         self.cycle += 1;
         let t_after = self.t_s();
         self.update_truth(t_after);
-
-        let publish = if self.stall_left > 0 {
-            self.stall_left -= 1;
-            Publish::Skip
+        let (publish, late, held) = if down {
+            (Publish::Skip, false, false)
         } else {
-            self.seq += 1;
-            self.write_sample(t_mono_ns, out);
-            if self.drop_left > 0 {
-                self.drop_left -= 1;
-                Publish::Skip
-            } else if self.dup_left > 0 {
-                self.dup_left -= 1;
-                Publish::SendTwice
-            } else {
-                Publish::Send
-            }
+            self.publish(t_mono_ns, out)
         };
         match publish {
+            Publish::Skip if held => {} // counted when it goes out late
             Publish::Skip => self.truth.samples_withheld += 1,
             Publish::Send => self.truth.samples_published += 1,
             Publish::SendTwice => self.truth.samples_published += 2,
         }
+        if late {
+            self.truth.samples_published += 1;
+            self.truth.samples_reordered += 1;
+        }
         StepReport {
             publish,
+            late,
             exit,
             t_s: t_after,
             done: t_after >= self.scenario.duration_s - 0.5 * dt,
         }
     }
 
-    fn local_stop(&mut self, t: f64) {
+    pub(crate) fn local_stop(&mut self, t: f64) {
         self.state = DriveState::LocalStop;
         self.plant.set_brake(true);
         self.truth.local_stop_at_s.get_or_insert(t);
+    }
+
+    /// End of an in-place restart: a fresh process with a new session, sequence from 1, no
+    /// command memory, its own controller holding the platform where it is.
+    pub(crate) fn come_up(&mut self, t: f64) {
+        self.session_id = nonzero(self.rng.random::<u64>());
+        self.truth.session_id = self.session_id;
+        self.truth.restarts += 1;
+        self.seq = 0;
+        self.last_cmd = None;
+        self.last_valid_cmd_s = t;
+        self.state = DriveState::Nominal;
+        self.hold_at = Some(self.plant.state().position_in_world_m);
+        self.plant.set_brake(false);
+        self.faults.clear_stream();
     }
 
     fn take_command(&mut self, c: &TensionCommand, t: f64) {
@@ -358,13 +318,23 @@ impl<P: Plant> DriveSim<P> {
             self.truth.commands_invalid += 1;
             return;
         }
+        if let Some(last) = &self.last_cmd
+            && last.header.session_id == c.header.session_id
+            && c.header.seq <= last.header.seq
+        {
+            // the same frame again (or an older one): not a new command
+            self.truth.commands_repeated += 1;
+            return;
+        }
         if c.answers_seq > self.seq || self.seq - c.answers_seq > COMMAND_MAX_AGE_SAMPLES {
             self.truth.commands_stale += 1;
             return;
         }
         self.truth.commands_valid += 1;
+        self.truth.last_valid_command_at_s = Some(t);
         self.last_valid_cmd_s = t;
         let Ok(mode) = c.mode() else { return };
+        self.last_cmd = Some(*c);
         match (self.state, mode) {
             (DriveState::LocalStop, _) => {}
             (_, CommandMode::SafeStop) => self.local_stop(t),
@@ -374,150 +344,7 @@ impl<P: Plant> DriveSim<P> {
                     self.state = DriveState::FollowingGuard;
                     self.truth.following_since_s = Some(t);
                 }
-                self.last_cmd = Some(*c);
             }
-        }
-    }
-
-    fn inject_faults(&mut self, t: f64) -> Option<i32> {
-        let mut exit = None;
-        while let Some(f) = self.scenario.faults.get(self.next_fault).copied() {
-            if f.at_s > t + 1e-12 {
-                break;
-            }
-            self.next_fault += 1;
-            match f.kind {
-                FaultKind::CutCable { cable } => {
-                    self.plant.cut_cable(cable);
-                    if self.truth.cuts.len() < self.truth.cuts.capacity() {
-                        self.truth.cuts.push(CutEvent {
-                            cable,
-                            at_s: t,
-                            first_seq_after: self.seq + 1,
-                        });
-                    }
-                }
-                FaultKind::BadValue {
-                    field,
-                    cable,
-                    value,
-                    count,
-                } => {
-                    if let Some(slot) = self.bad.iter_mut().find(|s| s.is_none()) {
-                        *slot = Some(ActiveBad {
-                            field,
-                            cable,
-                            value,
-                            left: count,
-                        });
-                    }
-                }
-                FaultKind::Stall { duration_s } => {
-                    self.stall_left +=
-                        (duration_s / self.scenario.period_s).round().max(1.0) as u64;
-                }
-                FaultKind::Drop { count } => self.drop_left += count,
-                FaultKind::Duplicate { count } => self.dup_left += count,
-                FaultKind::BitFlip { count } => self.flip_left += count,
-                FaultKind::WrongConfigHash { count } => self.wrong_hash_left += count,
-                FaultKind::NewSession => {
-                    self.session_id = nonzero(self.rng.random::<u64>());
-                    self.truth.session_id = self.session_id;
-                    self.seq = 0;
-                }
-                FaultKind::Exit { exit_code } => exit = Some(exit_code),
-            }
-        }
-        exit
-    }
-
-    fn update_truth(&mut self, t: f64) {
-        let st = self.plant.state();
-        let tr = &mut self.truth;
-        tr.cycles = self.cycle;
-        tr.t_s = t;
-        tr.position_in_world_m = st.position_in_world_m;
-        tr.velocity_in_world_m_s = st.velocity_in_world_m_s;
-        tr.tension_n = st.tension_n;
-        tr.drive_state = match self.state {
-            DriveState::FollowingGuard => "following_guard",
-            DriveState::LocalStop => "local_stop",
-            _ => "nominal",
-        };
-        if !tr.cuts.is_empty() {
-            for i in 0..self.n {
-                let x = st.tension_n[i];
-                tr.tension_min_after_cut_n[i] = if tr.tension_min_after_cut_n[i].is_nan() {
-                    x
-                } else {
-                    tr.tension_min_after_cut_n[i].min(x)
-                };
-                tr.tension_max_after_cut_n[i] = if tr.tension_max_after_cut_n[i].is_nan() {
-                    x
-                } else {
-                    tr.tension_max_after_cut_n[i].max(x)
-                };
-            }
-        }
-    }
-
-    fn write_sample(&mut self, t_mono_ns: u64, out: &mut EncoderSample) {
-        let st = *self.plant.state();
-        let enc = self.scenario.encoder;
-        *out = EncoderSample::ZERO;
-        out.header = FrameHeader::new(
-            FrameKind::EncoderSample,
-            self.session_id,
-            self.seq,
-            t_mono_ns,
-            self.config_hash,
-        );
-        out.n_cables = self.n as u32;
-        out.drive_state = self.state as u32;
-        if enc.measure_tension {
-            out.header.flags |= FLAG_TENSION_MEASURED;
-        }
-        for i in 0..self.n {
-            let q = self.rad_per_count[i];
-            let noisy = st.beta_rad[i] + enc.angle_noise_counts * q * gauss(&mut self.rng);
-            out.angle_rad[i] = (noisy / q).round() * q;
-            out.rate_rad_s[i] = st.beta_rate_rad_s[i] + enc.rate_noise_rad_s * gauss(&mut self.rng);
-            out.tension_n[i] = if enc.measure_tension {
-                st.tension_n[i] + enc.tension_noise_n * gauss(&mut self.rng)
-            } else {
-                f64::NAN
-            };
-            out.torque_nm[i] = st.motor_torque_nm[i];
-        }
-        for slot in &mut self.bad {
-            let Some(b) = slot else { continue };
-            let arr = match b.field {
-                SampleField::Angle => &mut out.angle_rad,
-                SampleField::Rate => &mut out.rate_rad_s,
-                SampleField::Tension => &mut out.tension_n,
-                SampleField::Torque => &mut out.torque_nm,
-            };
-            arr[b.cable] = match b.value {
-                BadValue::Nan => f64::NAN,
-                BadValue::Inf => f64::INFINITY,
-                BadValue::Huge => 1e308,
-                BadValue::Subnormal => f64::from_bits(1),
-                BadValue::Step(d) => arr[b.cable] + d,
-            };
-            b.left -= 1;
-            if b.left == 0 {
-                *slot = None;
-            }
-        }
-        if self.wrong_hash_left > 0 {
-            self.wrong_hash_left -= 1;
-            out.header.config_hash = !self.config_hash;
-        }
-        out.seal();
-        if self.flip_left > 0 {
-            self.flip_left -= 1;
-            // flip one angle bit after sealing: the CRC no longer matches
-            out.angle_rad[0] = f64::from_bits(out.angle_rad[0].to_bits() ^ (1 << 20));
         }
     }
 }

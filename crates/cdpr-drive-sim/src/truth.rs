@@ -1,7 +1,10 @@
 //! Ground truth the simulator knows and the guard must infer (for tests and the exit JSON).
 
-use cdpr_model::MAX_CABLES;
+use cdpr_model::{MAX_CABLES, Robot};
 use serde::Serialize;
+
+use crate::plant::PlantState;
+use crate::scenario::Scenario;
 
 /// One injected cable cut.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -47,18 +50,66 @@ pub struct GroundTruth {
     pub drive_state: &'static str,
     /// Time the drive first followed a guard command, s.
     pub following_since_s: Option<f64>,
+    /// Time the last valid, fresh command was taken, s.
+    pub last_valid_command_at_s: Option<f64>,
     /// Time the drive-side watchdog tripped, s.
     pub watchdog_tripped_at_s: Option<f64>,
     /// Time the local stop engaged (watchdog or `SafeStop`), s.
     pub local_stop_at_s: Option<f64>,
     /// Samples handed out for publishing (duplicates counted twice).
     pub samples_published: u64,
-    /// Samples withheld by drop / stall faults.
+    /// Samples withheld by drop / stall faults and restart downtime.
     pub samples_withheld: u64,
+    /// Samples published out of order (after their successor) by reorder faults.
+    pub samples_reordered: u64,
+    /// In-place restarts completed (new session each).
+    pub restarts: u64,
     /// Valid commands applied or accepted.
     pub commands_valid: u64,
     /// Commands rejected by validation (CRC, mode, non-finite, hash, cable count).
     pub commands_invalid: u64,
     /// Valid commands answering a sample older than the freshness window.
     pub commands_stale: u64,
+    /// Commands not newer than the last accepted one of the same session (ignored: they do
+    /// not feed the watchdog).
+    pub commands_repeated: u64,
+}
+
+impl GroundTruth {
+    pub(crate) fn new(
+        scenario: &Scenario,
+        robot: &Robot,
+        seed: u64,
+        session_id: u64,
+        st: &PlantState,
+    ) -> Self {
+        Self {
+            scenario: scenario.name.clone(),
+            robot: robot.name().to_owned(),
+            config_hash: robot.config_hash(),
+            seed,
+            session_id,
+            cycles: 0,
+            t_s: 0.0,
+            cuts: Vec::with_capacity(MAX_CABLES),
+            position_in_world_m: st.position_in_world_m,
+            velocity_in_world_m_s: st.velocity_in_world_m_s,
+            tension_n: st.tension_n,
+            tension_min_after_cut_n: [f64::NAN; MAX_CABLES],
+            tension_max_after_cut_n: [f64::NAN; MAX_CABLES],
+            drive_state: "nominal",
+            following_since_s: None,
+            last_valid_command_at_s: None,
+            watchdog_tripped_at_s: None,
+            local_stop_at_s: None,
+            samples_published: 0,
+            samples_withheld: 0,
+            samples_reordered: 0,
+            restarts: 0,
+            commands_valid: 0,
+            commands_invalid: 0,
+            commands_stale: 0,
+            commands_repeated: 0,
+        }
+    }
 }

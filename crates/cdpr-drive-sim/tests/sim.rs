@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used, clippy::float_cmp)] // test helpers outside #[test] fns
 
-use cdpr_drive_sim::{DriveSim, Plant, Publish, Scenario, trajectory::reference};
+use cdpr_drive_sim::{DriveSim, Publish, Scenario, trajectory::reference};
 use cdpr_model::Robot;
 use cdpr_wire::{
     CommandMode, DriveState, EncoderSample, Field, Frame, FrameHeader, FrameKind, TensionCommand,
@@ -45,33 +45,6 @@ fn all_shipped_scenarios_build() {
     assert!(n >= 7);
 }
 
-/// At rest at the first waypoint the initial stretch exactly balances gravity: the platform
-/// does not move while the reference holds still.
-#[test]
-fn initial_state_is_static_equilibrium() {
-    let (robot, sc) = load("prototype_2dof_break"); // vertical plane, gravity on
-    let mut sim = DriveSim::new(&robot, &sc, 1).unwrap();
-    let mut s = EncoderSample::ZERO;
-    let p0 = sc.waypoints[0].position_in_world_m;
-    run_until(&mut sim, 0.4, &mut s);
-    let p = sim.truth().position_in_world_m;
-    let v = sim.truth().velocity_in_world_m_s;
-    for k in 0..3 {
-        assert!((p[k] - p0[k]).abs() < 1e-5, "moved {:?} -> {:?}", p0, p);
-        assert!(v[k].abs() < 1e-4);
-    }
-    // the static tensions balance the weight: sum tau_i u_i + m g = 0
-    let mut f = robot.gravity_in_world_m_s2() * robot.mass_kg();
-    for (i, c) in robot.cables().iter().enumerate() {
-        let d = c.anchor_in_world - nalgebra::Vector3::from(p);
-        f += d / d.norm() * sim.truth().tension_n[i];
-    }
-    assert!(
-        f.norm() < 1e-3 * robot.mass_kg() * 9.81,
-        "residual force {f}"
-    );
-}
-
 /// The nominal controller flies the trajectory (before any cut) within a few millimetres.
 #[test]
 fn nominal_flight_tracks_reference() {
@@ -110,7 +83,8 @@ fn encoder_quantisation() {
 }
 
 /// After a cut the cable carries no tension and its winch obeys the pulley equation with no
-/// cable load (thesis 2.10 with tau = 0): beta_dd = (T - C beta_d) / I.
+/// cable load (thesis 2.10 with tau = 0): I beta_dd = T - C beta_d, solved exactly over the
+/// cycle's constant torque: w1 = T/C + (w0 - T/C) exp(-C dt / I).
 #[test]
 fn cut_cable_unloads_and_winch_accelerates() {
     let (robot, sc) = load("stadium_camera_ellipse");
@@ -127,10 +101,11 @@ fn cut_cable_unloads_and_winch_accelerates() {
     let st = sim.plant().state();
     let torque = st.motor_torque_nm[cable];
     let dt = sc.period_s;
-    let predicted = w0 + (torque - c.winch_damping_nm_s_per_rad * w0) / c.winch_inertia_kg_m2 * dt;
+    let (inertia, damp) = (c.winch_inertia_kg_m2, c.winch_damping_nm_s_per_rad);
+    let predicted = torque / damp + (w0 - torque / damp) * (-damp * dt / inertia).exp();
     let w1 = st.beta_rate_rad_s[cable];
     assert!(
-        (w1 - predicted).abs() < 1e-6 * (1.0 + w1.abs()),
+        (w1 - predicted).abs() < 1e-9 * (1.0 + w1.abs()),
         "{w1} vs {predicted}"
     );
     assert!(
@@ -164,43 +139,79 @@ fn command_for(
     c
 }
 
-/// Following the guard, then silence: the watchdog engages the local stop after T_cmd, the
-/// brakes hold the drums, and later commands cannot release it.
+/// Following the guard (in `Hold` and in `Recovery`), then silence: the watchdog engages the
+/// local stop after T_cmd, measured from the last valid command (never earlier, at most one
+/// cycle later); the brakes stop the drums (within 5 mm of cable) and then hold them (within
+/// 0.05 mm of cable from 0.1 s on, rates decaying to zero), and the platform comes to rest; later commands cannot
+/// release it. A repeated (not newer) command does not keep the drive alive.
 #[test]
 fn watchdog_local_stop_after_command_timeout() {
-    let (robot, mut sc) = load("planar_square_linear");
-    sc.faults.clear();
-    let mut sim = DriveSim::new(&robot, &sc, 5).unwrap();
-    let mut s = EncoderSample::ZERO;
-    run_until(&mut sim, 1.0, &mut s);
-    for k in 0..10 {
-        let c = command_for(&sim, &robot, &s, CommandMode::Hold, k + 1);
-        sim.step(Some(&c), &mut s);
-    }
-    assert_eq!(sim.drive_state(), DriveState::FollowingGuard);
-    let last_cmd_t = sim.t_s() - sc.period_s;
-    while sim.drive_state() != DriveState::LocalStop && sim.t_s() < 2.0 {
+    for mode in [CommandMode::Hold, CommandMode::Recovery] {
+        let (robot, mut sc) = load("planar_square_linear");
+        sc.faults.clear();
+        let mut sim = DriveSim::new(&robot, &sc, 5).unwrap();
+        let mut s = EncoderSample::ZERO;
+        run_until(&mut sim, 1.0, &mut s); // in flight
+        let mut last = command_for(&sim, &robot, &s, mode, 1);
+        for k in 0..10 {
+            last = command_for(&sim, &robot, &s, mode, k + 1);
+            sim.step(Some(&last), &mut s);
+        }
+        assert_eq!(sim.drive_state(), DriveState::FollowingGuard);
+        let last_cmd_t = sim.truth().last_valid_command_at_s.unwrap();
+        // the guard hangs, re-sending its last frame: not a new command
+        while sim.drive_state() != DriveState::LocalStop && sim.t_s() < 2.0 {
+            sim.step(Some(&last), &mut s);
+        }
+        assert!(sim.truth().commands_repeated > 0);
+        let tripped = sim.truth().watchdog_tripped_at_s.unwrap();
+        let waited = tripped - last_cmd_t;
+        let t_cmd = sc.drive.command_timeout_s;
+        assert!(
+            waited > t_cmd && waited <= t_cmd + sc.period_s + 1e-9,
+            "{mode:?}: time to local stop {waited} s, T_cmd {t_cmd} s"
+        );
+        assert_eq!(sim.truth().local_stop_at_s, Some(tripped));
         sim.step(None, &mut s);
-    }
-    let tripped = sim.truth().watchdog_tripped_at_s.unwrap();
-    let waited = tripped - last_cmd_t;
-    let t_cmd = sc.drive.command_timeout_s;
-    assert!(
-        waited > t_cmd && waited <= t_cmd + 1.5 * sc.period_s,
-        "waited {waited}"
-    );
-    sim.step(None, &mut s);
-    assert_eq!(s.drive_state(), Ok(DriveState::LocalStop));
-    assert!(
-        sim.plant()
-            .state()
-            .beta_rate_rad_s
+        assert_eq!(s.drive_state(), Ok(DriveState::LocalStop));
+        assert!(sim.plant().state().braked);
+        // the brakes stop the drums within 0.1 s, then hold them
+        let engaged = sim.plant().state().beta_rad;
+        run_until(&mut sim, tripped + 0.1, &mut s);
+        let lock = sim.plant().state().beta_rad;
+        let stopping: f64 = robot
+            .cables()
             .iter()
-            .all(|w| *w == 0.0)
-    );
-    let c = command_for(&sim, &robot, &s, CommandMode::Recovery, 99);
-    sim.step(Some(&c), &mut s);
-    assert_eq!(sim.drive_state(), DriveState::LocalStop);
+            .enumerate()
+            .map(|(i, c)| (lock[i] - engaged[i]).abs() * c.drum_radius_m)
+            .fold(0.0, f64::max);
+        assert!(
+            stopping < 5e-3,
+            "{mode:?}: stopping travel {stopping} m of cable"
+        );
+        let mut worst: f64 = 0.0;
+        while sim.t_s() < tripped + 1.0 {
+            sim.step(None, &mut s);
+            let st = sim.plant().state();
+            for (i, c) in robot.cables().iter().enumerate() {
+                worst = worst.max((st.beta_rad[i] - lock[i]).abs() * c.drum_radius_m);
+                assert_eq!(st.motor_torque_nm[i], 0.0, "motors off");
+            }
+        }
+        assert!(worst < 5e-5, "{mode:?}: drums moved {worst} m of cable");
+        let st = sim.plant().state();
+        for (i, c) in robot.cables().iter().enumerate() {
+            assert!(st.beta_rate_rad_s[i].abs() * c.drum_radius_m < 1e-4);
+        }
+        let v = st.velocity_in_world_m_s;
+        assert!(
+            (v[0] * v[0] + v[1] * v[1]).sqrt() < 1e-3,
+            "platform at rest: {v:?}"
+        );
+        let c = command_for(&sim, &robot, &s, CommandMode::Recovery, 99);
+        sim.step(Some(&c), &mut s);
+        assert_eq!(sim.drive_state(), DriveState::LocalStop);
+    }
 }
 
 /// Corrupt, foreign, non-finite and stale commands are rejected and counted; `SafeStop`

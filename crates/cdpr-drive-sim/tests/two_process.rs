@@ -125,56 +125,101 @@ fn samples_over_iceoryx2_then_dead_drive_detected() {
     assert!(dead_event, "no notifier-dead event after cleanup");
 }
 
+/// The drive follows `Hold` / `Recovery` commands, then the guard goes silent: the drive's
+/// watchdog engages its local stop. Time to local stop, in the drive's cycles (its clock):
+/// from its ground truth, `watchdog_tripped_at_s - last_valid_command_at_s` is in
+/// (T_cmd, T_cmd + one period]; on the wire, the first `LocalStop` sample comes more than
+/// T_cmd / period samples after the last one the guard answered (never early). The wall-clock
+/// time from the last command to the first `LocalStop` sample is printed (not asserted).
 #[test]
 fn drive_follows_commands_then_watchdog_stops_it() {
     cdpr_wire::quiet_iceoryx2_logs();
     let name = "planar_square_linear";
     let (hash, n_cables) = robot_hash(name);
-    let inst = format!("tw-{}-{}", std::process::id(), cdpr_wire::monotonic_ns());
-    let guard = GuardEndpoint::new(&inst, "test-guard", hash).unwrap();
-    let child = spawn_drive(name, &inst, 3.0);
-    let session = cdpr_wire::new_session_id();
-    let mut seq = 0;
-    // answer 300 samples with Hold commands carrying the drive's own torques
-    let following = collect(&guard, 300, 20, |s| {
-        seq += 1;
-        let mut c = TensionCommand::ZERO;
-        c.header = FrameHeader::new(
-            FrameKind::TensionCommand,
-            session,
-            seq,
-            cdpr_wire::monotonic_ns(),
-            hash,
+    let sc = cdpr_drive_sim::Scenario::from_toml_path(scenario(name)).unwrap();
+    let t_cmd = sc.drive.command_timeout_s;
+    for mode in [CommandMode::Hold, CommandMode::Recovery] {
+        let inst = format!(
+            "tw-{}-{}-{}",
+            std::process::id(),
+            mode as u32,
+            cdpr_wire::monotonic_ns()
         );
-        c.mode = CommandMode::Hold as u32;
-        c.n_cables = n_cables as u32;
-        c.answers_seq = s.header.seq;
-        c.torque_nm = s.torque_nm;
-        c.seal();
-        guard.publish_command(&c).unwrap();
-    });
-    assert!(
-        following
+        let guard = GuardEndpoint::new(&inst, "test-guard", hash).unwrap();
+        let child = spawn_drive(name, &inst, 3.0);
+        let session = cdpr_wire::new_session_id();
+        let mut seq = 0;
+        let mut last_answered = 0;
+        // answer 300 samples with commands carrying the drive's own torques
+        let following = collect(&guard, 300, 20, |s| {
+            seq += 1;
+            let mut c = TensionCommand::ZERO;
+            c.header = FrameHeader::new(
+                FrameKind::TensionCommand,
+                session,
+                seq,
+                cdpr_wire::monotonic_ns(),
+                hash,
+            );
+            c.mode = mode as u32;
+            c.n_cables = n_cables as u32;
+            c.answers_seq = s.header.seq;
+            c.torque_nm = s.torque_nm;
+            c.seal();
+            guard.publish_command(&c).unwrap();
+            last_answered = s.header.seq;
+        });
+        let silent_since = std::time::Instant::now();
+        assert!(
+            following
+                .iter()
+                .rev()
+                .take(50)
+                .all(|s| s.drive_state() == Ok(DriveState::FollowingGuard)),
+            "{mode:?}: the drive follows"
+        );
+        // go silent: the drive's watchdog (T_cmd = 20 ms) must engage its local stop
+        let mut stop_wall = None;
+        let after = collect(&guard, 200, 10, |s| {
+            if s.drive_state() == Ok(DriveState::LocalStop) && stop_wall.is_none() {
+                stop_wall = Some(silent_since.elapsed());
+            }
+        });
+        let stop_at = after
             .iter()
-            .rev()
-            .take(50)
-            .all(|s| s.drive_state() == Ok(DriveState::FollowingGuard))
-    );
-    // go silent: the drive's watchdog (T_cmd = 20 ms) must engage its local stop
-    let after = collect(&guard, 200, 10, |_| {});
-    let stop_at = after
-        .iter()
-        .position(|s| s.drive_state() == Ok(DriveState::LocalStop));
-    assert!(stop_at.is_some(), "watchdog never tripped");
-    assert!(
-        after[stop_at.unwrap()..]
-            .iter()
-            .all(|s| s.drive_state() == Ok(DriveState::LocalStop))
-    );
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    let truth: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(truth["commands_valid"].as_u64().unwrap() >= 250);
-    assert!(truth["watchdog_tripped_at_s"].as_f64().is_some());
-    assert_eq!(truth["drive_state"], "local_stop");
+            .position(|s| s.drive_state() == Ok(DriveState::LocalStop))
+            .unwrap_or_else(|| panic!("{mode:?}: watchdog never tripped"));
+        assert!(
+            after[stop_at..]
+                .iter()
+                .all(|s| s.drive_state() == Ok(DriveState::LocalStop)),
+            "latched"
+        );
+        let first_stop_seq = after[stop_at].header.seq;
+        let cycles = (t_cmd / sc.period_s).round() as u64;
+        assert!(
+            first_stop_seq > last_answered + cycles,
+            "{mode:?}: local stop at seq {first_stop_seq}, last answered {last_answered}"
+        );
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success());
+        let truth: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(truth["commands_valid"].as_u64().unwrap() >= 250);
+        let tripped = truth["watchdog_tripped_at_s"].as_f64().unwrap();
+        let last_cmd = truth["last_valid_command_at_s"].as_f64().unwrap();
+        let waited = tripped - last_cmd;
+        assert!(
+            waited > t_cmd && waited <= t_cmd + sc.period_s + 1e-9,
+            "{mode:?}: time to local stop {waited} s (drive clock), T_cmd {t_cmd} s"
+        );
+        assert_eq!(truth["drive_state"], "local_stop");
+        assert_eq!(truth["local_stop_at_s"].as_f64(), Some(tripped));
+        println!(
+            "{mode:?}: time to local stop {:.1} ms in drive cycles, {:.1} ms wall clock \
+             (last command -> first LocalStop sample received), {} samples after the last answered",
+            waited * 1e3,
+            stop_wall.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3),
+            first_stop_seq - last_answered
+        );
+    }
 }

@@ -93,6 +93,9 @@ fn run(args: &Args) -> Result<i32, Box<dyn std::error::Error>> {
             }
             Publish::Skip => {}
         }
+        if rep.late {
+            ep.publish_sample(sim.late_sample())?; // reorder fault: after its successor
+        }
         if let Some(c) = rep.exit {
             break c;
         }
