@@ -552,10 +552,11 @@ fn second_cut_during_recovery_goes_to_safe_stop() {
     d.cleanup();
 }
 
-/// (g) SUP-REQ-023: a break where the preferred planner declines (prototype, cable 1 at
-/// 1.1 s: the ellipse planner has no feasible plan from the failure state): the fallback is
-/// selected in the break cycle itself. The reason is reconstructed from the logged failure
-/// state with the same planners (the daemon does not log it yet, see docs/safety.md).
+/// (g) SUP-REQ-023: a break where no planner applies (prototype, cable 1 at 1.1 s: no
+/// elliptic plan and no residual static workspace for the linear strategy, i.e. the platform
+/// is outside the after-failure workspace): the fallback (best braking, hold at a statically
+/// feasible point, alarm) is selected in the break cycle itself. The reason is reconstructed
+/// from the logged failure state with the same planners (the daemon does not log it yet).
 #[test]
 fn infeasible_recovery_falls_back_in_the_break_cycle() {
     let d = Demo::run(&config("scenarios/prototype_2dof_break.toml"));
@@ -563,9 +564,8 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
     let f = figures(&log, &bounds(&d.robot));
     println!("prototype figures: {f:?}");
     common_figures("prototype", &f);
-    assert_eq!(f.breaks.len(), 1);
-    assert_eq!(f.plans.len(), 1);
     let (kb, cable) = f.breaks[0];
+    assert_eq!(cable, 1, "the cut cable is named first");
     let (kp, kind) = &f.plans[0];
     assert_eq!(kb, *kp, "plan selected in the break cycle");
     let plan = log.cycles[kb].4.as_ref().unwrap();
@@ -580,14 +580,30 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         &plan.failure_velocity_m_s.into(),
     );
     println!(
-        "break of cable {cable} at cycle {kb}: plan {kind} in the same cycle; ellipse planner status {:?}, failure speed {:.3} m/s",
+        "break of cable {cable} at cycle {kb}: plan {kind} in the same cycle; reason: ellipse planner {} (status {:?}), linear planner {} (residual workspace); failure speed {:.3} m/s; later breaks {:?}",
+        if planners.has_ellipse(cable) {
+            "present"
+        } else {
+            "absent"
+        },
         planners.last_ellipse_status,
-        nalgebra::Vector3::from(plan.failure_velocity_m_s).norm()
+        if planners.has_linear(cable) {
+            "present"
+        } else {
+            "absent"
+        },
+        nalgebra::Vector3::from(plan.failure_velocity_m_s).norm(),
+        &f.breaks[1..]
     );
-    if kind == "fallback" {
-        assert!(again.is_none(), "the planners decline this failure state");
-        assert!(log.cycles[kb].1.mode == "Recovery");
-    }
+    assert!(
+        again.is_none(),
+        "this scenario no longer exercises an infeasible recovery (a planner applies)"
+    );
+    assert_eq!(kind, "fallback");
+    assert_eq!(
+        log.cycles[kb].1.mode, "Recovery",
+        "braking starts in the break cycle"
+    );
     assert_replays(&d.mcap(), &d.robot, "prototype");
     d.cleanup();
 }

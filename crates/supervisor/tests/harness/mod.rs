@@ -267,37 +267,40 @@ impl Observer {
         let (s2, c2, st2) = (samples.clone(), commands.clone(), stop.clone());
         let inst = instance.to_string();
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let thread = std::thread::spawn(move || {
-            let names = cdpr_wire::ServiceNames::new(&inst);
-            let node = cdpr_wire::create_node("rel-observer").unwrap();
-            let ss = cdpr_wire::open_sample_service(&node, &names, hash).unwrap();
-            let cs = cdpr_wire::open_command_service(&node, &names, hash).unwrap();
-            let sub_s = ss.subscriber_builder().create().unwrap();
-            let sub_c = cs.subscriber_builder().create().unwrap();
-            ready_tx.send(()).unwrap();
-            while !st2.load(Ordering::Relaxed) {
-                while let Ok(Some(s)) = sub_s.receive() {
-                    let f: &EncoderSample = &s;
-                    s2.lock().unwrap().push(SeenSample {
-                        rx_ns: cdpr_wire::monotonic_ns(),
-                        session: f.header.session_id,
-                        seq: f.header.seq,
-                        t_ns: f.header.t_mono_ns,
-                        drive_state: f.drive_state,
-                    });
+        let thread = std::thread::Builder::new()
+            .name("rel-observer".into())
+            .spawn(move || {
+                let names = cdpr_wire::ServiceNames::new(&inst);
+                let node = cdpr_wire::create_node("rel-observer").unwrap();
+                let ss = cdpr_wire::open_sample_service(&node, &names, hash).unwrap();
+                let cs = cdpr_wire::open_command_service(&node, &names, hash).unwrap();
+                let sub_s = ss.subscriber_builder().create().unwrap();
+                let sub_c = cs.subscriber_builder().create().unwrap();
+                ready_tx.send(()).unwrap();
+                while !st2.load(Ordering::Relaxed) {
+                    while let Ok(Some(s)) = sub_s.receive() {
+                        let f: &EncoderSample = &s;
+                        s2.lock().unwrap().push(SeenSample {
+                            rx_ns: cdpr_wire::monotonic_ns(),
+                            session: f.header.session_id,
+                            seq: f.header.seq,
+                            t_ns: f.header.t_mono_ns,
+                            drive_state: f.drive_state,
+                        });
+                    }
+                    while let Ok(Some(c)) = sub_c.receive() {
+                        let f: &TensionCommand = &c;
+                        c2.lock().unwrap().push(SeenCommand {
+                            rx_ns: cdpr_wire::monotonic_ns(),
+                            session: f.header.session_id,
+                            answers_seq: f.answers_seq,
+                            mode: f.mode,
+                        });
+                    }
+                    std::thread::sleep(Duration::from_micros(200));
                 }
-                while let Ok(Some(c)) = sub_c.receive() {
-                    let f: &TensionCommand = &c;
-                    c2.lock().unwrap().push(SeenCommand {
-                        rx_ns: cdpr_wire::monotonic_ns(),
-                        session: f.header.session_id,
-                        answers_seq: f.answers_seq,
-                        mode: f.mode,
-                    });
-                }
-                std::thread::sleep(Duration::from_micros(200));
-            }
-        });
+            })
+            .unwrap();
         ready_rx.recv_timeout(Duration::from_secs(10)).unwrap();
         Observer {
             stop,
