@@ -1,7 +1,8 @@
 //! Criterion benches of the whole supervisor cycle without IPC (`Supervisor::step`):
 //! nominal flight (validate + estimate + leave-one-out detection + readiness + execution)
-//! and the break cycle including recovery planning (ellipse for the stadium camera, fallback
-//! for the planar square), on the shipped robot configs with seeded samples.
+//! and the break cycle including recovery planning (ellipse for the stadium camera, the linear
+//! strategy of `recovery-linear` for the planar square: selection plus its first per-cycle
+//! step), on the shipped robot configs with seeded samples.
 //! Baseline in the same run: one bare FK least-squares solve.
 #![allow(
     clippy::needless_range_loop,
@@ -20,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use supervisor::exec::{Bounds, distribute};
 use supervisor::kin::{CableGeometry, fk_ls, full_mask, ik};
 use supervisor::{
-    CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, RobotParams, Sample,
+    CycleInput, CycleOutput, Mode, OperatorRequest, PlanKind, RecoveryPlanners, RobotParams, Sample,
     Supervisor, SupervisorConfig,
 };
 
@@ -188,6 +189,12 @@ fn bench(c: &mut Criterion) {
             check.mode()
         );
         println!("{name}: break cycle plan {:?}", check.plan().kind);
+        let expected = if name == "stadium_camera" {
+            PlanKind::Ellipse
+        } else {
+            PlanKind::Linear
+        };
+        assert_eq!(check.plan().kind, expected, "{name}: branch under test");
         group.bench_function(format!("{name}/break_cycle_with_planning"), |b| {
             b.iter_batched(
                 || primed.clone(),

@@ -14,7 +14,7 @@ use crate::kin::{
 };
 use crate::output::{Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind};
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
-use crate::plan::{Plan, fallback_target};
+use crate::plan::{Plan, fallback_target, hold_margin};
 use crate::readiness;
 use crate::recovery::RecoveryPlanners;
 use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
@@ -60,6 +60,8 @@ pub struct Supervisor {
     plan: Plan,
     plan_start_ns: u64,
     rest_count: u32,
+    linear_phase: Option<recovery_linear::Phase>,
+    linear_capacity_n: [f64; MAX_CABLES],
     last_now_ns: u64,
     last_command: Command,
 }
@@ -106,6 +108,8 @@ impl Supervisor {
             plan: Plan::hold(Vector3::zeros(), PlanKind::None),
             plan_start_ns: 0,
             rest_count: 0,
+            linear_phase: None,
+            linear_capacity_n: [f64::NAN; MAX_CABLES],
             last_now_ns: 0,
             last_command: Command::ZERO,
         })
@@ -393,6 +397,7 @@ impl Supervisor {
                         self.detected = Some(i);
                         ev.break_detected = Some(i);
                         // (5) select the recovery on the break cycle
+                        self.linear_phase = None;
                         self.select_plan(i, now_ns);
                         ev.plan_selected = true;
                         self.rest_count = 0;
@@ -413,21 +418,7 @@ impl Supervisor {
 
         // rest detection ends the recovery
         if let Mode::Recovery(i) = self.mode {
-            let t = (now_ns.saturating_sub(self.plan_start_ns)) as f64 * 1e-9;
-            let r = self.plan.sample(t);
-            let plan_at_rest =
-                r.v.norm() < self.cfg.rest_speed_m_s || t >= self.plan.settle_time_s().min(60.0);
-            if self.v.norm() < self.cfg.rest_speed_m_s && plan_at_rest {
-                self.rest_count += 1;
-            } else {
-                self.rest_count = 0;
-            }
-            if self.rest_count >= self.cfg.rest_cycles {
-                self.plan = Plan::hold(self.plan.target_m, self.plan.kind);
-                self.plan_start_ns = now_ns;
-                self.hold_latched = true;
-                self.set_mode(Mode::Hold(i), &mut ev);
-            }
+            self.detect_rest(i, now_ns, accepted.is_some(), &mut ev);
         }
 
         // (6) execution
@@ -435,16 +426,23 @@ impl Supervisor {
 
         // (7) readiness in nominal flight
         if self.mode == Mode::Monitor && self.has_estimate {
-            let planners = &self.planners;
-            let robot = &self.robot;
             let (p, v) = (self.p, self.v);
+            let mut vf = [f64::NAN; MAX_CABLES];
+            for j in 0..self.robot.n_cables {
+                vf[j] = self.planners.vf_max(&self.robot, j, &p);
+            }
+            // the linear capacity (two small LPs) is refreshed for one cable per cycle
+            let j = (self.counters.cycles % self.robot.n_cables.max(1) as u64) as usize;
+            self.linear_capacity_n[j] = self.planners.linear_brake_capacity_n(j, &p, &v);
+            let lin = self.linear_capacity_n;
             readiness::assess(
-                robot,
+                &self.robot,
                 &self.cfg,
                 &self.degraded,
                 &p,
                 &v,
-                |j| planners.vf_max(robot, j, &p),
+                &vf,
+                &lin,
                 &mut out.status.readiness,
             );
         }
@@ -466,6 +464,39 @@ impl Supervisor {
             mode: self.mode,
             accepted: accepted.is_some(),
             rejection: ev.rejection,
+        }
+    }
+
+    /// Rest criterion (SUP-REQ-010), the same on every branch: the measured speed stays below
+    /// `rest_speed_m_s` for `rest_cycles` consecutive cycles (a fresh sample at or above it
+    /// restarts the count; cycles without a sample keep it), and the remaining cables can hold
+    /// the platform statically within the degraded bounds at the current point (held there)
+    /// or else at the plan's target (held there). The plan's own progress is not a condition:
+    /// a platform that is measured at rest where it can be held is at rest (the ellipse and
+    /// linear plans end at rest anyway; a plan that keeps moving its reference while the
+    /// platform rests must not keep the daemon out of `Hold`).
+    fn detect_rest(&mut self, i: usize, now_ns: u64, fresh: bool, ev: &mut Events) {
+        if fresh && self.v.norm() >= self.cfg.rest_speed_m_s {
+            self.rest_count = 0;
+            return;
+        }
+        self.rest_count = self.rest_count.saturating_add(1);
+        if self.rest_count < self.cfg.rest_cycles {
+            return;
+        }
+        let healthy = full_mask(self.robot.n_cables) & !self.broken;
+        let hold_at = if hold_margin(&self.robot, healthy, &self.degraded, &self.p) >= 0.0 {
+            Some(self.p)
+        } else if hold_margin(&self.robot, healthy, &self.degraded, &self.plan.target_m) >= 0.0 {
+            Some(self.plan.target_m)
+        } else {
+            None
+        };
+        if let Some(q) = hold_at {
+            self.plan = Plan::hold(q, self.plan.kind);
+            self.plan_start_ns = now_ns;
+            self.hold_latched = true;
+            self.set_mode(Mode::Hold(i), ev);
         }
     }
 
@@ -509,9 +540,49 @@ impl Supervisor {
             if self.robot.planar {
                 a_cmd.z = 0.0;
             }
-            let f = (a_cmd - g) * self.robot.mass_kg;
             let mut tau = [0.0; MAX_CABLES];
-            distribute(&self.robot, &self.geom, healthy, &bounds, &f, &mut tau);
+            let linear = match self.mode {
+                Mode::Recovery(i) if self.plan.kind == PlanKind::Linear => {
+                    self.linear_phase = self.planners.linear_step(i, &self.p, &self.v, &mut tau);
+                    // `Infeasible`: the planner found no tensions for this cycle's problem and
+                    // fell back to its box-only braking LP, which ignores the weight (a
+                    // suspended robot would fall); the core then commands its own best
+                    // achievable force for the plan's reference instead (the safe point,
+                    // damped), gravity included. The planner retries next cycle.
+                    matches!(
+                        self.linear_phase,
+                        Some(
+                            recovery_linear::Phase::ConnectingPath
+                                | recovery_linear::Phase::StraightLine
+                                | recovery_linear::Phase::Hold
+                        )
+                    )
+                }
+                _ => false,
+            };
+            if linear {
+                // the linear planner's tensions are the command (clamped to the degraded
+                // bounds); the acceleration they produce gives the winch feed-forward
+                let mut f = Vector3::zeros();
+                for i in 0..n {
+                    tau[i] = if in_mask(healthy, i) && tau[i].is_finite() {
+                        tau[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
+                    } else if in_mask(healthy, i) {
+                        bounds.lo_n[i]
+                    } else {
+                        0.0
+                    };
+                    f += self.geom.unit[i] * tau[i];
+                }
+                a_cmd = f / self.robot.mass_kg + g;
+                if self.robot.planar {
+                    a_cmd.z = 0.0;
+                }
+                out.reference_m = self.plan.target_m.into();
+            } else {
+                let f = (a_cmd - g) * self.robot.mass_kg;
+                distribute(&self.robot, &self.geom, healthy, &bounds, &f, &mut tau);
+            }
             for i in 0..n {
                 let beta_d = self.last_sample.rate_rad_s[i];
                 if in_mask(healthy, i) {

@@ -22,11 +22,15 @@ use crate::kin::{CableGeometry, CableMask, fk_ls, full_mask, in_mask, velocity_l
 use crate::output::Residuals;
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 
+/// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
+pub const MAX_ACCEL_GAP: u64 = 4;
+
 /// Detector state (debounce counters, previous rates).
 #[derive(Debug, Clone, Copy)]
 pub struct Detector {
     prev_rate_rad_s: [f64; MAX_CABLES],
     prev_t_ns: u64,
+    prev_seq: u64,
     has_prev: bool,
     votes: [u32; MAX_CABLES],
     ref_n: [f64; MAX_CABLES],
@@ -39,6 +43,7 @@ impl Default for Detector {
         Self {
             prev_rate_rad_s: [0.0; MAX_CABLES],
             prev_t_ns: 0,
+            prev_seq: 0,
             has_prev: false,
             votes: [0; MAX_CABLES],
             ref_n: [0.0; MAX_CABLES],
@@ -89,11 +94,21 @@ impl Detector {
         let n = robot.n_cables;
         res.n_cables = n;
         let s = d.sample;
-        let dt = (s.t_mono_ns.saturating_sub(self.prev_t_ns)) as f64 * 1e-9;
-        // the finite-difference acceleration is trusted only between two samples about one
-        // period apart (no gap, no scheduling hiccup of the drive)
+        // Finite-difference drum acceleration between this sample and the previous accepted
+        // one. The interval is the drive's own: the sequence-number difference times the
+        // period when a few samples were lost in transport (a gap of up to MAX_ACCEL_GAP
+        // periods: the mean acceleration over it is still the winch model's, and a break
+        // inside the gap is seen on the next sample), else the timestamps; trusted only when
+        // about one to MAX_ACCEL_GAP periods (no scheduling hiccup of the drive host).
         let period = cfg.cycle_ns as f64 * 1e-9;
-        let accel_ok = self.has_prev && dt > 0.5 * period && dt < 1.5 * period;
+        let dseq = s.seq.saturating_sub(self.prev_seq);
+        let dt = if self.has_prev && (1..=MAX_ACCEL_GAP).contains(&dseq) {
+            dseq as f64 * period
+        } else {
+            (s.t_mono_ns.saturating_sub(self.prev_t_ns)) as f64 * 1e-9
+        };
+        let accel_ok =
+            self.has_prev && dt > 0.5 * period && dt < (MAX_ACCEL_GAP as f64 + 0.5) * period;
         let all = full_mask(n);
         let active = all & !d.broken;
         // full fit over the still-trusted cables
@@ -192,6 +207,7 @@ impl Detector {
         res.votes = self.votes;
         self.prev_rate_rad_s = s.rate_rad_s;
         self.prev_t_ns = s.t_mono_ns;
+        self.prev_seq = s.seq;
         self.has_prev = true;
         declared.map(|(i, _)| i)
     }

@@ -28,6 +28,7 @@ pub mod error;
 pub mod exec;
 pub mod frame;
 pub mod kin;
+pub mod linear;
 pub mod model;
 pub mod output;
 pub mod params;

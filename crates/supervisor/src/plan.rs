@@ -67,6 +67,13 @@ impl Plan {
         }
     }
 
+    /// The linear recovery (thesis ch. 4) towards `safe_point`: the tensions come from the
+    /// linear planner every cycle (`crate::linear`), so the reference is the safe point at rest
+    /// (used for the log and as the hold point of last resort).
+    pub fn linear(safe_point: Vector3<f64>) -> Self {
+        Self::hold(safe_point, PlanKind::Linear)
+    }
+
     /// A verified elliptical recovery (thesis chapter 5) from the ellipse planner.
     pub fn ellipse(plan: recovery_ellipse::EllipsePlan) -> Self {
         Self {

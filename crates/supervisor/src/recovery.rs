@@ -3,8 +3,9 @@
 //! Selection order on the break cycle: the ellipse planner of `recovery-ellipse` when it
 //! applies (fully constrained after the failure: 4-cable spatial or 3-cable planar point mass)
 //! and returns a verified plan (`v_f <= v_f,max`, else its braking transition, verified too);
-//! else the fallback of [`crate::plan`] (best braking then hold, alarm raised).
-//! The linear strategy (`recovery-linear`) is not wired in yet: see `docs/safety.md`.
+//! else the linear strategy of `recovery-linear` ([`crate::linear`]: connecting path, straight
+//! line braking, hold inside the residual workspace) when the failure scenario has a residual
+//! workspace; else the fallback of [`crate::plan`] (best braking then hold, alarm raised).
 
 use nalgebra::Vector3;
 use recovery_ellipse::{
@@ -12,7 +13,8 @@ use recovery_ellipse::{
 };
 
 use crate::kin::CableMask;
-use crate::params::{MAX_CABLES, RobotParams};
+use crate::linear::LinearBranch;
+use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 use crate::plan::Plan;
 
 /// The planners available to the core (built at construction; `Copy` data, no allocation
@@ -20,6 +22,7 @@ use crate::plan::Plan;
 #[derive(Debug, Clone, Default)]
 pub struct RecoveryPlanners {
     ellipse: [Option<EllipsePlanner>; MAX_CABLES],
+    linear: [Option<LinearBranch>; MAX_CABLES],
     /// Status of the last ellipse attempt (for the log).
     pub last_ellipse_status: Option<PlanStatus>,
 }
@@ -30,10 +33,37 @@ impl RecoveryPlanners {
         Self::default()
     }
 
-    /// Builds one ellipse planner per cable when the robot supports the ellipse strategy
-    /// (cables where construction fails simply have none).
+    /// [`Self::from_robot_with`] with the default supervisor configuration.
     pub fn from_robot(robot: &cdpr_model::Robot) -> Self {
+        Self::from_robot_with(robot, &SupervisorConfig::default())
+    }
+
+    /// Builds, per cable, the ellipse planner when the robot supports the ellipse strategy and
+    /// the linear planner when that cable's failure leaves a residual workspace (cables where
+    /// construction fails simply have none). The linear planner's upper tension bound after the
+    /// failure is the core's degraded bound (`cfg.degraded_margin`). Start-up only: allocates.
+    pub fn from_robot_with(robot: &cdpr_model::Robot, cfg: &SupervisorConfig) -> Self {
         let mut s = Self::default();
+        let cap = robot
+            .cables()
+            .iter()
+            .map(|c| c.tension_max_n - cfg.degraded_margin * (c.tension_max_n - c.tension_min_n))
+            .fold(f64::INFINITY, f64::min);
+        let cap = cap.is_finite().then_some(cap);
+        let configured: Vec<[f64; 3]> = robot
+            .safe_points()
+            .iter()
+            .map(|p| p.position_in_world.into())
+            .collect();
+        for (i, slot) in s
+            .linear
+            .iter_mut()
+            .enumerate()
+            .take(robot.n_cables().min(MAX_CABLES))
+        {
+            *slot = LinearBranch::build(robot, i, cap, &configured)
+                .or_else(|| LinearBranch::build(robot, i, None, &configured));
+        }
         let planar = robot.motion().is_planar();
         for (i, slot) in s
             .ellipse
@@ -55,7 +85,45 @@ impl RecoveryPlanners {
         self.ellipse.get(i).is_some_and(Option::is_some)
     }
 
-    /// Tries the planners in order; `None` when none produced a verified plan.
+    /// `true` when a linear planner exists for cable `i` (its failure has a residual workspace).
+    pub fn has_linear(&self, i: usize) -> bool {
+        self.linear.get(i).is_some_and(Option::is_some)
+    }
+
+    /// The linear branch of cable `i`, if any.
+    pub fn linear(&self, i: usize) -> Option<&LinearBranch> {
+        self.linear.get(i).and_then(Option::as_ref)
+    }
+
+    /// One cycle of the linear recovery of cable `failed` at the estimate `(p, v)`: tensions
+    /// into `tension_n`, the phase returned (`None`: no linear planner or state rejected).
+    /// Allocation-free.
+    pub fn linear_step(
+        &mut self,
+        failed: usize,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        tension_n: &mut [f64; MAX_CABLES],
+    ) -> Option<recovery_linear::Phase> {
+        self.linear.get_mut(failed)?.as_mut()?.step(p, v, tension_n)
+    }
+
+    /// Linear braking capacity at `(p, v)` if cable `failed` broke now, N (NaN when that cable
+    /// has no linear planner). See [`LinearBranch::brake_capacity_n`]. Allocation-free.
+    pub fn linear_brake_capacity_n(
+        &mut self,
+        failed: usize,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> f64 {
+        match self.linear.get_mut(failed).and_then(Option::as_mut) {
+            Some(l) => l.brake_capacity_n(p, v),
+            None => f64::NAN,
+        }
+    }
+
+    /// Tries the planners in order (ellipse, then linear); `None` when neither applies (the
+    /// caller then uses the fallback). Allocation-free.
     pub fn plan(
         &mut self,
         _robot: &RobotParams,
@@ -64,17 +132,21 @@ impl RecoveryPlanners {
         p_f: &Vector3<f64>,
         v_f: &Vector3<f64>,
     ) -> Option<Plan> {
-        let planner = self.ellipse.get(failed).copied().flatten()?;
-        let s = FailureState {
-            position_in_world: (*p_f).into(),
-            velocity_in_world: (*v_f).into(),
-        };
-        let out = planner.plan(&s, Strategy::Heuristic);
-        self.last_ellipse_status = Some(out.status);
-        match (out.status, out.plan) {
-            (PlanStatus::Feasible, Some(p)) => Some(Plan::ellipse(p)),
-            _ => None,
+        self.last_ellipse_status = None;
+        if let Some(planner) = self.ellipse.get(failed).copied().flatten() {
+            let s = FailureState {
+                position_in_world: (*p_f).into(),
+                velocity_in_world: (*v_f).into(),
+            };
+            let out = planner.plan(&s, Strategy::Heuristic);
+            self.last_ellipse_status = Some(out.status);
+            if let (PlanStatus::Feasible, Some(p)) = (out.status, out.plan) {
+                return Some(Plan::ellipse(p));
+            }
         }
+        let lin = self.linear.get_mut(failed)?.as_mut()?;
+        lin.reset();
+        Some(Plan::linear(lin.safe_point_m))
     }
 
     /// Ellipse `v_f,max` at `p` if cable `failed` broke (NaN when unavailable).

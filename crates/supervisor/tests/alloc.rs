@@ -1,5 +1,7 @@
 //! SUP-REQ-012: the supervisor cycle allocates nothing after construction, on every branch
-//! (nominal, break cycle with ellipse planning or fallback, recovery, hold, invalid samples).
+//! (nominal, break cycle with ellipse planning, with the linear strategy (planar square: the
+//! per-cycle `recovery-linear` step and the readiness LPs) or the fallback (prototype),
+//! recovery, hold, invalid samples).
 #![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -53,6 +55,7 @@ fn step_allocates_nothing_on_any_branch() {
     for name in [
         "stadium_camera_ellipse",
         "planar_square_linear",
+        "prototype_2dof_break",
         "fault_nan_sample",
     ] {
         let p = format!(
@@ -103,7 +106,17 @@ fn step_allocates_nothing_on_any_branch() {
                 params.config_hash,
             ));
         }
-        println!("{name}: modes {modes:?}, allocations inside step: {in_step}");
+        println!(
+            "{name}: modes {modes:?}, plan {:?}, allocations inside step: {in_step}",
+            sup.plan().kind
+        );
+        if let Some(kind) = &sc.expected_recovery {
+            assert_eq!(
+                sup.plan().kind.name(),
+                kind,
+                "{name}: the branch under test ran"
+            );
+        }
         assert_eq!(in_step, 0, "{name}: the cycle allocated");
         if name != "fault_nan_sample" {
             assert!(

@@ -87,7 +87,15 @@ fn run(sc: &Scenario, seed: u64) -> Run {
             if let Some(rj) = st.rejection {
                 r.rejections.push(rj);
             }
-            if std::env::var("DBG").is_ok() && (out.events.mode_changed || k.is_multiple_of(500)) {
+            if std::env::var("DBG").is_ok()
+                && (out.events.mode_changed
+                    || k.is_multiple_of(
+                        std::env::var("DBG")
+                            .ok()
+                            .and_then(|d| d.parse().ok())
+                            .unwrap_or(500),
+                    ))
+            {
                 println!(
                     "{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?}",
                     out.status.mode,
@@ -200,8 +208,8 @@ fn shipped_break_scenarios_detect_name_recover_and_rest() {
             "{name}: latency {lat} cycles, plan {}, final {:?}",
             r.plan, r.final_p
         );
-        if name == "stadium_camera_ellipse" {
-            assert_eq!(r.plan, "ellipse");
+        if let Some(kind) = &sc.expected_recovery {
+            assert_eq!(&r.plan, kind, "{name}: recovery branch");
         }
     }
 }
@@ -214,11 +222,15 @@ fn percentile(v: &mut [u64], q: f64) -> u64 {
 #[test]
 fn grid_cable_x_break_time_x_speed() {
     let mut lat = Vec::new();
+    let only = std::env::var("ONLY").ok();
     for name in [
         "stadium_camera_ellipse",
         "planar_square_linear",
         "prototype_2dof_break",
     ] {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let base = scenario(name);
         let robot = cdpr_model::Robot::from_toml_path(&base.robot_path).unwrap();
         let (t0, t1) = (base.waypoints[0].t_s, base.waypoints[1].t_s);
@@ -233,6 +245,9 @@ fn grid_cable_x_break_time_x_speed() {
                         at_s,
                         kind: FaultKind::CutCable { cable },
                     }];
+                    if std::env::var("GRID_CABLE").is_ok_and(|c| c != cable.to_string()) {
+                        continue;
+                    }
                     let r = run(&sc, 100 + cable as u64);
                     lat.push(check_break_run(
                         &format!("{name} cable {cable} at {at_s:.2} s slow x{slow}"),
