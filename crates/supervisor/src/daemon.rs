@@ -6,12 +6,23 @@
 //! command (and the status) per core step; copy the cycle into the recorder queue; poll the
 //! drive's node state every 100 ms (iceoryx2 does not push peer death). A signal makes
 //! `node.wait` fail, which ends the loop; the recorder is then finished explicitly.
+//!
+//! Timing: every loop iteration that steps the core records its wake-to-wake interval and its
+//! work time (wake-up to the last command published and record queued) into preallocated
+//! [`histogram::CycleHistogram`]s ([`CycleTiming`]): no allocation in the cycle.
+//!
+//! Real-time set-up ([`DaemonOptions::realtime`]) runs on the loop thread after the recorder
+//! thread was spawned, so only the loop gets SCHED_FIFO and the CPU pin; what it obtained is
+//! written into the MCAP as the [`META_REALTIME`] metadata record.
+
+pub mod histogram;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use cdpr_wire::{EncoderSample, GuardEndpoint, monotonic_ns, new_session_id};
 
+use self::histogram::CycleHistogram;
 use crate::core::Supervisor;
 use crate::error::SupervisorError;
 use crate::frame::{CycleInput, OperatorRequest};
@@ -19,6 +30,25 @@ use crate::output::{CycleOutput, Mode};
 use crate::record::CycleRecord;
 use crate::recorder::{RecorderHandle, RunMeta};
 use crate::wire::{decode_sample, encode_command, encode_status};
+
+/// Metadata record name of the real-time report (what SCHED_FIFO / mlockall / pinning gave).
+pub const META_REALTIME: &str = "cdpr_guard.realtime";
+
+/// Cycle timing of one daemon run (allocated before the loop, filled without allocation).
+#[derive(Debug, Clone, Default)]
+pub struct CycleTiming {
+    /// Wake-up to wake-up interval between consecutive iterations that stepped the core, ns.
+    pub interval: CycleHistogram,
+    /// Wake-up to end of the iteration's work (steps, publishes, recorder pushes), ns.
+    pub work: CycleHistogram,
+}
+
+impl CycleTiming {
+    /// Allocates the histograms.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
 
 /// When the daemon loop stops by itself (besides a signal).
 #[derive(Debug, Clone, Copy, Default)]
@@ -50,6 +80,13 @@ pub struct DaemonOptions {
     pub stop: StopPolicy,
     /// Metadata for the log.
     pub meta: RunMeta,
+    /// Real-time set-up, called once on the loop thread before the loop (after the recorder
+    /// thread started); its report is logged as the [`META_REALTIME`] metadata record.
+    pub realtime: Option<fn() -> RunMeta>,
+    /// Set-up of the recorder's writer thread, called on that thread when it starts (e.g. a
+    /// SCHED_FIFO priority below the loop's); logged as the
+    /// [`crate::recorder::META_RECORDER_THREAD`] metadata record.
+    pub recorder_realtime: Option<fn() -> RunMeta>,
 }
 
 /// What the loop observed.
@@ -67,6 +104,10 @@ pub struct DaemonReport {
     pub signalled: bool,
 }
 
+fn dur_ns(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
 fn ipc_err(e: impl std::fmt::Display) -> SupervisorError {
     SupervisorError::Runtime {
         context: "iceoryx2",
@@ -79,13 +120,36 @@ fn ipc_err(e: impl std::fmt::Display) -> SupervisorError {
 /// # Errors
 /// IPC set-up failures, recorder I/O errors.
 pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, SupervisorError> {
+    run_timed(sup, opts, &mut CycleTiming::new())
+}
+
+/// [`run`], filling `timing` with the loop's interval and work-time histograms.
+///
+/// # Errors
+/// IPC set-up failures, recorder I/O errors.
+pub fn run_timed(
+    sup: &mut Supervisor,
+    opts: &DaemonOptions,
+    timing: &mut CycleTiming,
+) -> Result<DaemonReport, SupervisorError> {
     cdpr_wire::quiet_iceoryx2_logs();
     let hash = sup.robot().config_hash;
     let ep = GuardEndpoint::new(&opts.instance, "cdpr-guard", hash).map_err(ipc_err)?;
     let mut rec = match &opts.mcap {
-        Some(p) => Some(RecorderHandle::start(p, opts.queue_capacity, &opts.meta)?),
+        Some(p) => Some(RecorderHandle::start_with_setup(
+            p,
+            opts.queue_capacity,
+            &opts.meta,
+            opts.recorder_realtime,
+        )?),
         None => None,
     };
+    if let Some(rt) = opts.realtime {
+        let got = rt();
+        if let Some(r) = rec.as_mut() {
+            r.add_metadata(META_REALTIME, &got)?;
+        }
+    }
     let session = new_session_id();
     let mut report = DaemonReport::default();
     let mut frame = EncoderSample::ZERO;
@@ -99,6 +163,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
     let mut mode_since = (Mode::Disarmed, start);
     let mut armed_requested = false;
     let mut cmd_seq = 0u64;
+    let mut last_woke: Option<Instant> = None;
     loop {
         let now_i = Instant::now();
         let wait = next.saturating_duration_since(now_i);
@@ -113,6 +178,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
                 break;
             }
         }
+        let woke = Instant::now();
         let mut stepped = false;
         let mut step_one = |input: &CycleInput,
                             sup: &mut Supervisor,
@@ -163,6 +229,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
             last_sample_at = Instant::now();
         }
         let now_i = Instant::now();
+        let mut ticked = false;
         if now_i >= next {
             if !stepped {
                 let input = CycleInput {
@@ -171,6 +238,7 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
                 };
                 step_one(&input, sup, &mut out, &mut rec);
                 report.steps += 1;
+                ticked = true;
             }
             if now_i > next + opts.cycle {
                 report.deadline_misses += 1;
@@ -179,6 +247,14 @@ pub fn run(sup: &mut Supervisor, opts: &DaemonOptions) -> Result<DaemonReport, S
             } else {
                 next += opts.cycle;
             }
+        }
+        if stepped || ticked {
+            let done = Instant::now();
+            timing.work.record(dur_ns(done.duration_since(woke)));
+            if let Some(prev) = last_woke {
+                timing.interval.record(dur_ns(woke.duration_since(prev)));
+            }
+            last_woke = Some(woke);
         }
         // dead-node polling (allocates; 10 Hz)
         if now_i.duration_since(last_poll) >= Duration::from_millis(100) {

@@ -260,8 +260,13 @@ pub struct CountersMsg {
     pub commands_sent: u64,
     /// Session changes.
     pub session_changes: u64,
-    /// Records dropped by the recorder queue so far.
+    /// Records dropped by the recorder queue before this one was queued (exact: counted by
+    /// the single producer at push time).
     pub recorder_drops: u64,
+    /// Index of this record among all pushed (dropped ones included): consecutive logged
+    /// records differ by 1 + the drops between them.
+    #[serde(default)]
+    pub record_index: u64,
 }
 
 /// Converts a float to a JSON-safe option (NaN/Inf -> null).

@@ -3,13 +3,21 @@
 //! The cycle calls [`RecorderHandle::push`] with a `Copy` [`CycleRecord`]: a `try_send` into a
 //! preallocated `sync_channel`; when the queue is full the record is dropped and counted, the
 //! cycle never blocks. The writer thread encodes JSON (schema encoding `jsonschema`, message
-//! encoding `json`, so Foxglove and the Python `mcap` package read the file), finishes a chunk at
-//! least every 100 ms (so a crash loses at most the last 100 ms) and finishes the file on
-//! [`RecorderHandle::finish`].
+//! encoding `json`, so Foxglove and the Python `mcap` package read the file), finishes the open
+//! chunk and flushes it to the file descriptor (`write(2)`, not only a user-space buffer) every
+//! [`FLUSH_PERIOD`] (50 ms, so a crash loses at most about the last 100 ms) and finishes the file
+//! (summary + footer) on [`RecorderHandle::finish`].
+//!
+//! Sequence numbers: every per-cycle channel carries the cycle's record index (the number of
+//! records pushed before it, dropped ones included) as its MCAP `sequence`, and `/counters`
+//! carries the index and the drops counted before it was queued, so a reader can prove a
+//! recovered file is a contiguous prefix with only counted drops missing
+//! ([`verify::check_log`]). The sparse `/mode` and `/plan` channels number their own messages
+//! 1, 2, 3, ...
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -26,6 +34,20 @@ use crate::record::{
     CommandMsg, CountersMsg, CycleRecord, EstimateMsg, InputMsg, ModeMsg, PlanMsg, ReadinessMsg,
     ResidualsMsg, mode_name, opt, plan_name,
 };
+
+pub mod verify;
+
+/// How often the writer thread finishes its open chunk and flushes it to the file.
+pub const FLUSH_PERIOD: Duration = Duration::from_millis(50);
+
+/// Metadata record name of the static run metadata.
+pub const META_RUN: &str = "cdpr_guard.run";
+
+/// Metadata record name of what the writer thread's set-up hook obtained.
+pub const META_RECORDER_THREAD: &str = "cdpr_guard.recorder_thread";
+
+/// Metadata key (in [`META_RUN`]) with the `CLOCK_MONOTONIC` time the recorder started, ns.
+pub const META_START_NS: &str = "recorder_start_mono_ns";
 
 /// Topics written by the recorder.
 pub const TOPICS: [&str; 8] = [
@@ -50,14 +72,28 @@ pub struct RunMeta {
 // preallocated); the size difference is intended.
 #[allow(clippy::large_enum_variant)]
 enum Msg {
-    Cycle(CycleRecord),
+    Cycle {
+        rec: CycleRecord,
+        index: u64,
+        drops_before: u64,
+    },
+    Meta(String, BTreeMap<String, String>),
     Finish,
+}
+
+/// Counters shared by the cycle side and the writer thread.
+#[derive(Debug, Default)]
+struct Shared {
+    drops: AtomicU64,
+    flushes: AtomicU64,
+    written: AtomicU64,
 }
 
 /// Handle held by the real-time side.
 pub struct RecorderHandle {
     tx: SyncSender<Msg>,
-    drops: Arc<AtomicU64>,
+    shared: Arc<Shared>,
+    pushed: u64,
     thread: Option<JoinHandle<Result<u64, SupervisorError>>>,
 }
 
@@ -72,43 +108,146 @@ impl RecorderHandle {
             path: path.display().to_string(),
             source,
         })?;
-        let mut w = Writer::new(BufWriter::new(file), meta)?;
+        Self::start_with_sink(
+            BufWriter::new(file),
+            capacity,
+            meta,
+            &path.display().to_string(),
+            None,
+        )
+    }
+
+    /// Like [`Self::start`], running `thread_setup` first on the writer thread (e.g. a low
+    /// SCHED_FIFO priority, below the cycle's, so ordinary processes cannot starve the flush);
+    /// its report is written as the [`META_RECORDER_THREAD`] metadata record.
+    ///
+    /// # Errors
+    /// As [`Self::start`].
+    pub fn start_with_setup(
+        path: &Path,
+        capacity: usize,
+        meta: &RunMeta,
+        thread_setup: Option<fn() -> RunMeta>,
+    ) -> Result<Self, SupervisorError> {
+        let file = File::create(path).map_err(|source| SupervisorError::Io {
+            action: "create",
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::start_with_sink(
+            BufWriter::new(file),
+            capacity,
+            meta,
+            &path.display().to_string(),
+            thread_setup,
+        )
+    }
+
+    /// Like [`Self::start`] but writes into any seekable sink (`label` names it in errors).
+    /// The metadata gets [`META_START_NS`] added. Tests use it with a sink that stalls.
+    ///
+    /// # Errors
+    /// MCAP errors while writing the header, thread spawn errors.
+    pub fn start_with_sink<W: Write + Seek + Send + 'static>(
+        sink: W,
+        capacity: usize,
+        meta: &RunMeta,
+        label: &str,
+        thread_setup: Option<fn() -> RunMeta>,
+    ) -> Result<Self, SupervisorError> {
+        let mut meta = meta.clone();
+        meta.entries
+            .insert(META_START_NS.into(), cdpr_wire::monotonic_ns().to_string());
+        let mut w = Writer::new(sink, &meta)?;
         let (tx, rx) = sync_channel::<Msg>(capacity.max(1));
-        let drops = Arc::new(AtomicU64::new(0));
-        let d2 = Arc::clone(&drops);
+        let shared = Arc::new(Shared::default());
+        let s2 = Arc::clone(&shared);
+        let label2 = label.to_string();
         let thread = std::thread::Builder::new()
             .name("cdpr-recorder".into())
-            .spawn(move || w.run(&rx, &d2))
+            .spawn(move || {
+                if let Some(setup) = thread_setup {
+                    let got = setup();
+                    w.w.write_metadata(&mcap::records::Metadata {
+                        name: META_RECORDER_THREAD.into(),
+                        metadata: got.entries,
+                    })
+                    .map_err(mcap_err("write_metadata"))?;
+                    w.w.flush().map_err(mcap_err("flush"))?;
+                }
+                let n = w.run(&rx, &s2)?;
+                w.close(&label2, &s2)?;
+                Ok(n)
+            })
             .map_err(|source| SupervisorError::Io {
                 action: "spawn recorder thread for",
-                path: path.display().to_string(),
+                path: label.to_string(),
                 source,
             })?;
         Ok(Self {
             tx,
-            drops,
+            shared,
+            pushed: 0,
             thread: Some(thread),
         })
     }
 
     /// Copies `rec` into the queue without blocking. Returns `false` (and counts a drop) when
-    /// the queue is full or the writer is gone.
+    /// the queue is full or the writer is gone. Each call consumes one record index, dropped
+    /// or not.
     ///
     /// Allocation: none (the channel's slots are preallocated by `sync_channel` and the
-    /// record is moved into one by value).
+    /// record is moved into one by value). Never blocks (`try_send`).
     pub fn push(&mut self, rec: &CycleRecord) -> bool {
-        match self.tx.try_send(Msg::Cycle(*rec)) {
+        let index = self.pushed;
+        self.pushed += 1;
+        // single producer: the count read here is exactly the drops before this record
+        let drops_before = self.shared.drops.load(Ordering::Relaxed);
+        match self.tx.try_send(Msg::Cycle {
+            rec: *rec,
+            index,
+            drops_before,
+        }) {
             Ok(()) => true,
             Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
-                self.drops.fetch_add(1, Ordering::Relaxed);
+                self.shared.drops.fetch_add(1, Ordering::Relaxed);
                 false
             }
         }
     }
 
+    /// Queues one more metadata record (e.g. what the real-time set-up obtained). Off the
+    /// cycle: allocates and may block while the queue is full.
+    ///
+    /// # Errors
+    /// The writer thread is gone.
+    pub fn add_metadata(&mut self, name: &str, meta: &RunMeta) -> Result<(), SupervisorError> {
+        self.tx
+            .send(Msg::Meta(name.to_string(), meta.entries.clone()))
+            .map_err(|_| SupervisorError::Runtime {
+                context: "recorder",
+                message: "writer thread gone".into(),
+            })
+    }
+
     /// Records dropped so far.
     pub fn drops(&self) -> u64 {
-        self.drops.load(Ordering::Relaxed)
+        self.shared.drops.load(Ordering::Relaxed)
+    }
+
+    /// Records pushed so far (accepted + dropped).
+    pub fn pushed(&self) -> u64 {
+        self.pushed
+    }
+
+    /// Flushes to the sink completed so far by the writer thread.
+    pub fn flushes(&self) -> u64 {
+        self.shared.flushes.load(Ordering::Relaxed)
+    }
+
+    /// Cycles encoded into the file so far by the writer thread.
+    pub fn written(&self) -> u64 {
+        self.shared.written.load(Ordering::Relaxed)
     }
 
     /// Flushes and finishes the file; returns the number of cycles written.
@@ -129,13 +268,16 @@ impl RecorderHandle {
     }
 }
 
-struct Writer {
-    w: mcap::Writer<BufWriter<File>>,
+struct Writer<W: Write + Seek> {
+    w: mcap::Writer<W>,
     channels: [u16; 8],
-    seq: u32,
+    event_seq: [u32; 8],
     last_mode: Mode,
     written: u64,
 }
+
+/// Channels written once per cycle (index into [`TOPICS`]); the others are events.
+pub const PER_CYCLE: [bool; 8] = [true, true, true, true, false, false, true, true];
 
 fn schema_for(topic: &str) -> String {
     let title = topic.trim_start_matches('/');
@@ -148,10 +290,12 @@ fn mcap_err(action: &'static str) -> impl Fn(mcap::McapError) -> SupervisorError
     move |source| SupervisorError::Mcap { action, source }
 }
 
-impl Writer {
-    fn new(out: BufWriter<File>, meta: &RunMeta) -> Result<Self, SupervisorError> {
+impl<W: Write + Seek> Writer<W> {
+    fn new(out: W, meta: &RunMeta) -> Result<Self, SupervisorError> {
+        // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle
         let opts = mcap::WriteOptions::new()
             .profile("cdpr-guard")
+            .compression_threads(0)
             .chunk_size(Some(256 * 1024));
         let mut w = opts.create(out).map_err(mcap_err("create"))?;
         let mut channels = [0u16; 8];
@@ -169,7 +313,7 @@ impl Writer {
                 .map_err(mcap_err("add_channel"))?;
         }
         w.write_metadata(&mcap::records::Metadata {
-            name: "cdpr_guard.run".into(),
+            name: META_RUN.into(),
             metadata: meta.entries.clone(),
         })
         .map_err(mcap_err("write_metadata"))?;
@@ -177,21 +321,35 @@ impl Writer {
         Ok(Self {
             w,
             channels,
-            seq: 0,
+            event_seq: [0; 8],
             last_mode: Mode::Disarmed,
             written: 0,
         })
     }
 
-    fn put<T: Serialize>(&mut self, k: usize, t_ns: u64, msg: &T) -> Result<(), SupervisorError> {
+    /// Writes one message on channel `k`: per-cycle channels carry the record index (low 32
+    /// bits), event channels their own 1-based count.
+    fn put<T: Serialize>(
+        &mut self,
+        k: usize,
+        index: u64,
+        t_ns: u64,
+        msg: &T,
+    ) -> Result<(), SupervisorError> {
         let data = serde_json::to_vec(msg).map_err(|source| SupervisorError::Json {
             context: "encode record",
             source,
         })?;
-        self.seq = self.seq.wrapping_add(1);
+        let sequence = if PER_CYCLE[k] {
+            // MCAP sequences are u32: the index wraps, readers compare with wrapping arithmetic
+            (index & u64::from(u32::MAX)) as u32
+        } else {
+            self.event_seq[k] = self.event_seq[k].wrapping_add(1);
+            self.event_seq[k]
+        };
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[k],
-            sequence: self.seq,
+            sequence,
             log_time: t_ns,
             publish_time: t_ns,
         };
@@ -200,15 +358,16 @@ impl Writer {
             .map_err(mcap_err("write"))
     }
 
-    fn cycle(&mut self, r: &CycleRecord, drops: u64) -> Result<(), SupervisorError> {
+    fn cycle(&mut self, r: &CycleRecord, ix: u64, drops: u64) -> Result<(), SupervisorError> {
         let t = r.now_ns;
         let o = &r.output;
         let n = o.command.n_cables.min(MAX_CABLES);
-        self.put(0, t, &InputMsg::from_input(t, &r.input))?;
-        self.put(1, t, &CommandMsg::from_output(t, o))?;
+        self.put(0, ix, t, &InputMsg::from_input(t, &r.input))?;
+        self.put(1, ix, t, &CommandMsg::from_output(t, o))?;
         let sample_t = r.input.sample.map_or(0, |(s, _)| s.t_mono_ns);
         self.put(
             2,
+            ix,
             t,
             &EstimateMsg {
                 now_ns: t,
@@ -223,6 +382,7 @@ impl Writer {
         let rn = o.residuals.n_cables.min(MAX_CABLES);
         self.put(
             3,
+            ix,
             t,
             &ResidualsMsg {
                 now_ns: t,
@@ -244,6 +404,7 @@ impl Writer {
         if o.events.mode_changed || o.status.mode != self.last_mode {
             self.put(
                 4,
+                ix,
                 t,
                 &ModeMsg {
                     now_ns: t,
@@ -258,6 +419,7 @@ impl Writer {
         if o.events.plan_selected {
             self.put(
                 5,
+                ix,
                 t,
                 &PlanMsg {
                     now_ns: t,
@@ -272,6 +434,7 @@ impl Writer {
         let m = rd.n_cables.min(n.max(rd.n_cables)).min(MAX_CABLES);
         self.put(
             6,
+            ix,
             t,
             &ReadinessMsg {
                 now_ns: t,
@@ -285,6 +448,7 @@ impl Writer {
             let c = &o.counters;
             self.put(
                 7,
+                ix,
                 t,
                 &CountersMsg {
                     now_ns: t,
@@ -296,6 +460,7 @@ impl Writer {
                     commands_sent: c.commands_sent,
                     session_changes: c.session_changes,
                     recorder_drops: drops,
+                    record_index: ix,
                 },
             )?;
         }
@@ -304,28 +469,55 @@ impl Writer {
     }
 
     /// Polls the queue (never blocks in `recv`, so the sender's `try_send` never has a
-    /// registered waiter to wake: no lock on the real-time side), flushing every 50 ms.
-    fn run(&mut self, rx: &Receiver<Msg>, drops: &AtomicU64) -> Result<u64, SupervisorError> {
-        let flush_every = Duration::from_millis(50);
+    /// registered waiter to wake: no lock on the real-time side), flushing every
+    /// [`FLUSH_PERIOD`]: `mcap::Writer::flush` finishes the open chunk (rewriting its header)
+    /// and flushes the sink, i.e. the `BufWriter` hands every byte to `write(2)`; the kernel
+    /// keeps them when the process is killed.
+    fn run(&mut self, rx: &Receiver<Msg>, shared: &Shared) -> Result<u64, SupervisorError> {
         let mut last_flush = Instant::now();
         'outer: loop {
             loop {
                 match rx.try_recv() {
-                    Ok(Msg::Cycle(r)) => self.cycle(&r, drops.load(Ordering::Relaxed))?,
+                    Ok(Msg::Cycle {
+                        rec,
+                        index,
+                        drops_before,
+                    }) => {
+                        self.cycle(&rec, index, drops_before)?;
+                        shared.written.store(self.written, Ordering::Relaxed);
+                    }
+                    Ok(Msg::Meta(name, metadata)) => self
+                        .w
+                        .write_metadata(&mcap::records::Metadata { name, metadata })
+                        .map_err(mcap_err("write_metadata"))?,
                     Ok(Msg::Finish) | Err(TryRecvError::Disconnected) => break 'outer,
                     Err(TryRecvError::Empty) => break,
                 }
-                if last_flush.elapsed() >= flush_every {
+                if last_flush.elapsed() >= FLUSH_PERIOD {
                     break;
                 }
             }
-            if last_flush.elapsed() >= flush_every {
+            if last_flush.elapsed() >= FLUSH_PERIOD {
                 self.w.flush().map_err(mcap_err("flush"))?;
+                shared.flushes.fetch_add(1, Ordering::Relaxed);
                 last_flush = Instant::now();
             }
             std::thread::sleep(Duration::from_millis(2));
         }
         self.w.finish().map_err(mcap_err("finish"))?;
         Ok(self.written)
+    }
+
+    /// Hands the summary and footer (written by `finish` into the sink) to the file: the
+    /// sink's drop would flush too but ignore errors.
+    fn close(self, label: &str, shared: &Shared) -> Result<(), SupervisorError> {
+        let mut inner = self.w.into_inner();
+        inner.flush().map_err(|source| SupervisorError::Io {
+            action: "flush",
+            path: label.to_string(),
+            source,
+        })?;
+        shared.flushes.fetch_add(1, Ordering::Relaxed);
+        Ok(())
     }
 }

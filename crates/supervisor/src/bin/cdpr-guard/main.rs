@@ -4,18 +4,26 @@
 //! - `run`: the daemon on iceoryx2 beside a drive process;
 //! - `demo`: starts `cdpr-drive-sim` as a child, runs the daemon, writes `run.mcap` and
 //!   `summary.json`;
-//! - `inspect`: prints the summary of an MCAP log.
+//! - `inspect`: prints the summary of an MCAP log;
+//! - `kill-campaign`: SIGKILLs the daemon at random moments while it logs and checks every
+//!   recovered flight log (issue 8);
+//! - `soak`: the daemon beside the drive for minutes, with cycle-time histograms and resource
+//!   growth.
 
+mod campaign;
+mod drive;
+mod procinfo;
 mod rt;
+mod soak;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode};
+use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use supervisor::daemon::{self, DaemonOptions, StopPolicy};
 use supervisor::recorder::RunMeta;
-use supervisor::summary::summarize_log;
+use supervisor::summary::{read_log, summarize_log};
 use supervisor::{RecoveryPlanners, Supervisor, SupervisorConfig, SupervisorError};
 
 #[derive(Debug, Parser)]
@@ -74,9 +82,68 @@ enum Cmd {
         /// The log.
         file: PathBuf,
     },
+    /// SIGKILL the daemon at random moments while it logs beside a drive; check every
+    /// recovered MCAP (contiguous prefix, loss before the kill, shared memory back to baseline).
+    KillCampaign {
+        /// Robot description.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Scenario whose trajectory is flown in a loop (faults are stripped).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder (report `campaign.json`, failing rounds' files).
+        #[arg(long, default_value = "out/kill-campaign")]
+        out: PathBuf,
+        /// Rounds.
+        #[arg(long, default_value_t = 200)]
+        kills: u32,
+        /// Every n-th round is a clean SIGTERM stop instead (0: never).
+        #[arg(long, default_value_t = 10)]
+        term_every: u32,
+        /// Shortest logging time before the signal, ms.
+        #[arg(long, default_value_t = 50)]
+        min_ms: u64,
+        /// Longest logging time before the signal, ms.
+        #[arg(long, default_value_t = 2000)]
+        max_ms: u64,
+        /// Allowed loss before a kill, ms.
+        #[arg(long, default_value_t = 100.0)]
+        max_loss_ms: f64,
+        /// RNG seed of the kill times.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Keep the MCAP files of passing rounds.
+        #[arg(long)]
+        keep: bool,
+        /// Let the daemons try SCHED_FIFO / mlockall / pinning (default: CDPR_GUARD_NO_RT=1).
+        #[arg(long)]
+        rt: bool,
+    },
+    /// Run the daemon beside the drive (two processes, 1 kHz) on a looping nominal flight and
+    /// report cycle times, deadline misses and resource growth (JSON + table).
+    Soak {
+        /// Robot description.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Scenario whose trajectory is flown in a loop (faults are stripped).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Duration, minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Warm-up before the "start" resource snapshot, s.
+        #[arg(long, default_value_t = 5.0)]
+        warmup_s: f64,
+        /// Output folder (`soak.json`, `soak.mcap`).
+        #[arg(long, default_value = "out/soak")]
+        out: PathBuf,
+        /// Do not record the MCAP flight log.
+        #[arg(long)]
+        no_record: bool,
+    },
 }
 
-fn err(context: &'static str, e: impl std::fmt::Display) -> SupervisorError {
+pub(crate) fn err(context: &'static str, e: impl std::fmt::Display) -> SupervisorError {
     SupervisorError::Runtime {
         context,
         message: e.to_string(),
@@ -93,7 +160,7 @@ fn daemon_config() -> SupervisorConfig {
     }
 }
 
-fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError> {
+pub(crate) fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError> {
     let model = cdpr_model::Robot::from_toml_path(robot).map_err(|e| SupervisorError::Config {
         path: robot.display().to_string(),
         message: e.to_string(),
@@ -108,7 +175,7 @@ fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), SupervisorError
     Ok((model, sup))
 }
 
-fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
+pub(crate) fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
     let mut m = RunMeta::default();
     let b = model.collision_box();
     let e = &mut m.entries;
@@ -165,10 +232,7 @@ fn run(
     duration_s: Option<f64>,
 ) -> Result<(), SupervisorError> {
     let (model, mut sup) = load(robot)?;
-    let tuning = rt::tune();
-    eprintln!("cdpr-guard: {tuning}");
-    let mut meta = meta_for(&model, robot);
-    meta.entries.insert("rt".into(), tuning.to_string());
+    let meta = meta_for(&model, robot);
     let opts = DaemonOptions {
         instance: instance.into(),
         cycle: Duration::from_millis(1),
@@ -180,6 +244,8 @@ fn run(
             ..StopPolicy::default()
         },
         meta,
+        realtime: Some(rt::tune_and_report),
+        recorder_realtime: Some(rt::recorder_thread),
     };
     let rep = daemon::run(&mut sup, &opts)?;
     eprintln!(
@@ -191,46 +257,6 @@ fn run(
         rep.final_mode.name()
     );
     Ok(())
-}
-
-fn drive_sim_binary() -> Result<PathBuf, SupervisorError> {
-    let exe = std::env::current_exe().map_err(|e| err("current_exe", e))?;
-    let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
-    let candidate = dir.join("cdpr-drive-sim");
-    if candidate.exists() {
-        return Ok(candidate);
-    }
-    // built on demand with the same profile as this binary
-    let release = dir.ends_with("release");
-    eprintln!("cdpr-guard: building cdpr-drive-sim ...");
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.args(["build", "-p", "cdpr-drive-sim", "--bin", "cdpr-drive-sim"]);
-    if release {
-        c.arg("--release");
-    }
-    let st = c
-        .status()
-        .map_err(|e| err("cargo build cdpr-drive-sim", e))?;
-    if st.success() && candidate.exists() {
-        Ok(candidate)
-    } else {
-        Err(err(
-            "cdpr-drive-sim",
-            format!("not found next to {}", exe.display()),
-        ))
-    }
-}
-
-fn stop_child(child: &mut Child) {
-    rt::terminate(child.id());
-    for _ in 0..200 {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError> {
@@ -246,11 +272,8 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         path: out.display().to_string(),
         source,
     })?;
-    let tuning = rt::tune();
-    eprintln!("cdpr-guard: {tuning}");
     let instance = format!("demo{}", std::process::id());
     let mut meta = meta_for(&model, robot);
-    meta.entries.insert("rt".into(), tuning.to_string());
     meta.entries.insert("scenario".into(), sc.name.clone());
     if let Some((c, t)) = sc.first_cut() {
         meta.entries.insert("injected_cable".into(), c.to_string());
@@ -270,22 +293,12 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
             drive_gone_for: Some(Duration::from_millis(500)),
         },
         meta,
+        realtime: Some(rt::tune_and_report),
+        recorder_realtime: Some(rt::recorder_thread),
     };
-    let bin = drive_sim_binary()?;
-    let mut child = Command::new(&bin)
-        .arg("--scenario")
-        .arg(scenario)
-        .arg("--robot")
-        .arg(robot)
-        .arg("--instance")
-        .arg(&instance)
-        .arg("--truth-json")
-        .arg(out.join("truth.json"))
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .map_err(|e| err("spawn cdpr-drive-sim", e))?;
+    let mut child = drive::spawn_drive(robot, scenario, &instance, &out.join("truth.json"))?;
     let rep = daemon::run(&mut sup, &opts);
-    stop_child(&mut child);
+    drive::stop_child(&mut child);
     let rep = rep?;
     eprintln!(
         "cdpr-guard: {} steps, {} deadline misses, {} recorder drops, final mode {}",
@@ -294,11 +307,7 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         rep.recorder_drops,
         rep.final_mode.name()
     );
-    let summary = summarize_log(&mcap)?;
-    let js = serde_json::to_string_pretty(&summary).map_err(|source| SupervisorError::Json {
-        context: "summary",
-        source,
-    })?;
+    let js = summary_json(&mcap)?;
     let path = out.join("summary.json");
     std::fs::write(&path, js.as_bytes()).map_err(|source| SupervisorError::Io {
         action: "write",
@@ -306,6 +315,77 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         source,
     })?;
     println!("{js}");
+    Ok(())
+}
+
+fn to_json<T: serde::Serialize>(v: &T, context: &'static str) -> Result<String, SupervisorError> {
+    serde_json::to_string_pretty(v).map_err(|source| SupervisorError::Json { context, source })
+}
+
+fn write_file(path: &Path, body: &str) -> Result<(), SupervisorError> {
+    std::fs::write(path, body.as_bytes()).map_err(|source| SupervisorError::Io {
+        action: "write",
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// The run summary of a log, plus `realtime`: what the daemon's real-time set-up obtained
+/// (the `rt*` keys of the log's metadata).
+fn summary_json(mcap: &Path) -> Result<String, SupervisorError> {
+    let summary = summarize_log(mcap)?;
+    let mut v = serde_json::to_value(&summary).map_err(|source| SupervisorError::Json {
+        context: "summary",
+        source,
+    })?;
+    let log = read_log(mcap)?;
+    let rt: serde_json::Map<String, serde_json::Value> = log
+        .meta
+        .iter()
+        .filter(|(k, _)| k.starts_with("rt"))
+        .map(|(k, val)| (k.clone(), serde_json::Value::String(val.clone())))
+        .collect();
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("realtime".into(), serde_json::Value::Object(rt));
+    }
+    to_json(&v, "summary")
+}
+
+fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), SupervisorError> {
+    let rep = campaign::run(args)?;
+    let js = to_json(&rep, "campaign report")?;
+    write_file(&args.out.join("campaign.json"), &js)?;
+    println!(
+        "kill-campaign: {} rounds ({} SIGKILL, {} timed to a flush, {} SIGTERM): {} failures; \
+         torn tails {}; loss before kill p50 {:.1} ms, max {:.1} ms (limit {} ms); \
+         {} cycles recovered, {} counted drops; iceoryx2 objects baseline {:?}, \
+         drive only {:?}, end {:?}",
+        rep.rounds,
+        rep.kills,
+        rep.mid_flush_kills,
+        rep.clean_stops,
+        rep.failures,
+        rep.torn_tails,
+        rep.loss_ms_p50,
+        rep.loss_ms_max,
+        rep.max_loss_ms,
+        rep.cycles_recovered,
+        rep.counted_drops,
+        rep.shm_baseline,
+        rep.shm_drive_only,
+        rep.shm_end
+    );
+    if rep.failures > 0 {
+        return Err(err("kill-campaign", format!("{} failures", rep.failures)));
+    }
+    Ok(())
+}
+
+fn run_soak(args: &soak::SoakArgs) -> Result<(), SupervisorError> {
+    let rep = soak::run(args)?;
+    let js = to_json(&rep, "soak report")?;
+    write_file(&args.out.join("soak.json"), &js)?;
+    println!("{}", soak::table(&rep));
     Ok(())
 }
 
@@ -325,13 +405,46 @@ fn main() -> ExitCode {
             scenario,
             out,
         } => demo(&robot, &scenario, &out),
-        Cmd::Inspect { file } => summarize_log(&file).and_then(|s| {
-            let js = serde_json::to_string_pretty(&s).map_err(|source| SupervisorError::Json {
-                context: "summary",
-                source,
-            })?;
-            println!("{js}");
-            Ok(())
+        Cmd::Inspect { file } => summary_json(&file).map(|js| println!("{js}")),
+        Cmd::KillCampaign {
+            robot,
+            scenario,
+            out,
+            kills,
+            term_every,
+            min_ms,
+            max_ms,
+            max_loss_ms,
+            seed,
+            keep,
+            rt,
+        } => kill_campaign(&campaign::CampaignArgs {
+            robot,
+            scenario,
+            out,
+            kills,
+            term_every,
+            min_ms,
+            max_ms: max_ms.max(min_ms),
+            max_loss_ms,
+            seed,
+            keep,
+            rt,
+        }),
+        Cmd::Soak {
+            robot,
+            scenario,
+            minutes,
+            warmup_s,
+            out,
+            no_record,
+        } => run_soak(&soak::SoakArgs {
+            robot,
+            scenario,
+            out,
+            minutes,
+            warmup_s,
+            record: !no_record,
         }),
     };
     match r {

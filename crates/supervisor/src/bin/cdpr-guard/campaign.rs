@@ -1,0 +1,366 @@
+//! `cdpr-guard kill-campaign`: SIGKILL the daemon at random moments while it logs beside a
+//! running drive, then check every recovered MCAP (issue 8, MCAP integrity).
+//!
+//! One drive flies a looping nominal scenario for the whole campaign. Each round starts
+//! `cdpr-guard run --arm --mcap <out>/kill_NNN.mcap` as a child, waits until its recorder has
+//! written the file header, lets it log for a random time and kills it with SIGKILL. Every
+//! other round the kill waits, after the random delay, for the file to grow (a flush being
+//! written) and kills at once: mid-flush. Every `--term-every`-th round stops the daemon with
+//! SIGTERM instead and requires a finished file (summary + footer). After each round the dead
+//! node is cleaned up (as the next daemon would on start) and the iceoryx2 objects must be back
+//! to the drive-only baseline; after the drive stops, back to the starting baseline.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use supervisor::SupervisorError;
+use supervisor::recorder::verify::{Integrity, check_log};
+
+use crate::procinfo::{ShmFootprint, cleanup_dead_nodes, shm_footprint};
+use crate::{drive, err, rt};
+
+/// Campaign settings.
+#[derive(Debug, Clone)]
+pub struct CampaignArgs {
+    /// Robot file.
+    pub robot: PathBuf,
+    /// Scenario whose trajectory is looped (faults stripped).
+    pub scenario: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Rounds.
+    pub kills: u32,
+    /// Every n-th round is a clean SIGTERM stop (0: never).
+    pub term_every: u32,
+    /// Random logging time range, ms.
+    pub min_ms: u64,
+    /// Random logging time range, ms.
+    pub max_ms: u64,
+    /// Allowed loss before the kill, ms.
+    pub max_loss_ms: f64,
+    /// RNG seed.
+    pub seed: u64,
+    /// Keep the MCAP files of passing rounds.
+    pub keep: bool,
+    /// Let the daemons try their real-time set-up (else `CDPR_GUARD_NO_RT=1`).
+    pub rt: bool,
+}
+
+/// One round.
+#[derive(Debug, Clone, Serialize)]
+pub struct Round {
+    /// Round number.
+    pub round: u32,
+    /// `uniform`, `mid_flush` or `sigterm`.
+    pub mode: &'static str,
+    /// Time from the recorder's start to the signal, ms.
+    pub logged_ms: f64,
+    /// File size, bytes.
+    pub bytes: u64,
+    /// Cycles recovered.
+    pub cycles: u64,
+    /// Reading stopped at a truncated record.
+    pub torn_tail: bool,
+    /// Finished file (summary + footer).
+    pub finished: bool,
+    /// Lost before the kill, ms (`None` for SIGTERM rounds).
+    pub loss_ms: Option<f64>,
+    /// Drops counted by the recorder.
+    pub counted_drops: u64,
+    /// Longest step between consecutive recovered cycles, ms (a stalled daemon).
+    pub max_cycle_step_ms: f64,
+    /// Contiguous prefix (see `Integrity::is_contiguous_prefix`).
+    pub contiguous: bool,
+    /// Dead nodes cleaned after the round.
+    pub cleaned_nodes: u64,
+    /// iceoryx2 objects after the cleanup.
+    pub shm_after: ShmFootprint,
+    /// Everything required held.
+    pub ok: bool,
+    /// Why not.
+    pub failure: Option<String>,
+}
+
+/// Campaign result.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignReport {
+    /// Rounds run.
+    pub rounds: u32,
+    /// SIGKILL rounds.
+    pub kills: u32,
+    /// Of which timed to a flush.
+    pub mid_flush_kills: u32,
+    /// SIGTERM rounds.
+    pub clean_stops: u32,
+    /// Rounds that failed a check.
+    pub failures: u32,
+    /// SIGKILL rounds whose file ended in a torn record.
+    pub torn_tails: u32,
+    /// Loss before the kill, ms: median and maximum over the SIGKILL rounds.
+    pub loss_ms_p50: f64,
+    /// Maximum loss, ms.
+    pub loss_ms_max: f64,
+    /// Allowed loss, ms.
+    pub max_loss_ms: f64,
+    /// Cycles recovered in total.
+    pub cycles_recovered: u64,
+    /// Drops counted in total.
+    pub counted_drops: u64,
+    /// iceoryx2 objects before the drive started.
+    pub shm_baseline: ShmFootprint,
+    /// With only the drive running.
+    pub shm_drive_only: ShmFootprint,
+    /// After the drive stopped and dead nodes were cleaned.
+    pub shm_end: ShmFootprint,
+    /// Per round.
+    pub per_round: Vec<Round>,
+}
+
+/// splitmix64: a tiny seeded generator (the campaign needs no statistical quality).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn range(&mut self, lo: u64, hi: u64) -> u64 {
+        lo + self.next() % (hi.saturating_sub(lo) + 1)
+    }
+}
+
+fn file_len(p: &Path) -> u64 {
+    std::fs::metadata(p).map_or(0, |m| m.len())
+}
+
+/// Waits (polling) until `cond` or `timeout`; returns whether it held.
+fn wait_until(timeout: Duration, poll: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(poll);
+    }
+    cond()
+}
+
+/// Cleans up dead nodes until the footprint is `want` (other processes on a shared machine may
+/// hold iceoryx2 objects for a moment: retry for up to 2 s).
+fn settle(want: ShmFootprint) -> (u64, ShmFootprint) {
+    let mut cleaned = 0;
+    let mut now = shm_footprint();
+    for _ in 0..20 {
+        cleaned += cleanup_dead_nodes();
+        now = shm_footprint();
+        if now == want {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    (cleaned, now)
+}
+
+fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs, want: ShmFootprint) {
+    let mut why = Vec::new();
+    if !chk.is_contiguous_prefix() {
+        why.push(format!(
+            "not a contiguous prefix: unexplained {} mismatched {} reversals {} channels {:?}",
+            chk.unexplained_missing, chk.mismatched_channels, chk.time_reversals, chk.channels
+        ));
+    }
+    if r.mode == "sigterm" {
+        if !chk.finished || chk.torn_tail || chk.summary_messages != Some(chk.messages) {
+            why.push(format!(
+                "clean stop not finished: finished {} torn {} summary {:?} read {}",
+                chk.finished, chk.torn_tail, chk.summary_messages, chk.messages
+            ));
+        }
+    } else if r.loss_ms.is_none_or(|l| l > args.max_loss_ms) {
+        why.push(format!("loss {:?} ms > {} ms", r.loss_ms, args.max_loss_ms));
+    }
+    if r.shm_after != want {
+        why.push(format!(
+            "iceoryx2 objects {:?} != drive-only baseline {want:?}",
+            r.shm_after
+        ));
+    }
+    r.ok = why.is_empty();
+    r.failure = (!why.is_empty()).then(|| why.join("; "));
+}
+
+fn one_round(
+    k: u32,
+    args: &CampaignArgs,
+    instance: &str,
+    rng: &mut Rng,
+    want: ShmFootprint,
+) -> Result<Round, SupervisorError> {
+    let exe = std::env::current_exe().map_err(|e| err("current_exe", e))?;
+    let mcap = args.out.join(format!("kill_{k:03}.mcap"));
+    let _ = std::fs::remove_file(&mcap);
+    let mode = if args.term_every > 0 && (k + 1) % args.term_every == 0 {
+        "sigterm"
+    } else if k % 2 == 1 {
+        "mid_flush"
+    } else {
+        "uniform"
+    };
+    let mut cmd = Command::new(exe);
+    if !args.rt {
+        cmd.env(rt::NO_RT_ENV, "1");
+    }
+    let mut child = cmd
+        .arg("run")
+        .arg("--robot")
+        .arg(&args.robot)
+        .arg("--instance")
+        .arg(instance)
+        .arg("--arm")
+        .arg("--mcap")
+        .arg(&mcap)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .map_err(|e| err("spawn cdpr-guard run", e))?;
+    // the recorder writes and flushes the header + run metadata when it starts
+    let started = wait_until(Duration::from_secs(20), Duration::from_millis(1), || {
+        file_len(&mcap) > 0
+    });
+    if !started {
+        rt::kill9(child.id());
+        let _ = child.wait();
+        return Err(err("kill-campaign", format!("round {k}: no recorder file")));
+    }
+    let delay = rng.range(args.min_ms, args.max_ms);
+    std::thread::sleep(Duration::from_millis(delay));
+    if mode == "mid_flush" {
+        let len0 = file_len(&mcap);
+        wait_until(
+            Duration::from_millis(500),
+            Duration::from_micros(100),
+            || file_len(&mcap) != len0,
+        );
+    }
+    let signal_ns = cdpr_wire::monotonic_ns();
+    if mode == "sigterm" {
+        rt::terminate(child.id());
+    } else {
+        rt::kill9(child.id());
+    }
+    let _ = child.wait();
+    let chk = check_log(&mcap)?;
+    let (cleaned, shm_after) = settle(want);
+    let mut r = Round {
+        round: k,
+        mode,
+        logged_ms: chk
+            .recorder_start_ns
+            .map_or(0.0, |s| signal_ns.saturating_sub(s) as f64 * 1e-6),
+        bytes: chk.bytes,
+        cycles: chk.cycles,
+        torn_tail: chk.torn_tail,
+        finished: chk.finished,
+        loss_ms: (mode != "sigterm")
+            .then(|| chk.loss_before_ns(signal_ns).map(|l| l as f64 * 1e-6))
+            .flatten(),
+        counted_drops: chk.counted_drops,
+        max_cycle_step_ms: chk.max_cycle_step_ns as f64 * 1e-6,
+        contiguous: chk.is_contiguous_prefix(),
+        cleaned_nodes: cleaned,
+        shm_after,
+        ok: false,
+        failure: None,
+    };
+    judge(&mut r, &chk, args, want);
+    if r.ok && !args.keep {
+        let _ = std::fs::remove_file(&mcap);
+    }
+    Ok(r)
+}
+
+/// Runs the campaign.
+///
+/// # Errors
+/// Set-up failures (drive, files); check failures are reported in the result, not errors.
+pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
+    std::fs::create_dir_all(&args.out).map_err(|source| SupervisorError::Io {
+        action: "create",
+        path: args.out.display().to_string(),
+        source,
+    })?;
+    let instance = format!("kill{}", std::process::id());
+    let budget_s = f64::from(args.kills) * (args.max_ms as f64 * 1e-3 + 3.0) + 60.0;
+    let scenario = drive::write_looping_scenario(
+        &args.scenario,
+        &args.robot,
+        budget_s,
+        &args.out,
+        "campaign_scenario",
+    )?;
+    let (_, baseline) = settle(shm_footprint());
+    let mut drive = drive::spawn_drive(
+        &args.robot,
+        &scenario,
+        &instance,
+        &args.out.join("truth.json"),
+    )?;
+    std::thread::sleep(Duration::from_secs(1));
+    let drive_only = shm_footprint();
+    let mut rng = Rng(args.seed);
+    let mut rounds = Vec::new();
+    let mut result = Ok(());
+    for k in 0..args.kills {
+        match one_round(k, args, &instance, &mut rng, drive_only) {
+            Ok(r) => {
+                eprintln!(
+                    "round {k:3} {:9} logged {:7.1} ms loss {:>6} ms cycles {:5} max step {:6.1} ms torn {} {}",
+                    r.mode,
+                    r.logged_ms,
+                    r.loss_ms.map_or("-".into(), |l| format!("{l:.1}")),
+                    r.cycles,
+                    r.max_cycle_step_ms,
+                    r.torn_tail,
+                    if r.ok { "ok" } else { "FAIL" }
+                );
+                if let Some(f) = &r.failure {
+                    eprintln!("    {f}");
+                }
+                rounds.push(r);
+            }
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
+        }
+    }
+    drive::stop_child(&mut drive);
+    let (_, shm_end) = settle(baseline);
+    result?;
+    let kills: Vec<&Round> = rounds.iter().filter(|r| r.mode != "sigterm").collect();
+    let mut losses: Vec<f64> = kills.iter().filter_map(|r| r.loss_ms).collect();
+    losses.sort_by(f64::total_cmp);
+    Ok(CampaignReport {
+        rounds: rounds.len() as u32,
+        kills: kills.len() as u32,
+        mid_flush_kills: kills.iter().filter(|r| r.mode == "mid_flush").count() as u32,
+        clean_stops: rounds.iter().filter(|r| r.mode == "sigterm").count() as u32,
+        failures: rounds.iter().filter(|r| !r.ok).count() as u32 + u32::from(shm_end != baseline),
+        torn_tails: kills.iter().filter(|r| r.torn_tail).count() as u32,
+        loss_ms_p50: losses.get(losses.len() / 2).copied().unwrap_or(0.0),
+        loss_ms_max: losses.last().copied().unwrap_or(0.0),
+        max_loss_ms: args.max_loss_ms,
+        cycles_recovered: rounds.iter().map(|r| r.cycles).sum(),
+        counted_drops: rounds.iter().map(|r| r.counted_drops).sum(),
+        shm_baseline: baseline,
+        shm_drive_only: drive_only,
+        shm_end,
+        per_round: rounds,
+    })
+}

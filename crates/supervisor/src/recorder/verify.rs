@@ -1,0 +1,250 @@
+//! Integrity check of a flight-recorder file, finished or cut short by a crash (issue 8).
+//!
+//! A file whose writer was killed has no summary and no footer: [`check_log`] reads records
+//! front to back with the mcap crate's streaming reader (end magic not required) until the
+//! first truncated or unreadable record, then checks that what was recovered is a contiguous
+//! prefix of the run: on every per-cycle channel the record index (MCAP `sequence`) advances by
+//! exactly one plus the drops the recorder counted in between (from `/counters`), the event
+//! channels count 1, 2, 3, ..., log times never go backwards, and every per-cycle channel holds
+//! the same cycles (the last one may be cut mid-cycle). Off the real-time path (allocates).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::SupervisorError;
+use crate::record::CountersMsg;
+use crate::recorder::{META_RUN, META_START_NS, PER_CYCLE, TOPICS};
+
+/// Per-channel result.
+#[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
+pub struct ChannelCheck {
+    /// Topic.
+    pub topic: String,
+    /// Messages recovered.
+    pub messages: u64,
+    /// Sequence steps that skipped numbers.
+    pub gaps: u64,
+    /// Numbers skipped in total.
+    pub missing: u64,
+    /// Steps that went backwards or repeated.
+    pub out_of_order: u64,
+}
+
+/// What [`check_log`] found.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Integrity {
+    /// File size, bytes.
+    pub bytes: u64,
+    /// The file ends with a valid footer and a summary section (a clean stop).
+    pub finished: bool,
+    /// Messages in the summary statistics (finished files only).
+    pub summary_messages: Option<u64>,
+    /// Reading stopped at a truncated or unreadable record before the end of the file.
+    pub torn_tail: bool,
+    /// The error that ended reading, if any.
+    pub stop_reason: Option<String>,
+    /// Messages recovered.
+    pub messages: u64,
+    /// Cycles recovered (`/counters` messages).
+    pub cycles: u64,
+    /// Record indices missing between recovered cycles.
+    pub missing_cycles: u64,
+    /// Missing record indices not explained by the recorder's drop counter (must be 0).
+    pub unexplained_missing: u64,
+    /// Drops the recorder counted before the last recovered cycle.
+    pub counted_drops: u64,
+    /// Per-cycle channels whose recovered cycles differ from `/counters` (beyond a last
+    /// cycle cut in the middle).
+    pub mismatched_channels: u64,
+    /// Log times that went backwards.
+    pub time_reversals: u64,
+    /// Longest log-time step between consecutive recovered cycles, ns (a stalled loop, not a
+    /// lost record: every index is accounted for).
+    pub max_cycle_step_ns: u64,
+    /// Log time of the first recovered message, ns (`CLOCK_MONOTONIC`).
+    pub first_log_time_ns: Option<u64>,
+    /// Log time of the last recovered message, ns.
+    pub last_log_time_ns: Option<u64>,
+    /// `CLOCK_MONOTONIC` time the recorder started, ns (from the run metadata).
+    pub recorder_start_ns: Option<u64>,
+    /// Metadata records recovered, merged (later records override earlier keys).
+    pub meta: BTreeMap<String, String>,
+    /// Names of the metadata records recovered.
+    pub meta_records: Vec<String>,
+    /// Per-channel sequence checks, in [`TOPICS`] order.
+    pub channels: Vec<ChannelCheck>,
+}
+
+impl Integrity {
+    /// The recovered data is a contiguous prefix: no sequence gap that the drop counter does
+    /// not explain, nothing out of order, channels consistent, the run metadata present.
+    pub fn is_contiguous_prefix(&self) -> bool {
+        self.unexplained_missing == 0
+            && self.mismatched_channels == 0
+            && self.time_reversals == 0
+            && self.channels.iter().all(|c| c.out_of_order == 0)
+            && self
+                .channels
+                .iter()
+                .zip(PER_CYCLE)
+                .all(|(c, per_cycle)| per_cycle || c.missing == 0)
+            && self.meta_records.iter().any(|n| n == META_RUN)
+    }
+
+    /// Data lost before `kill_ns` (same clock): the time since the last recovered message, or
+    /// since the recorder started when nothing was recovered, ns (0 if the kill came earlier).
+    pub fn loss_before_ns(&self, kill_ns: u64) -> Option<u64> {
+        let last = self.last_log_time_ns.or(self.recorder_start_ns)?;
+        Some(kill_ns.saturating_sub(last))
+    }
+}
+
+fn io_err(path: &Path, source: std::io::Error) -> SupervisorError {
+    SupervisorError::Io {
+        action: "read",
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Reads `path` and checks it (see the module docs).
+///
+/// # Errors
+/// The file cannot be read, or does not even start with the MCAP magic and header.
+pub fn check_log(path: &Path) -> Result<Integrity, SupervisorError> {
+    let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
+    check_bytes(&bytes)
+}
+
+/// [`check_log`] on bytes already in memory (e.g. a file truncated at an arbitrary offset).
+///
+/// # Errors
+/// The bytes do not start with the MCAP magic.
+pub fn check_bytes(bytes: &[u8]) -> Result<Integrity, SupervisorError> {
+    let mut out = Integrity {
+        bytes: bytes.len() as u64,
+        ..Integrity::default()
+    };
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    let mcap_err = |source| SupervisorError::Mcap {
+        action: "open",
+        source,
+    };
+    for rec in mcap::read::LinearReader::new_with_options(bytes, opts).map_err(mcap_err)? {
+        match rec {
+            Ok(mcap::records::Record::Metadata(m)) => {
+                out.meta_records.push(m.name.clone());
+                out.meta.extend(m.metadata);
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    out.recorder_start_ns = out.meta.get(META_START_NS).and_then(|v| v.parse().ok());
+    if let Ok(Some(s)) = mcap::read::Summary::read(bytes) {
+        out.finished = mcap::read::footer(bytes).is_ok();
+        out.summary_messages = s.stats.map(|st| st.message_count);
+    }
+
+    let mut seqs: Vec<Vec<u32>> = vec![Vec::new(); TOPICS.len()];
+    let mut counters: Vec<CountersMsg> = Vec::new();
+    let mut last_t: Option<u64> = None;
+    let mut last_cycle_t: Option<u64> = None;
+    for msg in mcap::MessageStream::new_with_options(bytes, opts).map_err(mcap_err)? {
+        let msg = match msg {
+            Ok(m) => m,
+            Err(e) => {
+                out.torn_tail = true;
+                out.stop_reason = Some(e.to_string());
+                break;
+            }
+        };
+        out.messages += 1;
+        if last_t.is_some_and(|t| msg.log_time < t) {
+            out.time_reversals += 1;
+        }
+        last_t = Some(msg.log_time);
+        out.first_log_time_ns.get_or_insert(msg.log_time);
+        out.last_log_time_ns = Some(msg.log_time);
+        let Some(k) = TOPICS.iter().position(|t| *t == msg.channel.topic) else {
+            continue;
+        };
+        seqs[k].push(msg.sequence);
+        if TOPICS[k] == "/counters" {
+            if let Some(p) = last_cycle_t {
+                out.max_cycle_step_ns = out.max_cycle_step_ns.max(msg.log_time.saturating_sub(p));
+            }
+            last_cycle_t = Some(msg.log_time);
+            match serde_json::from_slice::<CountersMsg>(&msg.data) {
+                Ok(c) => counters.push(c),
+                Err(e) => {
+                    out.stop_reason = Some(format!("undecodable /counters: {e}"));
+                    out.mismatched_channels += 1;
+                }
+            }
+        }
+    }
+
+    check_sequences(&mut out, &seqs, &counters);
+    Ok(out)
+}
+
+fn check_sequences(out: &mut Integrity, seqs: &[Vec<u32>], counters: &[CountersMsg]) {
+    for (k, s) in seqs.iter().enumerate() {
+        let mut c = ChannelCheck {
+            topic: TOPICS[k].to_string(),
+            messages: s.len() as u64,
+            ..ChannelCheck::default()
+        };
+        if !PER_CYCLE[k] && s.first().is_some_and(|f| *f != 1) {
+            c.gaps += 1;
+            c.missing += u64::from(s[0].wrapping_sub(1));
+        }
+        for w in s.windows(2) {
+            let d = w[1].wrapping_sub(w[0]);
+            if d == 0 || d > u32::MAX / 2 {
+                c.out_of_order += 1;
+            } else if d > 1 {
+                c.gaps += 1;
+                c.missing += u64::from(d - 1);
+            }
+        }
+        out.channels.push(c);
+    }
+    // cycles: record index steps explained by the drop counter
+    out.cycles = counters.len() as u64;
+    if let Some(first) = counters.first() {
+        // drops before the first recovered cycle explain the indices before it
+        out.missing_cycles += first.record_index;
+        out.unexplained_missing += first.record_index.abs_diff(first.recorder_drops);
+    }
+    for w in counters.windows(2) {
+        let step = w[1].record_index.wrapping_sub(w[0].record_index);
+        let drops = w[1].recorder_drops.wrapping_sub(w[0].recorder_drops);
+        if step == 0 || step > u64::MAX / 2 {
+            out.unexplained_missing += 1;
+            continue;
+        }
+        out.missing_cycles += step - 1;
+        out.unexplained_missing += (step - 1).abs_diff(drops);
+    }
+    out.counted_drops = counters.last().map_or(0, |c| c.recorder_drops);
+    // every per-cycle channel holds the cycles of /counters (its sequence = index low bits);
+    // the last cycle may be cut after some of its channels
+    let reference: Vec<u32> = counters
+        .iter()
+        .map(|c| (c.record_index & u64::from(u32::MAX)) as u32)
+        .collect();
+    for (k, s) in seqs.iter().enumerate() {
+        if !PER_CYCLE[k] || TOPICS[k] == "/counters" {
+            continue;
+        }
+        let same = s.as_slice() == reference.as_slice()
+            || (s.len() == reference.len() + 1 && s[..reference.len()] == reference[..]);
+        if !same {
+            out.mismatched_channels += 1;
+        }
+    }
+}

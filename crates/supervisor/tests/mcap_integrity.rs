@@ -1,0 +1,217 @@
+//! SUP-REQ-017 (issue 8, MCAP integrity): the daemon SIGKILLed at random moments while it logs
+//! beside a real drive process leaves a file that is a contiguous prefix of the run (no gap but
+//! counted drops) losing at most the last 100 ms; a SIGTERM stop leaves a finished file; the
+//! iceoryx2 objects return to their baseline. CI runs 10 rounds of `cdpr-guard kill-campaign`
+//! (the full >= 200 rounds are a documented command, results in BENCHMARKS.md).
+//!
+//! The campaign's own checker is not trusted here: every kept file is re-read with the mcap
+//! crate directly and its sequences checked by an independent implementation.
+//!
+//! SUP-REQ-018: `cdpr-guard run` reports in its log line and in the recorded file what the
+//! real-time set-up obtained.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Independent re-check: per-cycle record indices (MCAP sequence of `/counters`, and the
+/// `record_index` field) advance by 1 + the drops counted between them.
+fn recheck(path: &Path, finished: bool) -> (u64, u64) {
+    let bytes = std::fs::read(path).unwrap();
+    let strict = mcap::MessageStream::new(&bytes);
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    let stream = if finished {
+        strict.unwrap()
+    } else {
+        mcap::MessageStream::new_with_options(&bytes, opts).unwrap()
+    };
+    let mut last: Option<(u64, u64)> = None;
+    let mut per_topic: BTreeMap<String, Vec<u32>> = BTreeMap::new();
+    let mut cycles = 0;
+    let mut errors = 0;
+    for m in stream {
+        let Ok(m) = m else {
+            errors += 1;
+            break;
+        };
+        per_topic
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.sequence);
+        if m.channel.topic == "/counters" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let ix = v["record_index"].as_u64().unwrap();
+            let drops = v["recorder_drops"].as_u64().unwrap();
+            assert_eq!(u64::from(m.sequence), ix & 0xffff_ffff);
+            if let Some((pix, pdrops)) = last {
+                assert_eq!(
+                    ix - pix - 1,
+                    drops - pdrops,
+                    "{}: gap not counted",
+                    path.display()
+                );
+            } else {
+                assert_eq!(ix, drops, "{}: first cycle", path.display());
+            }
+            last = Some((ix, drops));
+            cycles += 1;
+        }
+    }
+    if finished {
+        assert_eq!(errors, 0, "a finished file reads to the end");
+        let summary = mcap::read::Summary::read(&bytes).unwrap().expect("summary");
+        let msgs: usize = per_topic.values().map(Vec::len).sum();
+        assert_eq!(summary.stats.unwrap().message_count, msgs as u64);
+    }
+    // sparse event channels count 1, 2, 3, ...
+    for t in ["/mode", "/plan"] {
+        if let Some(s) = per_topic.get(t) {
+            assert!(
+                s.iter().enumerate().all(|(i, q)| *q as usize == i + 1),
+                "{t}"
+            );
+        }
+    }
+    (cycles, errors)
+}
+
+#[test]
+fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
+    let out = std::env::temp_dir().join(format!("cdpr-guard-kill-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let r = root();
+    let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
+        .arg("kill-campaign")
+        .arg("--robot")
+        .arg(r.join("configs/robots/planar_square_4.toml"))
+        .arg("--scenario")
+        .arg(r.join("configs/scenarios/planar_square_linear.toml"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--kills",
+            "10",
+            "--term-every",
+            "5",
+            "--min-ms",
+            "50",
+            "--max-ms",
+            "700",
+        ])
+        .args(["--seed", "7", "--keep"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&st.stderr);
+    println!("{}\n{stderr}", String::from_utf8_lossy(&st.stdout));
+    assert!(st.status.success(), "campaign failed: {stderr}");
+    let rep: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(rep["rounds"], 10);
+    assert_eq!(rep["kills"], 8);
+    assert_eq!(rep["clean_stops"], 2);
+    assert_eq!(rep["failures"], 0);
+    assert!(rep["loss_ms_max"].as_f64().unwrap() <= 100.0);
+    assert_eq!(
+        rep["shm_end"], rep["shm_baseline"],
+        "iceoryx2 objects back to baseline"
+    );
+    let rounds = rep["per_round"].as_array().unwrap();
+    let mut recovered = 0;
+    for round in rounds {
+        let k = round["round"].as_u64().unwrap();
+        let path = out.join(format!("kill_{k:03}.mcap"));
+        let sigterm = round["mode"] == "sigterm";
+        assert_eq!(round["ok"], true, "{round}");
+        assert_eq!(
+            round["finished"], sigterm,
+            "finished iff clean stop: {round}"
+        );
+        assert_eq!(round["shm_after"], rep["shm_drive_only"], "{round}");
+        let (cycles, _) = recheck(&path, sigterm);
+        assert_eq!(cycles, round["cycles"].as_u64().unwrap());
+        recovered += cycles;
+        // what the real-time set-up obtained is in every file, even a killed one
+        let bytes = std::fs::read(&path).unwrap();
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let meta: BTreeMap<String, String> =
+            mcap::read::LinearReader::new_with_options(&bytes, opts)
+                .unwrap()
+                .map_while(Result::ok)
+                .filter_map(|rec| match rec {
+                    mcap::records::Record::Metadata(m) => Some(m.metadata),
+                    _ => None,
+                })
+                .flatten()
+                .collect();
+        assert_eq!(
+            meta.get("rt_sched_fifo").map(String::as_str),
+            Some("skipped")
+        );
+    }
+    assert!(recovered > 0, "the daemon logged cycles");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn run_reports_the_realtime_setup_in_its_log_line_and_the_recorded_file() {
+    let dir = std::env::temp_dir().join(format!("cdpr-guard-rt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("rt.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
+        .arg("run")
+        .arg("--robot")
+        .arg(root().join("configs/robots/planar_square_4.toml"))
+        .arg("--instance")
+        .arg(format!("rt{}", std::process::id()))
+        .arg("--mcap")
+        .arg(&path)
+        .args(["--duration-s", "0.3"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&st.stderr);
+    assert!(st.status.success(), "{stderr}");
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("real-time: SCHED_FIFO"))
+        .expect("start-up log line");
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::read::Summary::read(&bytes)
+        .unwrap()
+        .expect("finished");
+    let idx = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "cdpr_guard.realtime")
+        .expect("realtime metadata record indexed in the summary");
+    let meta = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+    for key in ["rt_sched_fifo", "rt_mlockall", "rt_cpu_pinning"] {
+        let v = meta.get(key).unwrap();
+        assert!(
+            ["yes", "no", "skipped"].contains(&v.as_str()),
+            "{key} = {v}"
+        );
+        assert!(meta.contains_key(&format!("{key}_detail")));
+    }
+    // the file says exactly what the log line said
+    assert_eq!(
+        format!("cdpr-guard: {}", meta["rt"]),
+        line.trim(),
+        "log line and metadata agree"
+    );
+    let obtained = |k: &str| meta[k] == "yes";
+    assert_eq!(
+        line.contains("SCHED_FIFO obtained"),
+        obtained("rt_sched_fifo")
+    );
+    assert_eq!(line.contains("mlockall obtained"), obtained("rt_mlockall"));
+    assert_eq!(
+        line.contains("pinning obtained"),
+        obtained("rt_cpu_pinning")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
