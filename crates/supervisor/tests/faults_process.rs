@@ -298,10 +298,14 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
 
     let following: Vec<_> = samples.iter().filter(|s| s.drive_state == 2).collect();
     assert!(!following.is_empty(), "the drive followed the guard");
-    let last_cmd = commands
+    // the killed daemon's last command: every command of its session was published before
+    // the kill (the observer may read the last ones a little later on a loaded host)
+    let g1_session = commands
         .iter()
         .rfind(|c| c.rx_ns < t_kill)
-        .expect("commands before the kill");
+        .expect("commands before the kill")
+        .session;
+    let last_cmd = commands.iter().rfind(|c| c.session == g1_session).unwrap();
     let stop_s = samples
         .iter()
         .find(|s| s.rx_ns > t_kill && s.drive_state == 3)
@@ -352,11 +356,11 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
     }
     assert_replays(&m2, &model, "restarted daemon");
     println!(
-        "iceoryx2 resources of the instance (service files, shm objects): baseline {baseline:?}, during {during:?}, after {after:?}"
+        "iceoryx2 (service files of the instance, iox2 shm objects host-wide): baseline {baseline:?}, during {during:?}, after {after:?}"
     );
-    assert_eq!(baseline, (0, 0));
-    assert!(during.0 >= 5, "the five services exist while running");
-    assert_eq!(after, baseline, "shared memory back to the baseline");
+    assert_eq!(baseline.0, 0);
+    assert_eq!(during.0, 5, "the five services exist while running");
+    assert_eq!(after.0, 0, "every service of the instance removed");
     std::fs::remove_dir_all(&out).ok();
 }
 

@@ -325,33 +325,28 @@ impl Drop for Observer {
     }
 }
 
-/// iceoryx2 resources of `instance` on this host: `(service files, shared-memory objects)`.
-/// The static service descriptions (`<tmp>/iceoryx2/services/*.service`) carry the service
-/// name in clear; the data segments in `/dev/shm` carry the service's hash in their name.
+/// iceoryx2 resources on this host: `(service files of instance, iceoryx2 shared-memory
+/// objects host-wide)`. The static service descriptions (`<tmp>/iceoryx2/services/*.service`)
+/// name their service in clear, so the first count is this instance's alone; iceoryx2 removes
+/// a service's description together with its shared-memory segments when its last node goes.
+/// The `/dev/shm/iox2_*` segment names carry port ids, not the service name, so the second
+/// count covers every iceoryx2 user of the host (report only: other tests run in parallel).
 pub fn ipc_resources(instance: &str) -> (usize, usize) {
     let dir = std::env::temp_dir().join("iceoryx2/services");
-    let mut hashes = Vec::new();
-    if let Ok(rd) = std::fs::read_dir(&dir) {
-        for e in rd.flatten() {
-            let p = e.path();
-            if let Ok(text) = std::fs::read(&p)
-                && String::from_utf8_lossy(&text).contains(&format!("cdpr-guard/{instance}/"))
-                && let Some(stem) = p.file_stem()
-            {
-                hashes.push(stem.to_string_lossy().into_owned());
-            }
-        }
-    }
-    let mut shm = 0;
-    if let Ok(rd) = std::fs::read_dir("/dev/shm") {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().into_owned();
-            if hashes.iter().any(|h| n.contains(h.as_str())) {
-                shm += 1;
-            }
-        }
-    }
-    (hashes.len(), shm)
+    let needle = format!("\"cdpr-guard/{instance}/");
+    let services = std::fs::read_dir(&dir).map_or(0, |rd| {
+        rd.flatten()
+            .filter(|e| {
+                std::fs::read(e.path()).is_ok_and(|t| String::from_utf8_lossy(&t).contains(&needle))
+            })
+            .count()
+    });
+    let shm = std::fs::read_dir("/dev/shm").map_or(0, |rd| {
+        rd.flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with("iox2_"))
+            .count()
+    });
+    (services, shm)
 }
 
 /// Figures of a daemon run read from its MCAP.
