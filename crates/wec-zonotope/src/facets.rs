@@ -9,7 +9,8 @@
 //! ((n-k) x cols). One Householder reflection per prefix takes `R_k` to `R_{k+1}`. When the
 //! complement is 3-D (the last two columns `a < e` of the subset are left), the normal in the
 //! complement is the 3-D cross product `g = R a x R e` and every `n . x_j = g . R x_j / |g|`
-//! (5 flops per column, no reflection at that level); for n = 2 the complement is the plane and
+//! (5 flops per column, no reflection at that level; the sinks see `g . R x_j` and `|g|^2`, so
+//! the hot path takes no square root per face); for n = 2 the complement is the plane and
 //! `n . x_j = (s_a x x_j) / |s_a|`. Carrying the centre and `d` as columns gives `n . centre`
 //! and `n . d` the same way; carrying the identity gives the normal itself in world coordinates.
 //!
@@ -70,14 +71,53 @@ pub(crate) struct Columns<const N: usize, const W: usize> {
     pub(crate) n_eff: usize,
     /// Euclidean norms of the columns (only the generators' are used).
     pub(crate) norms: [f64; MAX_CABLES],
+    /// Weights of the spread `sum_j |c_j| half_j` (the cables' half tension ranges, 0 for the
+    /// other columns).
+    pub(crate) half: [f64; W],
 }
 
 /// Receives every face pair found.
 pub(crate) trait FaceSink<const W: usize> {
-    /// `c[j] = n . x_j` for the unit normal `n` of the hyperplane spanned by the generators in
-    /// `mask` (bit i = column i) and every carried column `x_j` (`c[j] = 0` exactly for the
-    /// generators in `mask`, and for the padding).
-    fn face(&mut self, c: &[f64; W], mask: u16);
+    /// `c[j] = g . x_j` for the (not normalised) normal `g` of the hyperplane spanned by the
+    /// generators in `mask` (bit i = column i) and every carried column `x_j` (`c[j] = 0`
+    /// exactly for the generators in `mask`, and for the padding), the spread
+    /// `sum_j |c_j| half_j`, and `gg = |g|^2 > 0` (the unit normal is `g / sqrt(gg)`).
+    fn face(&mut self, c: &[f64; W], spread: f64, gg: f64, mask: u16);
+}
+
+/// Fills `c` block by block from `c_j = sum_r g_r rows[r][j]` (`R` rows of `g`), zeroing the
+/// spanning columns `a` and `e`, and returns the spread `sum_j |c_j| half_j`.
+#[inline(always)]
+fn project<const R: usize, const W: usize>(
+    g: &[f64; R],
+    rows: [&[f64; W]; R],
+    half: &[f64; W],
+    a: usize,
+    e: usize,
+    c: &mut [f64; W],
+) -> f64 {
+    let mut acc = [0.0; LANES];
+    for q in 0..W / LANES {
+        for l in 0..LANES {
+            let j = q * LANES + l;
+            let mut v = 0.0;
+            for r in 0..R {
+                v += g[r] * rows[r][j];
+            }
+            c[j] = v;
+        }
+        if a / LANES == q {
+            c[a] = 0.0;
+        }
+        if e / LANES == q {
+            c[e] = 0.0;
+        }
+        for l in 0..LANES {
+            let j = q * LANES + l;
+            acc[l] += c[j].abs() * half[j];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// Visits every linearly independent (N-1)-subset of the generators once, in lexicographic
@@ -102,16 +142,15 @@ fn line_leaves<const N: usize, const W: usize, S: FaceSink<W>>(cols: &Columns<N,
     let mut c = [0.0; W];
     for &a in &cols.eff[..cols.n_eff] {
         let (v0, v1) = (r0[a], r1[a]);
-        let sigma = (v0 * v0 + v1 * v1).sqrt();
-        if !(sigma >= RANK_TOL * cols.norms[a]) || sigma == 0.0 {
+        let gg = v0 * v0 + v1 * v1;
+        let tol = RANK_TOL * cols.norms[a];
+        if !(gg >= tol * tol) || gg == 0.0 {
             continue;
         }
-        let (u0, u1) = (v0 / sigma, v1 / sigma);
-        for j in 0..W {
-            c[j] = u0 * r1[j] - u1 * r0[j];
-        }
-        c[a] = 0.0;
-        sink.face(&c, 1 << a);
+        // n = (-v1, v0) / |v|
+        let g = [-v1, v0];
+        let spread = project(&g, [r0, r1], &cols.half, a, a, &mut c);
+        sink.face(&c, spread, gg, 1 << a);
     }
 }
 
@@ -198,19 +237,15 @@ fn pair_leaves<const N: usize, const W: usize, S: FaceSink<W>>(
                 va[2] * ve[0] - va[0] * ve[2],
                 va[0] * ve[1] - va[1] * ve[0],
             ];
-            let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-            // |g| / |v_a| is the sine part of e: relative volume vol * |g| / (|s_a| |s_e|)
-            if !(vol * gn >= RANK_TOL * cols.norms[a] * cols.norms[e]) || gn == 0.0 {
+            let gg = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+            // |g| / |v_a| is the sine part of e: relative volume vol |g| / (|s_a| |s_e|),
+            // compared squared
+            let tol = RANK_TOL * cols.norms[a] * cols.norms[e];
+            if !(vol * vol * gg >= tol * tol) || gg == 0.0 {
                 continue;
             }
-            let inv = 1.0 / gn;
-            let (g0, g1, g2) = (g[0] * inv, g[1] * inv, g[2] * inv);
-            for j in 0..W {
-                c[j] = g0 * r0[j] + g1 * r1[j] + g2 * r2[j];
-            }
-            c[a] = 0.0;
-            c[e] = 0.0;
-            sink.face(&c, mask | 1 << a | 1 << e);
+            let spread = project(&g, [r0, r1, r2], &cols.half, a, e, &mut c);
+            sink.face(&c, spread, gg, mask | 1 << a | 1 << e);
         }
     }
 }
@@ -226,8 +261,9 @@ mod tests {
     }
 
     impl FaceSink<WT> for Collect {
-        fn face(&mut self, c: &[f64; WT], mask: u16) {
-            self.faces.push((*c, mask));
+        fn face(&mut self, c: &[f64; WT], _spread: f64, gg: f64, mask: u16) {
+            let inv = 1.0 / gg.sqrt();
+            self.faces.push((c.map(|v| v * inv), mask));
         }
     }
 
@@ -240,6 +276,7 @@ mod tests {
             eff: [0; MAX_CABLES],
             n_eff: m,
             norms: [0.0; MAX_CABLES],
+            half: [0.0; WT],
         };
         let mut s = vec![[0.0; N]; m];
         for (j, sj) in s.iter_mut().enumerate() {

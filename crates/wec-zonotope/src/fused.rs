@@ -1,8 +1,8 @@
 //! The WEC along one direction fused into the facet enumeration (thesis 3.12-3.17 without
 //! storing the H-representation): every face pair found by `facets` updates
 //! `lambda_max = min_{n.d > 0} delta / (n.d)` and `lambda_min = max_{n.d < 0} ...` on the spot
-//! (`n . d` and `n . w_ext` come out of the enumeration as carried columns, 3 flops each), and the
-//! tension configurations are recovered on the arg-min / arg-max face only.
+//! (`n . d` and `n . centre` come out of the enumeration as carried columns, 5 flops each), and
+//! the tension configurations are recovered on the arg-min / arg-max face only.
 
 use nalgebra::DMatrixView;
 
@@ -22,7 +22,6 @@ struct Active {
 /// Running WEC over the face pairs.
 struct WecSink<const W: usize> {
     m: usize,
-    half: [f64; W],
     tol: [f64; W],
     n_eff: usize,
     /// `1e-12 |d|`: faces with `|n . d|` below it are parallel to d.
@@ -38,27 +37,31 @@ struct WecSink<const W: usize> {
 }
 
 impl<const W: usize> WecSink<W> {
+    /// The active face from the scaled `c` (`sign / |g|` gives the outward unit normal).
     #[inline]
-    fn active(c: &[f64; W], m: usize, mask: u16, sign: f64) -> Option<Active> {
+    fn active(c: &[f64; W], m: usize, mask: u16, sign_over_norm: f64) -> Option<Active> {
         let mut p = [0.0; MAX_CABLES];
         for (pi, &ci) in p[..m].iter_mut().zip(&c[..m]) {
-            *pi = sign * ci;
+            *pi = sign_over_norm * ci;
         }
         Some(Active { mask, p })
     }
 }
 
 impl<const W: usize> FaceSink<W> for WecSink<W> {
+    /// `c` and `spread` are scaled by `|g| = sqrt(gg)`; the ratios `delta / t` are scale free
+    /// and the tolerance tests compare squares, so no square root is taken per face.
     #[inline(always)]
-    fn face(&mut self, c: &[f64; W], mask: u16) {
+    fn face(&mut self, c: &[f64; W], spread: f64, gg: f64, mask: u16) {
         let m = self.m;
-        let (dp, dm) = offsets(c, &self.half, m);
+        let (dp, dm) = offsets(c[m], spread);
         if !self.full {
-            self.full = in_plane(c, &self.tol) < self.n_eff;
+            self.full = in_plane(c, &self.tol, gg.sqrt()) < self.n_eff;
         }
         let t = c[m + 1];
-        if t.abs() <= self.par_tol {
-            self.miss |= dp < -self.atol || dm < -self.atol;
+        if t * t <= self.par_tol * self.par_tol * gg {
+            let a2 = self.atol * self.atol * gg;
+            self.miss |= (dp < 0.0 && dp * dp > a2) || (dm < 0.0 && dm * dm > a2);
             return;
         }
         // candidates dp / t and -dm / t, compared without dividing (t != 0; the bounds start
@@ -66,20 +69,20 @@ impl<const W: usize> FaceSink<W> for WecSink<W> {
         if t > 0.0 {
             if dp < self.lambda_up * t {
                 self.lambda_up = dp / t;
-                self.at_max = Self::active(c, m, mask, 1.0);
+                self.at_max = Self::active(c, m, mask, 1.0 / gg.sqrt());
             }
             if -dm > self.lambda_lo * t {
                 self.lambda_lo = -dm / t;
-                self.at_min = Self::active(c, m, mask, -1.0);
+                self.at_min = Self::active(c, m, mask, -1.0 / gg.sqrt());
             }
         } else {
             if dp < self.lambda_lo * t {
                 self.lambda_lo = dp / t;
-                self.at_min = Self::active(c, m, mask, 1.0);
+                self.at_min = Self::active(c, m, mask, 1.0 / gg.sqrt());
             }
             if -dm > self.lambda_up * t {
                 self.lambda_up = -dm / t;
-                self.at_max = Self::active(c, m, mask, -1.0);
+                self.at_max = Self::active(c, m, mask, -1.0 / gg.sqrt());
             }
         }
     }
@@ -138,7 +141,6 @@ impl WrenchZonotope {
         let cols = self.columns::<N, W>(Some(d));
         let mut sink = WecSink::<W> {
             m,
-            half: self.half_widths(),
             tol: self.plane_tolerances(),
             n_eff: cols.n_eff,
             par_tol: 1e-12 * dn,

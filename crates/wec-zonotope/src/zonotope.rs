@@ -11,7 +11,7 @@
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
-use crate::facets::{Columns, FaceSink, LANES, enumerate, padded, with_size};
+use crate::facets::{Columns, FaceSink, enumerate, padded, with_size};
 use crate::simplex::BoundedSimplex;
 use crate::{MAX_CABLES, MAX_DOF, validate};
 
@@ -205,7 +205,11 @@ impl WrenchZonotope {
             eff: [0; MAX_CABLES],
             n_eff: 0,
             norms: self.norms,
+            half: [0.0; W],
         };
+        for i in 0..m {
+            cols.half[i] = 0.5 * (self.hi[i] - self.lo[i]);
+        }
         for (r, row) in cols.rows.iter_mut().enumerate() {
             let mut centre = self.w_ext[r];
             for j in 0..m {
@@ -228,15 +232,6 @@ impl WrenchZonotope {
         cols
     }
 
-    /// Half-widths `(tau_max_i - tau_min_i) / 2` of the cables (N), zero for the other columns.
-    pub(crate) fn half_widths<const W: usize>(&self) -> [f64; W] {
-        let mut h = [0.0; W];
-        for i in 0..self.m {
-            h[i] = 0.5 * (self.hi[i] - self.lo[i]);
-        }
-        h
-    }
-
     /// In-plane tolerance per column for [`PLANE_TOL`]: `PLANE_TOL |s_i|` for a generator, -1
     /// (never in plane) for a fixed contribution and the other columns.
     pub(crate) fn plane_tolerances<const W: usize>(&self) -> [f64; W] {
@@ -255,7 +250,6 @@ impl WrenchZonotope {
         self.n_faces = 0;
         let cols = self.columns::<N, W>(None);
         let mut sink = HrepSink::<N, W> {
-            half: self.half_widths(),
             tol: self.plane_tolerances(),
             n_eff: cols.n_eff,
             full: false,
@@ -375,29 +369,21 @@ impl WrenchZonotope {
     }
 }
 
-/// Offsets of one face pair from `c[j] = n . x_j` (3.7-3.10 with per-cable limits and w_ext):
-/// with the centre `w_c` (column m) and half-widths `h_i`,
-/// `delta+ = n . w_c + sum_i |n . s_i| h_i` and `delta- = -n . w_c + sum_i |n . s_i| h_i`.
+/// Offsets of one face pair (3.7-3.10 with per-cable limits and w_ext): with `n . w_c` of the
+/// centre `w_c = S (tau_min + tau_max) / 2 + w_ext` and the spread `sum_i |n . s_i| h_i`
+/// (h_i the half tension ranges), `delta+ = n . w_c + spread`, `delta- = spread - n . w_c`.
 #[inline(always)]
-pub(crate) fn offsets<const W: usize>(c: &[f64; W], half: &[f64; W], m: usize) -> (f64, f64) {
-    let mut acc = [0.0; LANES];
-    for q in 0..W / LANES {
-        for l in 0..LANES {
-            acc[l] += c[q * LANES + l].abs() * half[q * LANES + l];
-        }
-    }
-    let spread = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    let centre = c[m];
+pub(crate) fn offsets(centre: f64, spread: f64) -> (f64, f64) {
     (centre + spread, spread - centre)
 }
 
-/// Number of generators within the plane tolerance (`|c_i| <= tol_i`; `tol_i < 0` for the
-/// fixed contributions and the other columns).
+/// Number of generators within the plane tolerance (`|c_i| <= tol_i scale`; `tol_i < 0` for
+/// the fixed contributions and the other columns), `c` scaled by `scale` (> 0).
 #[inline]
-pub(crate) fn in_plane<const W: usize>(c: &[f64; W], tol: &[f64; W]) -> usize {
+pub(crate) fn in_plane<const W: usize>(c: &[f64; W], tol: &[f64; W], scale: f64) -> usize {
     let mut k = 0;
     for j in 0..W {
-        k += usize::from(c[j].abs() <= tol[j]);
+        k += usize::from(c[j].abs() <= tol[j] * scale);
     }
     k
 }
@@ -405,7 +391,6 @@ pub(crate) fn in_plane<const W: usize>(c: &[f64; W], tol: &[f64; W]) -> usize {
 /// Stores every face pair into the zonotope, removing duplicate normals of coplanar generators.
 struct HrepSink<'a, const N: usize, const W: usize> {
     z: &'a mut WrenchZonotope,
-    half: [f64; W],
     tol: [f64; W],
     n_eff: usize,
     full: bool,
@@ -413,11 +398,13 @@ struct HrepSink<'a, const N: usize, const W: usize> {
 
 impl<const N: usize, const W: usize> FaceSink<W> for HrepSink<'_, N, W> {
     #[inline]
-    fn face(&mut self, c: &[f64; W], mask: u16) {
+    fn face(&mut self, c: &[f64; W], spread: f64, gg: f64, mask: u16) {
         let z = &mut *self.z;
         let m = z.m;
-        let (dp, dm) = offsets(c, &self.half, m);
-        let inplane = in_plane(c, &self.tol);
+        let inv = 1.0 / gg.sqrt();
+        let c = c.map(|v| v * inv);
+        let (dp, dm) = offsets(c[m], spread * inv);
+        let inplane = in_plane(&c, &self.tol, 1.0);
         // the N - 1 spanning generators are in the plane; any other generator is either
         // coplanar (a duplicate normal elsewhere) or off the plane (the set is full-dimensional)
         self.full |= inplane < self.n_eff;
