@@ -611,3 +611,77 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
     assert_replays(&d.mcap(), &d.robot, "prototype");
     d.cleanup();
 }
+
+/// (f, slip) SUP-REQ-024: a slipping cable (`rel_slip_cable`: from 1.3 s only 20 % of
+/// cable 1's motor torque reaches its drum): the tension estimate of that cable collapses
+/// below the slack threshold, the guard names cable 1 (and no other) and recovers without it.
+#[test]
+fn slipping_cable_is_named_and_recovered() {
+    let d = Demo::run(&config("scenarios/rel_slip_cable.toml"));
+    let log = log(&d.mcap());
+    let f = figures(&log, &bounds(&d.robot));
+    println!("rel_slip_cable figures: {f:?}");
+    common_figures("rel_slip_cable", &f);
+    let (kb, cable) = f.breaks[0];
+    let seq = log.cycles[..=kb]
+        .iter()
+        .rev()
+        .find(|c| c.0.has_sample)
+        .unwrap()
+        .0
+        .seq;
+    // the slip starts at 1.3 s: sample 1300 is the first measured with it
+    println!(
+        "slip of cable 1 at 1.3 s: named cable {cable} at sample {seq} ({} samples after the slip), plan {:?}, final {}",
+        seq as i64 - 1300,
+        f.plans.first(),
+        d.summary.final_mode
+    );
+    assert_eq!(cable, 1, "the slipping cable is named");
+    assert!(
+        f.breaks.iter().all(|b| b.1 == 1),
+        "no other cable named: {:?}",
+        f.breaks
+    );
+    assert_eq!(log.cycles[kb].1.supervisor_mode, "Recovery");
+    assert_replays(&d.mcap(), &d.robot, "rel_slip_cable");
+    d.cleanup();
+}
+
+/// (b, in place) SUP-REQ-018: an in-place drive restart (`rel_drive_restart`: down 50 ms,
+/// then a new session from sequence 1) while the daemon monitors: the new session disarms
+/// the daemon in the cycle its first sample arrives and nothing re-arms by itself.
+#[test]
+fn in_place_drive_restart_disarms() {
+    let d = Demo::run(&config("scenarios/rel_drive_restart.toml"));
+    let log = log(&d.mcap());
+    let f = figures(&log, &bounds(&d.robot));
+    println!("rel_drive_restart figures: {f:?}");
+    common_figures("rel_drive_restart", &f);
+    let s0 = log
+        .cycles
+        .iter()
+        .find(|c| c.0.has_sample)
+        .unwrap()
+        .0
+        .session_id;
+    let k_new = log
+        .cycles
+        .iter()
+        .position(|c| c.0.has_sample && c.0.session_id != s0)
+        .expect("the restarted drive's session");
+    println!(
+        "in-place restart: new session first seen at cycle {k_new} (seq {}), mode before {}, after {}",
+        log.cycles[k_new].0.seq,
+        log.cycles[k_new - 1].1.supervisor_mode,
+        log.cycles[k_new].1.supervisor_mode
+    );
+    assert_eq!(log.cycles[k_new - 1].1.supervisor_mode, "Monitor");
+    assert_eq!(log.cycles[k_new].1.supervisor_mode, "Disarmed");
+    for (k, c) in log.cycles.iter().enumerate().skip(k_new) {
+        assert_eq!(c.1.supervisor_mode, "Disarmed", "cycle {k}");
+        assert_ne!(c.0.request, 1, "cycle {k}: no automatic re-arm");
+    }
+    assert_replays(&d.mcap(), &d.robot, "rel_drive_restart");
+    d.cleanup();
+}

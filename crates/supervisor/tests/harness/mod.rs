@@ -30,21 +30,28 @@ pub fn guard_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_cdpr-guard"))
 }
 
-/// The `cdpr-drive-sim` binary, next to `cdpr-guard` (built once on demand with the same
-/// profile, as `cdpr-guard demo` does).
+/// The `cdpr-drive-sim` binary next to `cdpr-guard` (where `cdpr-guard demo` looks for it),
+/// brought up to date once per test process with the same profile (`cargo build` is a no-op
+/// when it is current; a stale drive binary would miss new fault kinds).
 pub fn drive_bin() -> PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let dir = guard_bin().parent().unwrap().to_path_buf();
-        let p = dir.join("cdpr-drive-sim");
-        if !p.exists() {
-            let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-            c.args(["build", "-p", "cdpr-drive-sim", "--bin", "cdpr-drive-sim"]);
-            if dir.ends_with("release") {
-                c.arg("--release");
-            }
-            assert!(c.status().unwrap().success(), "building cdpr-drive-sim");
+        let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        c.args([
+            "build",
+            "-q",
+            "-p",
+            "cdpr-drive-sim",
+            "--bin",
+            "cdpr-drive-sim",
+        ]);
+        if dir.ends_with("release") {
+            c.arg("--release");
         }
+        assert!(c.status().unwrap().success(), "building cdpr-drive-sim");
+        let p = dir.join("cdpr-drive-sim");
+        assert!(p.exists(), "{} missing", p.display());
         p
     })
     .clone()
