@@ -5,7 +5,7 @@
 //! cycle never blocks. The writer thread encodes JSON (schema encoding `jsonschema`, message
 //! encoding `json`, so Foxglove and the Python `mcap` package read the file), finishes the open
 //! chunk and flushes it to the file descriptor (`write(2)`, not only a user-space buffer) every
-//! [`FLUSH_PERIOD`] (50 ms, so a crash loses at most about the last 100 ms) and finishes the file
+//! [`FLUSH_PERIOD`] (25 ms, so a crash loses at most about the last 100 ms) and finishes the file
 //! (summary + footer) on [`RecorderHandle::finish`].
 //!
 //! Sequence numbers: every per-cycle channel carries the cycle's record index (the number of
@@ -38,7 +38,12 @@ use crate::record::{
 pub mod verify;
 
 /// How often the writer thread finishes its open chunk and flushes it to the file.
-pub const FLUSH_PERIOD: Duration = Duration::from_millis(50);
+///
+/// A kill while a flush is in flight loses that whole chunk (its header is rewritten last), so
+/// the worst case is about one period plus the flush's own duration plus any stall in
+/// `write(2)` (dirty-page throttling on a busy disk): 25 ms keeps that under the 100 ms budget
+/// of issue 8 with margin (50 ms did not: one of 45 SIGKILLs on a loaded machine lost 100.4 ms).
+pub const FLUSH_PERIOD: Duration = Duration::from_millis(25);
 
 /// Metadata record name of the static run metadata.
 pub const META_RUN: &str = "cdpr_guard.run";

@@ -1,4 +1,4 @@
-//! SUP-REQ-017 (issue 8, MCAP integrity): the daemon SIGKILLed at random moments while it logs
+//! SUP-REQ-030 (issue 8, MCAP integrity): the daemon SIGKILLed at random moments while it logs
 //! beside a real drive process leaves a file that is a contiguous prefix of the run (no gap but
 //! counted drops) losing at most the last 100 ms; a SIGTERM stop leaves a finished file; the
 //! iceoryx2 objects return to their baseline. CI runs 10 rounds of `cdpr-guard kill-campaign`
@@ -7,7 +7,7 @@
 //! The campaign's own checker is not trusted here: every kept file is re-read with the mcap
 //! crate directly and its sequences checked by an independent implementation.
 //!
-//! SUP-REQ-018: `cdpr-guard run` reports in its log line and in the recorded file what the
+//! SUP-REQ-031: `cdpr-guard run` reports in its log line and in the recorded file what the
 //! real-time set-up obtained.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -131,7 +131,12 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
             round["finished"], sigterm,
             "finished iff clean stop: {round}"
         );
-        assert_eq!(round["shm_after"], rep["shm_drive_only"], "{round}");
+        assert!(round["daemon_ports"].as_u64().unwrap() > 0, "{round}");
+        assert_eq!(
+            round["leftover_objects"].as_array().unwrap().len(),
+            0,
+            "{round}"
+        );
         let (cycles, _) = recheck(&path, sigterm);
         assert_eq!(cycles, round["cycles"].as_u64().unwrap());
         recovered += cycles;

@@ -1,7 +1,7 @@
-//! SUP-REQ-019 (issue 8, soak): a short `cdpr-guard soak` (two real processes at 1 kHz, 15 s of
+//! SUP-REQ-032 (issue 8, soak): a short `cdpr-guard soak` (two real processes at 1 kHz, 15 s of
 //! looping nominal flight, the recorder on) shows no resource growth and no missed command:
 //! open fds of both processes and the iceoryx2 objects identical at start (after warm-up) and
-//! end, daemon RSS growth below 8 MiB (the recorder's chunk index grows by a few bytes per 50 ms
+//! end, daemon RSS growth below 8 MiB (the recorder's chunk index grows by a few bytes per 25 ms
 //! chunk; allocator noise), a command for every cycle, every command received valid by the
 //! drive, the drive's watchdog never tripped, the log finished and contiguous. Timings are
 //! reported, never asserted (the full 10-minute soak is a documented command).

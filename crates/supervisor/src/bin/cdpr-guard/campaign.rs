@@ -7,8 +7,11 @@
 //! other round the kill waits, after the random delay, for the file to grow (a flush being
 //! written) and kills at once: mid-flush. Every `--term-every`-th round stops the daemon with
 //! SIGTERM instead and requires a finished file (summary + footer). After each round the dead
-//! node is cleaned up (as the next daemon would on start) and the iceoryx2 objects must be back
-//! to the drive-only baseline; after the drive stops, back to the starting baseline.
+//! node is cleaned up (as the next daemon would on start) and none of the killed daemon's
+//! iceoryx2 objects may remain (attributed exactly: its node id and port ids, read from its node
+//! directory before the kill); after the drive stops, none of the drive's node, port or service
+//! objects may remain. The machine-wide object counts are reported too, but other iceoryx2
+//! users on a shared machine make them informative only.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -18,7 +21,9 @@ use serde::Serialize;
 use supervisor::SupervisorError;
 use supervisor::recorder::verify::{Integrity, check_log};
 
-use crate::procinfo::{ShmFootprint, cleanup_dead_nodes, shm_footprint};
+use crate::procinfo::{
+    NodeObjects, ShmFootprint, cleanup_dead_nodes, leftovers, node_of_pid, shm_footprint,
+};
 use crate::{drive, err, rt};
 
 /// Campaign settings.
@@ -75,7 +80,11 @@ pub struct Round {
     pub contiguous: bool,
     /// Dead nodes cleaned after the round.
     pub cleaned_nodes: u64,
-    /// iceoryx2 objects after the cleanup.
+    /// Ports the daemon's node owned (from its node directory, before the signal).
+    pub daemon_ports: usize,
+    /// The daemon's iceoryx2 objects left after the cleanup (must be empty).
+    pub leftover_objects: Vec<String>,
+    /// Machine-wide iceoryx2 objects after the cleanup (informative).
     pub shm_after: ShmFootprint,
     /// Everything required held.
     pub ok: bool,
@@ -108,7 +117,11 @@ pub struct CampaignReport {
     pub cycles_recovered: u64,
     /// Drops counted in total.
     pub counted_drops: u64,
-    /// iceoryx2 objects before the drive started.
+    /// The drive's node, port and service objects left after it stopped (must be empty).
+    pub drive_leftovers: Vec<String>,
+    /// Ports + services of the drive's node (what was checked).
+    pub drive_objects: usize,
+    /// Machine-wide iceoryx2 objects before the drive started (informative).
     pub shm_baseline: ShmFootprint,
     /// With only the drive running.
     pub shm_drive_only: ShmFootprint,
@@ -151,23 +164,32 @@ fn wait_until(timeout: Duration, poll: Duration, mut cond: impl FnMut() -> bool)
     cond()
 }
 
-/// Cleans up dead nodes until the footprint is `want` (other processes on a shared machine may
-/// hold iceoryx2 objects for a moment: retry for up to 2 s).
-fn settle(want: ShmFootprint) -> (u64, ShmFootprint) {
+/// Cleans up dead nodes until none of `node`'s objects remain (retrying for up to 2 s).
+fn settle(node: &NodeObjects, with_services: bool) -> (u64, Vec<String>) {
     let mut cleaned = 0;
-    let mut now = shm_footprint();
+    let mut left = Vec::new();
     for _ in 0..20 {
         cleaned += cleanup_dead_nodes();
-        now = shm_footprint();
-        if now == want {
+        left = leftovers(node, with_services);
+        if left.is_empty() {
             break;
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    (cleaned, now)
+    (cleaned, left)
 }
 
-fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs, want: ShmFootprint) {
+/// The node of `pid`, waiting up to 5 s for it to appear.
+fn wait_node(pid: u32) -> Option<NodeObjects> {
+    let mut found = None;
+    wait_until(Duration::from_secs(5), Duration::from_millis(5), || {
+        found = node_of_pid(pid).filter(|n| !n.ports.is_empty());
+        found.is_some()
+    });
+    found
+}
+
+fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs) {
     let mut why = Vec::new();
     if !chk.is_contiguous_prefix() {
         why.push(format!(
@@ -185,10 +207,13 @@ fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs, want: ShmFootprint
     } else if r.loss_ms.is_none_or(|l| l > args.max_loss_ms) {
         why.push(format!("loss {:?} ms > {} ms", r.loss_ms, args.max_loss_ms));
     }
-    if r.shm_after != want {
+    if r.daemon_ports == 0 {
+        why.push("daemon node not found".into());
+    }
+    if !r.leftover_objects.is_empty() {
         why.push(format!(
-            "iceoryx2 objects {:?} != drive-only baseline {want:?}",
-            r.shm_after
+            "daemon iceoryx2 objects left: {:?}",
+            r.leftover_objects
         ));
     }
     r.ok = why.is_empty();
@@ -200,12 +225,11 @@ fn one_round(
     args: &CampaignArgs,
     instance: &str,
     rng: &mut Rng,
-    want: ShmFootprint,
 ) -> Result<Round, SupervisorError> {
     let exe = std::env::current_exe().map_err(|e| err("current_exe", e))?;
     let mcap = args.out.join(format!("kill_{k:03}.mcap"));
     let _ = std::fs::remove_file(&mcap);
-    let mode = if args.term_every > 0 && (k + 1) % args.term_every == 0 {
+    let mode = if args.term_every > 0 && (k + 1).is_multiple_of(args.term_every) {
         "sigterm"
     } else if k % 2 == 1 {
         "mid_flush"
@@ -238,6 +262,7 @@ fn one_round(
         let _ = child.wait();
         return Err(err("kill-campaign", format!("round {k}: no recorder file")));
     }
+    let node = wait_node(child.id()).unwrap_or_default();
     let delay = rng.range(args.min_ms, args.max_ms);
     std::thread::sleep(Duration::from_millis(delay));
     if mode == "mid_flush" {
@@ -256,7 +281,7 @@ fn one_round(
     }
     let _ = child.wait();
     let chk = check_log(&mcap)?;
-    let (cleaned, shm_after) = settle(want);
+    let (cleaned, left) = settle(&node, false);
     let mut r = Round {
         round: k,
         mode,
@@ -274,11 +299,13 @@ fn one_round(
         max_cycle_step_ms: chk.max_cycle_step_ns as f64 * 1e-6,
         contiguous: chk.is_contiguous_prefix(),
         cleaned_nodes: cleaned,
-        shm_after,
+        daemon_ports: node.ports.len(),
+        leftover_objects: left,
+        shm_after: shm_footprint(),
         ok: false,
         failure: None,
     };
-    judge(&mut r, &chk, args, want);
+    judge(&mut r, &chk, args);
     if r.ok && !args.keep {
         let _ = std::fs::remove_file(&mcap);
     }
@@ -304,20 +331,22 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         &args.out,
         "campaign_scenario",
     )?;
-    let (_, baseline) = settle(shm_footprint());
+    cleanup_dead_nodes();
+    let baseline = shm_footprint();
     let mut drive = drive::spawn_drive(
         &args.robot,
         &scenario,
         &instance,
         &args.out.join("truth.json"),
     )?;
-    std::thread::sleep(Duration::from_secs(1));
+    let drive_node = wait_node(drive.id()).unwrap_or_default();
+    std::thread::sleep(Duration::from_millis(500));
     let drive_only = shm_footprint();
     let mut rng = Rng(args.seed);
     let mut rounds = Vec::new();
     let mut result = Ok(());
     for k in 0..args.kills {
-        match one_round(k, args, &instance, &mut rng, drive_only) {
+        match one_round(k, args, &instance, &mut rng) {
             Ok(r) => {
                 eprintln!(
                     "round {k:3} {:9} logged {:7.1} ms loss {:>6} ms cycles {:5} max step {:6.1} ms torn {} {}",
@@ -341,7 +370,11 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         }
     }
     drive::stop_child(&mut drive);
-    let (_, shm_end) = settle(baseline);
+    let (_, mut drive_leftovers) = settle(&drive_node, true);
+    if drive_node.ports.is_empty() {
+        drive_leftovers.push("drive node not found".into());
+    }
+    let shm_end = shm_footprint();
     result?;
     let kills: Vec<&Round> = rounds.iter().filter(|r| r.mode != "sigterm").collect();
     let mut losses: Vec<f64> = kills.iter().filter_map(|r| r.loss_ms).collect();
@@ -358,6 +391,8 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         max_loss_ms: args.max_loss_ms,
         cycles_recovered: rounds.iter().map(|r| r.cycles).sum(),
         counted_drops: rounds.iter().map(|r| r.counted_drops).sum(),
+        drive_objects: drive_node.ports.len() + drive_node.services.len(),
+        drive_leftovers,
         shm_baseline: baseline,
         shm_drive_only: drive_only,
         shm_end,

@@ -128,7 +128,11 @@ pub fn write_looping_scenario(
                 .unwrap_or(toml::Value::Array(vec![]))
         })
         .collect();
-    if wps.len() < 2 || times.windows(2).any(|w| !(w[1] > w[0])) {
+    if wps.len() < 2
+        || times
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(cfg_err(scenario, "need >= 2 waypoints, increasing times"));
     }
     let seg: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();

@@ -358,8 +358,9 @@ fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), SupervisorError> {
     println!(
         "kill-campaign: {} rounds ({} SIGKILL, {} timed to a flush, {} SIGTERM): {} failures; \
          torn tails {}; loss before kill p50 {:.1} ms, max {:.1} ms (limit {} ms); \
-         {} cycles recovered, {} counted drops; iceoryx2 objects baseline {:?}, \
-         drive only {:?}, end {:?}",
+         {} cycles recovered, {} counted drops; daemon objects left after any kill: {}; \
+         drive objects ({}) left after it stopped: {}; machine-wide iceoryx2 objects \
+         baseline {:?}, drive only {:?}, end {:?}",
         rep.rounds,
         rep.kills,
         rep.mid_flush_kills,
@@ -371,6 +372,12 @@ fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), SupervisorError> {
         rep.max_loss_ms,
         rep.cycles_recovered,
         rep.counted_drops,
+        rep.per_round
+            .iter()
+            .map(|r| r.leftover_objects.len())
+            .sum::<usize>(),
+        rep.drive_objects,
+        rep.drive_leftovers.len(),
         rep.shm_baseline,
         rep.shm_drive_only,
         rep.shm_end

@@ -81,3 +81,73 @@ pub fn cleanup_dead_nodes() -> u64 {
         Err(_) => 0,
     }
 }
+
+/// The iceoryx2 objects of one process's node, attributed exactly (so other iceoryx2 users on
+/// the machine do not blur the check): its node id and the ids of its ports and services, read
+/// from `/tmp/iceoryx2/nodes/<node id>/` (`iox2_node.details` names the process id).
+#[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
+pub struct NodeObjects {
+    /// Node id.
+    pub node_id: String,
+    /// Port ids (`*.port_tag`).
+    pub ports: Vec<String>,
+    /// Service hashes (`*.service_tag`).
+    pub services: Vec<String>,
+}
+
+/// The node of process `pid`, if it has one.
+pub fn node_of_pid(pid: u32) -> Option<NodeObjects> {
+    let want = format!("process = {pid}");
+    let dirs = std::fs::read_dir("/tmp/iceoryx2/nodes").ok()?;
+    for d in dirs.flatten() {
+        let details =
+            std::fs::read_to_string(d.path().join("iox2_node.details")).unwrap_or_default();
+        if !details.lines().any(|l| l.trim() == want) {
+            continue;
+        }
+        let mut n = NodeObjects {
+            node_id: d.file_name().to_string_lossy().into_owned(),
+            ..NodeObjects::default()
+        };
+        for e in std::fs::read_dir(d.path()).ok()?.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let id = name.trim_start_matches("iox2_");
+            if let Some(p) = id.strip_suffix(".port_tag") {
+                n.ports.push(p.to_string());
+            } else if let Some(s) = id.strip_suffix(".service_tag") {
+                n.services.push(s.to_string());
+            }
+        }
+        return Some(n);
+    }
+    None
+}
+
+fn names_below(p: &Path, out: &mut Vec<String>) {
+    let Ok(d) = std::fs::read_dir(p) else {
+        return;
+    };
+    for e in d.flatten() {
+        out.push(e.file_name().to_string_lossy().into_owned());
+        if e.file_type().is_ok_and(|t| t.is_dir()) {
+            names_below(&e.path(), out);
+        }
+    }
+}
+
+/// Entries of `/dev/shm` and `/tmp/iceoryx2` still carrying the node's id, one of its port
+/// ids, or (with `with_services`) one of its service hashes.
+pub fn leftovers(n: &NodeObjects, with_services: bool) -> Vec<String> {
+    let mut names = Vec::new();
+    names_below(Path::new("/dev/shm"), &mut names);
+    names_below(Path::new("/tmp/iceoryx2"), &mut names);
+    let mut ids: Vec<&str> = vec![n.node_id.as_str()];
+    ids.extend(n.ports.iter().map(String::as_str));
+    if with_services {
+        ids.extend(n.services.iter().map(String::as_str));
+    }
+    names
+        .into_iter()
+        .filter(|name| ids.iter().any(|id| !id.is_empty() && name.contains(id)))
+        .collect()
+}

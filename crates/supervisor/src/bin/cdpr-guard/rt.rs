@@ -127,7 +127,7 @@ pub fn tune() -> Tuning {
 }
 
 /// SCHED_FIFO priority of the recorder's writer thread: above every ordinary process (so a
-/// busy machine cannot starve the 50 ms flush), below the loop (which always preempts it).
+/// busy machine cannot starve the 25 ms flush), below the loop (which always preempts it).
 pub const RECORDER_PRIORITY: i32 = 10;
 
 /// The recorder thread's hook: SCHED_FIFO [`RECORDER_PRIORITY`] for the calling thread (no
