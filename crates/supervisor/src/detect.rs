@@ -153,7 +153,8 @@ impl Detector {
             } else {
                 None
             };
-        let mut declared: Option<(usize, f64)> = None;
+        // (cable, consecutive votes, tension drop below its level in N)
+        let mut declared: Option<(usize, u32, f64)> = None;
         for i in 0..n {
             if !in_mask(active, i) {
                 self.votes[i] = 0;
@@ -184,9 +185,18 @@ impl Detector {
                 0
             };
             if self.votes[i] >= d.debounce_cycles.max(1) {
-                let score = tau_hat / thr;
-                if declared.is_none_or(|(_, best)| score < best) {
-                    declared = Some((i, score));
+                // Several cables can go slack together (the platform swings after the break
+                // and a cable on the far side unloads; a transport gap can hide which went
+                // first): name the one that started voting first, then the one that lost the
+                // most tension (the broken cable carried its share of the load; a cable that
+                // slackens by the motion was already lightly loaded). Comparing estimates
+                // that are all ~0 would let the noise decide.
+                let drop = level - tau_hat;
+                let better = declared.is_none_or(|(_, v, best)| {
+                    self.votes[i] > v || (self.votes[i] == v && drop > best)
+                });
+                if better {
+                    declared = Some((i, self.votes[i], drop));
                 }
             }
         }
@@ -209,6 +219,6 @@ impl Detector {
         self.prev_t_ns = s.t_mono_ns;
         self.prev_seq = s.seq;
         self.has_prev = true;
-        declared.map(|(i, _)| i)
+        declared.map(|(i, _, _)| i)
     }
 }
