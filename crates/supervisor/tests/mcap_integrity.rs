@@ -116,10 +116,10 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
     assert_eq!(rep["clean_stops"], 2);
     assert_eq!(rep["failures"], 0);
     assert!(rep["loss_ms_max"].as_f64().unwrap() <= 100.0);
-    assert_eq!(
-        rep["shm_end"], rep["shm_baseline"],
-        "iceoryx2 objects back to baseline"
-    );
+    // the drive's node, ports and services are gone after it stopped (attributed exactly;
+    // machine-wide counts are blurred by other iceoryx2 users on a shared machine)
+    assert!(rep["drive_objects"].as_u64().unwrap() > 0);
+    assert_eq!(rep["drive_leftovers"].as_array().unwrap().len(), 0);
     let rounds = rep["per_round"].as_array().unwrap();
     let mut recovered = 0;
     for round in rounds {

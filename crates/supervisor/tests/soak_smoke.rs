@@ -1,6 +1,6 @@
 //! SUP-REQ-032 (issue 8, soak): a short `cdpr-guard soak` (two real processes at 1 kHz, 15 s of
 //! looping nominal flight, the recorder on) shows no resource growth and no missed command:
-//! open fds of both processes and the iceoryx2 objects identical at start (after warm-up) and
+//! open fds of both processes and their iceoryx2 objects identical at start (after warm-up) and
 //! end, daemon RSS growth below 8 MiB (the recorder's chunk index grows by a few bytes per 25 ms
 //! chunk; allocator noise), a command for every cycle, every command received valid by the
 //! drive, the drive's watchdog never tripped, the log finished and contiguous. Timings are
@@ -62,7 +62,13 @@ fn short_soak_has_no_growth_and_no_missed_commands() {
         s["daemon"]["threads"], e["daemon"]["threads"],
         "daemon threads"
     );
-    assert_eq!(s["shm"], e["shm"], "iceoryx2 objects");
+    // the two processes' own iceoryx2 objects (attributed by node, port and service id; the
+    // machine-wide count is blurred by other iceoryx2 users)
+    assert!(u(&s["own_iceoryx2_objects"]) > 0);
+    assert_eq!(
+        s["own_iceoryx2_objects"], e["own_iceoryx2_objects"],
+        "iceoryx2 objects"
+    );
     let growth = u(&e["daemon"]["rss_kb"]) as i64 - u(&s["daemon"]["rss_kb"]) as i64;
     assert!(
         growth <= RSS_GROWTH_TOLERANCE_KB,

@@ -384,7 +384,8 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         kills: kills.len() as u32,
         mid_flush_kills: kills.iter().filter(|r| r.mode == "mid_flush").count() as u32,
         clean_stops: rounds.iter().filter(|r| r.mode == "sigterm").count() as u32,
-        failures: rounds.iter().filter(|r| !r.ok).count() as u32 + u32::from(shm_end != baseline),
+        failures: rounds.iter().filter(|r| !r.ok).count() as u32
+            + u32::from(!drive_leftovers.is_empty()),
         torn_tails: kills.iter().filter(|r| r.torn_tail).count() as u32,
         loss_ms_p50: losses.get(losses.len() / 2).copied().unwrap_or(0.0),
         loss_ms_max: losses.last().copied().unwrap_or(0.0),

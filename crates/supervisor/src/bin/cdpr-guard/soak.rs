@@ -15,7 +15,9 @@ use supervisor::daemon::histogram::Percentiles;
 use supervisor::daemon::{self, CycleTiming, DaemonOptions, StopPolicy};
 use supervisor::recorder::verify::check_log;
 
-use crate::procinfo::{ProcResources, ShmFootprint, resources, shm_footprint};
+use crate::procinfo::{
+    ProcResources, ShmFootprint, leftovers, node_of_pid, resources, shm_footprint,
+};
 use crate::{drive, err, load, meta_for, rt};
 
 /// Soak settings.
@@ -44,8 +46,19 @@ pub struct Snapshot {
     pub daemon: ProcResources,
     /// The drive process.
     pub drive: ProcResources,
-    /// iceoryx2 objects on the machine.
+    /// iceoryx2 objects on the machine (informative: other users blur it).
     pub shm: ShmFootprint,
+    /// iceoryx2 objects (shared memory + files) of the daemon's and the drive's nodes, ports
+    /// and services, attributed exactly.
+    pub own_iceoryx2_objects: u64,
+}
+
+fn own_objects(drive_pid: u32) -> u64 {
+    [std::process::id(), drive_pid]
+        .into_iter()
+        .filter_map(node_of_pid)
+        .map(|n| leftovers(&n, true).len() as u64)
+        .sum()
 }
 
 /// Drive-side counters from its ground truth (written when it stops).
@@ -120,6 +133,7 @@ fn monitor(
     drive_pid: u32,
     stop: &AtomicBool,
     warmup: Duration,
+    until: Duration,
 ) -> (Option<Snapshot>, Snapshot, Vec<Snapshot>, u64) {
     let t0 = Instant::now();
     let pid = drive_pid.to_string();
@@ -128,13 +142,16 @@ fn monitor(
     let mut timeline = Vec::new();
     let mut next_minute = 0u64;
     let mut rss_max = 0;
-    while !stop.load(Ordering::Relaxed) {
+    // the last snapshot is taken while the loop still runs (before its stop policy tears the
+    // endpoint down)
+    while !stop.load(Ordering::Relaxed) && t0.elapsed() < until {
         std::thread::sleep(Duration::from_millis(250));
         let s = Snapshot {
             t_s: t0.elapsed().as_secs(),
             daemon: resources("self"),
             drive: resources(&pid),
             shm: shm_footprint(),
+            own_iceoryx2_objects: own_objects(drive_pid),
         };
         if s.drive.threads == 0 {
             break; // the drive is gone: the run is ending
@@ -195,9 +212,10 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
     let stop2 = Arc::clone(&stop);
     let pid = child.id();
     let warmup = Duration::from_secs_f64(args.warmup_s);
+    let until = duration.saturating_sub(Duration::from_secs(1).min(duration / 10));
     let mon = std::thread::Builder::new()
         .name("cdpr-soak-monitor".into())
-        .spawn(move || monitor(pid, &stop2, warmup))
+        .spawn(move || monitor(pid, &stop2, warmup, until))
         .map_err(|e| err("spawn monitor", e))?;
     let mut timing = CycleTiming::new();
     let t0 = Instant::now();
