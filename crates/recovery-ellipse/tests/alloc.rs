@@ -86,6 +86,11 @@ fn hot_calls_do_not_allocate() {
                 spatial.plan(&s, Strategy::Barycenter).status == PlanStatus::Feasible,
             ));
             acc += verify_plan(&plan, &spatial.verify_bounds(), 1e-3).max_tension_n;
+            // the rescan path of a failing verification (too short: tensions out of bounds)
+            let short = plan.with_duration(0.2 * plan.ellipse().duration_s);
+            let rep = verify_plan(&short, &spatial.verify_bounds(), 1e-3);
+            acc += f64::from(u8::from(rep.pass)) + rep.t_violation_s;
+            acc += verify_plan(&pplan, &planar.verify_bounds(), 1e-3).min_tension_n;
         }
     }
     ACTIVE.with(|a| a.set(false));
