@@ -202,10 +202,15 @@ pub(crate) fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta 
     );
     e.insert(
         "supervisor_config".into(),
-        format!("{:?}", SupervisorConfig::default()),
+        // the tuning this daemon builds its core with (replay rebuilds the core from it)
+        format!("{:?}", daemon_config()),
     );
-    e
-        .insert("replay".into(), "feed /input through Supervisor::new(robot, SupervisorConfig::default(), safe points, RecoveryPlanners::from_robot) with now_ns".into());
+    e.insert(
+        "replay".into(),
+        "feed /input through Supervisor::new(robot, supervisor_config, safe points, \
+         RecoveryPlanners::from_robot) with now_ns (supervisor::replay::replay_log)"
+            .into(),
+    );
     m
 }
 
