@@ -223,3 +223,52 @@ fn drive_follows_commands_then_watchdog_stops_it() {
         );
     }
 }
+
+fn signal(child: &Child, sig: &str) {
+    let st = Command::new("kill")
+        .args(["-s", sig, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success(), "kill -s {sig}");
+}
+
+/// A drive frozen with SIGSTOP and resumed with SIGCONT keeps running (the interrupted sleep
+/// is not a stop request): samples resume in the same session with increasing sequence
+/// numbers; SIGTERM then stops it cleanly (exit 0, ground truth printed).
+#[test]
+fn sigstop_sigcont_keeps_running_sigterm_stops_cleanly() {
+    cdpr_wire::quiet_iceoryx2_logs();
+    let name = "planar_square_linear";
+    let (hash, _) = robot_hash(name);
+    let inst = format!("ts-{}-{}", std::process::id(), cdpr_wire::monotonic_ns());
+    let guard = GuardEndpoint::new(&inst, "test-guard", hash).unwrap();
+    let mut child = spawn_drive(name, &inst, 60.0);
+    let before = collect(&guard, 100, 20, |_| {});
+    assert!(before.len() >= 100);
+    for ms in [1, 50, 300] {
+        signal(&child, "STOP");
+        std::thread::sleep(Duration::from_millis(ms));
+        signal(&child, "CONT");
+        let after = collect(&guard, 100, 20, |_| {});
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the drive exited after SIGSTOP {ms} ms + SIGCONT"
+        );
+        assert!(after.len() >= 100, "samples resume after {ms} ms");
+        assert!(
+            after
+                .iter()
+                .all(|s| s.header.session_id == before[0].header.session_id)
+        );
+        assert!(after.windows(2).all(|w| w[1].header.seq > w[0].header.seq));
+    }
+    signal(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "SIGTERM: clean stop, {:?}",
+        out.status
+    );
+    let truth: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(truth["cycles"].as_u64().unwrap() > 300);
+}

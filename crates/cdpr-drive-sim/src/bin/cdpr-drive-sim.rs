@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 use cdpr_drive_sim::{DriveSim, GroundTruth, Publish, Scenario};
 use cdpr_wire::{DriveEndpoint, EncoderSample, TensionCommand};
 use clap::Parser;
+use iceoryx2::node::{Node, NodeWaitFailure};
+use iceoryx2::service::ipc;
 
 /// Simulated drive for cdpr-guard (iceoryx2).
 #[derive(Debug, Parser)]
@@ -47,6 +49,20 @@ fn emit(truth: &GroundTruth, path: Option<&PathBuf>) {
             }
         }
         Err(e) => eprintln!("cdpr-drive-sim: ground truth JSON: {e}"),
+    }
+}
+
+/// Sleeps `d` on the node; true only for a termination request (SIGINT / SIGTERM). A sleep
+/// cut short by another signal (e.g. SIGCONT after a SIGSTOP freeze) is not a stop request:
+/// iceoryx2 reports it as `Interrupt`, so the pending termination flag is checked again.
+fn stop_requested(node: &Node<ipc::Service>, d: Duration) -> bool {
+    match node.wait(d) {
+        Ok(()) => false,
+        Err(NodeWaitFailure::TerminationRequest) => true,
+        Err(NodeWaitFailure::Interrupt) => matches!(
+            node.wait(Duration::ZERO),
+            Err(NodeWaitFailure::TerminationRequest)
+        ),
     }
 }
 
@@ -105,7 +121,7 @@ fn run(args: &Args) -> Result<i32, Box<dyn std::error::Error>> {
         next += period;
         let now = Instant::now();
         if next > now {
-            if ep.node().wait(next - now).is_err() {
+            if stop_requested(ep.node(), next - now) {
                 break 0; // SIGINT / SIGTERM: clean stop
             }
         } else if now - next > period * 20 {
