@@ -1,9 +1,10 @@
 //! SUP-REQ-032 (issue 8, soak): a short `cdpr-guard soak` (two real processes at 1 kHz, 15 s of
 //! looping nominal flight, the recorder on) shows no resource growth and no missed command:
 //! open fds of both processes and their iceoryx2 objects identical at start (after warm-up) and
-//! end, daemon RSS growth below 8 MiB (the recorder's chunk index grows by a few bytes per 25 ms
-//! chunk; allocator noise), a command for every cycle, every command received valid by the
-//! drive, the drive's watchdog never tripped, the log finished and contiguous. Timings are
+//! end, daemon RSS growth below 8 MiB (the mcap writer keeps ~320 B of chunk index per 25 ms
+//! chunk; allocator noise), a command for every cycle, no command the drive received invalid (the
+//! drive may miss some when its 8-deep buffer overflows under load), its watchdog never tripped,
+//! the log finished and contiguous. Timings are
 //! reported, never asserted (the full 10-minute soak is a documented command).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
