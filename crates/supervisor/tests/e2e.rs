@@ -34,10 +34,12 @@ fn demo_two_processes_per_shipped_scenario() {
     for (run, (robot, scenario)) in (0..repeat).flat_map(|k| scenarios.iter().map(move |s| (k, s)))
     {
         let r = root();
-        // A run is retried (at most twice) only when the drive's own 20 ms command watchdog
-        // tripped (`truth.json`: the host starved the two processes, the drive stopped
-        // locally and every cable looked slack): that is the environment, not the
-        // supervisor. Every assertion below applies unchanged to the run that is kept.
+        // A run is retried (at most twice) only when it did not end in Hold and the drive's
+        // own 20 ms command watchdog tripped (`truth.json`): the host starved the guard, its
+        // commands went stale, the drive stopped locally and every cable looked slack. That
+        // is the environment, not the supervisor (after Hold the demo's daemon exits and the
+        // watchdog trips by design, so a trip alone is not a reason). Every assertion below
+        // applies unchanged to the run that is kept.
         let mut attempt = 0;
         let out = loop {
             let out = std::env::temp_dir().join(format!(
@@ -63,8 +65,10 @@ fn demo_two_processes_per_shipped_scenario() {
             let truth: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(out.join("truth.json")).unwrap()).unwrap();
             let tripped = truth["watchdog_tripped_at_s"].as_f64();
+            let summary: Summary =
+                serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
             match tripped {
-                Some(t) if attempt < 2 => {
+                Some(t) if attempt < 2 && summary.final_mode != "Hold" => {
                     println!(
                         "{scenario} run {run}: drive watchdog tripped at {t:.3} s (no guard \
                          command for 20 ms: host starvation), rerun"
