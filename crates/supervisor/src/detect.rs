@@ -14,6 +14,15 @@
 //! `max(slack_fraction * tension_min_n, slack_floor_n)`, or when it is the unique consistent
 //! leave-one-out exclusion while the full fit is inconsistent. `debounce_cycles` consecutive votes
 //! declare `Break(i)`.
+//!
+//! Second break (SUP-REQ-022): during a recovery or hold the guard commands the tensions
+//! itself. When the other trusted cables fix the position (at least `dof` of them), a cable
+//! votes when its estimate falls below `slack_fraction` of the tension the guard commanded, and
+//! `Break(i)` is declared after [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] votes once the winch
+//! over-speed is confirmed: the drum has wound in [`REEL_IN_GROWTH_M`] more cable than the
+//! anchor-platform distance from the other cables allows since the cable started voting (a
+//! slack but intact cable pays out instead). Otherwise the vote uses
+//! `min(mean, commanded)` and `recovery_debounce_cycles` inside the switch-over window.
 
 use nalgebra::Vector3;
 
@@ -25,6 +34,41 @@ use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
 pub const MAX_ACCEL_GAP: u64 = 4;
 
+/// Debounce of a second break, cycles, once the switch-over window after the first break
+/// (`recovery_debounce_cycles` cycles) is over, or at any time when the reel-in deficit
+/// confirms it. A broken cable's estimate stays at ~0 against a commanded tension of at
+/// least `tension_min_n`; ten consecutive votes (10 ms at 1 kHz) keep a single noisy
+/// estimate from declaring a break.
+pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
+
+/// Growth of the reel-in deficit (length the other cables' geometry gives a cable minus its
+/// measured length) since the cable started voting that confirms a second break against a
+/// commanded tension, m. A free drum spun up by the motor torque winds in cable
+/// quadratically in time (2 mm after about 10 ms on `planar_square_4`); an intact cable that
+/// goes slack pays out instead (the deficit falls). Encoder and FK noise are ~1e-5 m.
+pub const REEL_IN_GROWTH_M: f64 = 0.002;
+
+/// Length that the geometry of the other trusted cables gives cable `i`, minus its measured
+/// length, m (`None` when the others do not fix the position, or their fit fails).
+fn reel_in_deficit_m(
+    robot: &RobotParams,
+    cfg: &SupervisorConfig,
+    d: &DetectInput<'_>,
+    active: CableMask,
+    i: usize,
+) -> Option<f64> {
+    let others = active & !(1u16 << i);
+    if !in_mask(active, i) || (others.count_ones() as usize) < robot.dof() {
+        return None;
+    }
+    let fit = fk_ls(robot, d.lengths_m, others, d.position_m, 3);
+    if !fit.ok || fit.rms_residual_m > 0.25 * cfg.loo_residual_m {
+        return None;
+    }
+    let a = Vector3::from(robot.cables[i].anchor_eff_in_world_m);
+    Some((a - fit.position_m).norm() - d.lengths_m[i])
+}
+
 /// Detector state (debounce counters, previous rates).
 #[derive(Debug, Clone, Copy)]
 pub struct Detector {
@@ -33,6 +77,7 @@ pub struct Detector {
     prev_seq: u64,
     has_prev: bool,
     votes: [u32; MAX_CABLES],
+    deficit_start_m: [f64; MAX_CABLES],
     ref_n: [f64; MAX_CABLES],
     dev_n: [f64; MAX_CABLES],
     has_ref: bool,
@@ -46,6 +91,7 @@ impl Default for Detector {
             prev_seq: 0,
             has_prev: false,
             votes: [0; MAX_CABLES],
+            deficit_start_m: [f64::NAN; MAX_CABLES],
             ref_n: [0.0; MAX_CABLES],
             dev_n: [0.0; MAX_CABLES],
             has_ref: false,
@@ -70,8 +116,9 @@ pub struct DetectInput<'a> {
     /// Tensions the drive was commanded to apply (recovery / hold), used as the expected
     /// level instead of the nominal-flight average.
     pub expected_n: Option<&'a [f64; MAX_CABLES]>,
-    /// Debounce to use this cycle (longer during a recovery: transient slack while the
-    /// drive switches to the commanded torques is not a second break).
+    /// Debounce to use this cycle (longer in the switch-over window right after a break:
+    /// transient slack while the drive switches to the commanded torques is not a second
+    /// break; [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] once that window is over).
     pub debounce_cycles: u32,
 }
 
@@ -162,9 +209,26 @@ impl Detector {
             }
             let c = &robot.cables[i];
             let tau_hat = res.tension_est_n[i];
-            let level = match d.expected_n {
-                Some(e) => e[i].min(self.ref_n[i]),
-                None => self.ref_n[i],
+            // During a recovery / hold the guard itself commands the tensions. When the other
+            // trusted cables fix the position on their own, the vote compares the estimate
+            // with the commanded tension (known exactly; the running mean would follow a
+            // broken cable's estimate down to ~0, and its deviation, inflated by the
+            // switch-over transient, would mask the drop), and the declaration needs the winch
+            // over-speed signature: while it votes, the drum reels in more cable than the
+            // anchor-platform distance given by the other cables allows (the reel-in deficit
+            // grows). A cable that merely goes slack gets longer than that distance instead.
+            let commanded = d
+                .expected_n
+                .map(|e| e[i])
+                .filter(|t| t.is_finite() && *t > 0.0);
+            let deficit = match commanded {
+                Some(_) => reel_in_deficit_m(robot, cfg, d, active, i),
+                None => None,
+            };
+            let level = match (commanded, deficit, d.expected_n) {
+                (Some(t), Some(_), _) => t,
+                (_, _, Some(e)) => e[i].min(self.ref_n[i]),
+                _ => self.ref_n[i],
             };
             // below a fraction of the expected level, and below half the minimum tension when
             // the robot has one (a cable at its lower bound is not broken) ...
@@ -173,8 +237,12 @@ impl Detector {
                 thr = thr.min(0.5 * c.tension_min_n);
             }
             let thr = thr.max(cfg.slack_floor_n);
-            // ... and a drop well outside the estimator's own noise (mean absolute deviation)
-            let clear_drop = level - tau_hat > cfg.noise_factor * self.dev_n[i];
+            // ... and a drop well outside the estimator's own noise (mean absolute deviation);
+            // against a commanded level, outside `noise_factor * slack_floor_n`
+            let clear_drop = match deficit {
+                Some(_) => level - tau_hat > cfg.noise_factor * cfg.slack_floor_n,
+                None => level - tau_hat > cfg.noise_factor * self.dev_n[i],
+            };
             let measured = s.tension_n[i];
             let slack = (accel_ok && self.has_ref && tau_hat < thr && clear_drop)
                 || (measured.is_finite() && measured < thr);
@@ -184,7 +252,17 @@ impl Detector {
             } else {
                 0
             };
-            if self.votes[i] >= d.debounce_cycles.max(1) {
+            if self.votes[i] == 1 {
+                self.deficit_start_m[i] = deficit.unwrap_or(f64::NAN);
+            }
+            let (debounce, confirmed) = match deficit {
+                Some(def) => (
+                    d.debounce_cycles.min(SETTLED_RECOVERY_DEBOUNCE_CYCLES),
+                    def - self.deficit_start_m[i] > REEL_IN_GROWTH_M,
+                ),
+                None => (d.debounce_cycles, true),
+            };
+            if self.votes[i] >= debounce.max(1) && confirmed {
                 // Several cables can go slack together (the platform swings after the break
                 // and a cable on the far side unloads; a transport gap can hide which went
                 // first): name the one that started voting first, then the one that lost the

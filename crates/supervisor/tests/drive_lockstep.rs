@@ -27,6 +27,10 @@ fn scenario(name: &str) -> Scenario {
 struct Run {
     detected: Option<(usize, u64)>,
     cut: Option<(usize, u64)>,
+    /// every break event: (cable, seq of the sample it was declared on, mode after)
+    breaks: Vec<(usize, u64, Mode)>,
+    /// every cut: (cable, first seq after)
+    cuts: Vec<(usize, u64)>,
     final_mode: Mode,
     plan: String,
     cycles: u64,
@@ -97,7 +101,7 @@ fn run(sc: &Scenario, seed: u64) -> Run {
                     ))
             {
                 println!(
-                    "{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?}",
+                    "{k} {:?} brk={:?} rej={:?} p={:.3?} v={:.3?} ref={:.3?} est={:.1?} cmd={:.1?} truth={:.1?} votes={:?} rr={:.2?}",
                     out.status.mode,
                     out.events.break_detected,
                     st.rejection,
@@ -106,7 +110,9 @@ fn run(sc: &Scenario, seed: u64) -> Run {
                     out.reference_m,
                     &out.residuals.tension_est_n[..n],
                     &out.command.tension_n[..n],
-                    &sim.truth().tension_n[..n]
+                    &sim.truth().tension_n[..n],
+                    &out.residuals.votes[..n],
+                    &out.residuals.rate_residual_m_s[..n]
                 );
             }
             if r.modes.last() != Some(&out.status.mode) {
@@ -122,6 +128,9 @@ fn run(sc: &Scenario, seed: u64) -> Run {
             }
             if let (Some(i), None) = (out.events.break_detected, r.detected) {
                 r.detected = Some((i, s.seq));
+            }
+            if let Some(i) = out.events.break_detected {
+                r.breaks.push((i, s.seq, out.status.mode));
             }
             if matches!(out.status.mode, Mode::Recovery(_) | Mode::Hold(_)) {
                 for i in 0..n {
@@ -143,6 +152,11 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     }
     let t = sim.truth();
     r.cut = t.cuts.first().map(|c| (c.cable, c.first_seq_after));
+    r.cuts = t
+        .cuts
+        .iter()
+        .map(|c| (c.cable, c.first_seq_after))
+        .collect();
     r.final_mode = sup.mode();
     r.plan = sup.plan().kind.name().to_string();
     let ct = sup.counters();
@@ -171,6 +185,12 @@ fn check_break_run(name: &str, r: &Run) -> u64 {
     assert_eq!(found, cable, "{name}: wrong cable named");
     let latency = seq + 1 - first_seq;
     assert!(latency <= 5, "{name}: detection latency {latency} cycles");
+    assert_eq!(
+        r.breaks.len(),
+        1,
+        "{name}: a second break declared: {:?}",
+        r.breaks
+    );
     assert_eq!(r.non_finite, 0, "{name}: non-finite command");
     assert_eq!(r.out_of_bounds, 0, "{name}: tension out of bounds");
     assert_eq!(r.commands, r.cycles, "{name}: a command on every cycle");
@@ -329,4 +349,82 @@ fn duplicates_gaps_bit_flips_wrong_hash_and_new_session() {
     assert!(r.rejections.contains(&Rejection::ConfigHash));
     // the new session disarms (the restarted drive is not supervised until re-armed)
     assert_eq!(r.final_mode, Mode::Disarmed);
+}
+
+/// SUP-REQ-022: a second cable cut while the recovery of the first executes (the shipped
+/// `rel_second_cut` scenario, then every remaining cable cut inside the switch-over window,
+/// during the recovery and during the hold) is named within `SECOND_CUT_MAX_CYCLES` of the
+/// cut, and the guard goes to SafeStop and stays there (latched: no motion resumes without
+/// a re-arm).
+#[test]
+fn second_cut_during_recovery_is_named_and_latches_safe_stop() {
+    // debounce SETTLED_RECOVERY_DEBOUNCE_CYCLES (10) plus the reel-in confirmation
+    const SECOND_CUT_MAX_CYCLES: u64 = 20;
+    let base = scenario("rel_second_cut");
+    let first_at = base.faults[0].at_s;
+    let mut cases = vec![(base.faults[1].at_s, 3usize)];
+    for second in [0usize, 2, 3] {
+        for dt in [0.05, 0.4, 1.4] {
+            cases.push((first_at + dt, second));
+        }
+    }
+    let mut lat = Vec::new();
+    for (k, (at_s, second)) in cases.into_iter().enumerate() {
+        let mut sc = base.clone();
+        sc.faults[1] = Fault {
+            at_s,
+            kind: FaultKind::CutCable { cable: second },
+        };
+        let r = run(&sc, base.seed + k as u64);
+        let name = format!("second cut of cable {second} at {at_s:.2} s");
+        assert_eq!(r.cuts.len(), 2, "{name}: cuts {:?}", r.cuts);
+        let (c1, s1) = r.cuts[0];
+        let (c2, s2) = r.cuts[1];
+        assert_eq!(c2, second);
+        assert!(
+            r.breaks.len() >= 2,
+            "{name}: second break never declared: {:?}",
+            r.breaks
+        );
+        let (b1, q1, m1) = r.breaks[0];
+        assert_eq!(b1, c1, "{name}: first break named {b1}, cut {c1}");
+        assert!(
+            q1 + 1 - s1 <= 5,
+            "{name}: first break latency {}",
+            q1 + 1 - s1
+        );
+        assert!(matches!(m1, Mode::Recovery(c) if c == c1));
+        let (b2, q2, m2) = r.breaks[1];
+        assert_eq!(b2, c2, "{name}: second break named {b2}, cut {c2}");
+        assert!(q2 >= s2, "{name}: second break declared before the cut");
+        let latency = q2 + 1 - s2;
+        assert!(
+            latency <= SECOND_CUT_MAX_CYCLES,
+            "{name}: second break latency {latency} cycles (cut {} cycles after the first)",
+            s2 - s1
+        );
+        assert_eq!(m2, Mode::SafeStop, "{name}: mode after the second break");
+        assert_eq!(
+            r.breaks.len(),
+            2,
+            "{name}: extra break events {:?}",
+            r.breaks
+        );
+        assert_eq!(r.final_mode, Mode::SafeStop, "{name}: modes {:?}", r.modes);
+        let after = r.modes.iter().position(|m| *m == Mode::SafeStop).unwrap();
+        assert_eq!(
+            after,
+            r.modes.len() - 1,
+            "{name}: left SafeStop: {:?}",
+            r.modes
+        );
+        assert_eq!(r.non_finite, 0, "{name}: non-finite command");
+        assert_eq!(r.commands, r.cycles, "{name}: a command on every cycle");
+        println!(
+            "{name} ({} cycles after the first): named after {latency} cycles",
+            s2 - s1
+        );
+        lat.push(latency);
+    }
+    println!("second cut latencies (cycles): {lat:?}");
 }
