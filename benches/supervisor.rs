@@ -21,8 +21,8 @@ use rand_chacha::ChaCha8Rng;
 use supervisor::exec::{Bounds, distribute};
 use supervisor::kin::{CableGeometry, fk_ls, full_mask, ik};
 use supervisor::{
-    CycleInput, CycleOutput, Mode, OperatorRequest, PlanKind, RecoveryPlanners, RobotParams, Sample,
-    Supervisor, SupervisorConfig,
+    CycleInput, CycleOutput, Mode, OperatorRequest, PlanKind, RecoveryPlanners, RobotParams,
+    Sample, Supervisor, SupervisorConfig,
 };
 
 struct Gen {
