@@ -149,6 +149,41 @@ fn bench(c: &mut Criterion) {
         });
         // nominal cycle: a stream of fresh samples
         let samples: Vec<Sample> = (0..4000).map(|j| g.sample(k0 + j, None)).collect();
+        // The stream must be accepted (not rejected early by validation) for the number to
+        // mean a full cycle: check it on a copy before timing.
+        {
+            let mut probe = sup.clone();
+            let mut o = CycleOutput::default();
+            let before = probe.counters();
+            for smp in &samples {
+                probe.step(
+                    &CycleInput::with_sample(*smp),
+                    smp.t_mono_ns + 100_000,
+                    &mut o,
+                );
+            }
+            let after = probe.counters();
+            assert_eq!(
+                probe.mode(),
+                Mode::Monitor,
+                "{name}: nominal stream left Monitor"
+            );
+            assert_eq!(
+                after.invalid_samples - before.invalid_samples,
+                0,
+                "{name}: nominal samples rejected"
+            );
+            assert_eq!(
+                after.duplicates - before.duplicates,
+                0,
+                "{name}: nominal samples taken as duplicates"
+            );
+            println!(
+                "{name}: nominal stream accepted: {} samples, gaps {}",
+                samples.len(),
+                after.gaps - before.gaps
+            );
+        }
         let mut s_nom = sup.clone();
         let mut out = CycleOutput::default();
         let mut j = 0usize;
