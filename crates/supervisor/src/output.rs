@@ -210,6 +210,115 @@ pub struct Events {
     pub plan_selected: bool,
     /// Why the sample was rejected this cycle, if it was.
     pub rejection: Option<crate::validate::Rejection>,
+    /// Why the recovery of this cycle's plan selection was chosen (what each planner of the
+    /// chain ellipse -> linear -> fallback answered). Meaningful when `plan_selected`; set
+    /// by the core's plan selection ([`Selection::NOT_RECORDED`] when it does not fill it).
+    pub selection: Selection,
+}
+
+/// What the ellipse planner answered at a plan selection (a `Copy` mirror of
+/// `recovery_ellipse::PlanStatus`, so the record stays fixed-size).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EllipseOutcome {
+    /// Not recorded by the core.
+    #[default]
+    NotRecorded,
+    /// No elliptic planner exists for this cable (no landing region / not applicable).
+    Absent,
+    /// A verified plan was returned (selected).
+    Feasible,
+    /// The failure position is outside the collision box.
+    OutsideCollisionBox,
+    /// The failure speed exceeds the planner's `v_f,max`.
+    SpeedTooHigh,
+    /// No landing region for the failure state.
+    NoLandingRegion,
+    /// No finite recovery time.
+    NoFiniteTime,
+    /// The plan failed its tension / collision verification.
+    VerificationFailed,
+    /// The transition arc failed.
+    TransitionFailed,
+    /// A status this build does not know (future planner versions).
+    Other,
+}
+
+impl EllipseOutcome {
+    /// Maps the planner's status.
+    pub fn from_status(s: recovery_ellipse::PlanStatus) -> Self {
+        use recovery_ellipse::PlanStatus as P;
+        match s {
+            P::Feasible => Self::Feasible,
+            P::OutsideCollisionBox => Self::OutsideCollisionBox,
+            P::SpeedTooHigh => Self::SpeedTooHigh,
+            P::NoLandingRegion => Self::NoLandingRegion,
+            P::NoFiniteTime => Self::NoFiniteTime,
+            P::VerificationFailed => Self::VerificationFailed,
+            P::TransitionFailed => Self::TransitionFailed,
+            #[allow(unreachable_patterns)]
+            _ => Self::Other,
+        }
+    }
+
+    /// Name as logged (snake case).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotRecorded => "not_recorded",
+            Self::Absent => "absent",
+            Self::Feasible => "feasible",
+            Self::OutsideCollisionBox => "outside_collision_box",
+            Self::SpeedTooHigh => "speed_too_high",
+            Self::NoLandingRegion => "no_landing_region",
+            Self::NoFiniteTime => "no_finite_time",
+            Self::VerificationFailed => "verification_failed",
+            Self::TransitionFailed => "transition_failed",
+            Self::Other => "other",
+        }
+    }
+}
+
+/// What the linear strategy answered at a plan selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinearOutcome {
+    /// Not recorded by the core.
+    #[default]
+    NotRecorded,
+    /// Not tried (the ellipse was selected first).
+    NotTried,
+    /// No linear branch for this cable: the failure leaves no residual static workspace
+    /// (or no spare cable for the linear braking step).
+    Absent,
+    /// The linear branch was selected.
+    Selected,
+}
+
+impl LinearOutcome {
+    /// Name as logged (snake case).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotRecorded => "not_recorded",
+            Self::NotTried => "not_tried",
+            Self::Absent => "absent",
+            Self::Selected => "selected",
+        }
+    }
+}
+
+/// The planners' answers at a plan selection (fixed-size, `Copy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Selection {
+    /// Ellipse planner.
+    pub ellipse: EllipseOutcome,
+    /// Linear strategy.
+    pub linear: LinearOutcome,
+}
+
+impl Selection {
+    /// Nothing recorded.
+    pub const NOT_RECORDED: Selection = Selection {
+        ellipse: EllipseOutcome::NotRecorded,
+        linear: LinearOutcome::NotRecorded,
+    };
 }
 
 /// Everything the core writes in one cycle.

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 use crate::output::{CommandMode, CycleOutput, Mode, PlanKind};
 use crate::params::MAX_CABLES;
+use crate::validate::Rejection;
 
 /// One cycle as copied into the recorder queue (no heap data).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,6 +161,62 @@ pub struct CommandMsg {
     pub tension_n: Vec<f64>,
     /// Torques, N m.
     pub torque_nm: Vec<f64>,
+    /// Why this cycle's sample was rejected (absent when accepted or no sample arrived).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rejection: Option<RejectionMsg>,
+    /// Alarm bits this cycle's output raises by itself (`cdpr_wire::ALARM_*`:
+    /// [`crate::wire::cycle_alarms`]; absent when 0). The daemon's status adds the bits it
+    /// derives from its own state (stale, dead drive, new-session latch).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub alarm_flags: u32,
+    /// On a plan-selection cycle: what each planner of the chain answered.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<SelectionMsg>,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_zero(v: &u32) -> bool {
+    *v == 0
+}
+
+/// A sample rejection as logged (SUP-REQ-002/003/005/021).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RejectionMsg {
+    /// Reason code: `bad_crc`, `bad_version`, `bad_layout`, `config_hash`, `cable_count`,
+    /// `non_finite`, `out_of_range`, `duplicate_or_old`, `too_old`, `time_backwards`,
+    /// `angle_jump`.
+    pub reason: String,
+    /// Cable named by the reason, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable: Option<usize>,
+}
+
+/// The planners' answers at a plan selection as logged (SUP-REQ-008/023).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SelectionMsg {
+    /// Selected plan kind (`ellipse`, `linear`, `fallback`).
+    pub kind: String,
+    /// Ellipse planner answer ([`crate::output::EllipseOutcome::name`]).
+    pub ellipse: String,
+    /// Linear strategy answer ([`crate::output::LinearOutcome::name`]).
+    pub linear: String,
+}
+
+/// Reason code and cable of a rejection (static names: nothing is built in the cycle).
+pub fn rejection_name(r: Rejection) -> (&'static str, Option<usize>) {
+    match r {
+        Rejection::Frame(FrameCheck::BadCrc) => ("bad_crc", None),
+        Rejection::Frame(FrameCheck::BadVersion) => ("bad_version", None),
+        Rejection::Frame(FrameCheck::BadLayout | FrameCheck::Ok) => ("bad_layout", None),
+        Rejection::ConfigHash => ("config_hash", None),
+        Rejection::CableCount => ("cable_count", None),
+        Rejection::NonFinite { cable } => ("non_finite", Some(cable)),
+        Rejection::OutOfRange { cable } => ("out_of_range", Some(cable)),
+        Rejection::DuplicateOrOld => ("duplicate_or_old", None),
+        Rejection::TooOld => ("too_old", None),
+        Rejection::TimeBackwards => ("time_backwards", None),
+        Rejection::AngleJump { cable } => ("angle_jump", Some(cable)),
+    }
 }
 
 /// `/estimate` message.
@@ -295,6 +352,19 @@ impl CommandMsg {
             answers_seq: o.command.answers_seq,
             tension_n: o.command.tension_n[..n].to_vec(),
             torque_nm: o.command.torque_nm[..n].to_vec(),
+            rejection: o.events.rejection.map(|r| {
+                let (reason, cable) = rejection_name(r);
+                RejectionMsg {
+                    reason: reason.to_string(),
+                    cable,
+                }
+            }),
+            alarm_flags: crate::wire::cycle_alarms(o),
+            selection: o.events.plan_selected.then(|| SelectionMsg {
+                kind: plan_name(o.status.plan_kind),
+                ellipse: o.events.selection.ellipse.name().to_string(),
+                linear: o.events.selection.linear.name().to_string(),
+            }),
         }
     }
 }

@@ -2,13 +2,15 @@
 //! [`FrameCheck`]; [`Command`] / [`Status`] -> sealed frames). Allocation-free.
 
 use cdpr_wire::{
-    ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_NO_RECOVERY, ALARM_STALE_SAMPLES, EncoderSample, Frame,
-    FrameHeader, FrameKind, SupervisorMode, SupervisorStatus, TensionCommand, WireError,
+    ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_FOREIGN_SESSION, ALARM_INVALID_INPUT,
+    ALARM_NO_RECOVERY, ALARM_STALE_SAMPLES, EncoderSample, Frame, FrameHeader, FrameKind,
+    SupervisorMode, SupervisorStatus, TensionCommand, WireError,
 };
 
 use crate::frame::{FrameCheck, Sample};
-use crate::output::{Command, CommandMode, Mode, PlanKind, Status};
+use crate::output::{Command, CommandMode, CycleOutput, Mode, PlanKind, Status};
 use crate::params::MAX_CABLES;
+use crate::validate::Rejection;
 
 /// Decodes a received sample frame. Transport failures (version, kind, CRC, cable count)
 /// become a [`FrameCheck`]; content problems (NaN, ranges, config hash) are left to the
@@ -82,11 +84,89 @@ fn wire_plan(k: PlanKind) -> cdpr_wire::PlanKind {
     }
 }
 
-/// Encodes and seals a status frame.
+/// Alarm bits one cycle's output raises by itself (no state): `ALARM_INVALID_INPUT` when the
+/// cycle's sample was rejected (a duplicate / old frame is ignored, not an alarm),
+/// `ALARM_FOREIGN_SESSION` when it carried another robot's config hash (a foreign drive),
+/// `ALARM_FALLBACK` while the fallback executes, `ALARM_NO_RECOVERY` when the readiness
+/// monitor warns. Allocation-free. Recorded with every `/command` (SUP-REQ-021/023).
+pub fn cycle_alarms(o: &CycleOutput) -> u32 {
+    let mut a = 0;
+    match o.events.rejection {
+        None | Some(Rejection::DuplicateOrOld) => {}
+        Some(Rejection::ConfigHash) => a |= ALARM_INVALID_INPUT | ALARM_FOREIGN_SESSION,
+        Some(_) => a |= ALARM_INVALID_INPUT,
+    }
+    if o.status.plan_kind == PlanKind::Fallback {
+        a |= ALARM_FALLBACK;
+    }
+    if o.status.readiness.warn_unrecoverable {
+        a |= ALARM_NO_RECOVERY;
+    }
+    a
+}
+
+/// Daemon-side alarm state for the status frame: [`cycle_alarms`] plus a latched
+/// `ALARM_FOREIGN_SESSION` from the cycle a new drive session is seen (the core counts it in
+/// `Counters::session_changes`: the delta between consecutive cycles) until the supervisor is
+/// armed again (`Monitor` without a new session). `Copy`, allocation-free.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AlarmTracker {
+    session_changes: u64,
+    foreign_latched: bool,
+}
+
+impl AlarmTracker {
+    /// Updates the state with this cycle's output and returns the alarm bits to publish.
+    pub fn update(&mut self, o: &CycleOutput) -> u32 {
+        let new_session = o.counters.session_changes > self.session_changes;
+        self.session_changes = o.counters.session_changes;
+        if new_session {
+            self.foreign_latched = true;
+        } else if o.status.mode == Mode::Monitor {
+            self.foreign_latched = false;
+        }
+        cycle_alarms(o)
+            | if self.foreign_latched {
+                ALARM_FOREIGN_SESSION
+            } else {
+                0
+            }
+    }
+}
+
+/// Encodes and seals a status frame (alarm bits from `st`, `stale`, `drive_dead` only; the
+/// daemon uses [`encode_status_with`] to add the per-cycle rejection / session alarms).
 #[allow(clippy::too_many_arguments)]
 pub fn encode_status(
     st: &Status,
     counters: &crate::output::Counters,
+    stale: bool,
+    drive_dead: bool,
+    session_id: u64,
+    seq: u64,
+    t_mono_ns: u64,
+    config_hash: u64,
+) -> SupervisorStatus {
+    encode_status_with(
+        st,
+        counters,
+        0,
+        stale,
+        drive_dead,
+        session_id,
+        seq,
+        t_mono_ns,
+        config_hash,
+    )
+}
+
+/// [`encode_status`] with `extra_alarms` (e.g. [`AlarmTracker::update`]) OR-ed into the
+/// alarm bits.
+#[allow(clippy::too_many_arguments)]
+pub fn encode_status_with(
+    st: &Status,
+    counters: &crate::output::Counters,
+    extra_alarms: u32,
     stale: bool,
     drive_dead: bool,
     session_id: u64,
@@ -124,7 +204,7 @@ pub fn encode_status(
         f.margin[i] = if m.is_finite() { m } else { 0.0 };
     }
     f.ready_mask = ready;
-    let mut alarm = 0;
+    let mut alarm = extra_alarms;
     if st.readiness.warn_unrecoverable {
         alarm |= ALARM_NO_RECOVERY;
     }
@@ -168,4 +248,71 @@ pub fn decode_command(f: &TensionCommand) -> Option<Command> {
 /// Inverse of [`encode_command`] into a wire command, used by in-process drives (lockstep).
 pub fn to_wire_command(c: &Command, config_hash: u64) -> TensionCommand {
     encode_command(c, 1, c.answers_seq, 0, config_hash)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::Counters;
+
+    fn out(mode: Mode, rejection: Option<Rejection>, session_changes: u64) -> CycleOutput {
+        let mut o = CycleOutput::default();
+        o.status.mode = mode;
+        o.events.rejection = rejection;
+        o.counters = Counters {
+            session_changes,
+            ..Counters::default()
+        };
+        o
+    }
+
+    #[test]
+    fn rejections_and_new_sessions_raise_their_alarm_bits() {
+        // per cycle: a rejected sample is invalid input, a wrong hash is also foreign, a
+        // duplicate is ignored silently
+        let bad = out(
+            Mode::Monitor,
+            Some(Rejection::Frame(crate::frame::FrameCheck::BadCrc)),
+            0,
+        );
+        assert_eq!(cycle_alarms(&bad), ALARM_INVALID_INPUT);
+        let hash = out(Mode::Monitor, Some(Rejection::ConfigHash), 0);
+        assert_eq!(
+            cycle_alarms(&hash),
+            ALARM_INVALID_INPUT | ALARM_FOREIGN_SESSION
+        );
+        assert_eq!(
+            cycle_alarms(&out(Mode::Monitor, Some(Rejection::DuplicateOrOld), 0)),
+            0
+        );
+        assert_eq!(cycle_alarms(&out(Mode::Monitor, None, 0)), 0);
+        // the new-session alarm latches from the session change until the next Monitor
+        let mut t = AlarmTracker::default();
+        assert_eq!(t.update(&out(Mode::Monitor, None, 0)), 0);
+        assert_eq!(
+            t.update(&out(Mode::Disarmed, None, 1)),
+            ALARM_FOREIGN_SESSION
+        );
+        assert_eq!(
+            t.update(&out(Mode::Disarmed, None, 1)),
+            ALARM_FOREIGN_SESSION
+        );
+        assert_eq!(
+            t.update(&out(Mode::SafeStop, None, 1)),
+            ALARM_FOREIGN_SESSION
+        );
+        assert_eq!(
+            t.update(&out(Mode::Monitor, None, 1)),
+            0,
+            "cleared by a re-arm"
+        );
+        // and reaches the sealed status frame next to the stateful bits
+        let o = out(Mode::Disarmed, None, 2);
+        let a = t.update(&o);
+        let f = encode_status_with(&o.status, &o.counters, a, true, false, 7, 1, 2, 3);
+        assert!(f.validate().is_ok());
+        assert_eq!(f.alarm_flags, ALARM_FOREIGN_SESSION | ALARM_STALE_SAMPLES);
+        let plain = encode_status(&o.status, &o.counters, true, false, 7, 1, 2, 3);
+        assert_eq!(plain.alarm_flags, ALARM_STALE_SAMPLES);
+    }
 }

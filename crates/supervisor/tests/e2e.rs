@@ -124,6 +124,46 @@ fn demo_two_processes_per_shipped_scenario() {
             "{scenario}: the platform rests (Hold)"
         );
         assert!(s.final_speed_m_s < 0.05);
+        // the log says which branch was selected in the break cycle and why (SUP-REQ-008,
+        // 023): the /command of the plan-selection cycle carries the selection, and the
+        // fallback raises its alarm in the same cycle
+        let log = supervisor::summary::read_log(&out.join("run.mcap")).unwrap();
+        let (k_plan, plan) = log
+            .cycles
+            .iter()
+            .enumerate()
+            .find_map(|(k, c)| c.4.as_ref().map(|p| (k, p)))
+            .expect("a /plan message");
+        let cmd = &log.cycles[k_plan].1;
+        let sel = cmd
+            .selection
+            .as_ref()
+            .expect("selection logged with the plan");
+        println!(
+            "{scenario}: plan {} at cycle {k_plan}: ellipse {}, linear {}, alarm bits {:#x}",
+            plan.kind, sel.ellipse, sel.linear, cmd.alarm_flags
+        );
+        assert_eq!(sel.kind, plan.kind, "{scenario}: logged selection kind");
+        assert_eq!(
+            cmd.alarm_flags & cdpr_wire::ALARM_FALLBACK != 0,
+            plan.kind == "fallback",
+            "{scenario}: fallback alarm in the selection cycle"
+        );
+        match plan.kind.as_str() {
+            "ellipse" => assert!(matches!(sel.ellipse.as_str(), "feasible" | "not_recorded")),
+            "linear" | "fallback" => assert_ne!(sel.ellipse, "feasible", "{scenario}"),
+            other => panic!("{scenario}: plan kind {other}"),
+        }
+        // no accepted cycle carries a rejection, every rejected one names its reason
+        for (k, c) in log.cycles.iter().enumerate() {
+            if let Some(r) = &c.1.rejection {
+                assert!(
+                    c.0.has_sample,
+                    "{scenario}: cycle {k}: rejection without sample"
+                );
+                assert!(!r.reason.is_empty());
+            }
+        }
         // the drive's own ground truth agrees: at rest inside the residual workspace
         let truth: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("truth.json")).unwrap()).unwrap();

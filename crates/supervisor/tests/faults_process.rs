@@ -46,12 +46,41 @@ fn cycle_at(log: &LogContents, t_ns: u64) -> usize {
         .unwrap_or(log.cycles.len())
 }
 
-/// Index of the last cycle before `t_ns` that carried a sample.
+/// Bound on the drive periods (1 ms) between the test reading its clock and a `kill -s STOP`
+/// taking effect: one 10 Hz dead-node poll period (100 ms).
+const STOP_LATENCY_CYCLES: usize = 100;
+
+/// Index of the last cycle before `t_ns` that carried a sample. The fault timeline starts
+/// only after [`wait_armed`], so the daemon has received samples before any `t_ns` used here.
 fn last_sample_before(log: &LogContents, t_ns: u64) -> usize {
     log.cycles
         .iter()
         .rposition(|c| c.0.now_ns < t_ns && c.0.has_sample)
-        .unwrap()
+        .unwrap_or_else(|| {
+            panic!(
+                "no sample reached the daemon before t = {t_ns} ns (first cycle at {:?})",
+                log.cycles.first().map(|c| c.0.now_ns)
+            )
+        })
+}
+
+/// Whether cycle `k` carried a sample the core accepted (no rejection logged).
+fn valid_sample(log: &LogContents, k: usize) -> bool {
+    log.cycles[k].0.has_sample && log.cycles[k].1.rejection.is_none()
+}
+
+/// Waits until the daemon flies Monitor on the drive's samples (seen on the wire), so a
+/// fault is never injected before the processes are up (a race on a loaded host).
+fn wait_armed(obs: &Observer, guard: &mut std::process::Child, drive: &mut std::process::Child) {
+    if obs.wait_armed(20.0).is_none() {
+        let g = stop(guard);
+        let d = stop(drive);
+        panic!(
+            "daemon not armed on the drive's samples within 20 s (guard exit {g:?}: {}; drive exit {d:?}: {})",
+            stderr_of(guard).trim(),
+            stderr_of(drive).trim()
+        );
+    }
 }
 
 fn common_figures(what: &str, f: &Figures) {
@@ -87,7 +116,9 @@ fn drive_sigstop_stalls_short_tolerated_long_forces_latched_safe_stop() {
         &out.join("truth.json"),
         12.0,
     );
-    sleep_ms(2000);
+    let obs = Observer::start(&inst, model.config_hash());
+    wait_armed(&obs, &mut guard, &mut drive);
+    sleep_ms(500);
     let mut windows = Vec::new();
     for ms in [1u64, 50, 2000] {
         let t0 = now();
@@ -155,8 +186,34 @@ fn drive_sigstop_stalls_short_tolerated_long_forces_latched_safe_stop() {
                 "SIGSTOP {ms} ms: sample gap seen {seen_ms:.1} ms, SafeStop after {cycles} cycles, time to safe state {t_safe_ms:.1} ms (SafeStop before SIGCONT: {})",
                 log.cycles[ks].0.now_ns < *t1
             );
-            // exactly the stale threshold: 100 empty cycles, then the 101st trips
-            assert_eq!(cycles, DAEMON_STALE_CYCLES + 1, "stale watchdog cycles");
+            // The watchdog counts daemon cycles without a valid sample (1 ms period): it trips
+            // at the latest on the (stale_cycles + 1)-th empty cycle after the last valid
+            // sample the daemon received before the trip.
+            let k_last = (0..ks)
+                .rev()
+                .find(|&k| valid_sample(&log, k))
+                .expect("a valid sample before the trip");
+            println!(
+                "SIGSTOP {ms} ms: last valid sample at cycle {k_last} ({} cycles after the last sample before the STOP signal), SafeStop {} empty cycles later",
+                k_last - k0,
+                ks - k_last
+            );
+            assert!(
+                ks - k_last <= DAEMON_STALE_CYCLES + 1,
+                "stale watchdog late: {} empty cycles after the last valid sample",
+                ks - k_last
+            );
+            // Counted from the wall-clock STOP (`t0`, read before the `kill` utility runs), the
+            // drive keeps publishing until the signal takes effect: one sample per 1 ms period
+            // for the `kill` process's start-up and delivery latency (these samples are real
+            // and reset the watchdog). Bound: that latency is below one 10 Hz dead-node poll
+            // period (100 ms = 100 drive periods), so the trip comes within
+            // stale_cycles + 1 + STOP_LATENCY_CYCLES daemon cycles of the last sample before t0.
+            assert!(
+                cycles <= DAEMON_STALE_CYCLES + 1 + STOP_LATENCY_CYCLES,
+                "stale watchdog cycles {cycles} after the STOP > {} + 1 + {STOP_LATENCY_CYCLES}",
+                DAEMON_STALE_CYCLES
+            );
             assert!(ks < k1, "SafeStop while the drive is still frozen");
             // latched: every later cycle stays SafeStop and commands SafeStop
             for k in ks..log.cycles.len() {
@@ -175,6 +232,7 @@ fn drive_sigstop_stalls_short_tolerated_long_forces_latched_safe_stop() {
     assert_eq!(tr["drive_state"], "local_stop");
     assert!(speed(&tr) < 1e-3, "the braked platform does not move");
     assert_replays(&mcap, &model, "stall");
+    drop(obs);
     std::fs::remove_dir_all(&out).ok();
 }
 
@@ -193,7 +251,10 @@ fn drive_sigkill_and_restart_safe_stops_and_never_resumes() {
     let sc = config("scenarios/rel_flight.toml");
     let mut guard = spawn_guard(&rp, &inst, &mcap, true, 7.0);
     let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth1.json"), 12.0);
-    sleep_ms(2500);
+    let obs = Observer::start(&inst, model.config_hash());
+    wait_armed(&obs, &mut guard, &mut d1);
+    drop(obs);
+    sleep_ms(1500);
     let t_kill = now();
     signal(&d1, "KILL");
     wait_exit(&mut d1, 5.0);
@@ -499,6 +560,52 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
         .filter(|x| x.0.has_sample && x.0.config_hash != d.robot.config_hash())
         .count();
     assert_eq!(wrong_hash, 2, "two wrong-hash samples reached the core");
+    // the log names every rejection and raises the alarm in its cycle (issue 8: rejected
+    // and alarmed): a wrong hash is invalid input from a foreign description
+    for (k, x) in log.cycles.iter().enumerate() {
+        if x.0.has_sample && x.0.config_hash != d.robot.config_hash() {
+            let r = x.1.rejection.as_ref().expect("wrong-hash sample rejected");
+            assert_eq!(r.reason, "config_hash", "cycle {k}");
+            let a = x.1.alarm_flags;
+            assert_ne!(a & cdpr_wire::ALARM_INVALID_INPUT, 0, "cycle {k}: {a:#x}");
+            assert_ne!(a & cdpr_wire::ALARM_FOREIGN_SESSION, 0, "cycle {k}: {a:#x}");
+        }
+        if x.1.rejection.is_none() {
+            assert_eq!(
+                x.1.alarm_flags & cdpr_wire::ALARM_INVALID_INPUT,
+                0,
+                "cycle {k}"
+            );
+        }
+    }
+    let count = |reason: &str| {
+        log.cycles
+            .iter()
+            .filter(|x| x.1.rejection.as_ref().is_some_and(|r| r.reason == reason))
+            .count() as u64
+    };
+    let logged_invalid = log
+        .cycles
+        .iter()
+        .filter(|x| {
+            x.1.rejection
+                .as_ref()
+                .is_some_and(|r| r.reason != "duplicate_or_old")
+        })
+        .count() as u64;
+    println!(
+        "logged rejections: bad_crc {}, config_hash {}, duplicate_or_old {}, invalid total {logged_invalid}",
+        count("bad_crc"),
+        count("config_hash"),
+        count("duplicate_or_old")
+    );
+    assert!(count("bad_crc") >= 2, "bit flips logged as bad_crc");
+    let drops = log.counters.as_ref().map_or(0, |c| c.recorder_drops);
+    if drops == 0 {
+        // every cycle is in the log: the logged reasons add up to the core's counters
+        assert_eq!(logged_invalid, c.invalid_samples, "invalid samples logged");
+        assert_eq!(count("duplicate_or_old"), c.duplicates, "duplicates logged");
+    }
     let sessions: Vec<u64> = log
         .cycles
         .iter()
@@ -628,6 +735,32 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         log.cycles[kb].1.mode, "Recovery",
         "braking starts in the break cycle"
     );
+    // the reason is in the log: the /command of the break cycle carries the selection and
+    // the fallback alarm
+    let cmd = &log.cycles[kb].1;
+    let sel = cmd
+        .selection
+        .as_ref()
+        .expect("selection logged in the break cycle");
+    println!(
+        "logged selection: kind {}, ellipse {}, linear {}, alarm bits {:#x}",
+        sel.kind, sel.ellipse, sel.linear, cmd.alarm_flags
+    );
+    assert_eq!(sel.kind, "fallback");
+    assert_ne!(
+        cmd.alarm_flags & cdpr_wire::ALARM_FALLBACK,
+        0,
+        "fallback alarm"
+    );
+    if sel.ellipse != "not_recorded" {
+        // the core's answer agrees with the planners re-run on the logged failure state
+        let expect = match planners.last_ellipse_status {
+            Some(st) => supervisor::output::EllipseOutcome::from_status(st),
+            None => supervisor::output::EllipseOutcome::Absent,
+        };
+        assert_eq!(sel.ellipse, expect.name(), "ellipse answer");
+        assert_eq!(sel.linear, "absent", "linear answer");
+    }
     assert_replays(&d.mcap(), &d.robot, "prototype");
     d.cleanup();
 }

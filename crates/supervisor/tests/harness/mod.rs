@@ -253,7 +253,18 @@ pub struct SeenCommand {
     pub mode: u32,
 }
 
-/// A wire observer in the test process: a node subscribed to the sample and command
+/// One supervisor status seen on the wire by the observer.
+#[derive(Debug, Clone, Copy)]
+pub struct SeenStatus {
+    /// Observer receive time, ns.
+    pub rx_ns: u64,
+    /// `SupervisorMode` code (1 Disarmed, 2 Monitor, 3 Recovery, 4 Hold, 5 SafeStop).
+    pub mode: u32,
+    /// Alarm bits (`cdpr_wire::ALARM_*`).
+    pub alarm_flags: u32,
+}
+
+/// A wire observer in the test process: a node subscribed to the sample, command and status
 /// services of an instance (it publishes nothing).
 pub struct Observer {
     stop: Arc<AtomicBool>,
@@ -262,6 +273,8 @@ pub struct Observer {
     pub samples: Arc<Mutex<Vec<SeenSample>>>,
     /// Commands seen.
     pub commands: Arc<Mutex<Vec<SeenCommand>>>,
+    /// Statuses seen.
+    pub statuses: Arc<Mutex<Vec<SeenStatus>>>,
 }
 
 impl Observer {
@@ -271,7 +284,9 @@ impl Observer {
         let stop = Arc::new(AtomicBool::new(false));
         let samples = Arc::new(Mutex::new(Vec::with_capacity(100_000)));
         let commands = Arc::new(Mutex::new(Vec::with_capacity(100_000)));
+        let statuses = Arc::new(Mutex::new(Vec::with_capacity(100_000)));
         let (s2, c2, st2) = (samples.clone(), commands.clone(), stop.clone());
+        let m2 = statuses.clone();
         let inst = instance.to_string();
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
@@ -283,6 +298,8 @@ impl Observer {
                 let cs = cdpr_wire::open_command_service(&node, &names, hash).unwrap();
                 let sub_s = ss.subscriber_builder().create().unwrap();
                 let sub_c = cs.subscriber_builder().create().unwrap();
+                let ms = cdpr_wire::open_status_service(&node, &names, hash).unwrap();
+                let sub_m = ms.subscriber_builder().create().unwrap();
                 ready_tx.send(()).unwrap();
                 while !st2.load(Ordering::Relaxed) {
                     while let Ok(Some(s)) = sub_s.receive() {
@@ -304,6 +321,14 @@ impl Observer {
                             mode: f.mode,
                         });
                     }
+                    while let Ok(Some(m)) = sub_m.receive() {
+                        let f: &cdpr_wire::SupervisorStatus = &m;
+                        m2.lock().unwrap().push(SeenStatus {
+                            rx_ns: cdpr_wire::monotonic_ns(),
+                            mode: f.mode,
+                            alarm_flags: f.alarm_flags,
+                        });
+                    }
                     std::thread::sleep(Duration::from_micros(200));
                 }
             })
@@ -314,7 +339,39 @@ impl Observer {
             thread: Some(thread),
             samples,
             commands,
+            statuses,
         }
+    }
+
+    /// Waits (up to `secs`) until the daemon is armed and flying on the drive's samples: a
+    /// status in `Monitor` and a command answering a sample (`answers_seq > 0`), both seen
+    /// by this observer. Fault injection must start only after this point: the processes
+    /// start at host speed, so a fixed sleep after spawning them is a race on a loaded host
+    /// (the first sample may reach the daemon after the fault was injected). Returns the
+    /// observer time at which it was reached, `None` on timeout.
+    pub fn wait_armed(&self, secs: f64) -> Option<u64> {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            let monitor = self
+                .statuses
+                .lock()
+                .unwrap()
+                .iter()
+                .rfind(|s| s.mode == cdpr_wire::SupervisorMode::Monitor as u32)
+                .map(|s| s.rx_ns);
+            let answered = self
+                .commands
+                .lock()
+                .unwrap()
+                .iter()
+                .rfind(|c| c.answers_seq > 0)
+                .map(|c| c.rx_ns);
+            if let (Some(a), Some(b)) = (monitor, answered) {
+                return Some(a.max(b));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
     }
 
     /// Stops the observer thread (drops its node).
