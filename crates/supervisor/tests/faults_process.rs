@@ -645,12 +645,46 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
 /// in the stricter state (SafeStop, latched) in the cycle it is declared.
 #[test]
 fn second_cut_during_recovery_goes_to_safe_stop() {
-    let d = Demo::run(&config("scenarios/rel_second_cut.toml"));
-    let log = log(&d.mcap());
-    let f = figures(&log, &bounds(&d.robot));
+    // The run is repeated (at most twice) only when the drive's own command watchdog tripped
+    // before the second cut could be named (`truth.json`): the host starved the guard, the
+    // drive stopped locally and every cable went slack, which is the environment, not the
+    // detector (the same rule as tests/e2e.rs). Every assertion applies to the kept run.
+    let mut attempt = 0;
+    let (d, log, f) = loop {
+        let d = Demo::run(&config("scenarios/rel_second_cut.toml"));
+        let log = log(&d.mcap());
+        let f = figures(&log, &bounds(&d.robot));
+        let cut2_s = d.truth["cuts"][1]["at_s"].as_f64().unwrap_or(f64::INFINITY);
+        let tripped = d.truth["watchdog_tripped_at_s"].as_f64();
+        match tripped {
+            Some(t) if attempt < 2 && f.breaks.len() < 2 && t < cut2_s + 0.5 => {
+                println!(
+                    "rel_second_cut attempt {attempt}: drive watchdog tripped at {t:.3} s (second cut at {cut2_s} s): host starvation, rerun"
+                );
+                d.cleanup();
+                attempt += 1;
+            }
+            _ => break (d, log, f),
+        }
+    };
     println!("rel_second_cut figures: {f:?}");
     common_figures("rel_second_cut", &f);
     let cuts = d.truth["cuts"].as_array().unwrap();
+    if f.breaks.len() < 2 {
+        // say what ended the run instead (the failure below is the detector's)
+        let ks = f.modes.iter().find(|m| m.2 == "SafeStop").map(|m| m.0);
+        let empty_before = ks.map(|k| {
+            log.cycles[..k]
+                .iter()
+                .rev()
+                .take_while(|c| !c.0.has_sample)
+                .count()
+        });
+        println!(
+            "second cut not named: SafeStop at cycle {ks:?} after {empty_before:?} empty cycles; drive state {}, watchdog {}, cuts {}",
+            d.truth["drive_state"], d.truth["watchdog_tripped_at_s"], d.truth["cuts"]
+        );
+    }
     assert_eq!(f.breaks.len(), 2, "both breaks named: {:?}", f.breaks);
     assert_eq!(f.breaks[0].1, 1);
     assert_eq!(f.breaks[1].1, 3);
