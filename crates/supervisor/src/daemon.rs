@@ -5,7 +5,10 @@
 //! listener's timed wait rounds to scheduler ticks); step the core once per received
 //! sample (in order) and once with no sample when a tick passes without one; publish one
 //! command (and the status) per core step; copy the cycle into the recorder queue; poll the
-//! drive's node state every 100 ms (iceoryx2 does not push peer death). A signal makes
+//! drive's node state every 100 ms (iceoryx2 does not push peer death). A drive declared dead
+//! is alive again once a drive node is attached and the core accepts a sample of a session
+//! other than the dead drive's (a restarted drive); the core itself stays Disarmed / SafeStop
+//! until an explicit re-arm (SUP-REQ-011). A signal makes
 //! `node.wait` fail, which ends the loop; the recorder is then finished explicitly.
 //!
 //! Timing: every loop iteration that steps the core records its wake-to-wake interval and its
@@ -185,6 +188,11 @@ pub fn run_timed(
     let mut last_poll = start;
     let mut drive_seen = false;
     let mut drive_alive = true;
+    // a drive node is attached (last poll); session of the drive that was declared dead, and
+    // of the last accepted sample
+    let mut drive_node_up = false;
+    let mut dead_session: Option<u64> = None;
+    let mut last_session: Option<u64> = None;
     let mut last_sample_at = start;
     let mut mode_since = (Mode::Disarmed, start);
     let mut armed_requested = false;
@@ -208,7 +216,7 @@ pub fn run_timed(
                             out: &mut CycleOutput,
                             rec: &mut Option<RecorderHandle>| {
             let now_ns = monotonic_ns();
-            sup.step(input, now_ns, out);
+            let step = sup.step(input, now_ns, out);
             cmd_seq += 1;
             let cmd = encode_command(&out.command, session, cmd_seq, now_ns, hash);
             let _ = ep.publish_command(&cmd);
@@ -216,7 +224,7 @@ pub fn run_timed(
                 &out.status,
                 &out.counters,
                 false,
-                !drive_alive,
+                !input.drive_alive,
                 session,
                 cmd_seq,
                 now_ns,
@@ -230,6 +238,7 @@ pub fn run_timed(
                     output: *out,
                 });
             }
+            step
         };
         while let Ok(true) = ep.receive_sample(&mut frame) {
             let (s, chk) = decode_sample(&frame);
@@ -242,7 +251,13 @@ pub fn run_timed(
             {
                 input.request = OperatorRequest::Arm;
             }
-            step_one(&input, sup, &mut out, &mut rec);
+            let st = step_one(&input, sup, &mut out, &mut rec);
+            if !drive_alive && drive_node_up && st.accepted && dead_session != Some(s.session_id) {
+                // a new drive node publishes valid samples of a new session: the drive is
+                // alive again (the core stays Disarmed / SafeStop until an explicit re-arm)
+                drive_alive = true;
+            }
+            last_session = st.accepted.then_some(s.session_id).or(last_session);
             if input.request == OperatorRequest::Arm && sup.mode() == Mode::Monitor {
                 armed_requested = true;
             }
@@ -284,8 +299,12 @@ pub fn run_timed(
             last_poll = now_i;
             let ps = ep.poll_drive();
             if drive_seen && ps.alive == 0 && ps.dead > 0 {
+                if drive_alive {
+                    dead_session = last_session;
+                }
                 drive_alive = false;
             }
+            drive_node_up = ps.alive > 0;
         }
         if sup.mode() != mode_since.0 {
             mode_since = (sup.mode(), now_i);

@@ -8,7 +8,13 @@
 //! Before the fix the loop waited for the tick with the listener's timed wait, which the
 //! kernel rounds up to scheduler ticks (10 ms): a 300 ms stall gave ~30 steps and the run
 //! ended in Monitor.
+//!
+//! Second test (SUP-REQ-011): after the drive is SIGKILLed and restarted, the daemon's drive
+//! liveness (recorded in every `/input`) comes back once the new drive's samples are
+//! accepted, while the core stays Disarmed / SafeStop (no automatic re-arm).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod harness;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -91,5 +97,68 @@ fn sample_stall_ticks_the_core_every_period_and_trips_the_stale_watchdog() {
     assert_eq!(s.final_mode, "SafeStop");
     assert_eq!(s.detected_cable, None);
     assert_eq!(s.counters.commands_sent, s.counters.cycles);
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn restarted_drive_is_alive_again_but_the_core_stays_stopped_until_rearm() {
+    use harness::{
+        config, instance, log, out_dir, signal, spawn_drive, spawn_guard, stop, wait_exit,
+    };
+    let rp = config("robots/planar_square_4.toml");
+    let inst = instance("alive");
+    let out = out_dir("alive");
+    let mcap = out.join("run.mcap");
+    let sc = config("scenarios/rel_flight.toml");
+    harness::drive_bin(); // built before the guard's run time starts
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 6.0);
+    let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth1.json"), 12.0);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(&d1, "KILL");
+    wait_exit(&mut d1, 5.0);
+    // the dead node is polled at 10 Hz
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let mut d2 = spawn_drive(&sc, &rp, &inst, &out.join("truth2.json"), 12.0);
+    std::thread::sleep(std::time::Duration::from_millis(2000));
+    stop(&mut d2);
+    let _ = wait_exit(&mut guard, 10.0);
+    let log = log(&mcap);
+    let c = &log.cycles;
+    let armed = c
+        .iter()
+        .position(|x| x.1.supervisor_mode == "Monitor")
+        .expect("armed on the first drive");
+    let s1 = c[armed].0.session_id;
+    let k_dead = (armed..c.len())
+        .find(|&k| !c[k].0.drive_alive)
+        .expect("the killed drive is declared dead");
+    assert!(
+        c[armed..k_dead]
+            .iter()
+            .all(|x| !x.0.has_sample || x.0.session_id == s1),
+        "declared dead while the first drive was running"
+    );
+    let k_new = (k_dead..c.len())
+        .find(|&k| c[k].0.has_sample && c[k].0.session_id != s1)
+        .expect("samples of the restarted drive");
+    let k_alive = (k_new..c.len())
+        .find(|&k| c[k].0.drive_alive)
+        .expect("drive_alive never comes back after the restart");
+    println!(
+        "dead at cycle {k_dead}, new session's first sample {} cycles later, alive again {} cycles after it",
+        k_new - k_dead,
+        k_alive - k_new
+    );
+    // once alive again it stays alive (the second drive runs, then exits cleanly)
+    assert!(c[k_alive..].iter().all(|x| x.0.drive_alive));
+    // the core never resumes by itself: Disarmed / SafeStop from the kill on, no re-arm
+    for (k, x) in c.iter().enumerate().skip(k_dead) {
+        assert!(
+            matches!(x.1.supervisor_mode.as_str(), "Disarmed" | "SafeStop"),
+            "cycle {k}: {}",
+            x.1.supervisor_mode
+        );
+        assert_ne!(x.0.request, 1, "cycle {k}: automatic arm");
+    }
     std::fs::remove_dir_all(&out).ok();
 }
