@@ -57,8 +57,6 @@ pub struct Supervisor {
     geom: CableGeometry,
     broken: CableMask,
     detected: Option<usize>,
-    /// Cycle counter value at the first break (start of the switch-over window).
-    break_cycle: u64,
     plan: Plan,
     plan_start_ns: u64,
     rest_count: u32,
@@ -107,7 +105,6 @@ impl Supervisor {
             geom: CableGeometry::default(),
             broken: 0,
             detected: None,
-            break_cycle: 0,
             plan: Plan::hold(Vector3::zeros(), PlanKind::None),
             plan_start_ns: 0,
             rest_count: 0,
@@ -383,15 +380,11 @@ impl Supervisor {
                 broken: self.broken,
                 expected_n: matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_))
                     .then_some(&self.last_command.tension_n),
-                debounce_cycles: if !matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_)) {
-                    self.cfg.debounce_cycles
-                } else if self.counters.cycles.saturating_sub(self.break_cycle)
-                    <= u64::from(self.cfg.recovery_debounce_cycles)
-                {
-                    // switch-over window right after the first break
+                // (the detector shortens it when the winch reel-in confirms a second break)
+                debounce_cycles: if matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_)) {
                     self.cfg.recovery_debounce_cycles
                 } else {
-                    crate::detect::SETTLED_RECOVERY_DEBOUNCE_CYCLES
+                    self.cfg.debounce_cycles
                 },
             };
             let found = self
@@ -403,7 +396,6 @@ impl Supervisor {
                     Mode::Monitor => {
                         self.broken |= 1u16 << i;
                         self.detected = Some(i);
-                        self.break_cycle = self.counters.cycles;
                         ev.break_detected = Some(i);
                         // (5) select the recovery on the break cycle
                         self.linear_phase = None;

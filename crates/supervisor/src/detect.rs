@@ -21,8 +21,8 @@
 //! `Break(i)` is declared after [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] votes once the winch
 //! over-speed is confirmed: the drum has wound in [`REEL_IN_GROWTH_M`] more cable than the
 //! anchor-platform distance from the other cables allows since the cable started voting (a
-//! slack but intact cable pays out instead). Otherwise the vote uses
-//! `min(mean, commanded)` and `recovery_debounce_cycles` inside the switch-over window.
+//! slack but intact cable pays out instead). Otherwise (e.g. a spatial point mass left with
+//! exactly `dof` cables) the vote uses `min(mean, commanded)` and `recovery_debounce_cycles`.
 
 use nalgebra::Vector3;
 
@@ -34,11 +34,10 @@ use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
 pub const MAX_ACCEL_GAP: u64 = 4;
 
-/// Debounce of a second break, cycles, once the switch-over window after the first break
-/// (`recovery_debounce_cycles` cycles) is over, or at any time when the reel-in deficit
-/// confirms it. A broken cable's estimate stays at ~0 against a commanded tension of at
-/// least `tension_min_n`; ten consecutive votes (10 ms at 1 kHz) keep a single noisy
-/// estimate from declaring a break.
+/// Debounce of a second break when the winch reel-in deficit confirms it, cycles (instead of
+/// `recovery_debounce_cycles`). A broken cable's estimate stays at ~0 against a commanded
+/// tension of at least `tension_min_n`; ten consecutive votes (10 ms at 1 kHz) keep a single
+/// noisy estimate from declaring a break.
 pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
 
 /// Growth of the reel-in deficit (length the other cables' geometry gives a cable minus its
@@ -116,9 +115,9 @@ pub struct DetectInput<'a> {
     /// Tensions the drive was commanded to apply (recovery / hold), used as the expected
     /// level instead of the nominal-flight average.
     pub expected_n: Option<&'a [f64; MAX_CABLES]>,
-    /// Debounce to use this cycle (longer in the switch-over window right after a break:
-    /// transient slack while the drive switches to the commanded torques is not a second
-    /// break; [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] once that window is over).
+    /// Debounce to use this cycle (longer during a recovery: transient slack while the drive
+    /// switches to the commanded torques is not a second break; shortened to
+    /// [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] when the reel-in deficit confirms the break).
     pub debounce_cycles: u32,
 }
 
