@@ -63,6 +63,12 @@ pub struct Summary {
     pub final_mode: String,
     /// Counters.
     pub counters: SummaryCounters,
+    /// Rejected samples per logged reason (`/command` `rejection.reason`).
+    #[serde(default)]
+    pub rejections: BTreeMap<String, u64>,
+    /// The first plan selection as logged (kind and the planners' answers).
+    #[serde(default)]
+    pub selection: Option<crate::record::SelectionMsg>,
 }
 
 /// Incremental summary builder.
@@ -122,6 +128,12 @@ impl SummaryBuilder {
         mode: Option<&ModeMsg>,
         plan: Option<&PlanMsg>,
     ) {
+        if let Some(r) = &cmd.rejection {
+            *self.s.rejections.entry(r.reason.clone()).or_insert(0) += 1;
+        }
+        if let (Some(sel), None) = (&cmd.selection, &self.s.selection) {
+            self.s.selection = Some(sel.clone());
+        }
         if input.has_sample && input.frame_check == 0 {
             if self.drive_t0_ns.is_none() {
                 self.drive_t0_ns = Some(

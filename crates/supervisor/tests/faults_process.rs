@@ -387,12 +387,27 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
         .expect("commands before the kill")
         .session;
     let last_cmd = commands.iter().rfind(|c| c.session == g1_session).unwrap();
+    let tr = truth(&out.join("truth.json"));
+    // The stop must come after the last command the drive took (sequence order: the observer
+    // may read samples published before the kill only after it on a loaded host). A drive
+    // already in its local stop at that point was stopped by something else (its watchdog
+    // on a starved host): then the kill's reaction cannot be measured; say so.
+    let stopped_before = samples
+        .iter()
+        .filter(|s| s.seq <= last_cmd.answers_seq && s.drive_state == 3)
+        .map(|s| s.seq)
+        .min();
+    assert!(
+        stopped_before.is_none(),
+        "the drive was in its local stop from seq {stopped_before:?}, before the killed daemon's last command (answering seq {}); truth watchdog at {} s",
+        last_cmd.answers_seq,
+        tr["watchdog_tripped_at_s"]
+    );
     let stop_s = samples
         .iter()
-        .find(|s| s.rx_ns > t_kill && s.drive_state == 3)
+        .find(|s| s.seq > last_cmd.answers_seq && s.drive_state == 3)
         .expect("the drive engaged its local stop");
     let cycles = stop_s.seq - last_cmd.answers_seq;
-    let tr = truth(&out.join("truth.json"));
     println!(
         "daemon SIGKILL: last command answered seq {} (mode {}), local stop from seq {} = {cycles} drive cycles later (timeout {timeout_cycles} cycles, freshness window {MAX_AGE}), {:.1} ms wall after the kill; truth watchdog at {} s",
         last_cmd.answers_seq,
@@ -600,6 +615,12 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
         count("duplicate_or_old")
     );
     assert!(count("bad_crc") >= 2, "bit flips logged as bad_crc");
+    // `inspect` / summary.json report the same per-reason counts
+    assert_eq!(d.summary.rejections.get("config_hash"), Some(&2));
+    assert_eq!(
+        d.summary.rejections.get("bad_crc").copied(),
+        Some(count("bad_crc"))
+    );
     let drops = log.counters.as_ref().map_or(0, |c| c.recorder_drops);
     if drops == 0 {
         // every cycle is in the log: the logged reasons add up to the core's counters
@@ -781,6 +802,11 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         sel.kind, sel.ellipse, sel.linear, cmd.alarm_flags
     );
     assert_eq!(sel.kind, "fallback");
+    assert_eq!(
+        d.summary.selection.as_ref(),
+        Some(sel),
+        "summary.json selection"
+    );
     assert_ne!(
         cmd.alarm_flags & cdpr_wire::ALARM_FALLBACK,
         0,
