@@ -677,10 +677,14 @@ fn second_cut_during_recovery_goes_to_safe_stop() {
         let f = figures(&log, &bounds(&d.robot));
         let cut2_s = d.truth["cuts"][1]["at_s"].as_f64().unwrap_or(f64::INFINITY);
         let tripped = d.truth["watchdog_tripped_at_s"].as_f64();
+        // a discarded attempt must still be safe: no missed, non-finite or out-of-bounds
+        // command (a rerun never hides a safety failure)
+        common_figures(&format!("rel_second_cut attempt {attempt}"), &f);
         match tripped {
             Some(t) if attempt < 2 && f.breaks.len() < 2 && t < cut2_s + 0.5 => {
                 println!(
-                    "rel_second_cut attempt {attempt}: drive watchdog tripped at {t:.3} s (second cut at {cut2_s} s): host starvation, rerun"
+                    "rel_second_cut attempt {attempt}: drive watchdog tripped at {t:.3} s (second cut at {cut2_s} s; largest daemon cycle gap {:.1} ms): host starvation, rerun",
+                    f.max_cycle_gap_ms
                 );
                 d.cleanup();
                 attempt += 1;
