@@ -338,8 +338,20 @@ impl Supervisor {
             ..Events::default()
         };
         self.counters.cycles = self.counters.cycles.saturating_add(1);
-        let dt_s = (now_ns.saturating_sub(self.last_now_ns)) as f64 * 1e-9;
+        let dt_ns = now_ns.saturating_sub(self.last_now_ns);
+        let dt_s = dt_ns as f64 * 1e-9;
         self.last_now_ns = now_ns;
+        // Nominal periods this step covers (at least one): a step that comes late (the host
+        // wakes the loop on a coarse timer while no sample arrives) ages the stale-sample
+        // watchdog by the time that really passed, so the watchdog measures time, not steps.
+        let periods = u32::try_from(
+            dt_ns
+                .saturating_add(self.cfg.cycle_ns / 2)
+                .checked_div(self.cfg.cycle_ns)
+                .unwrap_or(1)
+                .max(1),
+        )
+        .unwrap_or(u32::MAX);
 
         // (1) validate
         let accepted = self.validate(input, now_ns, &mut ev);
@@ -352,7 +364,7 @@ impl Supervisor {
             fk_res = self.estimate(s, &mut lengths, &mut rates);
             self.last_sample = *s;
         } else {
-            self.cycles_since_valid = self.cycles_since_valid.saturating_add(1);
+            self.cycles_since_valid = self.cycles_since_valid.saturating_add(periods);
             self.counters.missed_samples = self.counters.missed_samples.saturating_add(1);
             if self.has_estimate && dt_s > 0.0 && dt_s < 0.1 {
                 self.p += self.v * dt_s; // dead reckoning between samples

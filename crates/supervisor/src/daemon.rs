@@ -1,8 +1,9 @@
 //! The daemon adapter: the pure core on iceoryx2 (`cdpr_wire::GuardEndpoint`) at 1 kHz, with
 //! the MCAP recorder, dead-drive polling and clean SIGINT/SIGTERM handling.
 //!
-//! Loop: wait for the sample event until the next tick (polled in 100 us sleeps: the
-//! listener's timed wait rounds to scheduler ticks); step the core once per received
+//! Loop: wait for the sample event until the next tick (the listener's blocking timed wait;
+//! it can return up to a scheduler tick late while no sample arrives, and the core then ages
+//! its stale-sample watchdog by the periods that really passed); step the core once per received
 //! sample (in order) and once with no sample when a tick passes without one; publish one
 //! command (and the status) per core step; copy the cycle into the recorder queue; poll the
 //! drive's node state every 100 ms (iceoryx2 does not push peer death). A drive declared dead
@@ -119,31 +120,6 @@ fn ipc_err(e: impl std::fmt::Display) -> SupervisorError {
     }
 }
 
-/// Longest sleep between two polls of the sample event while waiting for the tick.
-pub const WAIT_SLICE: Duration = Duration::from_micros(100);
-
-/// Waits until a sample event arrives or `deadline` (the next tick) passes.
-///
-/// The listener's own timed wait cannot be used for the tick: it blocks on a socket receive
-/// timeout, which the kernel rounds up to scheduler ticks (up to 10 ms), so a tick without a
-/// sample came 10 ms late, and a 300 ms sample stall gave ~30 core steps instead of 300: the
-/// stale-sample watchdog (`stale_cycles` steps without a valid sample) never tripped. This
-/// polls the event without blocking and sleeps (`nanosleep`, high-resolution) in slices of
-/// at most [`WAIT_SLICE`].
-fn wait_for_sample_or_tick(ep: &GuardEndpoint, deadline: Instant) -> Result<(), SupervisorError> {
-    loop {
-        let (new, _) = ep.try_wait_sample().map_err(ipc_err)?;
-        if new {
-            return Ok(());
-        }
-        let left = deadline.saturating_duration_since(Instant::now());
-        if left.is_zero() {
-            return Ok(());
-        }
-        std::thread::sleep(left.min(WAIT_SLICE));
-    }
-}
-
 /// Runs the daemon loop until a signal or the stop policy ends it.
 ///
 /// # Errors
@@ -205,7 +181,7 @@ pub fn run_timed(
             report.signalled = true;
             break;
         }
-        if !wait.is_zero() && wait_for_sample_or_tick(&ep, next).is_err() {
+        if !wait.is_zero() && ep.wait_sample(wait).is_err() {
             report.signalled = true;
             break;
         }

@@ -1,13 +1,15 @@
-//! The daemon loop ticks the core once per cycle period even when no sample arrives
+//! The stale-sample watchdog measures time even when the daemon loop wakes late
 //! (SUP-REQ-004): `cdpr-guard demo` on `fault_stall` (the drive publishes nothing for 5 ms at
-//! 0.8 s and for 300 ms at 1.5 s, two real processes over iceoryx2). The flight log must show
-//! a core step for (nearly) every period of the long stall, so the stale-sample watchdog
-//! (`stale_cycles` consecutive steps without a valid sample; 100 in the daemon) trips and
-//! the guard goes to SafeStop and stays there; the 5 ms stall is tolerated.
+//! 0.8 s and for 300 ms at 1.5 s, two real processes over iceoryx2). The listener's timed
+//! wait can wake the loop only every scheduler tick (~10 ms) while no sample arrives; each
+//! core step then ages the watchdog by the nominal periods that passed. The log must show the
+//! guard going to SafeStop 100-121 ms after the last sample of the long stall (stale_cycles =
+//! 100 periods, plus at most one coarse wake-up) and staying there; the 5 ms stall is
+//! tolerated.
 //!
-//! Before the fix the loop waited for the tick with the listener's timed wait, which the
-//! kernel rounds up to scheduler ticks (10 ms): a 300 ms stall gave ~30 steps and the run
-//! ended in Monitor.
+//! Before the fix the watchdog counted loop steps: a 300 ms stall gave ~30 steps and the run
+//! ended in Monitor. (A 100 us polling wait fixed the count but starved the drive's process on
+//! two cores: its own command watchdog tripped in the two-process e2e runs.)
 //!
 //! Second test (SUP-REQ-011): after the drive is SIGKILLed and restarted, the daemon's drive
 //! liveness (recorded in every `/input`) comes back once the new drive's samples are
@@ -27,7 +29,7 @@ fn root() -> PathBuf {
 }
 
 #[test]
-fn sample_stall_ticks_the_core_every_period_and_trips_the_stale_watchdog() {
+fn sample_stall_trips_the_stale_watchdog_after_its_time() {
     let r = root();
     let out = std::env::temp_dir().join(format!("cdpr-guard-daemon-loop-{}", std::process::id()));
     let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
@@ -62,12 +64,14 @@ fn sample_stall_ticks_the_core_every_period_and_trips_the_stale_watchdog() {
     inputs.sort_by_key(|i| i.now_ns);
     // longest run of consecutive core steps without a sample, and the wall time it spans
     let (mut best, mut run, mut run_start, mut best_span_ns) = (0usize, 0usize, 0u64, 0u64);
+    let mut best_start_ns = 0u64;
     let mut last_sample_ns = inputs[0].now_ns;
     for i in &inputs {
         if i.has_sample {
             if run > best {
                 best = run;
                 best_span_ns = i.now_ns - run_start;
+                best_start_ns = run_start;
             }
             run = 0;
             last_sample_ns = i.now_ns;
@@ -90,7 +94,23 @@ fn sample_stall_ticks_the_core_every_period_and_trips_the_stale_watchdog() {
         span_cycles >= 250,
         "the long stall was not seen: {span_cycles} ms"
     );
-    assert!(best > 100, "{best} steps: fewer than stale_cycles (100)");
+    // The watchdog measures time, not loop steps: the listener's timed wait may wake the loop
+    // a scheduler tick late while no sample arrives, and each step then ages the watchdog by
+    // the periods that passed. SafeStop must come after stale_cycles (100) periods of the
+    // stall and at most one coarse wake-up (<= 20 ms) later.
+    let safe_stop_ns = modes
+        .iter()
+        .find(|m| m.to == "SafeStop")
+        .map(|m| m.now_ns)
+        .expect("the stall trips the stale watchdog");
+    let trip_ms = safe_stop_ns.saturating_sub(best_start_ns) as f64 * 1e-6;
+    println!(
+        "stale watchdog tripped {trip_ms:.1} ms after the last sample ({best} steps in the gap)"
+    );
+    assert!(
+        (100.0..=121.0).contains(&trip_ms),
+        "stale watchdog tripped {trip_ms:.1} ms after the last sample (expected 100-121 ms)"
+    );
     // the stale watchdog trips: Monitor -> SafeStop, latched to the end, no break declared
     let to: Vec<&str> = modes.iter().map(|m| m.to.as_str()).collect();
     assert_eq!(to, ["Monitor", "SafeStop"], "mode changes {to:?}");
