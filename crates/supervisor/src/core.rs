@@ -19,6 +19,10 @@ use crate::readiness;
 use crate::recovery::RecoveryPlanners;
 use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 
+/// Most nominal periods one core step may age the stale-sample watchdog by: covers a listener
+/// wake-up up to 32 ms late (the kernel's coarse timer), not a host pause of the guard itself.
+pub const MAX_AGING_PERIODS: u64 = 32;
+
 /// Maximum number of safe points kept by the core.
 pub const MAX_SAFE_POINTS: usize = 16;
 
@@ -341,17 +345,20 @@ impl Supervisor {
         let dt_ns = now_ns.saturating_sub(self.last_now_ns);
         let dt_s = dt_ns as f64 * 1e-9;
         self.last_now_ns = now_ns;
-        // Nominal periods this step covers (at least one): a step that comes late (the host
-        // wakes the loop on a coarse timer while no sample arrives) ages the stale-sample
-        // watchdog by the time that really passed, so the watchdog measures time, not steps.
+        // Nominal periods this step covers (at least one, at most MAX_AGING_PERIODS): a step
+        // that comes late because the daemon's listener wait wakes on a coarse timer while no
+        // sample arrives ages the stale-sample watchdog by the time that really passed, so the
+        // watchdog measures time, not steps. A longer single gap means the guard itself was
+        // not running (a host pause that froze both processes): that is not evidence of a
+        // stale drive, and the following steps keep aging the watchdog if samples stay away.
         let periods = u32::try_from(
             dt_ns
                 .saturating_add(self.cfg.cycle_ns / 2)
                 .checked_div(self.cfg.cycle_ns)
                 .unwrap_or(1)
-                .max(1),
+                .clamp(1, MAX_AGING_PERIODS),
         )
-        .unwrap_or(u32::MAX);
+        .unwrap_or(1);
 
         // (1) validate
         let accepted = self.validate(input, now_ns, &mut ev);

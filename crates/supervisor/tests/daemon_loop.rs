@@ -3,8 +3,8 @@
 //! 0.8 s and for 300 ms at 1.5 s, two real processes over iceoryx2). The listener's timed
 //! wait can wake the loop only every scheduler tick (~10 ms) while no sample arrives; each
 //! core step then ages the watchdog by the nominal periods that passed. The log must show the
-//! guard going to SafeStop 100-121 ms after the last sample of the long stall (stale_cycles =
-//! 100 periods, plus at most one coarse wake-up) and staying there; the 5 ms stall is
+//! guard going to SafeStop 100-150 ms after the last sample of the long stall (stale_cycles =
+//! 100 periods, plus the lateness of the coarse wake-ups) and staying there; the 5 ms stall is
 //! tolerated.
 //!
 //! Before the fix the watchdog counted loop steps: a 300 ms stall gave ~30 steps and the run
@@ -97,7 +97,8 @@ fn sample_stall_trips_the_stale_watchdog_after_its_time() {
     // The watchdog measures time, not loop steps: the listener's timed wait may wake the loop
     // a scheduler tick late while no sample arrives, and each step then ages the watchdog by
     // the periods that passed. SafeStop must come after stale_cycles (100) periods of the
-    // stall and at most one coarse wake-up (<= 20 ms) later.
+    // stall and at most a few coarse wake-ups later (each step ages it by at most
+    // MAX_AGING_PERIODS = 32 periods; 150 ms bound).
     let safe_stop_ns = modes
         .iter()
         .find(|m| m.to == "SafeStop")
@@ -108,8 +109,8 @@ fn sample_stall_trips_the_stale_watchdog_after_its_time() {
         "stale watchdog tripped {trip_ms:.1} ms after the last sample ({best} steps in the gap)"
     );
     assert!(
-        (100.0..=121.0).contains(&trip_ms),
-        "stale watchdog tripped {trip_ms:.1} ms after the last sample (expected 100-121 ms)"
+        (100.0..=150.0).contains(&trip_ms),
+        "stale watchdog tripped {trip_ms:.1} ms after the last sample (expected 100-150 ms)"
     );
     // the stale watchdog trips: Monitor -> SafeStop, latched to the end, no break declared
     let to: Vec<&str> = modes.iter().map(|m| m.to.as_str()).collect();
