@@ -108,18 +108,7 @@ impl RecorderHandle {
     /// # Errors
     /// I/O or MCAP errors while creating the file.
     pub fn start(path: &Path, capacity: usize, meta: &RunMeta) -> Result<Self, SupervisorError> {
-        let file = File::create(path).map_err(|source| SupervisorError::Io {
-            action: "create",
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::start_with_sink(
-            BufWriter::new(file),
-            capacity,
-            meta,
-            &path.display().to_string(),
-            None,
-        )
+        Self::start_with_setup(path, capacity, meta, None)
     }
 
     /// Like [`Self::start`], running `thread_setup` first on the writer thread (e.g. a low

@@ -18,38 +18,12 @@
 
 mod harness;
 
-use std::path::PathBuf;
-use std::process::Command;
-
 use supervisor::record::{InputMsg, ModeMsg};
-use supervisor::summary::Summary;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 #[test]
 fn sample_stall_trips_the_stale_watchdog_after_its_time() {
-    let r = root();
-    let out = std::env::temp_dir().join(format!("cdpr-guard-daemon-loop-{}", std::process::id()));
-    let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
-        .env("CDPR_GUARD_NO_RT", "1")
-        .arg("demo")
-        .arg("--robot")
-        .arg(r.join("configs/robots/planar_square_4.toml"))
-        .arg("--scenario")
-        .arg(r.join("configs/scenarios/fault_stall.toml"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "demo failed: {}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let s: Summary =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let demo = harness::Demo::run(&harness::config("scenarios/fault_stall.toml"));
+    let (out, s) = (demo.out, demo.summary);
     let bytes = std::fs::read(out.join("run.mcap")).unwrap();
     let mut inputs = Vec::new();
     let mut modes = Vec::new();
