@@ -1,7 +1,9 @@
 //! wec-zonotope benches: WEC latency of the geometric method (hyperplane shifting: the fused
 //! WEC + tension configurations without storing the H-rep (`solve_wec`), the H-rep followed by
 //! the lambda range + tensions, and the H-rep alone) against the Clarabel LP baseline in the
-//! same group (and the direct exact bounded-simplex WEC without H-rep), for
+//! same group (and the direct WEC without H-rep: the facet walk, a dual simplex whose every step
+//! is a hyperplane shift to the adjacent facet; the bench checks that the walk, not its
+//! exact-simplex fallback, decides every benchmarked pose), for
 //! (n, m) = (2,3), (2,4), (3,3), (3,4), (6,8), (6,10), on seeded random
 //! poses of the robots in configs/robots; plus the tension distribution on the 6x8 robot.
 //! Also writes the benchmarked matrices to `<target>/wec_bench_matrices.json` for
@@ -16,7 +18,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::time::Duration;
-use wec_zonotope::{ClarabelWec, DirectWec, TensionDistributor, WecSolver, WrenchZonotope};
+use wec_zonotope::{
+    ClarabelWec, DirectPath, DirectWec, TensionDistributor, WecSolver, WrenchZonotope,
+};
 
 const POSES: usize = 32;
 
@@ -211,28 +215,43 @@ fn bench(c: &mut Criterion) {
             })
         });
         let mut direct = DirectWec::new(sz.n, sz.m).unwrap();
-        g.bench_function(
-            BenchmarkId::new("direct", "bounded simplex+tensions"),
-            |bch| {
-                bch.iter(|| {
-                    let p = &sz.poses[k % POSES];
-                    k += 1;
-                    black_box(
-                        direct
-                            .solve_wec(
-                                p.s.as_view(),
-                                &sz.lo,
-                                &sz.hi,
-                                Some(&p.w_ext),
-                                &p.d,
-                                &mut a,
-                                &mut b,
-                            )
-                            .unwrap(),
-                    )
-                })
-            },
-        );
+        for p in &sz.poses {
+            direct
+                .solve_wec(
+                    p.s.as_view(),
+                    &sz.lo,
+                    &sz.hi,
+                    Some(&p.w_ext),
+                    &p.d,
+                    &mut a,
+                    &mut b,
+                )
+                .unwrap();
+            assert!(
+                matches!(direct.last_path(), DirectPath::FacetWalk { .. }),
+                "{}: the facet walk handed a benchmarked pose to the fallback",
+                sz.label
+            );
+        }
+        g.bench_function(BenchmarkId::new("facet walk", "wec+tensions"), |bch| {
+            bch.iter(|| {
+                let p = &sz.poses[k % POSES];
+                k += 1;
+                black_box(
+                    direct
+                        .solve_wec(
+                            p.s.as_view(),
+                            &sz.lo,
+                            &sz.hi,
+                            Some(&p.w_ext),
+                            &p.d,
+                            &mut a,
+                            &mut b,
+                        )
+                        .unwrap(),
+                )
+            })
+        });
         let mut lp = ClarabelWec::new(sz.n, sz.m).unwrap();
         g.bench_function(BenchmarkId::new("clarabel", "2 LPs+tensions"), |bch| {
             bch.iter(|| {

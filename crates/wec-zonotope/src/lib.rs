@@ -38,6 +38,7 @@
 mod direct;
 mod distribution;
 mod error;
+mod facet_walk;
 mod facets;
 mod fused;
 mod linalg;
@@ -51,7 +52,7 @@ mod zonotope;
 
 use nalgebra::DMatrixView;
 
-pub use direct::DirectWec;
+pub use direct::{DirectPath, DirectWec};
 pub use distribution::{
     DistributionMethod, DistributionResult, DistributionStatus, TensionDistributor,
 };
@@ -75,8 +76,9 @@ pub enum Method {
     Hyperplane,
     /// The LP (3.2) on Clarabel (off-line baseline, allocates).
     Lp,
-    /// The LP (3.2) by the crate's exact bounded simplex, no H-representation
-    /// (real-time, allocation-free; fastest for one direction per pose).
+    /// The LP (3.2) by a facet walk (dual simplex over zonotope facets) with the exact bounded
+    /// simplex as fallback, no H-representation (real-time, allocation-free; fastest for one
+    /// direction per pose).
     Direct,
 }
 

@@ -8,7 +8,8 @@ mod common;
 
 use nalgebra::DMatrix;
 use wec_zonotope::{
-    ClarabelWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
+    ClarabelWec, DirectPath, DirectWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope,
+    ZonotopeStatus,
 };
 
 /// Brute-force support value max_{tau in box} c.(S tau + w_ext) over the 2^m vertices.
@@ -52,6 +53,36 @@ fn check_against_lp(
         l.status == WecStatus::Infeasible,
         "{g:?} {l:?}"
     );
+    // The direct solver (facet walk, exact simplex fallback) on the same degenerate input.
+    let mut direct = DirectWec::new(n, m).unwrap();
+    let (mut e1, mut e2) = (vec![0.0; m], vec![0.0; m]);
+    let dr = direct
+        .solve_wec(s.as_view(), lo, hi, Some(w), d, &mut e1, &mut e2)
+        .unwrap();
+    assert_ne!(direct.last_path(), DirectPath::None);
+    assert_eq!(dr.status, g.status, "direct {dr:?} fused {g:?}");
+    if dr.status != WecStatus::Infeasible {
+        let sc = 1.0 + dr.lambda_max.abs() + dr.lambda_min.abs();
+        assert!(
+            (dr.lambda_max - l.lambda_max).abs() < 1e-6 * sc,
+            "{dr:?} {l:?}"
+        );
+        assert!(
+            (dr.lambda_min - l.lambda_min).abs() < 1e-6 * sc,
+            "{dr:?} {l:?}"
+        );
+        let case = common::Case {
+            s: s.clone(),
+            lo: lo.to_vec(),
+            hi: hi.to_vec(),
+            w_ext: w.to_vec(),
+            d: d.to_vec(),
+        };
+        for (t, lam) in [(&e1, dr.lambda_max), (&e2, dr.lambda_min)] {
+            assert!(common::in_bounds(&case, t));
+            assert!(common::residual(&case, t, lam) < 1e-9);
+        }
+    }
     if g.status != WecStatus::Infeasible {
         let sc = 1.0 + g.lambda_max.abs() + g.lambda_min.abs();
         assert!(
@@ -188,6 +219,21 @@ fn rank_deficient_structure_matrix_is_degenerate_and_answered_exactly() {
     // In-plane direction: a proper segment. Off-plane component: line misses unless through plane.
     let (g, _, _) = check_against_lp(&s, &lo, &hi, &[0.0; 3], &[1.0, 0.5, 0.0]);
     assert_eq!(g.zonotope, ZonotopeStatus::Degenerate { rank: 2 });
+    // [S d] has rank 2 < 3 here: the facet walk has no starting facet and hands over.
+    let mut direct = DirectWec::new(3, 4).unwrap();
+    let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+    direct
+        .solve_wec(
+            s.as_view(),
+            &lo,
+            &hi,
+            None,
+            &[1.0, 0.5, 0.0],
+            &mut a,
+            &mut b,
+        )
+        .unwrap();
+    assert_eq!(direct.last_path(), DirectPath::Simplex);
     assert!(g.lambda_max > g.lambda_min);
     let (g, _, _) = check_against_lp(&s, &lo, &hi, &[0.0, 0.0, -5.0], &[0.0, 0.0, 1.0]);
     // S tau has no z component, so S tau + w_ext = (0, 0, lambda) only at lambda = -5, and the

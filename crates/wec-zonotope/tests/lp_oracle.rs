@@ -3,8 +3,8 @@
 //! limits, random external wrench and random direction.
 //!
 //! Three geometric paths are checked: the fused WEC (`solve_wec`, no H-rep stored), the
-//! H-representation followed by `wec_with_tensions`, and the direct method (exact bounded
-//! simplex, no H-rep).
+//! H-representation followed by `wec_with_tensions`, and the direct method (facet walk with the
+//! exact bounded simplex as fallback, no H-rep; the test also counts which path decided).
 //!
 //! Asserts: same feasibility verdict; `lambda_max`, `lambda_min` agree to 1e-6 relative to
 //! `|lambda_lp| + |lambda_geo| + lambda_scale` (lambda_scale = sum (tau_max_i - tau_min_i)|s_i| / |d|);
@@ -14,7 +14,9 @@
 mod common;
 
 use rayon::prelude::*;
-use wec_zonotope::{ClarabelWec, DirectWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope};
+use wec_zonotope::{
+    ClarabelWec, DirectPath, DirectWec, TensionStatus, WecSolver, WecStatus, WrenchZonotope,
+};
 
 const PER_SIZE: usize = 225;
 
@@ -26,6 +28,9 @@ struct Tally {
     infeasible: usize,
     max_rel_err: f64,
     max_residual: f64,
+    walk_decided: usize,
+    walk_steps: usize,
+    walk_max_steps: usize,
 }
 
 fn run_size(n: usize, m: usize) -> Tally {
@@ -86,6 +91,11 @@ fn run_size(n: usize, m: usize) -> Tally {
             "zonotope shape (n={n}, m={m}, case {k})"
         );
         t.cases += 1;
+        if let DirectPath::FacetWalk { steps } = direct.last_path() {
+            t.walk_decided += 1;
+            t.walk_steps += steps;
+            t.walk_max_steps = t.walk_max_steps.max(steps);
+        }
         assert_eq!(
             dr.status, l.status,
             "direct vs LP status (n={n}, m={m}, case {k})"
@@ -181,6 +191,32 @@ fn hyperplane_wec_matches_clarabel_lp_on_10125_random_robots() {
         .iter()
         .map(|(_, t)| t.max_residual)
         .fold(0.0, f64::max);
+    let walked: usize = tallies.iter().map(|(_, t)| t.walk_decided).sum();
+    let steps: usize = tallies.iter().map(|(_, t)| t.walk_steps).sum();
+    let max_steps = tallies
+        .iter()
+        .map(|(_, t)| t.walk_max_steps)
+        .max()
+        .unwrap_or(0);
+    println!(
+        "direct: facet walk decided {walked}/{total} (mean {:.2} facet steps for both extremes, max {max_steps})",
+        steps as f64 / walked.max(1) as f64
+    );
+    for ((n, m), t) in &tallies {
+        if t.walk_decided < t.cases {
+            println!(
+                "  ({n},{m}): simplex fallback in {}/{}",
+                t.cases - t.walk_decided,
+                t.cases
+            );
+        }
+    }
+    // The generator includes degenerate robots (flat zonotopes) where the walk hands over;
+    // the walk must still decide the large majority, or the fast path is not the tested one.
+    assert!(
+        walked * 10 >= total * 9,
+        "facet walk decided only {walked}/{total}"
+    );
     println!(
         "cases {total}: feasible {feasible}, origin outside {outside}, infeasible {infeasible}; max rel lambda err {worst:e}, max residual {worst_res:e}"
     );
