@@ -57,7 +57,7 @@ pub use service::{
     CommandService, EVENT_NEW_FRAME, EVENT_NOTIFIER_DEAD, EVENT_NOTIFIER_DROPPED, EventService,
     IpcError, Qos, Role, SampleService, ServiceNames, StatusService, create_node, iceoryx2_config,
     open_command_event, open_command_service, open_sample_event, open_sample_service,
-    open_status_service, quiet_iceoryx2_logs,
+    open_status_service, quiet_iceoryx2_logs, termination_requested,
 };
 pub use status::{
     ALARM_DRIVE_DEAD, ALARM_FALLBACK, ALARM_FOREIGN_SESSION, ALARM_INVALID_INPUT,

@@ -162,6 +162,31 @@ pub enum IpcError {
     NodeList(NodeListFailure),
 }
 
+impl IpcError {
+    /// `true` for a wait cut short by a signal that is not (by itself) a stop request: the
+    /// listener's `InterruptSignal` (EINTR, e.g. SIGCONT after a SIGSTOP freeze) and
+    /// `NodeWaitFailure::Interrupt`. A SIGINT / SIGTERM also interrupts the wait, and is seen as
+    /// a termination request by the next `Node::wait` (see [`termination_requested`]).
+    pub fn is_interrupt(&self) -> bool {
+        matches!(
+            self,
+            IpcError::Wait {
+                source: ListenerWaitError::InterruptSignal,
+                ..
+            } | IpcError::NodeWait(NodeWaitFailure::Interrupt)
+        )
+    }
+}
+
+/// `true` when iceoryx2's signal handler has seen SIGINT or SIGTERM (a zero-length
+/// `Node::wait`; an `Interrupt` from another signal is not a termination request).
+pub fn termination_requested(node: &Node<ipc::Service>) -> bool {
+    matches!(
+        node.wait(std::time::Duration::ZERO),
+        Err(NodeWaitFailure::TerminationRequest)
+    )
+}
+
 /// Quality of service of one publish-subscribe service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {

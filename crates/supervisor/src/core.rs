@@ -246,8 +246,8 @@ impl Supervisor {
             }
         }
         if now_ns.saturating_sub(s.t_mono_ns) > self.cfg.max_sample_age_ns {
-            self.counters.invalid_samples = self.counters.invalid_samples.saturating_add(1);
-            self.consecutive_invalid = self.consecutive_invalid.saturating_add(1);
+            // late, not corrupt: neither an invalid sample nor a step towards `invalid_limit`
+            self.counters.late_samples = self.counters.late_samples.saturating_add(1);
             ev.rejection = Some(Rejection::TooOld);
             return None;
         }

@@ -9,8 +9,10 @@
 //! drive's node state every 100 ms (iceoryx2 does not push peer death). A drive declared dead
 //! is alive again once a drive node is attached and the core accepts a sample of a session
 //! other than the dead drive's (a restarted drive); the core itself stays Disarmed / SafeStop
-//! until an explicit re-arm (SUP-REQ-011). A signal makes
-//! `node.wait` fail, which ends the loop; the recorder is then finished explicitly.
+//! until an explicit re-arm (SUP-REQ-011). SIGINT / SIGTERM end the loop (iceoryx2's signal
+//! handler, checked every iteration); a wait cut short by another signal (SIGCONT after a
+//! SIGSTOP freeze of the daemon) is not a stop and the loop goes on; any other wait failure
+//! ends the loop with an error. The recorder is finished explicitly in every case.
 //!
 //! Timing: every loop iteration that steps the core records its wake-to-wake interval and its
 //! work time (wake-up to the last command published and record queued) into preallocated
@@ -34,7 +36,7 @@ use crate::frame::{CycleInput, OperatorRequest};
 use crate::output::{CycleOutput, Mode};
 use crate::record::CycleRecord;
 use crate::recorder::{RecorderHandle, RunMeta};
-use crate::wire::{decode_sample, encode_command, encode_status};
+use crate::wire::{AlarmTracker, decode_sample, encode_command, encode_status_with};
 
 /// Metadata record name of the real-time report (what SCHED_FIFO / mlockall / pinning gave).
 pub const META_REALTIME: &str = "cdpr_guard.realtime";
@@ -174,19 +176,27 @@ pub fn run_timed(
     let mut armed_requested = false;
     let mut cmd_seq = 0u64;
     let mut last_woke: Option<Instant> = None;
+    let mut fatal: Option<SupervisorError> = None;
     loop {
         let now_i = Instant::now();
         let wait = next.saturating_duration_since(now_i);
-        if ep.node().wait(Duration::ZERO).is_err() {
+        if cdpr_wire::termination_requested(ep.node()) {
             report.signalled = true;
             break;
         }
-        if !wait.is_zero() && ep.wait_sample(wait).is_err() {
-            report.signalled = true;
+        // EINTR from a signal that is not a stop request (SIGCONT after a SIGSTOP freeze of
+        // the daemon) is not an error: keep cycling; SIGINT / SIGTERM are caught above
+        if !wait.is_zero()
+            && let Err(e) = ep.wait_sample(wait)
+            && !e.is_interrupt()
+        {
+            fatal = Some(ipc_err(e));
             break;
         }
         let woke = Instant::now();
         let mut stepped = false;
+        // per-cycle rejection alarms plus the latched new-session alarm, on the wire
+        let mut alarms = AlarmTracker::default();
         let mut step_one = |input: &CycleInput,
                             sup: &mut Supervisor,
                             out: &mut CycleOutput,
@@ -196,9 +206,10 @@ pub fn run_timed(
             cmd_seq += 1;
             let cmd = encode_command(&out.command, session, cmd_seq, now_ns, hash);
             let _ = ep.publish_command(&cmd);
-            let st = encode_status(
+            let st = encode_status_with(
                 &out.status,
                 &out.counters,
+                alarms.update(out),
                 false,
                 !input.drive_alive,
                 session,
@@ -304,5 +315,8 @@ pub fn run_timed(
         report.recorder_drops = r.drops();
         r.finish()?;
     }
-    Ok(report)
+    match fatal {
+        Some(e) => Err(e),
+        None => Ok(report),
+    }
 }

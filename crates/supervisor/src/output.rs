@@ -122,8 +122,14 @@ impl Command {
 pub struct Counters {
     /// Cycles stepped.
     pub cycles: u64,
-    /// Samples rejected as invalid (CRC, layout, config hash, non-finite, out of range).
+    /// Samples rejected as invalid (CRC, layout, config hash, non-finite, out of range, angle
+    /// jump, time going backwards).
     pub invalid_samples: u64,
+    /// Well-formed samples that arrived older than `max_sample_age_ns` (late delivery, e.g. the
+    /// daemon's host descheduled it and the queued backlog aged): not used, and not counted as
+    /// invalid (a late sample says nothing about the drive's data; the stale watchdog covers
+    /// a drive whose samples are all late).
+    pub late_samples: u64,
     /// Missing sequence numbers (sum of gap sizes).
     pub gaps: u64,
     /// Duplicate or old frames ignored.

@@ -307,6 +307,9 @@ pub struct CountersMsg {
     pub cycles: u64,
     /// Invalid samples.
     pub invalid_samples: u64,
+    /// Late samples (older than `max_sample_age_ns` on arrival; not invalid).
+    #[serde(default)]
+    pub late_samples: u64,
     /// Gaps.
     pub gaps: u64,
     /// Duplicates.

@@ -448,6 +448,7 @@ impl<W: Write + Seek> Writer<W> {
                     now_ns: t,
                     cycles: c.cycles,
                     invalid_samples: c.invalid_samples,
+                    late_samples: c.late_samples,
                     gaps: c.gaps,
                     duplicates: c.duplicates,
                     deadline_misses: c.deadline_misses,

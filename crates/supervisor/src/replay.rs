@@ -500,6 +500,7 @@ fn replay_contents(
             let o = &out.counters;
             let same = o.cycles == counters.cycles
                 && o.invalid_samples == counters.invalid_samples
+                && o.late_samples == counters.late_samples
                 && o.gaps == counters.gaps
                 && o.duplicates == counters.duplicates
                 && o.commands_sent == counters.commands_sent

@@ -14,6 +14,9 @@ use crate::record::{CommandMsg, CountersMsg, EstimateMsg, InputMsg, ModeMsg, Pla
 pub struct SummaryCounters {
     /// Samples rejected as invalid.
     pub invalid_samples: u64,
+    /// Samples rejected as late (older than `max_sample_age_ns` on arrival).
+    #[serde(default)]
+    pub late_samples: u64,
     /// Missing sequence numbers.
     pub gaps: u64,
     /// Duplicate/old frames.
@@ -195,6 +198,7 @@ impl SummaryBuilder {
     pub fn counters(&mut self, c: &CountersMsg) {
         self.s.counters = SummaryCounters {
             invalid_samples: c.invalid_samples,
+            late_samples: c.late_samples,
             gaps: c.gaps,
             duplicates: c.duplicates,
             deadline_misses: c.deadline_misses,

@@ -251,9 +251,8 @@ fn drive_sigkill_and_restart_safe_stops_and_never_resumes() {
     let sc = config("scenarios/rel_flight.toml");
     let mut guard = spawn_guard(&rp, &inst, &mcap, true, 7.0);
     let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth1.json"), 12.0);
-    let obs = Observer::start(&inst, model.config_hash());
+    let mut obs = Observer::start(&inst, model.config_hash());
     wait_armed(&obs, &mut guard, &mut d1);
-    drop(obs);
     sleep_ms(1500);
     let t_kill = now();
     signal(&d1, "KILL");
@@ -263,6 +262,35 @@ fn drive_sigkill_and_restart_safe_stops_and_never_resumes() {
     sleep_ms(2500);
     stop(&mut d2);
     let _ = wait_exit(&mut guard, 10.0);
+    obs.finish();
+    // on the wire (status frames, `wire::AlarmTracker`): once the restarted drive's session
+    // is seen, every status carries the latched ALARM_FOREIGN_SESSION (never re-armed here)
+    let statuses = obs.statuses.lock().unwrap().clone();
+    let seen = obs.samples.lock().unwrap().clone();
+    let s1_wire = seen.iter().find(|x| x.rx_ns < t_kill).map(|x| x.session);
+    let t_new = seen
+        .iter()
+        .find(|x| x.rx_ns > t_kill && Some(x.session) != s1_wire)
+        .map(|x| x.rx_ns)
+        .expect("observer saw the restarted drive");
+    let after: Vec<_> = statuses
+        .iter()
+        .filter(|x| x.rx_ns > t_new + 50_000_000)
+        .collect();
+    assert!(!after.is_empty(), "statuses after the new session");
+    assert!(
+        after
+            .iter()
+            .all(|x| x.alarm_flags & cdpr_wire::ALARM_FOREIGN_SESSION != 0),
+        "new-session alarm latched on the wire"
+    );
+    assert!(
+        statuses
+            .iter()
+            .filter(|x| x.rx_ns < t_kill)
+            .all(|x| x.alarm_flags & cdpr_wire::ALARM_FOREIGN_SESSION == 0),
+        "no new-session alarm before the kill"
+    );
     let log = log(&mcap);
     let f = figures(&log, &bounds(&model));
     println!("drive kill figures: {f:?}");
@@ -605,7 +633,7 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
         .filter(|x| {
             x.1.rejection
                 .as_ref()
-                .is_some_and(|r| r.reason != "duplicate_or_old")
+                .is_some_and(|r| r.reason != "duplicate_or_old" && r.reason != "too_old")
         })
         .count() as u64;
     println!(
@@ -626,6 +654,7 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
         // every cycle is in the log: the logged reasons add up to the core's counters
         assert_eq!(logged_invalid, c.invalid_samples, "invalid samples logged");
         assert_eq!(count("duplicate_or_old"), c.duplicates, "duplicates logged");
+        assert_eq!(count("too_old"), c.late_samples, "late samples logged");
     }
     let sessions: Vec<u64> = log
         .cycles
@@ -899,4 +928,76 @@ fn in_place_drive_restart_disarms() {
     }
     assert_replays(&d.mcap(), &d.robot, "rel_drive_restart");
     d.cleanup();
+}
+
+/// SUP-REQ-033: the daemon frozen with SIGSTOP (200 ms, then 400 ms) and resumed with SIGCONT
+/// keeps running: the interrupted listener wait is not a stop request (SIGINT / SIGTERM are),
+/// the loop cycles on to the end of its `--duration-s` and exits 0, the frozen periods are
+/// counted as deadline misses / sequence gaps, not as a stale drive or invalid samples, and the
+/// log is finished and replays bit for bit.
+#[test]
+fn daemon_sigstop_freeze_is_survived() {
+    let (rp, model) = robot();
+    let inst = instance("gstop");
+    let out = out_dir("gstop");
+    let mcap = out.join("run.mcap");
+    let sc = config("scenarios/rel_flight.toml");
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 5.0);
+    let mut d = spawn_drive(&sc, &rp, &inst, &out.join("truth.json"), 10.0);
+    let mut obs = Observer::start(&inst, model.config_hash());
+    wait_armed(&obs, &mut guard, &mut d);
+    sleep_ms(500);
+    let mut freezes = Vec::new();
+    for ms in [200, 400] {
+        let t0 = now();
+        signal(&guard, "STOP");
+        sleep_ms(ms);
+        signal(&guard, "CONT");
+        freezes.push((t0, now()));
+        sleep_ms(500);
+        assert!(
+            guard.try_wait().unwrap().is_none(),
+            "the daemon exited after a {ms} ms SIGSTOP freeze: {}",
+            stderr_of(&mut guard)
+        );
+    }
+    let code = wait_exit(&mut guard, 15.0);
+    let err = stderr_of(&mut guard);
+    stop(&mut d);
+    obs.finish();
+    assert_eq!(code, Some(0), "daemon exit after its duration: {err}");
+    let statuses = obs.statuses.lock().unwrap().clone();
+    let (_, t_last_cont) = freezes[1];
+    let later = statuses
+        .iter()
+        .filter(|x| x.rx_ns > t_last_cont + 200_000_000)
+        .count();
+    assert!(later > 100, "{later} statuses after the last freeze");
+    let log = log(&mcap);
+    let f = figures(&log, &bounds(&model));
+    println!("daemon freeze figures: {f:?}, counters {:?}", log.counters);
+    common_figures("daemon freeze", &f);
+    let c = log.counters.as_ref().expect("counters logged");
+    assert_eq!(
+        c.invalid_samples, 0,
+        "a frozen daemon sees no invalid sample"
+    );
+    assert!(
+        c.gaps > 0,
+        "the samples published during the freeze are counted as gaps"
+    );
+    // the daemon's own freeze is not a stale drive: it stays armed and never SafeStops
+    let first_monitor = log
+        .cycles
+        .iter()
+        .position(|x| x.1.supervisor_mode == "Monitor")
+        .expect("armed");
+    for (k, x) in log.cycles.iter().enumerate().skip(first_monitor) {
+        assert_eq!(
+            x.1.supervisor_mode, "Monitor",
+            "cycle {k} after a daemon freeze"
+        );
+    }
+    assert_replays(&mcap, &model, "daemon freeze");
+    std::fs::remove_dir_all(&out).ok();
 }

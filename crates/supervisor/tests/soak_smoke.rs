@@ -50,7 +50,18 @@ fn short_soak_has_no_growth_and_no_missed_commands() {
     assert_eq!(u(&r["drive"]["commands_invalid"]), 0);
     assert!(r["drive"]["watchdog_tripped_at_s"].is_null());
     assert!(u(&r["drive"]["commands_valid"]) > 5_000);
-    assert_eq!(u(&r["invalid_samples"]), 0);
+    // late samples (queued while the loaded VM descheduled the daemon for > 50 ms) are not
+    // invalid; they are reported, not asserted
+    println!(
+        "late samples {}, rejections {}",
+        r["late_samples"], r["rejections"]
+    );
+    assert_eq!(
+        u(&r["invalid_samples"]),
+        0,
+        "rejections: {}",
+        r["rejections"]
+    );
     // no growth
     let (s, e) = (&r["start"], &r["end"]);
     assert!(u(&e["t_s"]) > u(&s["t_s"]), "two distinct snapshots");

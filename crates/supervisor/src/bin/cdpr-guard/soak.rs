@@ -99,6 +99,10 @@ pub struct SoakReport {
     pub missed_samples: u64,
     /// Invalid samples.
     pub invalid_samples: u64,
+    /// Late samples (older than `max_sample_age_ns` on arrival: the daemon was descheduled).
+    pub late_samples: u64,
+    /// Rejected samples per logged reason (from the flight log; empty when not recording).
+    pub rejections: std::collections::BTreeMap<String, u64>,
     /// Sequence gaps.
     pub gaps: u64,
     /// Loop ticks that started more than one period late.
@@ -231,6 +235,11 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         .and_then(|b| serde_json::from_slice(&b).ok())
         .unwrap_or_default();
     let c = sup.counters();
+    let rejections = if args.record {
+        supervisor::summary::summarize_log(&mcap)?.rejections
+    } else {
+        std::collections::BTreeMap::new()
+    };
     let (mcap_bytes, mcap_ok, realtime) = if args.record {
         let chk = check_log(&mcap)?;
         let rt_keys = chk
@@ -257,6 +266,8 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         commands_sent: c.commands_sent,
         missed_samples: c.missed_samples,
         invalid_samples: c.invalid_samples,
+        late_samples: c.late_samples,
+        rejections,
         gaps: c.gaps,
         deadline_misses: rep.deadline_misses,
         recorder_drops: rep.recorder_drops,
@@ -299,6 +310,10 @@ pub fn table(r: &SoakReport) -> String {
     s += &format!(
         "deadline misses {}, intervals > 2 ms {}, missed samples {}, gaps {}, recorder drops {}\n",
         r.deadline_misses, r.intervals_over_2ms, r.missed_samples, r.gaps, r.recorder_drops
+    );
+    s += &format!(
+        "samples: {} invalid, {} late (older than max_sample_age on arrival), rejections {:?}\n",
+        r.invalid_samples, r.late_samples, r.rejections
     );
     s += &format!(
         "drive: {} samples, {} valid / {} invalid / {} stale commands, watchdog {:?}\n",
