@@ -103,7 +103,10 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
             "--max-ms",
             "700",
         ])
-        .args(["--seed", "7", "--keep"])
+        // the daemons try their deployment set-up (SCHED_FIFO loop, recorder thread below it):
+        // the 100 ms loss bound is a property of the deployed recorder; without the privilege
+        // they run as ordinary threads and the campaign reports it (`recorder_rt_kills`)
+        .args(["--seed", "7", "--keep", "--rt"])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&st.stderr);
@@ -116,6 +119,21 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
     assert_eq!(rep["clean_stops"], 2);
     assert_eq!(rep["failures"], 0);
     assert!(rep["loss_ms_max"].as_f64().unwrap() <= 100.0);
+    // the loss is measured against the last cycle the daemon published (status watcher): it
+    // never exceeds the time from that cycle's log record to the signal
+    assert!(
+        rep["unobserved_kills"].as_u64().unwrap() < 8,
+        "watcher saw the daemons"
+    );
+    for round in rep["per_round"].as_array().unwrap() {
+        if round["mode"] != "sigterm" {
+            let (l, s) = (
+                round["loss_ms"].as_f64().unwrap(),
+                round["silence_ms"].as_f64().unwrap(),
+            );
+            assert!(l <= s + 1e-9, "loss {l} ms > silence {s} ms: {round}");
+        }
+    }
     // the drive's node, ports and services are gone after it stopped (attributed exactly;
     // machine-wide counts are blurred by other iceoryx2 users on a shared machine)
     assert!(rep["drive_objects"].as_u64().unwrap() > 0);
@@ -153,9 +171,19 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
                 })
                 .flatten()
                 .collect();
+        // attempted (`--rt`): obtained or refused with the OS error, never silently skipped
+        for key in ["rt_sched_fifo", "rt_recorder_sched_fifo"] {
+            let v = meta.get(key).map(String::as_str);
+            assert!(
+                matches!(v, Some("yes" | "no")),
+                "{key} = {v:?} in {}",
+                path.display()
+            );
+        }
         assert_eq!(
-            meta.get("rt_sched_fifo").map(String::as_str),
-            Some("skipped")
+            meta.get("rt_recorder_sched_fifo").map(String::as_str) == Some("yes"),
+            round["recorder_rt"] == true,
+            "the campaign reports what the file says"
         );
     }
     assert!(recovered > 0, "the daemon logged cycles");

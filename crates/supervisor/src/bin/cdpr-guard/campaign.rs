@@ -12,6 +12,12 @@
 //! directory before the kill); after the drive stops, none of the drive's node, port or service
 //! objects may remain. The machine-wide object counts are reported too, but other iceoryx2
 //! users on a shared machine make them informative only.
+//!
+//! Loss: a status watcher ([`crate::watch::StatusWatch`]) subscribed to the daemon's status
+//! frames gives the stamp of the last cycle the daemon published before the kill; the loss is
+//! that stamp minus the last cycle recovered from the file (the daemon's output the kill took
+//! from the log). The time from the last recovered cycle to the signal (`silence_ms`) is
+//! reported too: it adds any stretch in which the loaded host did not run the daemon at all.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -24,6 +30,7 @@ use supervisor::recorder::verify::{Integrity, check_log};
 use crate::procinfo::{
     NodeObjects, ShmFootprint, cleanup_dead_nodes, leftovers, node_of_pid, shm_footprint,
 };
+use crate::watch::StatusWatch;
 use crate::{drive, err, rt};
 
 /// Campaign settings.
@@ -70,8 +77,17 @@ pub struct Round {
     pub torn_tail: bool,
     /// Finished file (summary + footer).
     pub finished: bool,
-    /// Lost before the kill, ms (`None` for SIGTERM rounds).
+    /// Lost before the kill, ms (`None` for SIGTERM rounds): the last cycle the daemon
+    /// published on the wire minus the last cycle recovered from the file (`silence_ms` when
+    /// the watcher saw no status frame of this daemon).
     pub loss_ms: Option<f64>,
+    /// Signal time minus the last cycle recovered from the file, ms (`None` for SIGTERM).
+    pub silence_ms: Option<f64>,
+    /// The watcher saw a status frame of this round's daemon.
+    pub observed: bool,
+    /// The daemon's recorder thread obtained SCHED_FIFO (`rt_recorder_sched_fifo = yes` in
+    /// the recovered file's metadata; needs `--rt` and the privilege).
+    pub recorder_rt: bool,
     /// Drops counted by the recorder.
     pub counted_drops: u64,
     /// Longest step between consecutive recovered cycles, ms (a stalled daemon).
@@ -111,6 +127,14 @@ pub struct CampaignReport {
     pub loss_ms_p50: f64,
     /// Maximum loss, ms.
     pub loss_ms_max: f64,
+    /// Time from the last recovered cycle to the kill, ms: median over the SIGKILL rounds.
+    pub silence_ms_p50: f64,
+    /// Maximum of the same, ms.
+    pub silence_ms_max: f64,
+    /// SIGKILL rounds where the watcher saw no status frame (loss = silence there).
+    pub unobserved_kills: u32,
+    /// SIGKILL rounds whose daemon's recorder thread ran with SCHED_FIFO.
+    pub recorder_rt_kills: u32,
     /// Allowed loss, ms.
     pub max_loss_ms: f64,
     /// Cycles recovered in total.
@@ -225,7 +249,10 @@ fn one_round(
     args: &CampaignArgs,
     instance: &str,
     rng: &mut Rng,
+    watch: &StatusWatch,
 ) -> Result<Round, SupervisorError> {
+    watch.reset();
+    let round_start_ns = cdpr_wire::monotonic_ns();
     let exe = std::env::current_exe().map_err(|e| err("current_exe", e))?;
     let mcap = args.out.join(format!("kill_{k:03}.mcap"));
     let _ = std::fs::remove_file(&mcap);
@@ -280,6 +307,11 @@ fn one_round(
         rt::kill9(child.id());
     }
     let _ = child.wait();
+    // frames published before the kill are still in shared memory: let the watcher drain them
+    std::thread::sleep(Duration::from_millis(30));
+    let published = watch
+        .latest_published_ns()
+        .filter(|&t| t >= round_start_ns && t <= signal_ns);
     let chk = check_log(&mcap)?;
     let (cleaned, left) = settle(&node, false);
     let mut r = Round {
@@ -293,8 +325,16 @@ fn one_round(
         torn_tail: chk.torn_tail,
         finished: chk.finished,
         loss_ms: (mode != "sigterm")
+            .then(|| {
+                chk.loss_before_ns(published.unwrap_or(signal_ns))
+                    .map(|l| l as f64 * 1e-6)
+            })
+            .flatten(),
+        silence_ms: (mode != "sigterm")
             .then(|| chk.loss_before_ns(signal_ns).map(|l| l as f64 * 1e-6))
             .flatten(),
+        observed: published.is_some(),
+        recorder_rt: chk.meta.get("rt_recorder_sched_fifo").map(String::as_str) == Some("yes"),
         counted_drops: chk.counted_drops,
         max_cycle_step_ms: chk.max_cycle_step_ns as f64 * 1e-6,
         contiguous: chk.is_contiguous_prefix(),
@@ -340,19 +380,27 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         &args.out.join("truth.json"),
     )?;
     let drive_node = wait_node(drive.id()).unwrap_or_default();
+    let hash = cdpr_model::Robot::from_toml_path(&args.robot)
+        .map_err(|e| SupervisorError::Config {
+            path: args.robot.display().to_string(),
+            message: e.to_string(),
+        })?
+        .config_hash();
+    let watch = StatusWatch::start(&instance, hash)?;
     std::thread::sleep(Duration::from_millis(500));
     let drive_only = shm_footprint();
     let mut rng = Rng(args.seed);
     let mut rounds = Vec::new();
     let mut result = Ok(());
     for k in 0..args.kills {
-        match one_round(k, args, &instance, &mut rng) {
+        match one_round(k, args, &instance, &mut rng, &watch) {
             Ok(r) => {
                 eprintln!(
-                    "round {k:3} {:9} logged {:7.1} ms loss {:>6} ms cycles {:5} max step {:6.1} ms torn {} {}",
+                    "round {k:3} {:9} logged {:7.1} ms loss {:>6} ms silence {:>6} ms cycles {:5} max step {:6.1} ms torn {} {}",
                     r.mode,
                     r.logged_ms,
                     r.loss_ms.map_or("-".into(), |l| format!("{l:.1}")),
+                    r.silence_ms.map_or("-".into(), |l| format!("{l:.1}")),
                     r.cycles,
                     r.max_cycle_step_ms,
                     r.torn_tail,
@@ -369,6 +417,7 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
             }
         }
     }
+    drop(watch);
     drive::stop_child(&mut drive);
     let (_, mut drive_leftovers) = settle(&drive_node, true);
     if drive_node.ports.is_empty() {
@@ -379,6 +428,8 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
     let kills: Vec<&Round> = rounds.iter().filter(|r| r.mode != "sigterm").collect();
     let mut losses: Vec<f64> = kills.iter().filter_map(|r| r.loss_ms).collect();
     losses.sort_by(f64::total_cmp);
+    let mut silences: Vec<f64> = kills.iter().filter_map(|r| r.silence_ms).collect();
+    silences.sort_by(f64::total_cmp);
     Ok(CampaignReport {
         rounds: rounds.len() as u32,
         kills: kills.len() as u32,
@@ -390,6 +441,10 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         loss_ms_p50: losses.get(losses.len() / 2).copied().unwrap_or(0.0),
         loss_ms_max: losses.last().copied().unwrap_or(0.0),
         max_loss_ms: args.max_loss_ms,
+        silence_ms_p50: silences.get(silences.len() / 2).copied().unwrap_or(0.0),
+        silence_ms_max: silences.last().copied().unwrap_or(0.0),
+        unobserved_kills: kills.iter().filter(|r| !r.observed).count() as u32,
+        recorder_rt_kills: kills.iter().filter(|r| r.recorder_rt).count() as u32,
         cycles_recovered: rounds.iter().map(|r| r.cycles).sum(),
         counted_drops: rounds.iter().map(|r| r.counted_drops).sum(),
         drive_objects: drive_node.ports.len() + drive_node.services.len(),

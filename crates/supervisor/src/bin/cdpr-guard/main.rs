@@ -15,6 +15,7 @@ mod drive;
 mod procinfo;
 mod rt;
 mod soak;
+mod watch;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -362,7 +363,9 @@ fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), SupervisorError> {
     write_file(&args.out.join("campaign.json"), &js)?;
     println!(
         "kill-campaign: {} rounds ({} SIGKILL, {} timed to a flush, {} SIGTERM): {} failures; \
-         torn tails {}; loss before kill p50 {:.1} ms, max {:.1} ms (limit {} ms); \
+         torn tails {}; loss (last published - last logged cycle) p50 {:.1} ms, max {:.1} ms \
+         (limit {} ms; {} kills unobserved; recorder SCHED_FIFO in {} kills); silence (kill - last logged cycle) p50 {:.1} ms, \
+         max {:.1} ms; \
          {} cycles recovered, {} counted drops; daemon objects left after any kill: {}; \
          drive objects ({}) left after it stopped: {}; machine-wide iceoryx2 objects \
          baseline {:?}, drive only {:?}, end {:?}",
@@ -375,6 +378,10 @@ fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), SupervisorError> {
         rep.loss_ms_p50,
         rep.loss_ms_max,
         rep.max_loss_ms,
+        rep.unobserved_kills,
+        rep.recorder_rt_kills,
+        rep.silence_ms_p50,
+        rep.silence_ms_max,
         rep.cycles_recovered,
         rep.counted_drops,
         rep.per_round
