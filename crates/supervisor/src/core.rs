@@ -12,7 +12,9 @@ use crate::frame::{CycleInput, OperatorRequest, Sample};
 use crate::kin::{
     CableGeometry, CableMask, fk_ls, full_mask, ik, in_mask, length_accel, velocity_ls,
 };
-use crate::output::{Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind};
+use crate::output::{
+    Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind, Selection,
+};
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 use crate::plan::{Plan, fallback_target, hold_margin};
 use crate::readiness;
@@ -302,13 +304,16 @@ impl Supervisor {
         c
     }
 
-    fn select_plan(&mut self, failed: usize, now_ns: u64) {
+    /// Selects the recovery of cable `failed` along ellipse -> linear -> fallback and returns
+    /// what each planner answered.
+    fn select_plan(&mut self, failed: usize, now_ns: u64) -> Selection {
         let healthy = full_mask(self.robot.n_cables) & !self.broken;
         let (p_f, v_f) = (self.p, self.v);
         self.plan_start_ns = now_ns;
-        if let Some(plan) = self.planners.plan(&self.robot, failed, healthy, &p_f, &v_f) {
+        let (plan, selection) = self.planners.plan(&self.robot, failed, healthy, &p_f, &v_f);
+        if let Some(plan) = plan {
             self.plan = plan;
-            return;
+            return selection;
         }
         // braking time constant: initial deceleration ~ 2 v / T kept below a_lim (g / 2 for
         // suspended robots, a tenth of the tension capacity over the mass without gravity)
@@ -333,6 +338,7 @@ impl Supervisor {
             &self.safe_points[..self.n_safe],
         );
         self.plan = Plan::approach(p_f, v_f, target, t_brake, PlanKind::Fallback);
+        selection
     }
 
     /// One control cycle. See the crate docs for the stages.
@@ -418,7 +424,7 @@ impl Supervisor {
                         ev.break_detected = Some(i);
                         // (5) select the recovery on the break cycle
                         self.linear_phase = None;
-                        self.select_plan(i, now_ns);
+                        ev.selection = self.select_plan(i, now_ns);
                         ev.plan_selected = true;
                         self.rest_count = 0;
                         self.set_mode(Mode::Recovery(i), &mut ev);

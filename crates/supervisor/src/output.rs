@@ -217,8 +217,8 @@ pub struct Events {
     /// Why the sample was rejected this cycle, if it was.
     pub rejection: Option<crate::validate::Rejection>,
     /// Why the recovery of this cycle's plan selection was chosen (what each planner of the
-    /// chain ellipse -> linear -> fallback answered). Meaningful when `plan_selected`; set
-    /// by the core's plan selection ([`Selection::NOT_RECORDED`] when it does not fill it).
+    /// chain ellipse -> linear -> fallback answered). Set by the core's plan selection when
+    /// `plan_selected`; [`Selection::NOT_RECORDED`] on every other cycle.
     pub selection: Selection,
 }
 

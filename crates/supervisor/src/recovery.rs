@@ -14,6 +14,7 @@ use recovery_ellipse::{
 
 use crate::kin::CableMask;
 use crate::linear::LinearBranch;
+use crate::output::{EllipseOutcome, LinearOutcome, Selection};
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 use crate::plan::Plan;
 
@@ -122,8 +123,9 @@ impl RecoveryPlanners {
         }
     }
 
-    /// Tries the planners in order (ellipse, then linear); `None` when neither applies (the
-    /// caller then uses the fallback). Allocation-free.
+    /// Tries the planners in order (ellipse, then linear); the plan is `None` when neither
+    /// applies (the caller then uses the fallback). The [`Selection`] says what each planner
+    /// answered (logged with the break cycle). Allocation-free.
     pub fn plan(
         &mut self,
         _robot: &RobotParams,
@@ -131,8 +133,12 @@ impl RecoveryPlanners {
         _healthy: CableMask,
         p_f: &Vector3<f64>,
         v_f: &Vector3<f64>,
-    ) -> Option<Plan> {
+    ) -> (Option<Plan>, Selection) {
         self.last_ellipse_status = None;
+        let mut sel = Selection {
+            ellipse: EllipseOutcome::Absent,
+            linear: LinearOutcome::Absent,
+        };
         if let Some(planner) = self.ellipse.get(failed).copied().flatten() {
             let s = FailureState {
                 position_in_world: (*p_f).into(),
@@ -140,13 +146,22 @@ impl RecoveryPlanners {
             };
             let out = planner.plan(&s, Strategy::Heuristic);
             self.last_ellipse_status = Some(out.status);
+            sel.ellipse = EllipseOutcome::from_status(out.status);
             if let (PlanStatus::Feasible, Some(p)) = (out.status, out.plan) {
-                return Some(Plan::ellipse(p));
+                sel.linear = LinearOutcome::NotTried;
+                return (Some(Plan::ellipse(p)), sel);
+            }
+            if out.status == PlanStatus::Feasible {
+                // feasible without a plan would be a planner defect: do not fly it
+                sel.ellipse = EllipseOutcome::Other;
             }
         }
-        let lin = self.linear.get_mut(failed)?.as_mut()?;
+        let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut) else {
+            return (None, sel);
+        };
         lin.reset();
-        Some(Plan::linear(lin.safe_point_m))
+        sel.linear = LinearOutcome::Selected;
+        (Some(Plan::linear(lin.safe_point_m)), sel)
     }
 
     /// Ellipse `v_f,max` at `p` if cable `failed` broke (NaN when unavailable).

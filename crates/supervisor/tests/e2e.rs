@@ -150,8 +150,24 @@ fn demo_two_processes_per_shipped_scenario() {
             "{scenario}: fallback alarm in the selection cycle"
         );
         match plan.kind.as_str() {
-            "ellipse" => assert!(matches!(sel.ellipse.as_str(), "feasible" | "not_recorded")),
-            "linear" | "fallback" => assert_ne!(sel.ellipse, "feasible", "{scenario}"),
+            "ellipse" => {
+                assert_eq!(sel.ellipse, "feasible", "{scenario}");
+                assert_eq!(sel.linear, "not_tried", "{scenario}");
+            }
+            "linear" => {
+                assert!(
+                    !matches!(sel.ellipse.as_str(), "feasible" | "not_recorded"),
+                    "{scenario}"
+                );
+                assert_eq!(sel.linear, "selected", "{scenario}");
+            }
+            "fallback" => {
+                assert!(
+                    !matches!(sel.ellipse.as_str(), "feasible" | "not_recorded"),
+                    "{scenario}"
+                );
+                assert_eq!(sel.linear, "absent", "{scenario}");
+            }
             other => panic!("{scenario}: plan kind {other}"),
         }
         // no accepted cycle carries a rejection, every rejected one names its reason

@@ -815,7 +815,7 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         &f.breaks[1..]
     );
     assert!(
-        again.is_none(),
+        again.0.is_none(),
         "this scenario no longer exercises an infeasible recovery (a planner applies)"
     );
     assert_eq!(kind, "fallback");
@@ -845,15 +845,13 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         0,
         "fallback alarm"
     );
-    if sel.ellipse != "not_recorded" {
-        // the core's answer agrees with the planners re-run on the logged failure state
-        let expect = match planners.last_ellipse_status {
-            Some(st) => supervisor::output::EllipseOutcome::from_status(st),
-            None => supervisor::output::EllipseOutcome::Absent,
-        };
-        assert_eq!(sel.ellipse, expect.name(), "ellipse answer");
-        assert_eq!(sel.linear, "absent", "linear answer");
-    }
+    // the core's answer agrees with the planners re-run on the logged failure state
+    let expect = match planners.last_ellipse_status {
+        Some(st) => supervisor::output::EllipseOutcome::from_status(st),
+        None => supervisor::output::EllipseOutcome::Absent,
+    };
+    assert_eq!(sel.ellipse, expect.name(), "ellipse answer");
+    assert_eq!(sel.linear, "absent", "linear answer");
     assert_replays(&d.mcap(), &d.robot, "prototype");
     d.cleanup();
 }
