@@ -161,7 +161,7 @@ def wec(
     tau_max: _ArrayLike,
     direction: _ArrayLike,
     external_wrench: _ArrayLike | None = None,
-    method: Literal["hyperplane", "lp"] = "hyperplane",
+    method: Literal["hyperplane", "facet_walk", "lp"] = "hyperplane",
 ) -> WecResult: ...
 def capacity_margin(
     structure_matrix: _ArrayLike,

@@ -6,7 +6,7 @@ use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use wec_zonotope::{
-    ClarabelWec, DistributionMethod, DistributionStatus, MarginStatus, TensionDistributor,
+    ClarabelWec, DirectWec, DistributionMethod, DistributionStatus, MarginStatus, TensionDistributor,
     TensionStatus, WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
 };
 
@@ -22,6 +22,27 @@ thread_local! {
     /// One preallocated zonotope workspace per (n, m) used on this thread: repeated calls
     /// from Python reuse it (no allocation after the first call of a size).
     static ZONOTOPES: RefCell<Vec<WrenchZonotope>> = const { RefCell::new(Vec::new()) };
+    /// Per-thread facet-walk workspaces, one per (n, m), reused like the zonotopes.
+    static WALKERS: RefCell<Vec<((usize, usize), DirectWec)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Run `f` on the cached facet-walk workspace for (n, m).
+fn with_walker<T>(
+    n: usize,
+    m: usize,
+    f: impl FnOnce(&mut DirectWec) -> Result<T, wec_zonotope::WecError>,
+) -> Result<T, wec_zonotope::WecError> {
+    WALKERS.with(|cell| {
+        let mut cache = cell.borrow_mut();
+        let idx = match cache.iter().position(|(k, _)| *k == (n, m)) {
+            Some(i) => i,
+            None => {
+                cache.push(((n, m), DirectWec::new(n, m)?));
+                cache.len() - 1
+            }
+        };
+        f(&mut cache[idx].1)
+    })
 }
 
 /// Run `f` on the cached workspace for (n, m).
@@ -155,6 +176,20 @@ pub fn wec<'py>(
             })
             .map_err(|e| wec_err(&e))
         })?,
+        "facet_walk" => crate::errors::no_panic(|| {
+            with_walker(n, m, |w| {
+                w.solve_wec(
+                    p.s.as_view(),
+                    &p.tau_min,
+                    &p.tau_max,
+                    p.w_ext.as_deref(),
+                    &d,
+                    &mut hi,
+                    &mut lo,
+                )
+            })
+            .map_err(|e| wec_err(&e))
+        })?,
         "lp" => detached(py, || {
             ClarabelWec::new(n, m).and_then(|mut s| {
                 s.solve_wec(
@@ -173,7 +208,7 @@ pub fn wec<'py>(
             return Err(arg_err(
                 ArgKind::Value,
                 "method",
-                "\"hyperplane\" or \"lp\"",
+                "\"hyperplane\", \"facet_walk\" or \"lp\"",
                 &format!("{other:?}"),
             ));
         }

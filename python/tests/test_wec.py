@@ -59,6 +59,16 @@ def test_wec_matches_scipy_linprog(seed: int, size: tuple[int, int], with_wext: 
         for lam, tau in ((res.lambda_max, res.tau_at_max), (res.lambda_min, res.tau_at_min)):
             assert np.all(tau >= lo - 1e-9) and np.all(tau <= hi + 1e-9)
             np.testing.assert_allclose(s @ tau + we, lam * d, atol=1e-7 * scale)
+    # the facet walk (dual simplex over zonotope facets): same extremes, exact tensions
+    fw = cg.wec(s, lo, hi, d, w, method="facet_walk")
+    assert fw.status == res.status
+    assert fw.lambda_max == pytest.approx(lmax, abs=1e-7 * scale)
+    assert fw.lambda_min == pytest.approx(lmin, abs=1e-7 * scale)
+    assert fw.tensions == "found" and fw.face_max is None
+    we = w if w is not None else 0.0
+    for lam, tau in ((fw.lambda_max, fw.tau_at_max), (fw.lambda_min, fw.tau_at_min)):
+        assert np.all(tau >= lo) and np.all(tau <= hi)
+        np.testing.assert_allclose(s @ tau + we, lam * d, atol=1e-9 * scale)
     lp = cg.wec(s, lo, hi, d, w, method="lp")
     assert lp.lambda_max == pytest.approx(lmax, abs=1e-6 * scale)
     assert lp.lambda_min == pytest.approx(lmin, abs=1e-6 * scale)
