@@ -35,7 +35,7 @@ use crate::error::SupervisorError;
 use crate::frame::{CycleInput, OperatorRequest};
 use crate::output::{CycleOutput, Mode};
 use crate::record::CycleRecord;
-use crate::recorder::{RecorderHandle, RunMeta};
+use crate::recorder::{RecorderHandle, RecorderOptions, RunMeta};
 use crate::wire::{AlarmTracker, decode_sample, encode_command, encode_status_with};
 
 /// Metadata record name of the real-time report (what SCHED_FIFO / mlockall / pinning gave).
@@ -81,6 +81,9 @@ pub struct DaemonOptions {
     pub mcap: Option<PathBuf>,
     /// Recorder queue capacity (records).
     pub queue_capacity: usize,
+    /// Log rotation: maximum duration of one MCAP segment, s (`None`: one file). Must be
+    /// finite and > 0 ([`crate::recorder::RecorderOptions::with_segment_s`]).
+    pub mcap_segment_s: Option<f64>,
     /// Arm automatically once the first valid sample gave an estimate.
     pub auto_arm: bool,
     /// Stop policy.
@@ -143,12 +146,14 @@ pub fn run_timed(
     let hash = sup.robot().config_hash;
     let ep = GuardEndpoint::new(&opts.instance, "cdpr-guard", hash).map_err(ipc_err)?;
     let mut rec = match &opts.mcap {
-        Some(p) => Some(RecorderHandle::start_with_setup(
-            p,
-            opts.queue_capacity,
-            &opts.meta,
-            opts.recorder_realtime,
-        )?),
+        Some(p) => {
+            let mut ro =
+                RecorderOptions::new(opts.queue_capacity).with_thread_setup(opts.recorder_realtime);
+            if let Some(s) = opts.mcap_segment_s {
+                ro = ro.with_segment_s(s)?;
+            }
+            Some(RecorderHandle::start_with_options(p, &opts.meta, &ro)?)
+        }
         None => None,
     };
     if let Some(rt) = opts.realtime {

@@ -14,11 +14,15 @@
 //! recovered file is a contiguous prefix with only counted drops missing
 //! ([`verify::check_log`]). The sparse `/mode` and `/plan` channels number their own messages
 //! 1, 2, 3, ...
+//!
+//! Log rotation ([`RecorderOptions::with_segment_s`], [`segments`]): the writer thread
+//! finishes the current file and continues in the next one between two cycles; indices and
+//! event counts continue, so a rotated run reads, checks and replays like one file.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
@@ -35,7 +39,10 @@ use crate::record::{
     ResidualsMsg, mode_name, opt, plan_name,
 };
 
+pub mod segments;
 pub mod verify;
+
+use self::segments::{META_SEGMENT, SegmentInfo, file_name, segment_path};
 
 /// How often the writer thread finishes its open chunk and flushes it to the file.
 ///
@@ -66,6 +73,65 @@ pub const TOPICS: [&str; 8] = [
     "/counters",
 ];
 
+/// Recorder settings: queue capacity, writer-thread set-up, log rotation.
+#[derive(Debug, Clone, Copy)]
+pub struct RecorderOptions {
+    /// Queue capacity, records (at least 1 is used).
+    pub capacity: usize,
+    /// Run first on the writer thread (see [`RecorderHandle::start_with_setup`]).
+    pub thread_setup: Option<fn() -> RunMeta>,
+    segment: Option<Duration>,
+}
+
+impl RecorderOptions {
+    /// A queue of `capacity` records, no set-up hook, no rotation (one file).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity,
+            thread_setup: None,
+            segment: None,
+        }
+    }
+
+    /// Sets the writer thread's set-up hook.
+    #[must_use]
+    pub fn with_thread_setup(mut self, setup: Option<fn() -> RunMeta>) -> Self {
+        self.thread_setup = setup;
+        self
+    }
+
+    /// Rotates the log: a segment covers at most `seconds` of the writer thread's monotonic
+    /// time (checked before each cycle is written, so a segment ends between two cycles, at
+    /// most one cycle late; a segment holds at least one cycle). Naming and content:
+    /// [`segments`].
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidParameter`] (`recorder segment_s`) unless `seconds` is finite,
+    /// `> 0` and representable as a [`Duration`] of at least 1 ns.
+    pub fn with_segment_s(mut self, seconds: f64) -> Result<Self, SupervisorError> {
+        let bad = SupervisorError::InvalidParameter {
+            field: "recorder segment_s",
+            cable: None,
+            value: seconds,
+        };
+        if !(seconds.is_finite() && seconds > 0.0) {
+            return Err(bad);
+        }
+        match Duration::try_from_secs_f64(seconds) {
+            Ok(d) if !d.is_zero() => {
+                self.segment = Some(d);
+                Ok(self)
+            }
+            _ => Err(bad),
+        }
+    }
+
+    /// The maximum segment duration, `None` without rotation.
+    pub fn segment(&self) -> Option<Duration> {
+        self.segment
+    }
+}
+
 /// Static metadata written into the file (`/meta` metadata record).
 #[derive(Debug, Clone, Default)]
 pub struct RunMeta {
@@ -92,6 +158,7 @@ struct Shared {
     drops: AtomicU64,
     flushes: AtomicU64,
     written: AtomicU64,
+    segments: AtomicU64,
 }
 
 /// Handle held by the real-time side.
@@ -123,18 +190,39 @@ impl RecorderHandle {
         meta: &RunMeta,
         thread_setup: Option<fn() -> RunMeta>,
     ) -> Result<Self, SupervisorError> {
-        let file = File::create(path).map_err(|source| SupervisorError::Io {
-            action: "create",
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::start_with_sink(
-            BufWriter::new(file),
-            capacity,
-            meta,
-            &path.display().to_string(),
-            thread_setup,
-        )
+        let opts = RecorderOptions::new(capacity).with_thread_setup(thread_setup);
+        Self::start_with_options(path, meta, &opts)
+    }
+
+    /// Opens `path` (segment 0) and starts the writer thread with `opts`; with a segment
+    /// duration the writer rotates into `<stem>.0001.mcap`, `<stem>.0002.mcap`, ... beside it
+    /// ([`segments`]).
+    ///
+    /// # Errors
+    /// As [`Self::start`].
+    pub fn start_with_options(
+        path: &Path,
+        meta: &RunMeta,
+        opts: &RecorderOptions,
+    ) -> Result<Self, SupervisorError> {
+        let open = |p: &Path| -> Result<(BufWriter<File>, String), SupervisorError> {
+            let file = File::create(p).map_err(|source| SupervisorError::Io {
+                action: "create",
+                path: p.display().to_string(),
+                source,
+            })?;
+            Ok((BufWriter::new(file), p.display().to_string()))
+        };
+        let (sink, label) = open(path)?;
+        let rotation = opts.segment.map(|every| {
+            let first: PathBuf = path.to_path_buf();
+            Rotation {
+                every,
+                opened: Instant::now(),
+                open: Box::new(move |k| open(&segment_path(&first, k))) as OpenSegment<_>,
+            }
+        });
+        Self::spawn(sink, opts, meta, &label, rotation)
     }
 
     /// Like [`Self::start`] but writes into any seekable sink (`label` names it in errors).
@@ -149,28 +237,40 @@ impl RecorderHandle {
         label: &str,
         thread_setup: Option<fn() -> RunMeta>,
     ) -> Result<Self, SupervisorError> {
+        let opts = RecorderOptions::new(capacity).with_thread_setup(thread_setup);
+        Self::spawn(sink, &opts, meta, label, None)
+    }
+
+    fn spawn<W: Write + Seek + Send + 'static>(
+        sink: W,
+        opts: &RecorderOptions,
+        meta: &RunMeta,
+        label: &str,
+        rotation: Option<Rotation<W>>,
+    ) -> Result<Self, SupervisorError> {
         let mut meta = meta.clone();
+        let start_ns = cdpr_wire::monotonic_ns();
         meta.entries
-            .insert(META_START_NS.into(), cdpr_wire::monotonic_ns().to_string());
-        let mut w = Writer::new(sink, &meta)?;
-        let (tx, rx) = sync_channel::<Msg>(capacity.max(1));
-        let shared = Arc::new(Shared::default());
+            .insert(META_START_NS.into(), start_ns.to_string());
+        let run_id = format!("{}-{start_ns}", std::process::id());
+        let mut w = Writer::new(sink, &meta, label, run_id, rotation)?;
+        let (tx, rx) = sync_channel::<Msg>(opts.capacity.max(1));
+        let shared = Arc::new(Shared {
+            segments: AtomicU64::new(1),
+            ..Shared::default()
+        });
         let s2 = Arc::clone(&shared);
-        let label2 = label.to_string();
+        let thread_setup = opts.thread_setup;
         let thread = std::thread::Builder::new()
             .name("cdpr-recorder".into())
             .spawn(move || {
                 if let Some(setup) = thread_setup {
                     let got = setup();
-                    w.w.write_metadata(&mcap::records::Metadata {
-                        name: META_RECORDER_THREAD.into(),
-                        metadata: got.entries,
-                    })
-                    .map_err(mcap_err("write_metadata"))?;
+                    w.metadata(META_RECORDER_THREAD.into(), got.entries)?;
                     w.w.flush().map_err(mcap_err("flush"))?;
                 }
                 let n = w.run(&rx, &s2)?;
-                w.close(&label2, &s2)?;
+                w.close(&s2)?;
                 Ok(n)
             })
             .map_err(|source| SupervisorError::Io {
@@ -239,6 +339,11 @@ impl RecorderHandle {
         self.shared.flushes.load(Ordering::Relaxed)
     }
 
+    /// Segment files opened so far by the writer thread (1 without rotation).
+    pub fn segments(&self) -> u64 {
+        self.shared.segments.load(Ordering::Relaxed)
+    }
+
     /// Cycles encoded into the file so far by the writer thread.
     pub fn written(&self) -> u64 {
         self.shared.written.load(Ordering::Relaxed)
@@ -262,12 +367,31 @@ impl RecorderHandle {
     }
 }
 
+/// Opens segment `k` (>= 1): the sink and its label (path) for errors.
+type OpenSegment<W> = Box<dyn FnMut(u32) -> Result<(W, String), SupervisorError> + Send>;
+
+/// Rotation state of the writer thread.
+struct Rotation<W> {
+    every: Duration,
+    opened: Instant,
+    open: OpenSegment<W>,
+}
+
 struct Writer<W: Write + Seek> {
     w: mcap::Writer<W>,
     channels: [u16; 8],
     event_seq: [u32; 8],
     last_mode: Mode,
     written: u64,
+    /// Metadata records written so far (repeated at the start of every segment).
+    meta_log: Vec<(String, BTreeMap<String, String>)>,
+    /// The current segment.
+    seg: SegmentInfo,
+    /// Cycles written into the current segment.
+    seg_cycles: u64,
+    /// Label (path) of the current segment.
+    label: String,
+    rotation: Option<Rotation<W>>,
 }
 
 /// Channels written once per cycle (index into [`TOPICS`]); the others are events.
@@ -284,41 +408,148 @@ fn mcap_err(action: &'static str) -> impl Fn(mcap::McapError) -> SupervisorError
     move |source| SupervisorError::Mcap { action, source }
 }
 
-impl<W: Write + Seek> Writer<W> {
-    fn new(out: W, meta: &RunMeta) -> Result<Self, SupervisorError> {
-        // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle
-        let opts = mcap::WriteOptions::new()
-            .profile("cdpr-guard")
-            .compression_threads(0)
-            .chunk_size(Some(256 * 1024));
-        let mut w = opts.create(out).map_err(mcap_err("create"))?;
-        let mut channels = [0u16; 8];
-        for (k, topic) in TOPICS.iter().enumerate() {
-            let schema = schema_for(topic);
-            let sid = w
-                .add_schema(
-                    &format!("cdpr_guard{}", topic.replace('/', ".")),
-                    "jsonschema",
-                    schema.as_bytes(),
-                )
-                .map_err(mcap_err("add_schema"))?;
-            channels[k] = w
-                .add_channel(sid, topic, "json", &BTreeMap::new())
-                .map_err(mcap_err("add_channel"))?;
-        }
+/// A new MCAP on `out` with the schemas and channels of [`TOPICS`] (nothing flushed yet).
+fn open_mcap<W: Write + Seek>(out: W) -> Result<(mcap::Writer<W>, [u16; 8]), SupervisorError> {
+    // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle
+    let opts = mcap::WriteOptions::new()
+        .profile("cdpr-guard")
+        .compression_threads(0)
+        .chunk_size(Some(256 * 1024));
+    let mut w = opts.create(out).map_err(mcap_err("create"))?;
+    let mut channels = [0u16; 8];
+    for (k, topic) in TOPICS.iter().enumerate() {
+        let schema = schema_for(topic);
+        let sid = w
+            .add_schema(
+                &format!("cdpr_guard{}", topic.replace('/', ".")),
+                "jsonschema",
+                schema.as_bytes(),
+            )
+            .map_err(mcap_err("add_schema"))?;
+        channels[k] = w
+            .add_channel(sid, topic, "json", &BTreeMap::new())
+            .map_err(mcap_err("add_channel"))?;
+    }
+    Ok((w, channels))
+}
+
+/// Writes the metadata records so far and the segment record, then flushes to the sink.
+fn write_preamble<W: Write + Seek>(
+    w: &mut mcap::Writer<W>,
+    meta_log: &[(String, BTreeMap<String, String>)],
+    seg: &SegmentInfo,
+) -> Result<(), SupervisorError> {
+    for (name, metadata) in meta_log {
         w.write_metadata(&mcap::records::Metadata {
-            name: META_RUN.into(),
-            metadata: meta.entries.clone(),
+            name: name.clone(),
+            metadata: metadata.clone(),
         })
         .map_err(mcap_err("write_metadata"))?;
-        w.flush().map_err(mcap_err("flush"))?;
+    }
+    w.write_metadata(&mcap::records::Metadata {
+        name: META_SEGMENT.into(),
+        metadata: seg.to_meta(),
+    })
+    .map_err(mcap_err("write_metadata"))?;
+    w.flush().map_err(mcap_err("flush"))
+}
+
+impl<W: Write + Seek> Writer<W> {
+    fn new(
+        out: W,
+        meta: &RunMeta,
+        label: &str,
+        run_id: String,
+        rotation: Option<Rotation<W>>,
+    ) -> Result<Self, SupervisorError> {
+        let (mut w, channels) = open_mcap(out)?;
+        let meta_log = vec![(META_RUN.to_string(), meta.entries.clone())];
+        let seg = SegmentInfo {
+            run_id,
+            ..SegmentInfo::default()
+        };
+        write_preamble(&mut w, &meta_log, &seg)?;
         Ok(Self {
             w,
             channels,
             event_seq: [0; 8],
             last_mode: Mode::Disarmed,
             written: 0,
+            meta_log,
+            seg,
+            seg_cycles: 0,
+            label: label.to_string(),
+            rotation,
         })
+    }
+
+    /// Writes a metadata record and remembers it for the next segments.
+    fn metadata(
+        &mut self,
+        name: String,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), SupervisorError> {
+        let rec = mcap::records::Metadata { name, metadata };
+        self.w
+            .write_metadata(&rec)
+            .map_err(mcap_err("write_metadata"))?;
+        self.meta_log.push((rec.name, rec.metadata));
+        Ok(())
+    }
+
+    /// The current segment is due to end (rotation on, its time is up, it holds a cycle).
+    fn rotation_due(&self) -> bool {
+        self.seg_cycles > 0
+            && self
+                .rotation
+                .as_ref()
+                .is_some_and(|r| r.opened.elapsed() >= r.every)
+    }
+
+    /// Finishes the current segment and continues in the next, whose first cycle will be
+    /// record `index` (with `drops_before` drops counted before it). Order on disk: the next
+    /// file is created (empty: its header stays in the buffer), the current one is finished
+    /// and flushed, then the next one gets its metadata and is flushed; so a kill at any
+    /// moment leaves every segment but the last finished, and the last readable or empty.
+    fn rotate(
+        &mut self,
+        index: u64,
+        drops_before: u64,
+        shared: &Shared,
+    ) -> Result<(), SupervisorError> {
+        let Some(rot) = self.rotation.as_mut() else {
+            return Ok(());
+        };
+        let k = self.seg.segment.saturating_add(1);
+        let (sink, label) = (rot.open)(k)?;
+        let (next, channels) = open_mcap(sink)?;
+        let mut done = std::mem::replace(&mut self.w, next);
+        done.finish().map_err(mcap_err("finish"))?;
+        let mut inner = done.into_inner();
+        inner.flush().map_err(|source| SupervisorError::Io {
+            action: "flush",
+            path: self.label.clone(),
+            source,
+        })?;
+        drop(inner);
+        shared.flushes.fetch_add(1, Ordering::Relaxed);
+        self.channels = channels;
+        self.seg = SegmentInfo {
+            segment: k,
+            first_record_index: index,
+            drops_before,
+            previous: file_name(Path::new(&self.label)),
+            run_id: std::mem::take(&mut self.seg.run_id),
+            event_seq_before: self.event_seq,
+        };
+        write_preamble(&mut self.w, &self.meta_log, &self.seg)?;
+        self.label = label;
+        self.seg_cycles = 0;
+        if let Some(rot) = self.rotation.as_mut() {
+            rot.opened = Instant::now();
+        }
+        shared.segments.fetch_add(1, Ordering::Relaxed);
+        Ok(())
     }
 
     /// Writes one message on channel `k`: per-cycle channels carry the record index (low 32
@@ -460,6 +691,7 @@ impl<W: Write + Seek> Writer<W> {
             )?;
         }
         self.written += 1;
+        self.seg_cycles += 1;
         Ok(())
     }
 
@@ -478,13 +710,13 @@ impl<W: Write + Seek> Writer<W> {
                         index,
                         drops_before,
                     }) => {
+                        if self.rotation_due() {
+                            self.rotate(index, drops_before, shared)?;
+                        }
                         self.cycle(&rec, index, drops_before)?;
                         shared.written.store(self.written, Ordering::Relaxed);
                     }
-                    Ok(Msg::Meta(name, metadata)) => self
-                        .w
-                        .write_metadata(&mcap::records::Metadata { name, metadata })
-                        .map_err(mcap_err("write_metadata"))?,
+                    Ok(Msg::Meta(name, metadata)) => self.metadata(name, metadata)?,
                     Ok(Msg::Finish) | Err(TryRecvError::Disconnected) => break 'outer,
                     Err(TryRecvError::Empty) => break,
                 }
@@ -505,11 +737,12 @@ impl<W: Write + Seek> Writer<W> {
 
     /// Hands the summary and footer (written by `finish` into the sink) to the file: the
     /// sink's drop would flush too but ignore errors.
-    fn close(self, label: &str, shared: &Shared) -> Result<(), SupervisorError> {
+    fn close(self, shared: &Shared) -> Result<(), SupervisorError> {
+        let label = self.label;
         let mut inner = self.w.into_inner();
         inner.flush().map_err(|source| SupervisorError::Io {
             action: "flush",
-            path: label.to_string(),
+            path: label,
             source,
         })?;
         shared.flushes.fetch_add(1, Ordering::Relaxed);

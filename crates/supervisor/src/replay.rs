@@ -14,7 +14,9 @@
 //! cycle index and field.
 //!
 //! A log that lost records (recorder queue full, counted in `/counters.recorder_drops`) is
-//! not replayable past the gap: the report says so ([`ReplayReport::contiguous`]).
+//! not replayable past the gap: the report says so ([`ReplayReport::contiguous`]). A rotated
+//! run (segments, [`crate::recorder::segments`]) is replayed from its first segment's path
+//! across every rotation as one sequence of cycles.
 //! Off the real-time path (allocates).
 
 use std::collections::BTreeMap;
@@ -28,6 +30,7 @@ use crate::record::{
     CommandMsg, CountersMsg, EstimateMsg, InputMsg, ModeMsg, PlanMsg, ReadinessMsg, ResidualsMsg,
     mode_name, opt, plan_name,
 };
+use crate::recorder::segments::{META_SEGMENT, for_each_segment};
 use crate::recovery::RecoveryPlanners;
 
 /// Which logged message disagreed with the replay.
@@ -278,26 +281,35 @@ fn to_json<T: serde::Serialize>(t: &T) -> Result<Vec<u8>, SupervisorError> {
     })
 }
 
+/// Reads the log at `path`: one file, or every segment of a rotated run from the first, in
+/// order ([`crate::recorder::segments::for_each_segment`]).
 fn read_raw(path: &Path) -> Result<RawLog, SupervisorError> {
-    let bytes = std::fs::read(path).map_err(|source| SupervisorError::Io {
-        action: "read",
-        path: path.display().to_string(),
-        source,
-    })?;
+    let mut out = RawLog::default();
+    for_each_segment(path, |_, bytes, _| read_raw_segment(bytes, &mut out))?;
+    // a crash can cut the last cycle short: keep complete cycles only (counters come last)
+    while out.cycles.last().is_some_and(|c| c.counters.is_none()) {
+        out.cycles.pop();
+    }
+    Ok(out)
+}
+
+/// Appends one segment's metadata and cycles (a cycle never spans two files).
+fn read_raw_segment(bytes: &[u8], out: &mut RawLog) -> Result<(), SupervisorError> {
     let mcap_err = |source| SupervisorError::Mcap {
         action: "open",
         source,
     };
-    let mut out = RawLog::default();
-    for rec in mcap::read::LinearReader::new(&bytes).map_err(mcap_err)? {
+    for rec in mcap::read::LinearReader::new(bytes).map_err(mcap_err)? {
         match rec {
-            Ok(mcap::records::Record::Metadata(m)) => out.meta.extend(m.metadata),
+            Ok(mcap::records::Record::Metadata(m)) if m.name != META_SEGMENT => {
+                out.meta.extend(m.metadata);
+            }
             Ok(_) => {}
             Err(_) => break, // truncated tail of a crashed recording
         }
     }
     let mut cur: Option<RawCycle> = None;
-    for msg in mcap::MessageStream::new(&bytes).map_err(mcap_err)? {
+    for msg in mcap::MessageStream::new(bytes).map_err(mcap_err)? {
         let Ok(msg) = msg else { break };
         let slot = match msg.channel.topic.as_str() {
             "/input" => {
@@ -327,11 +339,7 @@ fn read_raw(path: &Path) -> Result<RawLog, SupervisorError> {
         }
     }
     out.cycles.extend(cur);
-    // a crash can cut the last cycle short: keep complete cycles only (counters come last)
-    while out.cycles.last().is_some_and(|c| c.counters.is_none()) {
-        out.cycles.pop();
-    }
-    Ok(out)
+    Ok(())
 }
 
 /// Encodes the replayed cycle exactly as the recorder does (`recorder.rs`, `Writer::cycle`).

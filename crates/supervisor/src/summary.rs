@@ -1,5 +1,6 @@
 //! Run summary (`summary.json`) built from the per-cycle records, live (demo) or from an MCAP
-//! log (`cdpr-guard inspect`). Off the real-time path (allocates).
+//! log (`cdpr-guard inspect`), one file or a rotated run read segment by segment. Off the
+//! real-time path (allocates).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -8,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SupervisorError;
 use crate::record::{CommandMsg, CountersMsg, EstimateMsg, InputMsg, ModeMsg, PlanMsg};
+use crate::recorder::segments::{META_SEGMENT, for_each_segment};
 
 /// Counters block of the summary.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
@@ -252,24 +254,30 @@ fn json<T: for<'de> Deserialize<'de>>(data: &[u8]) -> Result<T, SupervisorError>
     })
 }
 
-/// Reads a cdpr-guard MCAP log (finished or a crash-truncated prefix).
+/// Reads a cdpr-guard MCAP log (finished or a crash-truncated prefix); `path` is the first
+/// segment of a rotated run, whose following segments are read in order and concatenated
+/// ([`crate::recorder::segments::for_each_segment`]).
 ///
 /// # Errors
 /// I/O, MCAP or JSON errors.
 pub fn read_log(path: &Path) -> Result<LogContents, SupervisorError> {
-    let bytes = std::fs::read(path).map_err(|source| SupervisorError::Io {
-        action: "read",
-        path: path.display().to_string(),
-        source,
-    })?;
     let mut out = LogContents::default();
-    // metadata records
-    for rec in mcap::read::LinearReader::new(&bytes).map_err(|source| SupervisorError::Mcap {
+    for_each_segment(path, |_, bytes, _| read_segment(bytes, &mut out))?;
+    Ok(out)
+}
+
+/// Appends one segment (or a whole one-file log) to `out`: a cycle never spans two files.
+fn read_segment(bytes: &[u8], out: &mut LogContents) -> Result<(), SupervisorError> {
+    let mcap_err = |source| SupervisorError::Mcap {
         action: "open",
         source,
-    })? {
+    };
+    // metadata records (the segment record describes the file, not the run)
+    for rec in mcap::read::LinearReader::new(bytes).map_err(mcap_err)? {
         match rec {
-            Ok(mcap::records::Record::Metadata(m)) => out.meta.extend(m.metadata),
+            Ok(mcap::records::Record::Metadata(m)) if m.name != META_SEGMENT => {
+                out.meta.extend(m.metadata);
+            }
             Ok(_) => {}
             Err(_) => break, // truncated tail of a crashed recording
         }
@@ -280,15 +288,11 @@ pub fn read_log(path: &Path) -> Result<LogContents, SupervisorError> {
             out.cycles.push((i, c, e, m, pl));
         }
     };
-    let stream = mcap::MessageStream::new(&bytes).map_err(|source| SupervisorError::Mcap {
-        action: "open",
-        source,
-    })?;
-    for msg in stream {
+    for msg in mcap::MessageStream::new(bytes).map_err(mcap_err)? {
         let Ok(msg) = msg else { break };
         match msg.channel.topic.as_str() {
             "/input" => {
-                flush(&mut pending, &mut out);
+                flush(&mut pending, out);
                 pending = Some((json(&msg.data)?, None, None, None, None));
             }
             "/command" => {
@@ -315,8 +319,8 @@ pub fn read_log(path: &Path) -> Result<LogContents, SupervisorError> {
             _ => {}
         }
     }
-    flush(&mut pending, &mut out);
-    Ok(out)
+    flush(&mut pending, out);
+    Ok(())
 }
 
 /// Builds the summary of a log (what `cdpr-guard inspect` prints).

@@ -7,6 +7,13 @@
 //! exactly one plus the drops the recorder counted in between (from `/counters`), the event
 //! channels count 1, 2, 3, ..., log times never go backwards, and every per-cycle channel holds
 //! the same cycles (the last one may be cut mid-cycle). Off the real-time path (allocates).
+//!
+//! A rotated run ([`super::segments`]) is checked as one sequence: [`check_log`] on the first
+//! segment reads the following ones in order and concatenates their records, so the indices
+//! must run on across every rotation; every segment but the last must be finished and whole,
+//! and each segment record must chain (number, previous file name, first record index and
+//! drops equal to its first cycle's). [`check_bytes`] checks one file alone, from the start
+//! its segment record names.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,6 +22,9 @@ use serde::Serialize;
 
 use crate::error::SupervisorError;
 use crate::record::CountersMsg;
+use crate::recorder::segments::{
+    META_SEGMENT, SegmentInfo, file_name, for_each_segment, segment_info, segment_path,
+};
 use crate::recorder::{META_RUN, META_START_NS, PER_CYCLE, TOPICS};
 
 /// Per-channel result.
@@ -75,6 +85,14 @@ pub struct Integrity {
     pub meta_records: Vec<String>,
     /// Per-channel sequence checks, in [`TOPICS`] order.
     pub channels: Vec<ChannelCheck>,
+    /// Segment files read (1 for a run without rotation).
+    #[serde(default)]
+    pub segments: u64,
+    /// Broken links of the segment chain: a segment before the last that is unfinished or
+    /// torn, or a segment record whose number, previous file or first record index and drops
+    /// disagree with the files and records around it (must be 0).
+    #[serde(default)]
+    pub segment_errors: u64,
 }
 
 impl Integrity {
@@ -82,6 +100,7 @@ impl Integrity {
     /// not explain, nothing out of order, channels consistent, the run metadata present.
     pub fn is_contiguous_prefix(&self) -> bool {
         self.unexplained_missing == 0
+            && self.segment_errors == 0
             && self.mismatched_channels == 0
             && self.time_reversals == 0
             && self.channels.iter().all(|c| c.out_of_order == 0)
@@ -101,106 +120,192 @@ impl Integrity {
     }
 }
 
-fn io_err(path: &Path, source: std::io::Error) -> SupervisorError {
-    SupervisorError::Io {
-        action: "read",
-        path: path.display().to_string(),
-        source,
-    }
-}
-
-/// Reads `path` and checks it (see the module docs).
+/// Reads the run whose first segment is `path` (every segment of a rotated run, in order)
+/// and checks it (see the module docs).
 ///
 /// # Errors
-/// The file cannot be read, or does not even start with the MCAP magic and header.
+/// A file cannot be read, or the first does not even start with the MCAP magic and header.
 pub fn check_log(path: &Path) -> Result<Integrity, SupervisorError> {
-    let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
-    check_bytes(&bytes)
+    let mut scan = Scan::default();
+    let mut chained = false;
+    let n = for_each_segment(path, |p, bytes, info| {
+        chained |= info.is_some();
+        scan.segment(bytes, info, &file_name(p))
+    })?;
+    let mut out = scan.finish();
+    // the writer creates the next segment's file before it finishes the current one: a next
+    // file without any segment record means it was stopped between the two, not a clean stop
+    // (a file of another run has a segment record naming that run and is ignored)
+    let next = segment_path(path, n);
+    if chained && next.exists() && std::fs::read(&next).map_or(true, |b| segment_info(&b).is_none())
+    {
+        out.finished = false;
+        out.torn_tail = true;
+        out.stop_reason = Some(format!(
+            "{} exists without a segment record (stopped while rotating)",
+            file_name(&next)
+        ));
+    }
+    Ok(out)
 }
 
-/// [`check_log`] on bytes already in memory (e.g. a file truncated at an arbitrary offset).
+/// [`check_log`] on one file already in memory (e.g. a file truncated at an arbitrary
+/// offset); a later segment of a rotated run is checked from the first record index and
+/// event counts its segment record names.
 ///
 /// # Errors
 /// The bytes do not start with the MCAP magic.
 pub fn check_bytes(bytes: &[u8]) -> Result<Integrity, SupervisorError> {
-    let mut out = Integrity {
-        bytes: bytes.len() as u64,
-        ..Integrity::default()
-    };
-    let opts = mcap::read::Options::IgnoreEndMagic.into();
-    let mcap_err = |source| SupervisorError::Mcap {
-        action: "open",
-        source,
-    };
-    for rec in mcap::read::LinearReader::new_with_options(bytes, opts).map_err(mcap_err)? {
-        match rec {
-            Ok(mcap::records::Record::Metadata(m)) => {
-                out.meta_records.push(m.name.clone());
-                out.meta.extend(m.metadata);
-            }
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    out.recorder_start_ns = out.meta.get(META_START_NS).and_then(|v| v.parse().ok());
-    if let Ok(Some(s)) = mcap::read::Summary::read(bytes) {
-        out.finished = mcap::read::footer(bytes).is_ok();
-        out.summary_messages = s.stats.map(|st| st.message_count);
-    }
+    let mut scan = Scan::default();
+    scan.segment(bytes, segment_info(bytes).as_ref(), "")?;
+    Ok(scan.finish())
+}
 
-    let mut seqs: Vec<Vec<u32>> = vec![Vec::new(); TOPICS.len()];
-    let mut counters: Vec<CountersMsg> = Vec::new();
-    let mut last_t: Option<u64> = None;
-    let mut last_cycle_t: Option<u64> = None;
-    for msg in mcap::MessageStream::new_with_options(bytes, opts).map_err(mcap_err)? {
-        let msg = match msg {
-            Ok(m) => m,
-            Err(e) => {
-                out.torn_tail = true;
-                out.stop_reason = Some(e.to_string());
-                break;
-            }
+/// Accumulated records of the segments read so far.
+#[derive(Default)]
+struct Scan {
+    out: Integrity,
+    seqs: Vec<Vec<u32>>,
+    counters: Vec<CountersMsg>,
+    last_t: Option<u64>,
+    last_cycle_t: Option<u64>,
+    /// Where the first segment read starts (zeros for segment 0).
+    base: SegmentInfo,
+    /// Previous segment: file name, finished and whole.
+    previous: Option<(String, bool)>,
+    summary_messages: Option<u64>,
+}
+
+impl Scan {
+    fn segment(
+        &mut self,
+        bytes: &[u8],
+        info: Option<&SegmentInfo>,
+        name: &str,
+    ) -> Result<(), SupervisorError> {
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let mcap_err = |source| SupervisorError::Mcap {
+            action: "open",
+            source,
         };
-        out.messages += 1;
-        if last_t.is_some_and(|t| msg.log_time < t) {
-            out.time_reversals += 1;
+        let reader = mcap::read::LinearReader::new_with_options(bytes, opts).map_err(mcap_err)?;
+        if self.seqs.is_empty() {
+            self.seqs = vec![Vec::new(); TOPICS.len()];
+            self.base = info.cloned().unwrap_or_default();
         }
-        last_t = Some(msg.log_time);
-        out.first_log_time_ns.get_or_insert(msg.log_time);
-        out.last_log_time_ns = Some(msg.log_time);
-        let Some(k) = TOPICS.iter().position(|t| *t == msg.channel.topic) else {
-            continue;
-        };
-        seqs[k].push(msg.sequence);
-        if TOPICS[k] == "/counters" {
-            if let Some(p) = last_cycle_t {
-                out.max_cycle_step_ns = out.max_cycle_step_ns.max(msg.log_time.saturating_sub(p));
+        let out = &mut self.out;
+        out.segments += 1;
+        out.bytes += bytes.len() as u64;
+        if let Some((prev, whole)) = &self.previous {
+            let chained = info.is_some_and(|i| {
+                u64::from(i.segment) + 1 == out.segments + u64::from(self.base.segment)
+                    && i.previous == *prev
+            });
+            out.segment_errors += u64::from(!whole) + u64::from(!chained);
+        }
+        for rec in reader {
+            match rec {
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    out.meta_records.push(m.name.clone());
+                    if m.name != META_SEGMENT {
+                        out.meta.extend(m.metadata);
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => break,
             }
-            last_cycle_t = Some(msg.log_time);
-            match serde_json::from_slice::<CountersMsg>(&msg.data) {
-                Ok(c) => counters.push(c),
+        }
+        if out.recorder_start_ns.is_none() {
+            out.recorder_start_ns = out.meta.get(META_START_NS).and_then(|v| v.parse().ok());
+        }
+        out.finished = false;
+        if let Ok(Some(s)) = mcap::read::Summary::read(bytes) {
+            out.finished = mcap::read::footer(bytes).is_ok();
+            let n = s.stats.map(|st| st.message_count);
+            self.summary_messages = match (self.previous.is_none(), self.summary_messages, n) {
+                (true, _, n) => n,
+                (false, Some(a), Some(b)) => Some(a + b),
+                _ => None,
+            };
+        } else {
+            self.summary_messages = None;
+        }
+        out.torn_tail = false;
+        out.stop_reason = None;
+        let first_counter = self.counters.len();
+        for msg in mcap::MessageStream::new_with_options(bytes, opts).map_err(mcap_err)? {
+            let msg = match msg {
+                Ok(m) => m,
                 Err(e) => {
-                    out.stop_reason = Some(format!("undecodable /counters: {e}"));
-                    out.mismatched_channels += 1;
+                    out.torn_tail = true;
+                    out.stop_reason = Some(e.to_string());
+                    break;
+                }
+            };
+            out.messages += 1;
+            if self.last_t.is_some_and(|t| msg.log_time < t) {
+                out.time_reversals += 1;
+            }
+            self.last_t = Some(msg.log_time);
+            out.first_log_time_ns.get_or_insert(msg.log_time);
+            out.last_log_time_ns = Some(msg.log_time);
+            let Some(k) = TOPICS.iter().position(|t| *t == msg.channel.topic) else {
+                continue;
+            };
+            self.seqs[k].push(msg.sequence);
+            if TOPICS[k] == "/counters" {
+                if let Some(p) = self.last_cycle_t {
+                    out.max_cycle_step_ns =
+                        out.max_cycle_step_ns.max(msg.log_time.saturating_sub(p));
+                }
+                self.last_cycle_t = Some(msg.log_time);
+                match serde_json::from_slice::<CountersMsg>(&msg.data) {
+                    Ok(c) => self.counters.push(c),
+                    Err(e) => {
+                        out.stop_reason = Some(format!("undecodable /counters: {e}"));
+                        out.mismatched_channels += 1;
+                    }
                 }
             }
         }
+        // the segment record names its first cycle exactly
+        if let (Some(i), Some(c)) = (info, self.counters.get(first_counter))
+            && i.segment > 0
+            && (c.record_index != i.first_record_index || c.recorder_drops != i.drops_before)
+        {
+            out.segment_errors += 1;
+        }
+        self.previous = Some((name.to_string(), out.finished && !out.torn_tail));
+        Ok(())
     }
 
-    check_sequences(&mut out, &seqs, &counters);
-    Ok(out)
+    fn finish(mut self) -> Integrity {
+        self.out.summary_messages = if self.out.finished {
+            self.summary_messages
+        } else {
+            None
+        };
+        check_sequences(&mut self.out, &self.seqs, &self.counters, &self.base);
+        self.out
+    }
 }
 
-fn check_sequences(out: &mut Integrity, seqs: &[Vec<u32>], counters: &[CountersMsg]) {
+fn check_sequences(
+    out: &mut Integrity,
+    seqs: &[Vec<u32>],
+    counters: &[CountersMsg],
+    base: &SegmentInfo,
+) {
     for (k, s) in seqs.iter().enumerate() {
         let mut c = ChannelCheck {
             topic: TOPICS[k].to_string(),
             messages: s.len() as u64,
             ..ChannelCheck::default()
         };
-        if !PER_CYCLE[k] && s.first().is_some_and(|f| *f != 1) {
+        let first_event = base.event_seq_before[k].wrapping_add(1);
+        if !PER_CYCLE[k] && s.first().is_some_and(|f| *f != first_event) {
             c.gaps += 1;
-            c.missing += u64::from(s[0].wrapping_sub(1));
+            c.missing += u64::from(s[0].wrapping_sub(first_event));
         }
         for w in s.windows(2) {
             let d = w[1].wrapping_sub(w[0]);
@@ -217,8 +322,14 @@ fn check_sequences(out: &mut Integrity, seqs: &[Vec<u32>], counters: &[CountersM
     out.cycles = counters.len() as u64;
     if let Some(first) = counters.first() {
         // drops before the first recovered cycle explain the indices before it
-        out.missing_cycles += first.record_index;
-        out.unexplained_missing += first.record_index.abs_diff(first.recorder_drops);
+        let missing = first.record_index.wrapping_sub(base.first_record_index);
+        let drops = first.recorder_drops.wrapping_sub(base.drops_before);
+        if missing > u64::MAX / 2 {
+            out.unexplained_missing += 1;
+        } else {
+            out.missing_cycles += missing;
+            out.unexplained_missing += missing.abs_diff(drops);
+        }
     }
     for w in counters.windows(2) {
         let step = w[1].record_index.wrapping_sub(w[0].record_index);

@@ -59,6 +59,10 @@ enum Cmd {
         /// MCAP flight-recorder output.
         #[arg(long)]
         mcap: Option<PathBuf>,
+        /// Log rotation: start a new MCAP segment every this many seconds (> 0); segment
+        /// k >= 1 is `<stem>.<k:04>.mcap` beside `--mcap`. Without it: no rotation, one file.
+        #[arg(long, value_name = "SECONDS")]
+        mcap_segment_s: Option<f64>,
         /// Arm as soon as a valid sample arrives (otherwise the daemon stays Disarmed).
         #[arg(long)]
         arm: bool,
@@ -141,6 +145,10 @@ enum Cmd {
         /// Do not record the MCAP flight log.
         #[arg(long)]
         no_record: bool,
+        /// Log rotation: a new MCAP segment every this many seconds (> 0); without it: no
+        /// rotation, one `soak.mcap`.
+        #[arg(long, value_name = "SECONDS")]
+        mcap_segment_s: Option<f64>,
     },
 }
 
@@ -234,9 +242,14 @@ fn run(
     robot: &Path,
     instance: &str,
     mcap: Option<PathBuf>,
+    mcap_segment_s: Option<f64>,
     arm: bool,
     duration_s: Option<f64>,
 ) -> Result<(), SupervisorError> {
+    if let Some(s) = mcap_segment_s {
+        // reject a bad value before anything starts
+        supervisor::recorder::RecorderOptions::new(1).with_segment_s(s)?;
+    }
     let (model, mut sup) = load(robot)?;
     let meta = meta_for(&model, robot);
     let opts = DaemonOptions {
@@ -244,6 +257,7 @@ fn run(
         cycle: Duration::from_millis(1),
         mcap,
         queue_capacity: 4096,
+        mcap_segment_s,
         auto_arm: arm,
         stop: StopPolicy {
             max_duration: duration_s.map(Duration::from_secs_f64),
@@ -291,6 +305,7 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         cycle: Duration::from_millis(1),
         mcap: Some(mcap.clone()),
         queue_capacity: 8192,
+        mcap_segment_s: None,
         auto_arm: true,
         stop: StopPolicy {
             after_hold: Some(Duration::from_millis(500)),
@@ -416,9 +431,10 @@ fn main() -> ExitCode {
             robot,
             instance,
             mcap,
+            mcap_segment_s,
             arm,
             duration_s,
-        } => run(&robot, &instance, mcap, arm, duration_s),
+        } => run(&robot, &instance, mcap, mcap_segment_s, arm, duration_s),
         Cmd::Demo {
             robot,
             scenario,
@@ -457,6 +473,7 @@ fn main() -> ExitCode {
             warmup_s,
             out,
             no_record,
+            mcap_segment_s,
         } => run_soak(&soak::SoakArgs {
             robot,
             scenario,
@@ -464,6 +481,7 @@ fn main() -> ExitCode {
             minutes,
             warmup_s,
             record: !no_record,
+            mcap_segment_s,
         }),
     };
     match r {

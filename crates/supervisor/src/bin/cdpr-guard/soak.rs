@@ -13,6 +13,7 @@ use serde::Serialize;
 use supervisor::SupervisorError;
 use supervisor::daemon::histogram::Percentiles;
 use supervisor::daemon::{self, CycleTiming, DaemonOptions, StopPolicy};
+use supervisor::recorder::segments::run_segments;
 use supervisor::recorder::verify::check_log;
 
 use crate::procinfo::{
@@ -35,6 +36,8 @@ pub struct SoakArgs {
     pub warmup_s: f64,
     /// Record the MCAP flight log too (the recorder is part of what is soaked).
     pub record: bool,
+    /// Log rotation: maximum MCAP segment duration, s (`None`: one file).
+    pub mcap_segment_s: Option<f64>,
 }
 
 /// Resources at one moment.
@@ -127,8 +130,12 @@ pub struct SoakReport {
     pub timeline: Vec<Snapshot>,
     /// Drive-side counters.
     pub drive: DriveCounters,
-    /// MCAP size, bytes (0 when not recording).
+    /// MCAP size, bytes, all segments (0 when not recording).
     pub mcap_bytes: u64,
+    /// MCAP segment files of the run (1 without rotation, 0 when not recording).
+    pub mcap_segments: u64,
+    /// Largest segment file, bytes (0 when not recording).
+    pub mcap_segment_max_bytes: u64,
     /// The flight log is finished and a contiguous prefix.
     pub mcap_ok: Option<bool>,
 }
@@ -201,6 +208,7 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         cycle: Duration::from_millis(1),
         mcap: args.record.then(|| mcap.clone()),
         queue_capacity: 8192,
+        mcap_segment_s: args.mcap_segment_s,
         auto_arm: true,
         stop: StopPolicy {
             max_duration: Some(duration),
@@ -239,6 +247,18 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         supervisor::summary::summarize_log(&mcap)?.rejections
     } else {
         std::collections::BTreeMap::new()
+    };
+    let (mcap_segments, mcap_segment_max_bytes) = if args.record {
+        let segs = run_segments(&mcap)?;
+        let max = segs
+            .iter()
+            .filter_map(|p| std::fs::metadata(p).ok())
+            .map(|m| m.len())
+            .max()
+            .unwrap_or(0);
+        (segs.len() as u64, max)
+    } else {
+        (0, 0)
     };
     let (mcap_bytes, mcap_ok, realtime) = if args.record {
         let chk = check_log(&mcap)?;
@@ -281,6 +301,8 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         timeline,
         drive: drive_counters,
         mcap_bytes,
+        mcap_segments,
+        mcap_segment_max_bytes,
         mcap_ok,
     })
 }
@@ -345,8 +367,8 @@ pub fn table(r: &SoakReport) -> String {
         r.end.shm.iceoryx2_files,
     );
     s += &format!(
-        "mcap: {} bytes, finished contiguous {:?}\n",
-        r.mcap_bytes, r.mcap_ok
+        "mcap: {} bytes in {} segments (largest {} bytes), finished contiguous {:?}\n",
+        r.mcap_bytes, r.mcap_segments, r.mcap_segment_max_bytes, r.mcap_ok
     );
     s
 }
