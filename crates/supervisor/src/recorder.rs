@@ -39,10 +39,14 @@ use crate::record::{
     ResidualsMsg, mode_name, opt, plan_name,
 };
 
+mod options;
+mod rotate;
 pub mod segments;
 pub mod verify;
 
-use self::segments::{META_SEGMENT, SegmentInfo, file_name, segment_path};
+pub use self::options::RecorderOptions;
+use self::rotate::{OpenSegment, Rotation, open_mcap, write_preamble};
+use self::segments::{SegmentInfo, segment_path};
 
 /// How often the writer thread finishes its open chunk and flushes it to the file.
 ///
@@ -72,65 +76,6 @@ pub const TOPICS: [&str; 8] = [
     "/readiness",
     "/counters",
 ];
-
-/// Recorder settings: queue capacity, writer-thread set-up, log rotation.
-#[derive(Debug, Clone, Copy)]
-pub struct RecorderOptions {
-    /// Queue capacity, records (at least 1 is used).
-    pub capacity: usize,
-    /// Run first on the writer thread (see [`RecorderHandle::start_with_setup`]).
-    pub thread_setup: Option<fn() -> RunMeta>,
-    segment: Option<Duration>,
-}
-
-impl RecorderOptions {
-    /// A queue of `capacity` records, no set-up hook, no rotation (one file).
-    pub fn new(capacity: usize) -> Self {
-        Self {
-            capacity,
-            thread_setup: None,
-            segment: None,
-        }
-    }
-
-    /// Sets the writer thread's set-up hook.
-    #[must_use]
-    pub fn with_thread_setup(mut self, setup: Option<fn() -> RunMeta>) -> Self {
-        self.thread_setup = setup;
-        self
-    }
-
-    /// Rotates the log: a segment covers at most `seconds` of the writer thread's monotonic
-    /// time (checked before each cycle is written, so a segment ends between two cycles, at
-    /// most one cycle late; a segment holds at least one cycle). Naming and content:
-    /// [`segments`].
-    ///
-    /// # Errors
-    /// [`SupervisorError::InvalidParameter`] (`recorder segment_s`) unless `seconds` is finite,
-    /// `> 0` and representable as a [`Duration`] of at least 1 ns.
-    pub fn with_segment_s(mut self, seconds: f64) -> Result<Self, SupervisorError> {
-        let bad = SupervisorError::InvalidParameter {
-            field: "recorder segment_s",
-            cable: None,
-            value: seconds,
-        };
-        if !(seconds.is_finite() && seconds > 0.0) {
-            return Err(bad);
-        }
-        match Duration::try_from_secs_f64(seconds) {
-            Ok(d) if !d.is_zero() => {
-                self.segment = Some(d);
-                Ok(self)
-            }
-            _ => Err(bad),
-        }
-    }
-
-    /// The maximum segment duration, `None` without rotation.
-    pub fn segment(&self) -> Option<Duration> {
-        self.segment
-    }
-}
 
 /// Static metadata written into the file (`/meta` metadata record).
 #[derive(Debug, Clone, Default)]
@@ -214,7 +159,7 @@ impl RecorderHandle {
             Ok((BufWriter::new(file), p.display().to_string()))
         };
         let (sink, label) = open(path)?;
-        let rotation = opts.segment.map(|every| {
+        let rotation = opts.segment().map(|every| {
             let first: PathBuf = path.to_path_buf();
             Rotation {
                 every,
@@ -367,16 +312,6 @@ impl RecorderHandle {
     }
 }
 
-/// Opens segment `k` (>= 1): the sink and its label (path) for errors.
-type OpenSegment<W> = Box<dyn FnMut(u32) -> Result<(W, String), SupervisorError> + Send>;
-
-/// Rotation state of the writer thread.
-struct Rotation<W> {
-    every: Duration,
-    opened: Instant,
-    open: OpenSegment<W>,
-}
-
 struct Writer<W: Write + Seek> {
     w: mcap::Writer<W>,
     channels: [u16; 8],
@@ -406,52 +341,6 @@ fn schema_for(topic: &str) -> String {
 
 fn mcap_err(action: &'static str) -> impl Fn(mcap::McapError) -> SupervisorError {
     move |source| SupervisorError::Mcap { action, source }
-}
-
-/// A new MCAP on `out` with the schemas and channels of [`TOPICS`] (nothing flushed yet).
-fn open_mcap<W: Write + Seek>(out: W) -> Result<(mcap::Writer<W>, [u16; 8]), SupervisorError> {
-    // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle
-    let opts = mcap::WriteOptions::new()
-        .profile("cdpr-guard")
-        .compression_threads(0)
-        .chunk_size(Some(256 * 1024));
-    let mut w = opts.create(out).map_err(mcap_err("create"))?;
-    let mut channels = [0u16; 8];
-    for (k, topic) in TOPICS.iter().enumerate() {
-        let schema = schema_for(topic);
-        let sid = w
-            .add_schema(
-                &format!("cdpr_guard{}", topic.replace('/', ".")),
-                "jsonschema",
-                schema.as_bytes(),
-            )
-            .map_err(mcap_err("add_schema"))?;
-        channels[k] = w
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .map_err(mcap_err("add_channel"))?;
-    }
-    Ok((w, channels))
-}
-
-/// Writes the metadata records so far and the segment record, then flushes to the sink.
-fn write_preamble<W: Write + Seek>(
-    w: &mut mcap::Writer<W>,
-    meta_log: &[(String, BTreeMap<String, String>)],
-    seg: &SegmentInfo,
-) -> Result<(), SupervisorError> {
-    for (name, metadata) in meta_log {
-        w.write_metadata(&mcap::records::Metadata {
-            name: name.clone(),
-            metadata: metadata.clone(),
-        })
-        .map_err(mcap_err("write_metadata"))?;
-    }
-    w.write_metadata(&mcap::records::Metadata {
-        name: META_SEGMENT.into(),
-        metadata: seg.to_meta(),
-    })
-    .map_err(mcap_err("write_metadata"))?;
-    w.flush().map_err(mcap_err("flush"))
 }
 
 impl<W: Write + Seek> Writer<W> {
@@ -494,61 +383,6 @@ impl<W: Write + Seek> Writer<W> {
             .write_metadata(&rec)
             .map_err(mcap_err("write_metadata"))?;
         self.meta_log.push((rec.name, rec.metadata));
-        Ok(())
-    }
-
-    /// The current segment is due to end (rotation on, its time is up, it holds a cycle).
-    fn rotation_due(&self) -> bool {
-        self.seg_cycles > 0
-            && self
-                .rotation
-                .as_ref()
-                .is_some_and(|r| r.opened.elapsed() >= r.every)
-    }
-
-    /// Finishes the current segment and continues in the next, whose first cycle will be
-    /// record `index` (with `drops_before` drops counted before it). Order on disk: the next
-    /// file is created (empty: its header stays in the buffer), the current one is finished
-    /// and flushed, then the next one gets its metadata and is flushed; so a kill at any
-    /// moment leaves every segment but the last finished, and the last readable or empty.
-    fn rotate(
-        &mut self,
-        index: u64,
-        drops_before: u64,
-        shared: &Shared,
-    ) -> Result<(), SupervisorError> {
-        let Some(rot) = self.rotation.as_mut() else {
-            return Ok(());
-        };
-        let k = self.seg.segment.saturating_add(1);
-        let (sink, label) = (rot.open)(k)?;
-        let (next, channels) = open_mcap(sink)?;
-        let mut done = std::mem::replace(&mut self.w, next);
-        done.finish().map_err(mcap_err("finish"))?;
-        let mut inner = done.into_inner();
-        inner.flush().map_err(|source| SupervisorError::Io {
-            action: "flush",
-            path: self.label.clone(),
-            source,
-        })?;
-        drop(inner);
-        shared.flushes.fetch_add(1, Ordering::Relaxed);
-        self.channels = channels;
-        self.seg = SegmentInfo {
-            segment: k,
-            first_record_index: index,
-            drops_before,
-            previous: file_name(Path::new(&self.label)),
-            run_id: std::mem::take(&mut self.seg.run_id),
-            event_seq_before: self.event_seq,
-        };
-        write_preamble(&mut self.w, &self.meta_log, &self.seg)?;
-        self.label = label;
-        self.seg_cycles = 0;
-        if let Some(rot) = self.rotation.as_mut() {
-            rot.opened = Instant::now();
-        }
-        shared.segments.fetch_add(1, Ordering::Relaxed);
         Ok(())
     }
 

@@ -1,6 +1,6 @@
 //! Log rotation: the segment files of one recorded run and their self-description.
 //!
-//! With a maximum segment duration ([`super::RecorderOptions::segment_s`]) the writer thread
+//! With a maximum segment duration ([`super::RecorderOptions::with_segment_s`]) the writer thread
 //! finishes the current file (summary + footer, as a clean stop) and continues in the next one,
 //! between two cycles, so no record is lost or written twice. Naming: segment 0 is the path
 //! given to the recorder; segment `k >= 1` is `<stem>.<k:04>.mcap` in the same folder
