@@ -104,6 +104,7 @@ struct Shared {
     flushes: AtomicU64,
     written: AtomicU64,
     segments: AtomicU64,
+    rotation_failures: AtomicU64,
 }
 
 /// Handle held by the real-time side.
@@ -287,6 +288,11 @@ impl RecorderHandle {
     /// Segment files opened so far by the writer thread (1 without rotation).
     pub fn segments(&self) -> u64 {
         self.shared.segments.load(Ordering::Relaxed)
+    }
+
+    /// Rotations that could not create the next segment file (the current one went on).
+    pub fn rotation_failures(&self) -> u64 {
+        self.shared.rotation_failures.load(Ordering::Relaxed)
     }
 
     /// Cycles encoded into the file so far by the writer thread.

@@ -9,6 +9,8 @@
 //! - segment durations that are not finite and > 0 are typed errors;
 //! - a crash-truncated last segment reads as a contiguous prefix; a torn middle segment is
 //!   reported; stale segment files of an older run under the same name are not read;
+//! - a segment file that cannot be created (a directory in its place) loses nothing: the
+//!   current segment goes on, the failure is counted, the rotation is retried;
 //! - a lockstep run recorded into a rotating and a one-file recorder at once replays bit for
 //!   bit from both, and both read back to the same cycles.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -84,9 +86,14 @@ fn meta() -> RunMeta {
 /// the writer has taken them so the writer's time spans the run (liveness bound, not a timing
 /// assertion).
 fn push_paced(h: &mut RecorderHandle, n: u64) {
+    push_range(h, 0..n);
+}
+
+fn push_range(h: &mut RecorderHandle, ks: std::ops::Range<u64>) {
     let t0 = Instant::now();
-    for k in 0..n {
-        let due = t0 + Duration::from_millis(k);
+    let k0 = ks.start;
+    for k in ks {
+        let due = t0 + Duration::from_millis(k - k0);
         if let Some(d) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(d);
         }
@@ -373,6 +380,40 @@ fn truncated_last_segment_is_a_contiguous_prefix_and_a_torn_middle_one_is_report
         "{run:?}"
     );
     assert_eq!(read_log(&first).unwrap().cycles.len(), 10);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn a_segment_that_cannot_be_created_loses_nothing_and_rotation_is_retried() {
+    let d = dir("blocked");
+    let first = d.join("blk.mcap");
+    let blocker = segment_path(&first, 1);
+    std::fs::create_dir_all(&blocker).unwrap();
+    let opts = RecorderOptions::new(8192).with_segment_s(0.1).unwrap();
+    let mut h = RecorderHandle::start_with_options(&first, &meta(), &opts).unwrap();
+    push_range(&mut h, 0..500);
+    let failures = h.rotation_failures();
+    assert!(failures >= 1, "the blocked rotation was tried");
+    assert_eq!(
+        h.segments(),
+        1,
+        "no segment while its file cannot be created"
+    );
+    std::fs::remove_dir(&blocker).unwrap();
+    push_range(&mut h, 500..900);
+    assert!(h.segments() >= 2, "rotation resumed once the path was free");
+    assert_eq!(h.drops(), 0);
+    assert_eq!(h.finish().unwrap(), 900);
+    let segs = run_segments(&first).unwrap();
+    assert!(segs.len() >= 2);
+    let first_cycles = check_bytes(&std::fs::read(&first).unwrap()).unwrap().cycles;
+    assert!(
+        first_cycles >= 500,
+        "segment 0 kept every cycle while blocked"
+    );
+    let run = check_log(&first).unwrap();
+    assert!(run.finished && run.is_contiguous_prefix(), "{run:?}");
+    assert_eq!((run.cycles, run.missing_cycles), (900, 0));
     std::fs::remove_dir_all(&d).ok();
 }
 

@@ -85,6 +85,11 @@ impl<W: Write + Seek> Writer<W> {
     /// file is created (empty: its header stays in the buffer), the current one is finished
     /// and flushed, then the next one gets its metadata and is flushed; so a kill at any
     /// moment leaves every segment but the last finished, and the last readable or empty.
+    ///
+    /// When the next file cannot be created (a full or read-only folder, a directory in its
+    /// place) nothing is lost: the current segment goes on, the failure is counted
+    /// ([`super::RecorderHandle::rotation_failures`]) and the rotation is tried again one
+    /// segment duration later.
     pub(super) fn rotate(
         &mut self,
         index: u64,
@@ -95,7 +100,14 @@ impl<W: Write + Seek> Writer<W> {
             return Ok(());
         };
         let k = self.seg.segment.saturating_add(1);
-        let (sink, label) = (rot.open)(k)?;
+        let (sink, label) = match (rot.open)(k) {
+            Ok(opened) => opened,
+            Err(_) => {
+                rot.opened = Instant::now();
+                shared.rotation_failures.fetch_add(1, Ordering::Relaxed);
+                return Ok(());
+            }
+        };
         let (next, channels) = open_mcap(sink)?;
         let mut done = std::mem::replace(&mut self.w, next);
         done.finish().map_err(mcap_err("finish"))?;
