@@ -39,6 +39,7 @@ use crate::record::{
     ResidualsMsg, mode_name, opt, plan_name,
 };
 
+pub mod archive;
 mod options;
 mod rotate;
 pub mod segments;

@@ -56,7 +56,8 @@ enum Cmd {
         /// iceoryx2 instance name shared with the drive.
         #[arg(long, default_value = cdpr_wire::ServiceNames::DEFAULT_INSTANCE)]
         instance: String,
-        /// MCAP flight-recorder output.
+        /// MCAP flight-recorder output. A log already at this path (a previous run, with its
+        /// segments) is moved into `<stem>.prev-<mtime_unix_s>/` beside it, never overwritten.
         #[arg(long)]
         mcap: Option<PathBuf>,
         /// Log rotation: start a new MCAP segment every this many seconds (> 0); segment
@@ -252,6 +253,16 @@ fn run(
     }
     let (model, mut sup) = load(robot)?;
     let meta = meta_for(&model, robot);
+    if let Some(path) = &mcap
+        && let Some(dir) = supervisor::recorder::archive::archive_previous_run(path)?
+    {
+        // a restarted daemon never overwrites the log of the run before it
+        eprintln!(
+            "cdpr-guard: previous flight log at {} kept in {}",
+            path.display(),
+            dir.display()
+        );
+    }
     let opts = DaemonOptions {
         instance: instance.into(),
         cycle: Duration::from_millis(1),
