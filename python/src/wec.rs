@@ -6,8 +6,8 @@ use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use wec_zonotope::{
-    ClarabelWec, DirectWec, DistributionMethod, DistributionStatus, MarginStatus, TensionDistributor,
-    TensionStatus, WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
+    ClarabelWec, DirectWec, DistributionMethod, DistributionStatus, MarginStatus,
+    TensionDistributor, TensionStatus, WecSolver, WecStatus, WrenchZonotope, ZonotopeStatus,
 };
 
 use crate::convert::{array1, array2, matrix, scalar_or_vector, vector};
