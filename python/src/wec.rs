@@ -18,26 +18,31 @@ pub(crate) fn wec_err(e: &wec_zonotope::WecError) -> PyErr {
     PyWecError::new_err(e.to_string())
 }
 
+/// Per-thread workspaces, one per (n, m): repeated calls from Python reuse them (no allocation
+/// after the first call of a size).
+type Cache<S> = RefCell<Vec<((usize, usize), S)>>;
+
 thread_local! {
-    /// One preallocated zonotope workspace per (n, m) used on this thread: repeated calls
-    /// from Python reuse it (no allocation after the first call of a size).
-    static ZONOTOPES: RefCell<Vec<WrenchZonotope>> = const { RefCell::new(Vec::new()) };
-    /// Per-thread facet-walk workspaces, one per (n, m), reused like the zonotopes.
-    static WALKERS: RefCell<Vec<((usize, usize), DirectWec)>> = const { RefCell::new(Vec::new()) };
+    /// Zonotope workspaces (hyperplane method, margin, membership, H-representation).
+    static ZONOTOPES: Cache<WrenchZonotope> = const { RefCell::new(Vec::new()) };
+    /// Facet-walk workspaces (`method="facet_walk"`).
+    static WALKERS: Cache<DirectWec> = const { RefCell::new(Vec::new()) };
 }
 
-/// Run `f` on the cached facet-walk workspace for (n, m).
-fn with_walker<T>(
+/// Run `f` on this thread's cached workspace for (n, m) in `cache`, made by `make` once.
+fn with_cached<S: 'static, T>(
+    cache: &'static std::thread::LocalKey<Cache<S>>,
     n: usize,
     m: usize,
-    f: impl FnOnce(&mut DirectWec) -> Result<T, wec_zonotope::WecError>,
+    make: impl FnOnce(usize, usize) -> Result<S, wec_zonotope::WecError>,
+    f: impl FnOnce(&mut S) -> Result<T, wec_zonotope::WecError>,
 ) -> Result<T, wec_zonotope::WecError> {
-    WALKERS.with(|cell| {
+    cache.with(|cell| {
         let mut cache = cell.borrow_mut();
         let idx = match cache.iter().position(|(k, _)| *k == (n, m)) {
             Some(i) => i,
             None => {
-                cache.push(((n, m), DirectWec::new(n, m)?));
+                cache.push(((n, m), make(n, m)?));
                 cache.len() - 1
             }
         };
@@ -45,23 +50,13 @@ fn with_walker<T>(
     })
 }
 
-/// Run `f` on the cached workspace for (n, m).
+/// Run `f` on the cached zonotope workspace for (n, m).
 pub(crate) fn with_zonotope<T>(
     n: usize,
     m: usize,
     f: impl FnOnce(&mut WrenchZonotope) -> Result<T, wec_zonotope::WecError>,
 ) -> Result<T, wec_zonotope::WecError> {
-    ZONOTOPES.with(|cell| {
-        let mut cache = cell.borrow_mut();
-        let idx = match cache.iter().position(|z| z.dof() == n && z.n_cables() == m) {
-            Some(i) => i,
-            None => {
-                cache.push(WrenchZonotope::new(n, m)?);
-                cache.len() - 1
-            }
-        };
-        f(&mut cache[idx])
-    })
+    with_cached(&ZONOTOPES, n, m, WrenchZonotope::new, f)
 }
 
 /// The common problem data of every call: S (n x m), bounds and external wrench.
@@ -161,47 +156,26 @@ pub fn wec<'py>(
     let (n, m) = (p.n(), p.m());
     let mut hi = vec![0.0; m];
     let mut lo = vec![0.0; m];
+    let mut solve = |w: &mut dyn WecSolver| {
+        w.solve_wec(
+            p.s.as_view(),
+            &p.tau_min,
+            &p.tau_max,
+            p.w_ext.as_deref(),
+            &d,
+            &mut hi,
+            &mut lo,
+        )
+    };
     let res = match method {
-        "hyperplane" => crate::errors::no_panic(|| {
-            with_zonotope(n, m, |z| {
-                z.solve_wec(
-                    p.s.as_view(),
-                    &p.tau_min,
-                    &p.tau_max,
-                    p.w_ext.as_deref(),
-                    &d,
-                    &mut hi,
-                    &mut lo,
-                )
-            })
-            .map_err(|e| wec_err(&e))
-        })?,
+        "hyperplane" => {
+            crate::errors::no_panic(|| with_zonotope(n, m, |z| solve(z)).map_err(|e| wec_err(&e)))?
+        }
         "facet_walk" => crate::errors::no_panic(|| {
-            with_walker(n, m, |w| {
-                w.solve_wec(
-                    p.s.as_view(),
-                    &p.tau_min,
-                    &p.tau_max,
-                    p.w_ext.as_deref(),
-                    &d,
-                    &mut hi,
-                    &mut lo,
-                )
-            })
-            .map_err(|e| wec_err(&e))
+            with_cached(&WALKERS, n, m, DirectWec::new, |w| solve(w)).map_err(|e| wec_err(&e))
         })?,
         "lp" => detached(py, || {
-            ClarabelWec::new(n, m).and_then(|mut s| {
-                s.solve_wec(
-                    p.s.as_view(),
-                    &p.tau_min,
-                    &p.tau_max,
-                    p.w_ext.as_deref(),
-                    &d,
-                    &mut hi,
-                    &mut lo,
-                )
-            })
+            ClarabelWec::new(n, m).and_then(|mut s| solve(&mut s))
         })?
         .map_err(|e| wec_err(&e))?,
         other => {

@@ -2,10 +2,7 @@
 //! (nominal, break cycle with ellipse planning, with the linear strategy (planar square: the
 //! per-cycle `recovery-linear` step and the readiness LPs) or the fallback (prototype),
 //! recovery, hold, invalid samples).
-#![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
 use cdpr_wire::{EncoderSample, TensionCommand};
@@ -14,44 +11,15 @@ use supervisor::{
     CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
 };
 
-struct Counting;
-thread_local! {
-    // Per thread: only the thread running the cycle is counted (libtest's own threads may
-    // allocate at any time, which made a process-wide counter flaky).
-    static THREAD_ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn count_alloc() {
-    let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-fn allocs() -> u64 {
-    THREAD_ALLOCS.with(Cell::get)
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts allocations.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count_alloc();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count_alloc();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::allocs;
 
 #[test]
 fn step_allocates_nothing_on_any_branch() {
+    // the counter sees this thread's allocations (so a zero below means something)
+    let a = allocs();
+    let probe: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
+    assert!(allocs() > a && probe.capacity() >= 16);
     for name in [
         "stadium_camera_ellipse",
         "planar_square_linear",

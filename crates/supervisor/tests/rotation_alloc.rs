@@ -3,10 +3,8 @@
 //! nor when the queue is full and records are dropped. Rotation (finishing a file, creating
 //! the next) happens only on the writer thread, whose allocations are not counted: the counter
 //! is per thread.
-#![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::{Duration, Instant};
 
 use supervisor::record::CycleRecord;
@@ -15,40 +13,8 @@ use supervisor::recorder::verify::check_log;
 use supervisor::recorder::{RecorderHandle, RecorderOptions, RunMeta};
 use supervisor::{CycleInput, CycleOutput};
 
-struct Counting;
-thread_local! {
-    // Per thread: only the pushing thread is counted (the writer thread and libtest allocate).
-    static THREAD_ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn count_alloc() {
-    let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-fn allocs() -> u64 {
-    THREAD_ALLOCS.with(Cell::get)
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts allocations.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count_alloc();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count_alloc();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::allocs;
 
 fn rec(k: u64) -> CycleRecord {
     let mut output = CycleOutput::default();

@@ -61,47 +61,29 @@ fn check_against_lp(
         .unwrap();
     assert_ne!(direct.last_path(), DirectPath::None);
     assert_eq!(dr.status, g.status, "direct {dr:?} fused {g:?}");
-    if dr.status != WecStatus::Infeasible {
-        let sc = 1.0 + dr.lambda_max.abs() + dr.lambda_min.abs();
-        assert!(
-            (dr.lambda_max - l.lambda_max).abs() < 1e-6 * sc,
-            "{dr:?} {l:?}"
-        );
-        assert!(
-            (dr.lambda_min - l.lambda_min).abs() < 1e-6 * sc,
-            "{dr:?} {l:?}"
-        );
-        let case = common::Case {
-            s: s.clone(),
-            lo: lo.to_vec(),
-            hi: hi.to_vec(),
-            w_ext: w.to_vec(),
-            d: d.to_vec(),
-        };
-        for (t, lam) in [(&e1, dr.lambda_max), (&e2, dr.lambda_min)] {
-            assert!(common::in_bounds(&case, t));
-            assert!(common::residual(&case, t, lam) < 1e-9);
+    let case = common::Case {
+        s: s.clone(),
+        lo: lo.to_vec(),
+        hi: hi.to_vec(),
+        w_ext: w.to_vec(),
+        d: d.to_vec(),
+    };
+    // fused (with its tensions a, b) and direct (e1, e2) against the LP
+    for (r, tmax, tmin) in [(&g, &a, &b), (&dr, &e1, &e2)] {
+        if r.status == WecStatus::Infeasible {
+            continue;
         }
-    }
-    if g.status != WecStatus::Infeasible {
-        let sc = 1.0 + g.lambda_max.abs() + g.lambda_min.abs();
+        let sc = 1.0 + r.lambda_max.abs() + r.lambda_min.abs();
         assert!(
-            (g.lambda_max - l.lambda_max).abs() < 1e-6 * sc,
-            "{g:?} {l:?}"
+            (r.lambda_max - l.lambda_max).abs() < 1e-6 * sc,
+            "{r:?} {l:?}"
         );
         assert!(
-            (g.lambda_min - l.lambda_min).abs() < 1e-6 * sc,
-            "{g:?} {l:?}"
+            (r.lambda_min - l.lambda_min).abs() < 1e-6 * sc,
+            "{r:?} {l:?}"
         );
-        assert_eq!(g.tensions, TensionStatus::Found);
-        let case = common::Case {
-            s: s.clone(),
-            lo: lo.to_vec(),
-            hi: hi.to_vec(),
-            w_ext: w.to_vec(),
-            d: d.to_vec(),
-        };
-        for (t, lam) in [(&a, g.lambda_max), (&b, g.lambda_min)] {
+        assert_eq!(r.tensions, TensionStatus::Found);
+        for (t, lam) in [(tmax, r.lambda_max), (tmin, r.lambda_min)] {
             assert!(common::in_bounds(&case, t));
             assert!(common::residual(&case, t, lam) < 1e-9);
         }
