@@ -51,10 +51,12 @@ use self::segments::{SegmentInfo, segment_path};
 
 /// How often the writer thread finishes its open chunk and flushes it to the file.
 ///
-/// A kill while a flush is in flight loses that whole chunk (its header is rewritten last), so
-/// the worst case is about one period plus the flush's own duration plus any stall in
-/// `write(2)` (dirty-page throttling on a busy disk): 25 ms keeps that under the 100 ms budget
-/// of issue 8 with margin (50 ms did not: one of 45 SIGKILLs on a loaded machine lost 100.4 ms).
+/// Each chunk is compressed into a buffer and written in one piece at its flush (the writer
+/// does not seek back to patch a chunk header), so a kill loses the records of the open chunk
+/// plus whatever the writer thread had not yet taken from the queue: about one period plus
+/// any stall of the writer (descheduled, or blocked in `write(2)` by dirty-page throttling on
+/// a busy disk). 25 ms keeps that under the 100 ms budget of issue 8 with margin when the
+/// writer gets CPU (50 ms did not: one of 45 SIGKILLs on a loaded machine lost 100.4 ms).
 pub const FLUSH_PERIOD: Duration = Duration::from_millis(25);
 
 /// Metadata record name of the static run metadata.

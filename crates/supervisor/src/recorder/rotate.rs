@@ -26,11 +26,16 @@ pub(super) struct Rotation<W> {
 pub(super) fn open_mcap<W: Write + Seek>(
     out: W,
 ) -> Result<(mcap::Writer<W>, [u16; 8]), SupervisorError> {
-    // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle
+    // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle.
+    // No seeking: each chunk is compressed into a preallocated buffer and reaches the file in
+    // one piece at its flush, so a kill never leaves a chunk whose header is still the
+    // placeholder (with seeking, the header is rewritten last and a kill mid-chunk loses the
+    // whole chunk).
     let opts = mcap::WriteOptions::new()
         .profile("cdpr-guard")
         .compression_threads(0)
-        .chunk_size(Some(256 * 1024));
+        .chunk_size(Some(256 * 1024))
+        .disable_seeking(true);
     let mut w = opts.create(out).map_err(mcap_err("create"))?;
     let mut channels = [0u16; 8];
     for (k, topic) in TOPICS.iter().enumerate() {
