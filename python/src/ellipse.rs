@@ -6,7 +6,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use recovery_ellipse::{
     EllipseError, EllipseGeometry, EllipsePlan as RsPlan, EllipsePlanner as RsPlanner,
-    FailureState, PlanStatus, PlannerSettings, Strategy, TensionOverride, VerifyReport, Violation,
+    FailureState, PlannerSettings, Strategy, TensionOverride, VerifyReport, Violation,
     exact_min_duration, verify::with_duration, verify_plan,
 };
 
@@ -46,19 +46,6 @@ fn strategy(s: &str) -> PyResult<Strategy> {
             "\"heuristic\", \"barycenter\" or \"optimal\"",
             &format!("{other:?}"),
         )),
-    }
-}
-
-pub(crate) fn status_str(s: PlanStatus) -> &'static str {
-    match s {
-        PlanStatus::Feasible => "feasible",
-        PlanStatus::OutsideCollisionBox => "outside_collision_box",
-        PlanStatus::SpeedTooHigh => "speed_too_high",
-        PlanStatus::NoLandingRegion => "no_landing_region",
-        PlanStatus::NoFiniteTime => "no_finite_time",
-        PlanStatus::VerificationFailed => "verification_failed",
-        PlanStatus::TransitionFailed => "transition_failed",
-        _ => "unknown",
     }
 }
 
@@ -230,7 +217,7 @@ impl EllipsePlanner {
                 Some(r.w2_max.sqrt()),
                 "feasible",
             ),
-            Err(st) => (None, None, status_str(st)),
+            Err(st) => (None, None, st.name()),
         };
         Ok(PyLimits {
             v_f_max: self.inner.max_failure_speed_m_s(p),
@@ -260,7 +247,7 @@ impl EllipsePlanner {
         Ok((
             array1(py, out.landing_in_world.to_vec()),
             out.t_min_s,
-            status_str(out.status),
+            out.status.name(),
         ))
     }
 
@@ -297,7 +284,7 @@ impl EllipsePlanner {
         })?;
         Ok(EllipsePlan {
             plan,
-            status: status_str(status),
+            status: status.name(),
             report: rep.as_ref().map(report),
             bounds,
             dim: self.dim,

@@ -21,6 +21,21 @@ pub enum PlanStatus {
     TransitionFailed,
 }
 
+impl PlanStatus {
+    /// Snake-case name, as logged by the supervisor and returned by the Python bindings.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Feasible => "feasible",
+            Self::OutsideCollisionBox => "outside_collision_box",
+            Self::SpeedTooHigh => "speed_too_high",
+            Self::NoLandingRegion => "no_landing_region",
+            Self::NoFiniteTime => "no_finite_time",
+            Self::VerificationFailed => "verification_failed",
+            Self::TransitionFailed => "transition_failed",
+        }
+    }
+}
+
 /// Why an exact verification failed (first violation found).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]

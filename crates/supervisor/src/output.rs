@@ -222,8 +222,8 @@ pub struct Events {
     pub selection: Selection,
 }
 
-/// What the ellipse planner answered at a plan selection (a `Copy` mirror of
-/// `recovery_ellipse::PlanStatus`, so the record stays fixed-size).
+/// What the ellipse planner answered at a plan selection (`Copy`, so the record stays
+/// fixed-size).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum EllipseOutcome {
     /// Not recorded by the core.
@@ -231,54 +231,20 @@ pub enum EllipseOutcome {
     NotRecorded,
     /// No elliptic planner exists for this cable (no landing region / not applicable).
     Absent,
-    /// A verified plan was returned (selected).
-    Feasible,
-    /// The failure position is outside the collision box.
-    OutsideCollisionBox,
-    /// The failure speed exceeds the planner's `v_f,max`.
-    SpeedTooHigh,
-    /// No landing region for the failure state.
-    NoLandingRegion,
-    /// No finite recovery time.
-    NoFiniteTime,
-    /// The plan failed its tension / collision verification.
-    VerificationFailed,
-    /// The transition arc failed.
-    TransitionFailed,
-    /// A status this build does not know (future planner versions).
-    Other,
+    /// The planner's status (`Feasible`: a verified plan was returned and selected).
+    Answered(recovery_ellipse::PlanStatus),
+    /// The planner reported `Feasible` without a plan (a planner defect): not flown.
+    FeasibleWithoutPlan,
 }
 
 impl EllipseOutcome {
-    /// Maps the planner's status.
-    pub fn from_status(s: recovery_ellipse::PlanStatus) -> Self {
-        use recovery_ellipse::PlanStatus as P;
-        match s {
-            P::Feasible => Self::Feasible,
-            P::OutsideCollisionBox => Self::OutsideCollisionBox,
-            P::SpeedTooHigh => Self::SpeedTooHigh,
-            P::NoLandingRegion => Self::NoLandingRegion,
-            P::NoFiniteTime => Self::NoFiniteTime,
-            P::VerificationFailed => Self::VerificationFailed,
-            P::TransitionFailed => Self::TransitionFailed,
-            #[allow(unreachable_patterns)]
-            _ => Self::Other,
-        }
-    }
-
-    /// Name as logged (snake case).
+    /// Name as logged (snake case; the planner's own status names).
     pub fn name(self) -> &'static str {
         match self {
             Self::NotRecorded => "not_recorded",
             Self::Absent => "absent",
-            Self::Feasible => "feasible",
-            Self::OutsideCollisionBox => "outside_collision_box",
-            Self::SpeedTooHigh => "speed_too_high",
-            Self::NoLandingRegion => "no_landing_region",
-            Self::NoFiniteTime => "no_finite_time",
-            Self::VerificationFailed => "verification_failed",
-            Self::TransitionFailed => "transition_failed",
-            Self::Other => "other",
+            Self::Answered(s) => s.name(),
+            Self::FeasibleWithoutPlan => "feasible_without_plan",
         }
     }
 }

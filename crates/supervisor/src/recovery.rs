@@ -146,14 +146,14 @@ impl RecoveryPlanners {
             };
             let out = planner.plan(&s, Strategy::Heuristic);
             self.last_ellipse_status = Some(out.status);
-            sel.ellipse = EllipseOutcome::from_status(out.status);
+            sel.ellipse = EllipseOutcome::Answered(out.status);
             if let (PlanStatus::Feasible, Some(p)) = (out.status, out.plan) {
                 sel.linear = LinearOutcome::NotTried;
                 return (Some(Plan::ellipse(p)), sel);
             }
             if out.status == PlanStatus::Feasible {
                 // feasible without a plan would be a planner defect: do not fly it
-                sel.ellipse = EllipseOutcome::Other;
+                sel.ellipse = EllipseOutcome::FeasibleWithoutPlan;
             }
         }
         let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut) else {

@@ -847,7 +847,7 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
     );
     // the core's answer agrees with the planners re-run on the logged failure state
     let expect = match planners.last_ellipse_status {
-        Some(st) => supervisor::output::EllipseOutcome::from_status(st),
+        Some(st) => supervisor::output::EllipseOutcome::Answered(st),
         None => supervisor::output::EllipseOutcome::Absent,
     };
     assert_eq!(sel.ellipse, expect.name(), "ellipse answer");

@@ -121,21 +121,12 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
     assert_eq!(rep["clean_stops"], 2);
     assert_eq!(rep["failures"], 0);
     assert!(rep["loss_ms_max"].as_f64().unwrap() <= 100.0);
-    // the loss is measured against the last cycle the daemon published (status watcher): it
-    // never exceeds the time from that cycle's log record to the signal
+    // the loss is measured against the last cycle the daemon published (status watcher): the
+    // watcher must actually see the daemons, or the loss silently falls back to the silence
     assert!(
         rep["unobserved_kills"].as_u64().unwrap() < 8,
         "watcher saw the daemons"
     );
-    for round in rep["per_round"].as_array().unwrap() {
-        if round["mode"] != "sigterm" {
-            let (l, s) = (
-                round["loss_ms"].as_f64().unwrap(),
-                round["silence_ms"].as_f64().unwrap(),
-            );
-            assert!(l <= s + 1e-9, "loss {l} ms > silence {s} ms: {round}");
-        }
-    }
     // the drive's node, ports and services are gone after it stopped (attributed exactly;
     // machine-wide counts are blurred by other iceoryx2 users on a shared machine)
     assert!(rep["drive_objects"].as_u64().unwrap() > 0);

@@ -59,10 +59,7 @@ fn stop_requested(node: &Node<ipc::Service>, d: Duration) -> bool {
     match node.wait(d) {
         Ok(()) => false,
         Err(NodeWaitFailure::TerminationRequest) => true,
-        Err(NodeWaitFailure::Interrupt) => matches!(
-            node.wait(Duration::ZERO),
-            Err(NodeWaitFailure::TerminationRequest)
-        ),
+        Err(NodeWaitFailure::Interrupt) => cdpr_wire::termination_requested(node),
     }
 }
 
