@@ -98,6 +98,7 @@ class Drive:
             "local_stop_mono_ns": None,
             "stall_start_mono_ns": None,
             "stall_end_mono_ns": None,
+            "stall_last_seq": None,
             "exit_mono_ns": None,
             "late_cycles": 0,
             "max_position_error_m": 0.0,
@@ -239,11 +240,13 @@ class Drive:
                 break
             if exit_at is not None and now >= exit_at:
                 self.report["exit_mono_ns"] = now
+                self.report["exit_last_seq"] = self.seq
                 self.write_report()
                 sys.stdout.flush()
                 os._exit(0)  # hard exit: no port / node clean-up
             if stall_at is not None and stall_end is not None and stall_at <= now < stall_end:
                 self.report["stall_start_mono_ns"] = now
+                self.report["stall_last_seq"] = self.seq
                 time.sleep((stall_end - now) * 1e-9)  # frozen: neither reads nor publishes
                 self.report["stall_end_mono_ns"] = time.monotonic_ns()
                 stall_at = None

@@ -60,6 +60,8 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
         "command_mode_first_mono_ns": {},
         "commands_repeating_answers_seq": 0,
         "commands_max_answers_seq": 0,
+        # [guard t_mono_ns, answers_seq, mode code] of every valid command
+        "commands": [],
     }
     last_answer = None
     end = time.monotonic_ns() + int(args.duration * 1e9)
@@ -106,6 +108,7 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
             if last_answer is not None and cmd.answers_seq == last_answer and cmd.answers_seq:
                 rep["commands_repeating_answers_seq"] += 1
             last_answer = cmd.answers_seq
+            rep["commands"].append([int(cmd.header.t_mono_ns), int(cmd.answers_seq), int(cmd.mode)])
             rep["commands_max_answers_seq"] = max(rep["commands_max_answers_seq"], cmd.answers_seq)
         if not got:
             time.sleep(0.0005)

@@ -1,0 +1,276 @@
+"""The Python drive (`python/examples/cdpr_drive`, iceoryx2 + numpy, written from
+`docs/ipc.md`) against the real daemon (`cdpr-guard run`), as an integrator would run it.
+
+- the contract page's reference vectors hold for the Python implementation (config hash
+  from the TOML, frame CRCs with zlib), and the Python config hash equals the one the Rust
+  binary prints for every shipped robot;
+- both start orders (guard first, drive first) x two faults (a 1 s stall, a hard exit):
+  the guard starts, accepts samples and reaches `Monitor`; every command the drive and an
+  observer receive is CRC-valid and the drive's counted commands answer one of its last 50
+  samples; after a stall the guard is in `SafeStop` (stale samples) while the drive is still
+  frozen, kept publishing commands that repeat the last `answers_seq`, and the drive stops
+  locally on the `SafeStop` it reads when it resumes; after a hard exit the guard flags the
+  drive dead and goes to `SafeStop`.
+
+The daemon binary is built with `cargo build -p supervisor --bin cdpr-guard` (or taken from
+`CDPR_GUARD_BIN`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLES = REPO / "python" / "examples"
+ROBOTS = REPO / "configs" / "robots"
+DOC = REPO / "docs" / "ipc.md"
+sys.path.insert(0, str(EXAMPLES))
+
+from cdpr_drive import vectors, wire  # noqa: E402
+
+STADIUM = ROBOTS / "stadium_camera.toml"
+
+
+@pytest.fixture(scope="module")
+def guard_bin() -> Path:
+    env = os.environ.get("CDPR_GUARD_BIN")
+    if env:
+        return Path(env)
+    subprocess.run(
+        ["cargo", "build", "-q", "-p", "supervisor", "--bin", "cdpr-guard"],
+        cwd=REPO,
+        check=True,
+    )
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    if not target.is_absolute():
+        target = REPO / target
+    return target / "debug" / "cdpr-guard"
+
+
+# --- the page's reference vectors --------------------------------------------------------
+
+
+def test_layout_matches_the_page() -> None:
+    wire.check_layout()
+    text = DOC.read_text()
+    # every field row of the three frame tables: offset, size, field name
+    for cls, title in [
+        (wire.EncoderSample, "### `EncoderSample`"),
+        (wire.TensionCommand, "### `TensionCommand`"),
+        (wire.SupervisorStatus, "### `SupervisorStatus`"),
+        (wire.FrameHeader, "### Header"),
+    ]:
+        section = text[text.index(title) :].split("\n### ")[0].split("\n## ")[0]
+        rows = re.findall(r"^\| (\d+) \| (\d+) \| [^|]+ \| `(\w+)` \|", section, re.M)
+        assert len(rows) == len(cls._fields_), title
+        for off, size, name in rows:
+            d = getattr(cls, name)
+            assert (d.offset, d.size) == (int(off), int(size)), (title, name)
+
+
+def test_frame_crcs_match_the_page() -> None:
+    text = DOC.read_text()
+    section = text[text.index("## Reference vectors (frames)") :].split("\n## ")[0]
+    documented = {
+        name: int(crc, 16)
+        for name, crc in re.findall(r"^\| `(\w+)` \|.*\| `(0x[0-9a-f]{8})` \|$", section, re.M)
+    }
+    built = {
+        "EncoderSample": vectors.reference_sample(),
+        "TensionCommand": vectors.reference_command(),
+        "SupervisorStatus": vectors.reference_status(),
+    }
+    assert documented.keys() == built.keys()
+    for name, frame in built.items():
+        assert frame.header.crc32 == documented[name], name
+        # one flipped bit anywhere but the CRC field changes the CRC
+        img = bytearray(wire.frame_bytes(frame))
+        img[100] ^= 0x04
+        assert wire.crc_of(bytes(img)) != documented[name]
+
+
+def test_config_hash_reference_vectors_of_the_page() -> None:
+    text = DOC.read_text()
+    rows = re.findall(r"^\| `configs/robots/(\w+\.toml)` \| `([0-9a-f]{16})` \|$", text, re.M)
+    assert len(rows) >= 2
+    for file, hex_ in rows:
+        assert wire.hash_hex(wire.config_hash(ROBOTS / file)) == hex_, file
+
+
+def test_config_hash_equals_the_rust_binary_for_every_robot(guard_bin: Path) -> None:
+    files = sorted(ROBOTS.glob("*.toml"))
+    assert len(files) >= 8
+    for f in files:
+        doc = wire.load_robot(f)
+        pose = ",".join(str(float(x)) for x in doc["home_pose"])
+        out = subprocess.run(
+            [str(guard_bin), "pose", "--robot", str(f), "--pose", pose],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        m = re.search(r"config hash ([0-9a-f]{16})", out)
+        assert m is not None, out
+        assert wire.hash_hex(wire.config_hash(f)) == m.group(1), f.name
+
+
+# --- the drive against the daemon --------------------------------------------------------
+
+
+class Procs:
+    """Child processes of one run, stopped (SIGTERM, then SIGKILL) by their handles."""
+
+    def __init__(self) -> None:
+        self.procs: list[subprocess.Popen[str]] = []
+
+    def start(self, args: list[str], log: Path) -> subprocess.Popen[str]:
+        f = open(log, "w")  # noqa: SIM115 - closed with the process
+        p = subprocess.Popen(args, cwd=REPO, stdout=f, stderr=subprocess.STDOUT, text=True)
+        self.procs.append(p)
+        return p
+
+    def stop_all(self) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in self.procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def _py(module: str, *args: str) -> list[str]:
+    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(EXAMPLES)!r}); "
+            f"from cdpr_drive.{module} import main; raise SystemExit(main(sys.argv[1:]))",
+            *args]
+
+
+def run_pair(
+    guard_bin: Path, tmp: Path, order: str, fault: str
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], str]:
+    """Runs guard, observer and drive; returns (drive report, observer report, guard
+    summary, guard log)."""
+    instance = f"pydrive{os.getpid()}{order[0]}{fault[0]}"
+    mcap = tmp / "run.mcap"
+    drive_s, fault_at = 5.0, 2.5
+    drive_args = _py(
+        "drive",
+        "--robot", str(STADIUM), "--instance", instance, "--duration", str(drive_s),
+        "--report", str(tmp / "drive.json"),
+    )
+    drive_args += (
+        ["--stall-at", str(fault_at), "--stall-s", "1.0"]
+        if fault == "stall"
+        else ["--exit-at", str(fault_at)]
+    )
+    guard_args = [
+        str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+        "--duration-s", str(drive_s + 2.0), "--mcap", str(mcap),
+    ]
+    observer_args = _py(
+        "observe", "--robot", str(STADIUM), "--instance", instance,
+        "--duration", str(drive_s + 2.5), "--report", str(tmp / "observer.json"),
+    )
+    procs = Procs()
+    try:
+        if order == "guard_first":
+            guard = procs.start(guard_args, tmp / "guard.log")
+            time.sleep(1.0)
+            assert guard.poll() is None, (tmp / "guard.log").read_text()
+            observer = procs.start(observer_args, tmp / "observer.log")
+            time.sleep(0.5)
+            drive = procs.start(drive_args, tmp / "drive.log")
+        else:
+            drive = procs.start(drive_args, tmp / "drive.log")
+            time.sleep(0.5)
+            observer = procs.start(observer_args, tmp / "observer.log")
+            time.sleep(0.3)
+            guard = procs.start(guard_args, tmp / "guard.log")
+        assert drive.wait(timeout=60) == 0, (tmp / "drive.log").read_text()
+        assert guard.wait(timeout=60) == 0, (tmp / "guard.log").read_text()
+        assert observer.wait(timeout=60) == 0, (tmp / "observer.log").read_text()
+    finally:
+        procs.stop_all()
+    guard_log = (tmp / "guard.log").read_text()
+    summary = json.loads(
+        subprocess.run(
+            [str(guard_bin), "inspect", str(mcap)], capture_output=True, text=True, check=True
+        ).stdout
+    )
+    return (
+        json.loads((tmp / "drive.json").read_text()),
+        json.loads((tmp / "observer.json").read_text()),
+        summary,
+        guard_log,
+    )
+
+
+@pytest.mark.parametrize("fault", ["stall", "exit"])
+@pytest.mark.parametrize("order", ["guard_first", "drive_first"])
+def test_python_drive_against_the_daemon(
+    guard_bin: Path, tmp_path: Path, order: str, fault: str
+) -> None:
+    drive, obs, summary, guard_log = run_pair(guard_bin, tmp_path, order, fault)
+    assert "Error" not in guard_log and "failed" not in guard_log, guard_log
+    assert drive["config_hash"] == wire.hash_hex(wire.config_hash(STADIUM))
+
+    # the guard accepted samples and armed before the fault
+    fault_ns = drive["stall_start_mono_ns"] if fault == "stall" else drive["exit_mono_ns"]
+    assert fault_ns is not None
+    assert "monitor" in obs["mode_first_mono_ns"], obs["modes_in_order"]
+    assert obs["mode_first_mono_ns"]["monitor"] < fault_ns
+    assert summary["counters"]["invalid_samples"] == 0, summary
+    assert summary["robot"] == "stadium_camera"
+
+    # every command CRC-valid and for this robot; the counted ones answer a recent sample
+    assert drive["commands_received"] > 100
+    assert drive["commands_invalid"] == 0, drive["commands_invalid_reasons"]
+    assert obs["command_frames"] > 100 and obs["command_crc_errors"] == 0
+    assert obs["status_frames"] > 100 and obs["status_crc_errors"] == 0
+    assert drive["commands_counted"] > 100
+    assert drive["commands_stale"] == 0
+    assert 0 <= drive["max_answer_lag_samples"] <= 50
+    # n_cables of the status is the robot's in every mode seen (the page's check_robot)
+    assert set(obs["status_n_cables"]) == {"4"}, obs["status_n_cables"]
+
+    safe_ns = obs["mode_first_mono_ns"].get("safe_stop")
+    assert safe_ns is not None, obs["modes_in_order"]
+    assert safe_ns > fault_ns
+    assert summary["final_mode"] == "SafeStop"
+    if fault == "stall":
+        end_ns = drive["stall_end_mono_ns"]
+        # the watchdog fired while the drive was still frozen
+        assert safe_ns < end_ns
+        stale_ns = obs["alarm_first_mono_ns"].get("stale_samples")
+        assert stale_ns is not None and fault_ns < stale_ns < end_ns, obs["alarm_first_mono_ns"]
+        # commands on ticks without a sample repeat the last answered seq
+        during = [c for c in obs["commands"] if fault_ns + 20_000_000 < c[0] < end_ns]
+        assert len(during) >= 10
+        answered = {c[1] for c in during}
+        assert len(answered) == 1, answered
+        assert 0 <= drive["stall_last_seq"] - answered.pop() <= 50
+        assert any(c[2] == wire.CMD_SAFE_STOP for c in during)
+        # the drive read the SafeStop when it resumed and stopped locally
+        assert drive["local_stop_reason"] == "safe_stop_command"
+        assert drive["local_stop_mono_ns"] >= end_ns
+        assert drive["final_state"] == "local_stop"
+    else:
+        dead_ns = obs["alarm_first_mono_ns"].get("drive_dead")
+        assert dead_ns is not None and dead_ns > fault_ns, obs["alarm_first_mono_ns"]
+        # no sample after the exit: the guard's commands keep answering the last one
+        after = [c for c in obs["commands"] if c[0] > fault_ns + 50_000_000]
+        answered = {c[1] for c in after}
+        assert len(answered) == 1, answered
+        assert 0 <= drive["exit_last_seq"] - answered.pop() <= 50
