@@ -217,6 +217,16 @@ def run_pair(
     )
 
 
+def rises(obs: dict[str, Any], bit: int, after_ns: int, before_ns: int | None) -> bool:
+    """`True` when alarm `bit` went from clear to set between the two guard times."""
+    prev = 0
+    for t, flags in obs["alarm_changes"]:
+        if not prev & bit and flags & bit and t > after_ns and (before_ns is None or t < before_ns):
+            return True
+        prev = flags
+    return False
+
+
 @pytest.mark.parametrize("fault", ["stall", "exit"])
 @pytest.mark.parametrize("order", ["guard_first", "drive_first"])
 def test_python_drive_against_the_daemon(
@@ -253,8 +263,8 @@ def test_python_drive_against_the_daemon(
         end_ns = drive["stall_end_mono_ns"]
         # the watchdog fired while the drive was still frozen
         assert safe_ns < end_ns
-        stale_ns = obs["alarm_first_mono_ns"].get("stale_samples")
-        assert stale_ns is not None and fault_ns < stale_ns < end_ns, obs["alarm_first_mono_ns"]
+        # the stale-samples alarm rose during the stall
+        assert rises(obs, wire.ALARM_STALE_SAMPLES, fault_ns, end_ns), obs["alarm_changes"]
         # commands on ticks without a sample repeat the last answered seq
         during = [c for c in obs["commands"] if fault_ns + 20_000_000 < c[0] < end_ns]
         assert len(during) >= 10
@@ -267,8 +277,7 @@ def test_python_drive_against_the_daemon(
         assert drive["local_stop_mono_ns"] >= end_ns
         assert drive["final_state"] == "local_stop"
     else:
-        dead_ns = obs["alarm_first_mono_ns"].get("drive_dead")
-        assert dead_ns is not None and dead_ns > fault_ns, obs["alarm_first_mono_ns"]
+        assert rises(obs, wire.ALARM_DRIVE_DEAD, fault_ns, None), obs["alarm_changes"]
         # no sample after the exit: the guard's commands keep answering the last one
         after = [c for c in obs["commands"] if c[0] > fault_ns + 50_000_000]
         answered = {c[1] for c in after}

@@ -3,7 +3,12 @@
 //! implementation of that text (from the raw TOML tree, not from `Robot`) must give the same
 //! hash for every shipped robot, and the documented reference vectors must hold.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::float_cmp)] // test code
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::float_cmp
+)] // test code
 
 use std::path::PathBuf;
 
@@ -44,7 +49,10 @@ fn documented_canonical_bytes(t: &Table) -> Vec<u8> {
     let plat = t["platform"].as_table().unwrap();
     let empty = Vec::new();
     let cables = t["cables"].as_array().unwrap();
-    let spts = t.get("safe_points").and_then(Value::as_array).unwrap_or(&empty);
+    let spts = t
+        .get("safe_points")
+        .and_then(Value::as_array)
+        .unwrap_or(&empty);
     let bx = t["collision_box"].as_table().unwrap();
     let mut nums = vec![num(&plat["mass_kg"])];
     let mut inertia = [[0.0f64; 3]; 3]; // [row][col]
@@ -164,25 +172,37 @@ fn the_hash_covers_values_not_text() {
         .replace("description = \"", "description = \"changed ");
     assert_ne!(respelled, text);
     assert_eq!(
-        Robot::from_toml_str(&respelled, "respelled").unwrap().config_hash(),
+        Robot::from_toml_str(&respelled, "respelled")
+            .unwrap()
+            .config_hash(),
         base
     );
     // -0.0 counts as +0.0
-    let neg_zero = text.replacen("gravity_in_world_m_s2 = [0.0,", "gravity_in_world_m_s2 = [-0.0,", 1);
+    let neg_zero = text.replacen(
+        "gravity_in_world_m_s2 = [0.0,",
+        "gravity_in_world_m_s2 = [-0.0,",
+        1,
+    );
     assert_ne!(neg_zero, text);
     assert_eq!(
-        Robot::from_toml_str(&neg_zero, "neg_zero").unwrap().config_hash(),
+        Robot::from_toml_str(&neg_zero, "neg_zero")
+            .unwrap()
+            .config_hash(),
         base
     );
     // one value (the mass) or one name changes it
     let heavier = text.replace("mass_kg = 30.0", "mass_kg = 30.000000000000004");
     assert_ne!(
-        Robot::from_toml_str(&heavier, "heavier").unwrap().config_hash(),
+        Robot::from_toml_str(&heavier, "heavier")
+            .unwrap()
+            .config_hash(),
         base
     );
     let renamed = text.replacen("name = \"A1\"", "name = \"A1x\"", 1);
     assert_ne!(
-        Robot::from_toml_str(&renamed, "renamed").unwrap().config_hash(),
+        Robot::from_toml_str(&renamed, "renamed")
+            .unwrap()
+            .config_hash(),
         base
     );
 }

@@ -157,20 +157,22 @@ macro_rules! raw_pubsub {
     }};
 }
 
-fn event_open_error(r: Result<EventFactory<ipc::Service>, EventOpenOrCreateError>) -> EventOpenError {
+fn event_open_error(
+    r: &Result<EventFactory<ipc::Service>, EventOpenOrCreateError>,
+) -> EventOpenError {
     match r {
-        Err(EventOpenOrCreateError::EventOpenError(e)) => e,
+        Err(EventOpenOrCreateError::EventOpenError(e)) => *e,
         Err(e) => panic!("expected an open error, got {e:?}"),
         Ok(_) => panic!("expected an open error, the service opened"),
     }
 }
 
-fn guard_event_error(r: Result<cdpr_wire::EventService, IpcError>) -> EventOpenError {
+fn guard_event_error(r: &Result<cdpr_wire::EventService, IpcError>) -> EventOpenError {
     match r {
         Err(IpcError::OpenEvent {
             source: EventOpenOrCreateError::EventOpenError(e),
             ..
-        }) => e,
+        }) => *e,
         Err(e) => panic!("expected an event open error, got {e:?}"),
         Ok(_) => panic!("expected an event open error, the service opened"),
     }
@@ -184,18 +186,37 @@ fn drive_first_with_the_old_page_settings_breaks_the_guard_and_the_new_page_does
     let hex = format!("{HASH:016x}");
     // the drive creates the sample event the way the old page described it
     let _ev = raw_event(&drive, &names.sample_event, OLD_PAGE_EVENT, Some(&hex)).unwrap();
-    let e = guard_event_error(open_sample_event(&guard, &names, HASH));
+    let e = guard_event_error(&open_sample_event(&guard, &names, HASH));
     assert_eq!(e, EventOpenError::IncompatibleNotifierDroppedEvent);
 
     // the same drive following the new page: every service created by the drive, then the
     // real guard endpoint opens all five and creates its ports
     let names = ServiceNames::new(&instance("new-page"));
     let q = |q: Qos| Ps::from(q);
-    let _s = raw_pubsub!(drive, &names.samples, EncoderSample, q(Qos::SAMPLES), Some(&hex)).unwrap();
-    let _c =
-        raw_pubsub!(drive, &names.commands, TensionCommand, q(Qos::COMMANDS), Some(&hex)).unwrap();
-    let _t =
-        raw_pubsub!(drive, &names.status, SupervisorStatus, q(Qos::STATUS), Some(&hex)).unwrap();
+    let _s = raw_pubsub!(
+        drive,
+        &names.samples,
+        EncoderSample,
+        q(Qos::SAMPLES),
+        Some(&hex)
+    )
+    .unwrap();
+    let _c = raw_pubsub!(
+        drive,
+        &names.commands,
+        TensionCommand,
+        q(Qos::COMMANDS),
+        Some(&hex)
+    )
+    .unwrap();
+    let _t = raw_pubsub!(
+        drive,
+        &names.status,
+        SupervisorStatus,
+        q(Qos::STATUS),
+        Some(&hex)
+    )
+    .unwrap();
     let _e1 = raw_event(&drive, &names.sample_event, DOC_EVENT, Some(&hex)).unwrap();
     let _e2 = raw_event(&drive, &names.command_event, DOC_EVENT, Some(&hex)).unwrap();
     let ep = GuardEndpoint::new(&instance("new-page"), "contract-guard-ep", HASH);
@@ -210,7 +231,10 @@ fn event_counts_open_when_smaller_or_equal_and_fail_when_larger() {
     let _created = open_sample_event(&guard, &names, HASH).unwrap();
     let hex = format!("{HASH:016x}");
     let name = &names.sample_event;
-    assert!(raw_event(&other, name, DOC_EVENT, Some(&hex)).is_ok(), "equal settings");
+    assert!(
+        raw_event(&other, name, DOC_EVENT, Some(&hex)).is_ok(),
+        "equal settings"
+    );
     type Case = (fn(&mut Ev, isize), EventOpenError);
     let cases: [Case; 4] = [
         (
@@ -233,10 +257,16 @@ fn event_counts_open_when_smaller_or_equal_and_fail_when_larger() {
     for (set, err) in cases {
         let mut smaller = DOC_EVENT;
         set(&mut smaller, -1);
-        assert!(raw_event(&other, name, smaller, Some(&hex)).is_ok(), "{err:?}: smaller opens");
+        assert!(
+            raw_event(&other, name, smaller, Some(&hex)).is_ok(),
+            "{err:?}: smaller opens"
+        );
         let mut larger = DOC_EVENT;
         set(&mut larger, 1);
-        assert_eq!(event_open_error(raw_event(&other, name, larger, Some(&hex))), err);
+        assert_eq!(
+            event_open_error(&raw_event(&other, name, larger, Some(&hex))),
+            err
+        );
     }
 }
 
@@ -254,19 +284,19 @@ fn event_ids_must_be_equal_when_set_and_are_not_checked_when_not_set() {
         raw_event(&other, name, e, Some(&hex))
     };
     assert_eq!(
-        event_open_error(with(|e| e.created = Some(Some(1)))),
+        event_open_error(&with(|e| e.created = Some(Some(1)))),
         EventOpenError::IncompatibleNotifierCreatedEvent
     );
     assert_eq!(
-        event_open_error(with(|e| e.dropped = Some(Some(EVENT_NOTIFIER_DEAD)))),
+        event_open_error(&with(|e| e.dropped = Some(Some(EVENT_NOTIFIER_DEAD)))),
         EventOpenError::IncompatibleNotifierDroppedEvent
     );
     assert_eq!(
-        event_open_error(with(|e| e.dropped = Some(None))),
+        event_open_error(&with(|e| e.dropped = Some(None))),
         EventOpenError::IncompatibleNotifierDroppedEvent
     );
     assert_eq!(
-        event_open_error(with(|e| e.dead = Some(Some(EVENT_NOTIFIER_DROPPED)))),
+        event_open_error(&with(|e| e.dead = Some(Some(EVENT_NOTIFIER_DROPPED)))),
         EventOpenError::IncompatibleNotifierDeadEvent
     );
     // an opener that sets none of the three (nor any count) is not checked against them
@@ -347,9 +377,11 @@ fn pubsub_settings_open_when_smaller_fail_when_larger_and_overflow_must_match() 
         .open_or_create_with_attributes(&attrs(Some(&hex)));
     assert!(matches!(
         other_type,
-        Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-            PublishSubscribeOpenError::IncompatibleTypes
-        ))
+        Err(
+            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleTypes
+            )
+        )
     ));
 }
 
@@ -364,9 +396,11 @@ fn the_hash_attribute_is_lower_case_and_checked_only_by_the_side_that_requires_i
     let r = raw_pubsub!(other, &names.commands, TensionCommand, doc, Some(&upper));
     assert!(matches!(
         r,
-        Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-            PublishSubscribeOpenError::IncompatibleAttributes
-        ))
+        Err(
+            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleAttributes
+            )
+        )
     ));
     // an opener that requires nothing opens the guard's service (the check is not mutual)
     assert!(raw_pubsub!(other, &names.commands, TensionCommand, doc, None).is_ok());
@@ -374,8 +408,14 @@ fn the_hash_attribute_is_lower_case_and_checked_only_by_the_side_that_requires_i
     // a service created without the attribute (a drive first that sets none) is refused by
     // the guard
     let names = ServiceNames::new(&instance("attr-missing"));
-    let _bare = raw_pubsub!(other, &names.samples, EncoderSample, Ps::from(Qos::SAMPLES), None)
-        .unwrap();
+    let _bare = raw_pubsub!(
+        other,
+        &names.samples,
+        EncoderSample,
+        Ps::from(Qos::SAMPLES),
+        None
+    )
+    .unwrap();
     let r = open_sample_service(&guard, &names, HASH);
     assert!(matches!(
         r,

@@ -3,7 +3,8 @@ samples service: the guard counts every live node on the samples service as a dr
 observer there would hide the drive's death) and writes what it saw as JSON.
 
 Recorded per run: status frames (CRC-checked) with the guard's `t_mono_ns` of the first
-frame in each mode and of the first frame carrying each alarm bit, the last counters; command
+frame in each mode and of the first frame carrying each alarm bit, every change of the alarm
+flags, the last counters; command
 frames (CRC-checked), their modes, and the `answers_seq` sequence (repeats on ticks without a
 sample).
 """
@@ -52,6 +53,8 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
         "status_n_cables": {},
         "mode_first_mono_ns": {},
         "alarm_first_mono_ns": {},
+        # [guard t_mono_ns, alarm_flags] whenever the flags change (from 0 at start)
+        "alarm_changes": [],
         "modes_in_order": [],
         "last_counters": None,
         "command_frames": 0,
@@ -64,6 +67,7 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
         "commands": [],
     }
     last_answer = None
+    last_alarms = 0
     end = time.monotonic_ns() + int(args.duration * 1e9)
     while time.monotonic_ns() < end and not services.termination_requested(node):
         got = False
@@ -85,6 +89,9 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
                 rep["mode_first_mono_ns"][mode] = t
             if not rep["modes_in_order"] or rep["modes_in_order"][-1] != mode:
                 rep["modes_in_order"].append(mode)
+            if st.alarm_flags != last_alarms:
+                rep["alarm_changes"].append([int(t), int(st.alarm_flags)])
+                last_alarms = st.alarm_flags
             for bit, name in ALARM_NAMES.items():
                 if st.alarm_flags & bit and name not in rep["alarm_first_mono_ns"]:
                     rep["alarm_first_mono_ns"][name] = t
