@@ -121,4 +121,26 @@ pub enum WireError {
         /// Hash found in the frame.
         got: u64,
     },
+    /// Unknown `RecordFrame::content` code.
+    #[error("unknown record content code {code}")]
+    BadRecordContent {
+        /// Raw code.
+        code: u32,
+    },
+    /// `RecordFrame::len` exceeds the payload capacity.
+    #[error("record payload length {len}, capacity {max}")]
+    RecordPayload {
+        /// Length found.
+        len: u32,
+        /// Capacity, bytes.
+        max: usize,
+    },
+    /// `RecordFrame` part numbering is inconsistent with its content.
+    #[error("record part {part} of {parts}")]
+    RecordPart {
+        /// Part found.
+        part: u32,
+        /// Part count found.
+        parts: u32,
+    },
 }

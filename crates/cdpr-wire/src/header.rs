@@ -22,6 +22,8 @@ pub enum FrameKind {
     TensionCommand = 2,
     /// [`crate::SupervisorStatus`] (guard -> observers).
     SupervisorStatus = 3,
+    /// [`crate::RecordFrame`] (guard -> flight-recorder process).
+    RecordFrame = 4,
 }
 
 /// Header flag: `EncoderSample::tension_n` holds measured tensions (else NaN, ignored).

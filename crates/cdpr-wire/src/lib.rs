@@ -27,7 +27,7 @@
 //! assert!(matches!(EncoderSample::from_bytes(&bytes), Err(WireError::Crc { .. })));
 //! ```
 //!
-//! `unsafe` is denied in this crate except on the three frame structs and the header, where
+//! `unsafe` is denied in this crate except on the four frame structs and the header, where
 //! `#[derive(ZeroCopySend)]` emits `unsafe impl ZeroCopySend`: sound because each type is
 //! `#[repr(C)]`, self-contained (no pointers, references or heap data) and every bit pattern
 //! of every field is valid (only integers and floats; enums travel as checked `u32` codes).
@@ -39,6 +39,7 @@ mod command;
 mod endpoint;
 mod error;
 mod header;
+mod record;
 mod sample;
 mod service;
 mod status;
@@ -49,9 +50,13 @@ pub const MAX_CABLES: usize = 12;
 pub use clock::{monotonic_ns, new_session_id};
 pub use codec::{Frame, MAX_FRAME_BYTES};
 pub use command::{CommandMode, TensionCommand};
-pub use endpoint::{DriveEndpoint, GuardEndpoint, PeerState};
+pub use endpoint::{DriveEndpoint, GuardEndpoint, PeerState, SampleWaitError, SampleWaiter};
 pub use error::{Field, WireError};
 pub use header::{CRC_OFFSET, FLAG_TENSION_MEASURED, FrameHeader, FrameKind, WIRE_VERSION};
+pub use record::{
+    RECORD_PAYLOAD_BYTES, RECORD_PAYLOAD_OFFSET, RecordContent, RecordFrame, RecordPublisher,
+    RecordService, RecordSubscriber, open_record_service, records_service_name,
+};
 pub use sample::{DriveState, EncoderSample};
 pub use service::{
     CommandService, EVENT_NEW_FRAME, EVENT_NOTIFIER_DEAD, EVENT_NOTIFIER_DROPPED, EventService,

@@ -43,6 +43,8 @@ pub enum Role {
     CommandEvent,
     /// `SupervisorStatus` publish-subscribe service.
     Status,
+    /// `RecordFrame` publish-subscribe service (guard -> flight-recorder process).
+    Records,
 }
 
 /// iceoryx2 setup or transfer failure.
@@ -304,11 +306,11 @@ pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
         .map_err(IpcError::Node)
 }
 
-fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+pub(crate) fn service_name(name: &str) -> Result<ServiceName, IpcError> {
     ServiceName::new(name).map_err(IpcError::ServiceName)
 }
 
-fn verifier(robot_hash: u64) -> Result<AttributeVerifier, IpcError> {
+pub(crate) fn verifier(robot_hash: u64) -> Result<AttributeVerifier, IpcError> {
     let bad = |s: &str| IpcError::Name { name: s.to_owned() };
     let key = AttributeKey::try_from("robot_config_hash").map_err(|_| bad("robot_config_hash"))?;
     let text = format!("{robot_hash:016x}");

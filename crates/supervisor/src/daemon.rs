@@ -35,7 +35,7 @@ use crate::error::SupervisorError;
 use crate::frame::{CycleInput, OperatorRequest};
 use crate::output::{CycleOutput, Mode};
 use crate::record::CycleRecord;
-use crate::recorder::{RecorderHandle, RecorderOptions, RunMeta};
+use crate::recorder::{RecordSink, RecorderMode, RunMeta};
 use crate::wire::{AlarmTracker, decode_sample, encode_command, encode_status_with};
 
 /// Metadata record name of the real-time report (what SCHED_FIFO / mlockall / pinning gave).
@@ -97,6 +97,9 @@ pub struct DaemonOptions {
     /// SCHED_FIFO priority below the loop's); logged as the
     /// [`crate::recorder::META_RECORDER_THREAD`] metadata record.
     pub recorder_realtime: Option<fn() -> RunMeta>,
+    /// Which flight recorder the daemon feeds: the writer thread on `mcap` (default) or a
+    /// separate `cdpr-guard record` process ([`crate::recorder::sink`]).
+    pub recorder: RecorderMode,
 }
 
 /// What the loop observed.
@@ -145,17 +148,7 @@ pub fn run_timed(
     cdpr_wire::quiet_iceoryx2_logs();
     let hash = sup.robot().config_hash;
     let ep = GuardEndpoint::new(&opts.instance, "cdpr-guard", hash).map_err(ipc_err)?;
-    let mut rec = match &opts.mcap {
-        Some(p) => {
-            let mut ro =
-                RecorderOptions::new(opts.queue_capacity).with_thread_setup(opts.recorder_realtime);
-            if let Some(s) = opts.mcap_segment_s {
-                ro = ro.with_segment_s(s)?;
-            }
-            Some(RecorderHandle::start_with_options(p, &opts.meta, &ro)?)
-        }
-        None => None,
-    };
+    let mut rec = RecordSink::open(opts, hash)?;
     if let Some(rt) = opts.realtime {
         let got = rt();
         if let Some(r) = rec.as_mut() {
@@ -205,7 +198,7 @@ pub fn run_timed(
         let mut step_one = |input: &CycleInput,
                             sup: &mut Supervisor,
                             out: &mut CycleOutput,
-                            rec: &mut Option<RecorderHandle>| {
+                            rec: &mut Option<RecordSink>| {
             let now_ns = monotonic_ns();
             let step = sup.step(input, now_ns, out);
             cmd_seq += 1;

@@ -40,14 +40,19 @@ use crate::record::{
 };
 
 pub mod archive;
+pub mod binary;
 mod options;
+pub mod publish;
+pub mod remote;
 mod rotate;
 pub mod segments;
+pub mod sink;
 pub mod verify;
 
 pub use self::options::RecorderOptions;
 use self::rotate::{OpenSegment, Rotation, open_mcap, write_preamble};
 use self::segments::{SegmentInfo, segment_path};
+pub use self::sink::{RecordSink, RecorderMode};
 
 /// How often the writer thread finishes its open chunk and flushes it to the file.
 ///
@@ -85,6 +90,44 @@ pub const TOPICS: [&str; 8] = [
 pub struct RunMeta {
     /// Key/value pairs (robot path, config hash, scenario, supervisor config, ...).
     pub entries: BTreeMap<String, String>,
+}
+
+/// The run metadata as a recorder writes it: `meta` plus [`META_START_NS`] (now), and the run
+/// id of the segment records (`<pid>-<start_ns>`). The in-process recorder stamps at its
+/// start; the daemon's record publisher stamps once and sends both to the recorder process.
+pub(crate) fn stamp_run_meta(meta: &RunMeta) -> (RunMeta, String) {
+    let mut meta = meta.clone();
+    let start_ns = cdpr_wire::monotonic_ns();
+    meta.entries
+        .insert(META_START_NS.into(), start_ns.to_string());
+    (meta, format!("{}-{start_ns}", std::process::id()))
+}
+
+/// A writer on the file `path` (segment 0; created, truncating), rotating per `opts`.
+fn file_writer(
+    path: &Path,
+    meta: &RunMeta,
+    run_id: String,
+    opts: &RecorderOptions,
+) -> Result<Writer<BufWriter<File>>, SupervisorError> {
+    let open = |p: &Path| -> Result<(BufWriter<File>, String), SupervisorError> {
+        let file = File::create(p).map_err(|source| SupervisorError::Io {
+            action: "create",
+            path: p.display().to_string(),
+            source,
+        })?;
+        Ok((BufWriter::new(file), p.display().to_string()))
+    };
+    let (sink, label) = open(path)?;
+    let rotation = opts.segment().map(|every| {
+        let first: PathBuf = path.to_path_buf();
+        Rotation {
+            every,
+            opened: Instant::now(),
+            open: Box::new(move |k| open(&segment_path(&first, k))) as OpenSegment<_>,
+        }
+    });
+    Writer::new(sink, meta, &label, run_id, rotation)
 }
 
 // Records travel by value so the real-time side never allocates (the channel slots are
@@ -154,24 +197,9 @@ impl RecorderHandle {
         meta: &RunMeta,
         opts: &RecorderOptions,
     ) -> Result<Self, SupervisorError> {
-        let open = |p: &Path| -> Result<(BufWriter<File>, String), SupervisorError> {
-            let file = File::create(p).map_err(|source| SupervisorError::Io {
-                action: "create",
-                path: p.display().to_string(),
-                source,
-            })?;
-            Ok((BufWriter::new(file), p.display().to_string()))
-        };
-        let (sink, label) = open(path)?;
-        let rotation = opts.segment().map(|every| {
-            let first: PathBuf = path.to_path_buf();
-            Rotation {
-                every,
-                opened: Instant::now(),
-                open: Box::new(move |k| open(&segment_path(&first, k))) as OpenSegment<_>,
-            }
-        });
-        Self::spawn(sink, opts, meta, &label, rotation)
+        let (meta, run_id) = stamp_run_meta(meta);
+        let w = file_writer(path, &meta, run_id, opts)?;
+        Self::spawn_writer(w, opts)
     }
 
     /// Like [`Self::start`] but writes into any seekable sink (`label` names it in errors).
@@ -197,12 +225,16 @@ impl RecorderHandle {
         label: &str,
         rotation: Option<Rotation<W>>,
     ) -> Result<Self, SupervisorError> {
-        let mut meta = meta.clone();
-        let start_ns = cdpr_wire::monotonic_ns();
-        meta.entries
-            .insert(META_START_NS.into(), start_ns.to_string());
-        let run_id = format!("{}-{start_ns}", std::process::id());
-        let mut w = Writer::new(sink, &meta, label, run_id, rotation)?;
+        let (meta, run_id) = stamp_run_meta(meta);
+        let w = Writer::new(sink, &meta, label, run_id, rotation)?;
+        Self::spawn_writer(w, opts)
+    }
+
+    fn spawn_writer<W: Write + Seek + Send + 'static>(
+        mut w: Writer<W>,
+        opts: &RecorderOptions,
+    ) -> Result<Self, SupervisorError> {
+        let label = w.label.clone();
         let (tx, rx) = sync_channel::<Msg>(opts.capacity.max(1));
         let shared = Arc::new(Shared {
             segments: AtomicU64::new(1),
@@ -224,7 +256,7 @@ impl RecorderHandle {
             })
             .map_err(|source| SupervisorError::Io {
                 action: "spawn recorder thread for",
-                path: label.to_string(),
+                path: label,
                 source,
             })?;
         Ok(Self {
@@ -527,6 +559,7 @@ impl<W: Write + Seek> Writer<W> {
                     duplicates: c.duplicates,
                     deadline_misses: c.deadline_misses,
                     commands_sent: c.commands_sent,
+                    publish_failures: c.publish_failures,
                     session_changes: c.session_changes,
                     recorder_drops: drops,
                     record_index: ix,
@@ -535,6 +568,30 @@ impl<W: Write + Seek> Writer<W> {
         }
         self.written += 1;
         self.seg_cycles += 1;
+        Ok(())
+    }
+
+    /// Writes one cycle (record `index`, `drops` counted before it), rotating first when the
+    /// segment is due: what both the writer thread and the recorder process call per cycle.
+    fn record(
+        &mut self,
+        rec: &CycleRecord,
+        index: u64,
+        drops: u64,
+        shared: &Shared,
+    ) -> Result<(), SupervisorError> {
+        if self.rotation_due() {
+            self.rotate(index, drops, shared)?;
+        }
+        self.cycle(rec, index, drops)?;
+        shared.written.store(self.written, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Finishes the open chunk and hands every byte to `write(2)` (see [`FLUSH_PERIOD`]).
+    fn flush(&mut self, shared: &Shared) -> Result<(), SupervisorError> {
+        self.w.flush().map_err(mcap_err("flush"))?;
+        shared.flushes.fetch_add(1, Ordering::Relaxed);
         Ok(())
     }
 
@@ -553,11 +610,7 @@ impl<W: Write + Seek> Writer<W> {
                         index,
                         drops_before,
                     }) => {
-                        if self.rotation_due() {
-                            self.rotate(index, drops_before, shared)?;
-                        }
-                        self.cycle(&rec, index, drops_before)?;
-                        shared.written.store(self.written, Ordering::Relaxed);
+                        self.record(&rec, index, drops_before, shared)?;
                     }
                     Ok(Msg::Meta(name, metadata)) => self.metadata(name, metadata)?,
                     Ok(Msg::Finish) | Err(TryRecvError::Disconnected) => break 'outer,
@@ -568,8 +621,7 @@ impl<W: Write + Seek> Writer<W> {
                 }
             }
             if last_flush.elapsed() >= FLUSH_PERIOD {
-                self.w.flush().map_err(mcap_err("flush"))?;
-                shared.flushes.fetch_add(1, Ordering::Relaxed);
+                self.flush(shared)?;
                 last_flush = Instant::now();
             }
             std::thread::sleep(Duration::from_millis(2));

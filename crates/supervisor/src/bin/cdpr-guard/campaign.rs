@@ -18,6 +18,12 @@
 //! that stamp minus the last cycle recovered from the file (the daemon's output the kill took
 //! from the log). The time from the last recovered cycle to the signal (`silence_ms`) is
 //! reported too: it adds any stretch in which the loaded host did not run the daemon at all.
+//!
+//! `--recorder-process`: each round starts a `cdpr-guard record` process on the round's file
+//! first and the daemon with `--recorder process`; after the kill the recorder must notice
+//! the daemon's death by itself, write every record it received and finish the file, so such
+//! a round also requires a finished file (summary + footer, no torn tail) holding exactly the
+//! cycles the recorder reports it wrote, and leaves none of the daemon's two nodes' objects.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -28,7 +34,8 @@ use supervisor::SupervisorError;
 use supervisor::recorder::verify::{Integrity, check_log};
 
 use crate::procinfo::{
-    NodeObjects, ShmFootprint, cleanup_dead_nodes, leftovers, node_of_pid, shm_footprint,
+    NodeObjects, ShmFootprint, cleanup_dead_nodes, leftovers, node_of_pid, nodes_of_pid,
+    shm_footprint,
 };
 use crate::watch::StatusWatch;
 use crate::{drive, err, rt};
@@ -58,6 +65,8 @@ pub struct CampaignArgs {
     pub keep: bool,
     /// Let the daemons try their real-time set-up (else `CDPR_GUARD_NO_RT=1`).
     pub rt: bool,
+    /// Record with a separate `cdpr-guard record` process (`run --recorder process`).
+    pub recorder_process: bool,
 }
 
 /// One round.
@@ -102,6 +111,12 @@ pub struct Round {
     pub leftover_objects: Vec<String>,
     /// Machine-wide iceoryx2 objects after the cleanup (informative).
     pub shm_after: ShmFootprint,
+    /// Recorder process only: why it ended (`daemon_dead`, `end_of_run`, ...).
+    pub recorder_ended: Option<String>,
+    /// Recorder process only: cycles it reports written (must equal `cycles`).
+    pub recorder_written: Option<u64>,
+    /// Recorder process only: frames it lost to a full queue or rejected.
+    pub recorder_lost: Option<u64>,
     /// Everything required held.
     pub ok: bool,
     /// Why not.
@@ -133,8 +148,10 @@ pub struct CampaignReport {
     pub silence_ms_max: f64,
     /// SIGKILL rounds where the watcher saw no status frame (loss = silence there).
     pub unobserved_kills: u32,
-    /// SIGKILL rounds whose daemon's recorder thread ran with SCHED_FIFO.
+    /// SIGKILL rounds whose recorder (thread or process) ran with SCHED_FIFO.
     pub recorder_rt_kills: u32,
+    /// The rounds recorded with a separate recorder process.
+    pub recorder_process: bool,
     /// Allowed loss, ms.
     pub max_loss_ms: f64,
     /// Cycles recovered in total.
@@ -221,6 +238,22 @@ fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs) {
             chk.unexplained_missing, chk.mismatched_channels, chk.time_reversals, chk.channels
         ));
     }
+    if args.recorder_process {
+        // the recorder outlives the daemon: whatever the signal, the file is finished and holds
+        // every cycle the recorder wrote
+        if !chk.finished || chk.torn_tail || chk.summary_messages != Some(chk.messages) {
+            why.push(format!(
+                "recorder process left an unfinished file: finished {} torn {} summary {:?} read {}",
+                chk.finished, chk.torn_tail, chk.summary_messages, chk.messages
+            ));
+        }
+        if r.recorder_written != Some(chk.cycles) {
+            why.push(format!(
+                "recorder reports {:?} cycles written, file holds {} (ended {:?})",
+                r.recorder_written, chk.cycles, r.recorder_ended
+            ));
+        }
+    }
     if r.mode == "sigterm" {
         if !chk.finished || chk.torn_tail || chk.summary_messages != Some(chk.messages) {
             why.push(format!(
@@ -244,6 +277,37 @@ fn judge(r: &mut Round, chk: &Integrity, args: &CampaignArgs) {
     r.failure = (!why.is_empty()).then(|| why.join("; "));
 }
 
+/// What a recorder process printed when it ended (its `RemoteReport`, the fields used here).
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+struct RecorderOutcome {
+    #[serde(default)]
+    ended: String,
+    cycles_written: Option<u64>,
+    lost_frames: Option<u64>,
+    rejected_frames: Option<u64>,
+}
+
+/// Waits up to 10 s for the recorder process to end by itself (it notices the daemon's death
+/// or end), else kills it; parses its report.
+fn wait_recorder(mut r: std::process::Child) -> RecorderOutcome {
+    let ended = wait_until(Duration::from_secs(10), Duration::from_millis(5), || {
+        matches!(r.try_wait(), Ok(Some(_)))
+    });
+    if !ended {
+        rt::kill9(r.id());
+    }
+    let mut text = String::new();
+    if let Some(mut out) = r.stdout.take() {
+        let _ = std::io::Read::read_to_string(&mut out, &mut text);
+    }
+    let _ = r.wait();
+    let mut o: RecorderOutcome = serde_json::from_str(text.trim()).unwrap_or_default();
+    if !ended {
+        o.ended = "killed: did not end within 10 s".into();
+    }
+    o
+}
+
 fn one_round(
     k: u32,
     args: &CampaignArgs,
@@ -263,12 +327,38 @@ fn one_round(
     } else {
         "uniform"
     };
+    let recorder = if args.recorder_process {
+        let mut rc = Command::new(&exe);
+        if !args.rt {
+            rc.env(rt::NO_RT_ENV, "1");
+        }
+        Some(
+            rc.arg("record")
+                .arg("--robot")
+                .arg(&args.robot)
+                .arg("--instance")
+                .arg(instance)
+                .arg("--mcap")
+                .arg(&mcap)
+                .arg("--wait-s")
+                .arg("30")
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .map_err(|e| err("spawn cdpr-guard record", e))?,
+        )
+    } else {
+        None
+    };
     let mut cmd = Command::new(exe);
     if !args.rt {
         cmd.env(rt::NO_RT_ENV, "1");
     }
+    cmd.arg("run");
+    if args.recorder_process {
+        cmd.args(["--recorder", "process"]);
+    }
     let mut child = cmd
-        .arg("run")
         .arg("--robot")
         .arg(&args.robot)
         .arg("--instance")
@@ -287,9 +377,16 @@ fn one_round(
     if !started {
         rt::kill9(child.id());
         let _ = child.wait();
+        if let Some(mut r) = recorder {
+            rt::kill9(r.id());
+            let _ = r.wait();
+        }
         return Err(err("kill-campaign", format!("round {k}: no recorder file")));
     }
     let node = wait_node(child.id()).unwrap_or_default();
+    // the daemon's other node (the record publisher's), if any
+    let mut nodes = nodes_of_pid(child.id());
+    nodes.retain(|n| n.node_id != node.node_id);
     let delay = rng.range(args.min_ms, args.max_ms);
     std::thread::sleep(Duration::from_millis(delay));
     if mode == "mid_flush" {
@@ -309,11 +406,17 @@ fn one_round(
     let _ = child.wait();
     // frames published before the kill are still in shared memory: let the watcher drain them
     std::thread::sleep(Duration::from_millis(30));
+    let rec_report = recorder.map(wait_recorder);
     let published = watch
         .latest_published_ns()
         .filter(|&t| t >= round_start_ns && t <= signal_ns);
     let chk = check_log(&mcap)?;
-    let (cleaned, left) = settle(&node, false);
+    let (mut cleaned, mut left) = settle(&node, false);
+    for n in &nodes {
+        let (c, l) = settle(n, false);
+        cleaned += c;
+        left.extend(l);
+    }
     let mut r = Round {
         round: k,
         mode,
@@ -339,9 +442,14 @@ fn one_round(
         max_cycle_step_ms: chk.max_cycle_step_ns as f64 * 1e-6,
         contiguous: chk.is_contiguous_prefix(),
         cleaned_nodes: cleaned,
-        daemon_ports: node.ports.len(),
+        daemon_ports: node.ports.len() + nodes.iter().map(|n| n.ports.len()).sum::<usize>(),
         leftover_objects: left,
         shm_after: shm_footprint(),
+        recorder_ended: rec_report.as_ref().map(|r| r.ended.clone()),
+        recorder_written: rec_report.as_ref().and_then(|r| r.cycles_written),
+        recorder_lost: rec_report
+            .as_ref()
+            .and_then(|r| Some(r.lost_frames? + r.rejected_frames?)),
         ok: false,
         failure: None,
     };
@@ -450,6 +558,7 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         drive_objects: drive_node.ports.len() + drive_node.services.len(),
         drive_leftovers,
         shm_baseline: baseline,
+        recorder_process: args.recorder_process,
         shm_drive_only: drive_only,
         shm_end,
         per_round: rounds,

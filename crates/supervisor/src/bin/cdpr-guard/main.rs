@@ -13,6 +13,7 @@
 mod campaign;
 mod drive;
 mod procinfo;
+mod record;
 mod rt;
 mod soak;
 mod watch;
@@ -70,7 +71,12 @@ enum Cmd {
         /// Stop after this many seconds.
         #[arg(long)]
         duration_s: Option<f64>,
+        #[command(flatten)]
+        recorder: record::RecorderArg,
     },
+    /// The flight recorder as a separate process: subscribe to a daemon's records (`run
+    /// --recorder process`), write its MCAP, finish it when the daemon stops or dies.
+    Record(record::RecordArgs),
     /// Start `cdpr-drive-sim` with a scenario, supervise it, write run.mcap and summary.json.
     Demo {
         /// Robot description.
@@ -124,6 +130,10 @@ enum Cmd {
         /// Let the daemons try SCHED_FIFO / mlockall / pinning (default: CDPR_GUARD_NO_RT=1).
         #[arg(long)]
         rt: bool,
+        /// Record each round with a `cdpr-guard record` process (`run --recorder process`)
+        /// instead of the daemon's writer thread.
+        #[arg(long)]
+        recorder_process: bool,
     },
     /// Run the daemon beside the drive (two processes, 1 kHz) on a looping nominal flight and
     /// report cycle times, deadline misses and resource growth (JSON + table).
@@ -246,6 +256,7 @@ fn run(
     mcap_segment_s: Option<f64>,
     arm: bool,
     duration_s: Option<f64>,
+    recorder: supervisor::recorder::RecorderMode,
 ) -> Result<(), SupervisorError> {
     if let Some(s) = mcap_segment_s {
         // reject a bad value before anything starts
@@ -277,6 +288,7 @@ fn run(
         meta,
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
+        recorder,
     };
     let rep = daemon::run(&mut sup, &opts)?;
     eprintln!(
@@ -327,6 +339,7 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         meta,
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
+        recorder: supervisor::recorder::RecorderMode::Thread,
     };
     let mut child = drive::spawn_drive(robot, scenario, &instance, &out.join("truth.json"))?;
     let rep = daemon::run(&mut sup, &opts);
@@ -445,7 +458,17 @@ fn main() -> ExitCode {
             mcap_segment_s,
             arm,
             duration_s,
-        } => run(&robot, &instance, mcap, mcap_segment_s, arm, duration_s),
+            recorder,
+        } => run(
+            &robot,
+            &instance,
+            mcap,
+            mcap_segment_s,
+            arm,
+            duration_s,
+            recorder.mode(),
+        ),
+        Cmd::Record(a) => record::run(&a),
         Cmd::Demo {
             robot,
             scenario,
@@ -464,6 +487,7 @@ fn main() -> ExitCode {
             seed,
             keep,
             rt,
+            recorder_process,
         } => kill_campaign(&campaign::CampaignArgs {
             robot,
             scenario,
@@ -476,6 +500,7 @@ fn main() -> ExitCode {
             seed,
             keep,
             rt,
+            recorder_process,
         }),
         Cmd::Soak {
             robot,

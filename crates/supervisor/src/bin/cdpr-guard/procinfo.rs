@@ -97,8 +97,16 @@ pub struct NodeObjects {
 
 /// The node of process `pid`, if it has one.
 pub fn node_of_pid(pid: u32) -> Option<NodeObjects> {
+    nodes_of_pid(pid).into_iter().next()
+}
+
+/// Every iceoryx2 node of process `pid` (a daemon feeding a recorder process has two).
+pub fn nodes_of_pid(pid: u32) -> Vec<NodeObjects> {
     let want = format!("process = {pid}");
-    let dirs = std::fs::read_dir("/tmp/iceoryx2/nodes").ok()?;
+    let mut found = Vec::new();
+    let Ok(dirs) = std::fs::read_dir("/tmp/iceoryx2/nodes") else {
+        return found;
+    };
     for d in dirs.flatten() {
         let details =
             std::fs::read_to_string(d.path().join("iox2_node.details")).unwrap_or_default();
@@ -109,7 +117,10 @@ pub fn node_of_pid(pid: u32) -> Option<NodeObjects> {
             node_id: d.file_name().to_string_lossy().into_owned(),
             ..NodeObjects::default()
         };
-        for e in std::fs::read_dir(d.path()).ok()?.flatten() {
+        let Ok(entries) = std::fs::read_dir(d.path()) else {
+            continue;
+        };
+        for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             let id = name.trim_start_matches("iox2_");
             if let Some(p) = id.strip_suffix(".port_tag") {
@@ -118,9 +129,9 @@ pub fn node_of_pid(pid: u32) -> Option<NodeObjects> {
                 n.services.push(s.to_string());
             }
         }
-        return Some(n);
+        found.push(n);
     }
-    None
+    found
 }
 
 fn names_below(p: &Path, out: &mut Vec<String>) {

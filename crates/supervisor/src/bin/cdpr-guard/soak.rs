@@ -218,6 +218,7 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         meta,
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
+        recorder: supervisor::recorder::RecorderMode::Thread,
     };
     let mut child = drive::spawn_drive(&args.robot, &scenario, &instance, &truth)?;
     let stop = Arc::new(AtomicBool::new(false));
