@@ -23,13 +23,31 @@ pub struct Ellipse {
 
 impl Ellipse {
     /// The ellipse through the failure state `(pf, vf)` (canonical) landing at `pc` in `T`
-    /// (position and velocity continuity, 5.3-5.5). `None` if `z_c >= 0` or `T <= 0`.
+    /// (position and velocity continuity, 5.3-5.5) for level anchors at canonical `z = 0`
+    /// (`omega = sqrt(-g / z_c)`). `None` if `z_c >= 0` or `T <= 0`. For any layout use
+    /// [`Ellipse::through_omega`] with [`Canonical::omega_sq_at`].
     #[inline]
     pub fn through(pf: [f64; 3], vf: [f64; 3], pc: [f64; 3], g: f64, t: f64) -> Option<Self> {
-        if !(pc[2] < 0.0) || !(t > 0.0) {
+        if !(pc[2] < 0.0) {
             return None;
         }
-        let omega = (-g / pc[2]).sqrt();
+        Self::through_omega(pf, vf, pc, (-g / pc[2]).sqrt(), t)
+    }
+
+    /// The ellipse through `(pf, vf)` landing at `pc` in `T` at the frequency `omega` (rad/s;
+    /// the natural frequency of `pc` is `sqrt(g / h(pc))`, D.13). `None` unless `omega > 0` and
+    /// `T > 0`.
+    #[inline]
+    pub fn through_omega(
+        pf: [f64; 3],
+        vf: [f64; 3],
+        pc: [f64; 3],
+        omega: f64,
+        t: f64,
+    ) -> Option<Self> {
+        if !(omega > 0.0) || !omega.is_finite() || !(t > 0.0) {
+            return None;
+        }
         let mut r = [0.0; 3];
         let mut sa = [0.0; 3];
         let mut ca = [1.0, 1.0, 1.0];
@@ -94,7 +112,8 @@ pub struct BoundCoeffs {
     pub a_star: f64,
 }
 
-/// Coefficients of (5.17) for cable `j`, re-derived (docs/ellipse-derivation.md, eq. D.9):
+/// Coefficients of (5.17) for cable `j`, re-derived (docs/ellipse-derivation.md, eq. D.4;
+/// `pc`, `r` in sheared coordinates for a non-level layout, D.13):
 /// with `L = L_j(p_c)`, `S = |N_jx| r_x + |N_jy| r_y`, `A = r_z |L| + |z_c| S`:
 /// `a = g L - omega^2 r_z |L|`, `a* = g L + omega^2 r_z |L|`,
 /// `b = -2 omega (15/8) (A + r_z S)`, `c = -(10 sqrt 3 / 3) A`.
@@ -120,8 +139,9 @@ pub fn bound_coeffs(
     }
 }
 
-/// Conservative pseudo-tension window `[k_min, k_max]` (5.13 with a lower margin):
-/// `k_min = D tau_min / m` (since `cos beta_j <= 1`), `k_max = D tau_max cos(beta_max) / m`.
+/// Conservative pseudo-tension window `[k_min, k_max]` (5.13 with a lower margin, D.13):
+/// `k_min = D tau_min gamma_hi / m` (since `h / rho_j <= gamma_hi`, 1 for level anchors where
+/// `h / rho_j = cos beta_j`), `k_max = D tau_max cos(beta_max) / m`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KWindow {
     /// Lower pseudo-tension bound.
@@ -155,23 +175,29 @@ pub fn t_upper(bc: &BoundCoeffs, k_max: f64) -> f64 {
 }
 
 /// Conservative minimum time (5.27) for landing at `pc` from `(pf, vf)` (canonical);
-/// `INFINITY` when no finite time satisfies the bounds or `z_c >= 0`.
+/// `INFINITY` when no finite time satisfies the bounds or `pc` is not below the anchor plane.
+/// Any layout (D.13): the bounds (D.4) are evaluated in sheared coordinates
+/// (`z' = z - P(x, y)`, `z'_c = -h(p_c)`, sheared amplitude `r'_z`), where the anchors are
+/// level; for level anchors this is (D.4) itself.
 #[inline]
 pub fn t_min(canon: &Canonical, kw: KWindow, pf: [f64; 3], vf: [f64; 3], pc: [f64; 3]) -> f64 {
-    if !(pc[2] < 0.0) {
+    let h = canon.depth_below_plane(pc);
+    if !(h > 0.0) {
         return f64::INFINITY;
     }
-    let w2 = -canon.g / pc[2];
+    let w2 = canon.g / h;
     let omega = w2.sqrt();
     let inv_w2 = 1.0 / w2;
+    let (pfs, vfs) = (canon.shear_point(pf), canon.shear_vec(vf));
+    let pcs = [pc[0], pc[1], -h];
     let mut r = [0.0; 3];
     for i in 0..3 {
-        let dp = pc[i] - pf[i];
-        r[i] = (vf[i] * vf[i] * inv_w2 + dp * dp).sqrt();
+        let dp = pcs[i] - pfs[i];
+        r[i] = (vfs[i] * vfs[i] * inv_w2 + dp * dp).sqrt();
     }
     let mut t: f64 = 0.0;
     for j in 0..canon.n_active {
-        let bc = bound_coeffs(canon, j, pc, r, omega);
+        let bc = bound_coeffs(canon, j, pcs, r, omega);
         t = t.max(t_lower(&bc, kw.k_min)).max(t_upper(&bc, kw.k_max));
     }
     t

@@ -39,6 +39,14 @@ pub enum EllipseError {
         /// Cosine of the best corner angle found (0 for a right angle).
         cos_angle: f64,
     },
+    /// The horizontal projection of the intact anchors is (nearly) a line: no anchor triangle.
+    #[error(
+        "intact anchors are collinear in plan view (twice the triangle area {twice_area_m2} m^2)"
+    )]
+    DegenerateAnchors {
+        /// Twice the area of the projected anchor triangle, m^2.
+        twice_area_m2: f64,
+    },
     /// The layout is not aligned with the world axes of the collision box.
     #[error("rectangle edges are not aligned with the collision box axes")]
     NotAxisAligned,
@@ -58,7 +66,7 @@ pub enum EllipseError {
         /// What is required.
         reason: &'static str,
     },
-    /// The collision box does not lie below the anchor plane.
+    /// The collision box does not lie below the anchor plane (at some footprint corner).
     #[error("collision box top {box_top_m} m must lie below the anchor plane {anchor_height_m} m")]
     BoxAboveAnchors {
         /// Top of the box (world vertical), m.

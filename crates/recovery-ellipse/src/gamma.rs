@@ -1,5 +1,6 @@
 //! The feasible landing region `Gamma(omega)` (5.28-5.29, 5.40): the collision rectangle of
-//! landing centres intersected with the tension half-planes `0 < L_j(p_c) <= lambda_max D`.
+//! landing centres intersected with the tension half-planes `0 < L_j(p_c) <= lambda_max D`
+//! and, for non-level anchors, the vertical collision slab of the centre (D.13).
 //! Fixed-capacity polygon, no allocation.
 
 use crate::geometry::Canonical;
@@ -193,6 +194,16 @@ pub fn gamma_polygon(
         poly.clip(n[0], n[1], n[2] - eps);
         // ... and L_j <= lambda_max D (conservative a*_j <= k_max, 5.24/5.40).
         poly.clip(-n[0], -n[1], dl - n[2]);
+    }
+    let pl = canon.plane;
+    if pl[0] != 0.0 || pl[1] != 0.0 {
+        // Non-level anchors (D.13): the centre height is z_c = P(x_c, y_c) - g / omega^2, and
+        // its collision interval (D.7 on the vertical axis) is a slab of (x_c, y_c). For level
+        // anchors the slab is all or nothing and the omega window (D.5) already decides it.
+        let (z0, z1) = axis_interval(pf[2], vf[2], omega, canon.lo[2], lim.z_hi);
+        let hc = canon.g / (omega * omega);
+        poly.clip(pl[0], pl[1], pl[2] - hc - z0);
+        poly.clip(-pl[0], -pl[1], z1 + hc - pl[2]);
     }
     poly
 }

@@ -70,6 +70,17 @@ pub struct Canonical {
     pub hi: [f64; 3],
     /// Largest horizontal distance between an intact anchor and the box footprint, m.
     pub d_horizontal_max: f64,
+    /// Anchor plane through the 3 intact anchors, canonical: height
+    /// `P(x, y) = plane[0] x + plane[1] y + plane[2]`, m (all zero for level anchors;
+    /// planar: always zero). See docs/ellipse-derivation.md D.13.
+    pub plane: [f64; 3],
+    /// `|n'| = sqrt(1 + plane[0]^2 + plane[1]^2)`: upper bound of `h / rho_j` (D.13; 1 level).
+    pub gamma_hi: f64,
+    /// Canonical `[x, y]` of the heuristic corner anchor `A2` (the intact anchor diagonal to
+    /// the broken one; the origin for the rectangle frame), m.
+    pub corner_xy: [f64; 2],
+    /// Collision-box footprint corners, canonical `[x, y]`, m (planar: the two x ends).
+    pub footprint: [[f64; 2]; 4],
     /// Mass, kg.
     pub mass: f64,
     /// Gravity, m/s^2.
@@ -169,58 +180,22 @@ impl Canonical {
     }
 
     fn new_spatial(geo: &EllipseGeometry, intact: &Vec3List) -> Result<Self, EllipseError> {
-        let zh = intact.a[0][2];
-        for (j, a) in intact.iter().enumerate() {
-            if (a[2] - zh).abs() > 1e-9 * (1.0 + zh.abs()) {
-                return Err(EllipseError::AnchorsNotLevel {
-                    cable: intact.idx[j],
-                    height_m: a[2],
-                    expected_m: zh,
-                });
-            }
-        }
-        // Corner: the intact anchor whose two edges are orthogonal (diagonal to the broken one).
-        let mut best = (f64::INFINITY, 0usize);
-        for c in 0..3 {
-            let e1 = sub(intact.a[(c + 1) % 3], intact.a[c]);
-            let e2 = sub(intact.a[(c + 2) % 3], intact.a[c]);
-            let (n1, n2) = (norm(e1), norm(e2));
-            if n1 <= 0.0 || n2 <= 0.0 {
-                return Err(EllipseError::NotRectangleCorner { cos_angle: 1.0 });
-            }
-            let ca = (dot(e1, e2) / (n1 * n2)).abs();
-            if ca < best.0 {
-                best = (ca, c);
-            }
-        }
-        if best.0 > 1e-6 {
-            return Err(EllipseError::NotRectangleCorner { cos_angle: best.0 });
-        }
-        let c = best.1;
-        let corner = intact.a[c];
-        // Pick the x-neighbour so that the other neighbour lies at negative canonical y
-        // with a proper rotation (e_y = e_z x e_x).
-        let (mut nx, mut ny) = ((c + 1) % 3, (c + 2) % 3);
-        let ex_of = |k: usize| {
-            let e = sub(intact.a[k], corner);
-            let n = norm(e);
-            [e[0] / n, e[1] / n, 0.0]
+        // Frame: for an axis-aligned rectangle corner (horizontal projection) the thesis frame
+        // of D.1 (proper rotation about the vertical by a multiple of 90 deg, origin at the
+        // corner A2); for any other footprint the world axes with the origin at A2, the intact
+        // anchor diagonal to the broken one (D.13).
+        let (rot, order) = match rectangle_frame(intact) {
+            Some(f) => f,
+            None => (
+                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                general_order(intact, geo.anchors_in_world[geo.broken_cable]),
+            ),
         };
-        let ey_of = |ex: [f64; 3]| [-ex[1], ex[0], 0.0];
-        let mut ex = ex_of(nx);
-        if dot(sub(intact.a[ny], corner), ey_of(ex)) > 0.0 {
-            std::mem::swap(&mut nx, &mut ny);
-            ex = ex_of(nx);
-        }
-        let ey = ey_of(ex);
-        let rot = [ex, ey, [0.0, 0.0, 1.0]];
-        let origin = corner;
+        let origin = intact.a[order[1]];
         let to_c = |w: [f64; 3]| {
             let d = sub(w, origin);
             [dot(rot[0], d), dot(rot[1], d), dot(rot[2], d)]
         };
-        // Canonical order: A1 = y-neighbour, A2 = corner, A3 = x-neighbour.
-        let order = [ny, c, nx];
         let mut anchors = [[0.0; 3]; 3];
         let mut anchors_world = [[0.0; 3]; 3];
         let mut cable_index = [0usize; 3];
@@ -229,36 +204,67 @@ impl Canonical {
             anchors_world[j] = intact.a[k];
             cable_index[j] = intact.idx[k];
         }
-        let l = anchors[2][0];
-        let h = -anchors[0][1];
-        // Box: must map onto an axis-aligned canonical box (rotation by a multiple of 90 deg).
-        let axis_ok = ex
+        // Barycentric maps of the horizontal anchor triangle: L_j(A_k) = D delta_jk, D > 0
+        // (D.1, D.13). Rectangle: D = h l, L1 = -l y, L2 = hl - hx + ly, L3 = h x.
+        let xy = |j: usize| [anchors[j][0], anchors[j][1]];
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        let (p1, p2, p3) = (xy(0), xy(1), xy(2));
+        let d_raw = cross(
+            [p2[0] - p1[0], p2[1] - p1[1]],
+            [p3[0] - p1[0], p3[1] - p1[1]],
+        );
+        let scale2 = anchors
             .iter()
-            .all(|v| v.abs() < 1e-9 || (v.abs() - 1.0).abs() < 1e-9);
-        if !axis_ok {
-            return Err(EllipseError::NotAxisAligned);
-        }
-        let p0 = to_c(geo.box_min_in_world);
-        let p1 = to_c(geo.box_max_in_world);
-        let lo = [p0[0].min(p1[0]), p0[1].min(p1[1]), p0[2].min(p1[2])];
-        let hi = [p0[0].max(p1[0]), p0[1].max(p1[1]), p0[2].max(p1[2])];
-        if hi[2] > 1e-9 {
-            return Err(EllipseError::BoxAboveAnchors {
-                box_top_m: geo.box_max_in_world[2],
-                anchor_height_m: zh,
+            .map(|a| a[0] * a[0] + a[1] * a[1])
+            .fold(0.0_f64, f64::max);
+        if !(d_raw.abs() > 1e-9 * scale2) {
+            return Err(EllipseError::DegenerateAnchors {
+                twice_area_m2: d_raw.abs(),
             });
         }
-        // Barycentric maps for A1 = (0, -h), A2 = (0, 0), A3 = (l, 0): D = h l,
-        // L1 = -l y, L3 = h x, L2 = hl - hx + ly (derivation in docs/ellipse-derivation.md).
-        let n = [[0.0, -l, 0.0], [-h, l, h * l], [h, 0.0, 0.0]];
-        let mut dmax: f64 = 0.0;
-        for a in &anchors {
-            for &x in &[lo[0], hi[0]] {
-                for &y in &[lo[1], hi[1]] {
-                    dmax = dmax.max(((x - a[0]).powi(2) + (y - a[1]).powi(2)).sqrt());
-                }
+        let sg = if d_raw > 0.0 { 1.0 } else { -1.0 };
+        // L_j(p) = cross(P_{j+1} - p, P_{j+2} - p) = cross(P_{j+1}, P_{j+2}) + cross(P_{j+2} - P_{j+1}, p)
+        let pts = [p1, p2, p3];
+        let n: [[f64; 3]; 3] = core::array::from_fn(|j| {
+            let (a, b) = (pts[(j + 1) % 3], pts[(j + 2) % 3]);
+            let e = [b[0] - a[0], b[1] - a[1]];
+            [-sg * e[1], sg * e[0], sg * cross(a, b)]
+        });
+        let d = sg * d_raw;
+        // Anchor plane P(x, y) = sum_j L_j(x, y) z_j / D (exactly zero for level anchors).
+        let mut plane = [0.0; 3];
+        for (k, pk) in plane.iter_mut().enumerate() {
+            *pk = (0..3).map(|j| n[j][k] * anchors[j][2]).sum::<f64>() / d;
+        }
+        let p0 = to_c(geo.box_min_in_world);
+        let p1b = to_c(geo.box_max_in_world);
+        let lo = [p0[0].min(p1b[0]), p0[1].min(p1b[1]), p0[2].min(p1b[2])];
+        let hi = [p0[0].max(p1b[0]), p0[1].max(p1b[1]), p0[2].max(p1b[2])];
+        let footprint = [
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [hi[0], hi[1]],
+            [lo[0], hi[1]],
+        ];
+        for c in &footprint {
+            let ph = plane[0] * c[0] + plane[1] * c[1] + plane[2];
+            if hi[2] - ph > 1e-9 {
+                return Err(EllipseError::BoxAboveAnchors {
+                    box_top_m: geo.box_max_in_world[2],
+                    anchor_height_m: ph + origin[2],
+                });
             }
         }
+        let mut dmax: f64 = 0.0;
+        for a in &anchors {
+            for c in &footprint {
+                dmax = dmax.max(((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2)).sqrt());
+            }
+        }
+        let hdist = |j: usize| {
+            let e = [anchors[j][0] - anchors[1][0], anchors[j][1] - anchors[1][1]];
+            (e[0] * e[0] + e[1] * e[1]).sqrt()
+        };
         Ok(Self {
             planar: false,
             n_active: 3,
@@ -268,12 +274,16 @@ impl Canonical {
             rot,
             origin,
             n,
-            d: h * l,
-            l,
-            h,
+            d,
+            l: hdist(2),
+            h: hdist(0),
             lo,
             hi,
             d_horizontal_max: dmax,
+            plane,
+            gamma_hi: (1.0 + plane[0] * plane[0] + plane[1] * plane[1]).sqrt(),
+            corner_xy: [anchors[1][0], anchors[1][1]],
+            footprint,
             mass: geo.mass_kg,
             g: geo.g_m_s2,
         })
@@ -335,6 +345,10 @@ impl Canonical {
             lo,
             hi,
             d_horizontal_max: dmax,
+            plane: [0.0; 3],
+            gamma_hi: 1.0,
+            corner_xy: [a, 0.0],
+            footprint: [[lo[0], 0.0], [hi[0], 0.0], [hi[0], 0.0], [lo[0], 0.0]],
             mass: geo.mass_kg,
             g: geo.g_m_s2,
         })
@@ -389,10 +403,74 @@ impl Canonical {
         self.n[j][0] * x + self.n[j][1] * y + self.n[j][2]
     }
 
-    /// Exact pseudo-tensions `k_j` (thesis 5.10-5.11, 6.45-6.46) at canonical position `p` and
-    /// acceleration `a`: `k_j = N_jx (x (zdd+g) - z xdd) + N_jy (y (zdd+g) - z ydd) + N_j0 (zdd+g)`.
+    /// Height of the anchor plane above the canonical point `(x, y)`: `P(x, y)`, m (D.13).
+    #[inline]
+    pub fn plane_height(&self, x: f64, y: f64) -> f64 {
+        self.plane[0] * x + self.plane[1] * y + self.plane[2]
+    }
+
+    /// Vertical depth of the canonical point `p` below the anchor plane,
+    /// `h(p) = P(x, y) - z`, m (`-z` for level anchors).
+    #[inline]
+    pub fn depth_below_plane(&self, p: [f64; 3]) -> f64 {
+        self.plane_height(p[0], p[1]) - p[2]
+    }
+
+    /// Natural frequency squared of an ellipse centred at canonical `pc`:
+    /// `omega^2 = g / h(pc)` (D.13; `-g / z_c` level), rad^2/s^2. `None` unless `pc` is below
+    /// the anchor plane.
+    #[inline]
+    pub fn omega_sq_at(&self, pc: [f64; 3]) -> Option<f64> {
+        let h = self.depth_below_plane(pc);
+        (h > 0.0).then(|| self.g / h)
+    }
+
+    /// Sheared coordinates of a canonical point, `[x, y, z - P(x, y)]` (the anchor plane
+    /// becomes `z' = 0`; D.13).
+    #[inline]
+    pub fn shear_point(&self, p: [f64; 3]) -> [f64; 3] {
+        [p[0], p[1], p[2] - self.plane_height(p[0], p[1])]
+    }
+
+    /// Sheared canonical vector (velocity, acceleration): `[vx, vy, vz - gx vx - gy vy]`.
+    #[inline]
+    pub fn shear_vec(&self, v: [f64; 3]) -> [f64; 3] {
+        [
+            v[0],
+            v[1],
+            v[2] - self.plane[0] * v[0] - self.plane[1] * v[1],
+        ]
+    }
+
+    /// Highest canonical height `z_max` such that every point of the box footprint at or
+    /// below it sees every intact cable with `h / rho_j >= c` (D.13: the 8 vertices of a box
+    /// inside the convex cone of each anchor; `-d c / sqrt(1 - c^2)` for level anchors).
+    /// Spatial only (planar: the level formula). `c` in `(0, 1)`.
+    pub fn z_top_for_ratio(&self, c: f64) -> f64 {
+        let q = 1.0 - c * c;
+        if self.planar {
+            return -self.d_horizontal_max * c / q.sqrt();
+        }
+        let mut z = f64::INFINITY;
+        for f in &self.footprint {
+            let ph = self.plane_height(f[0], f[1]);
+            for a in &self.anchors {
+                let d2 = (f[0] - a[0]).powi(2) + (f[1] - a[1]).powi(2);
+                let s = ph - a[2];
+                // (s + u)^2 = c^2 (d^2 + u^2), u = a_z - z: the root with s + u > 0
+                let u = (-s + c * (s * s + q * d2).sqrt()) / q;
+                z = z.min(a[2] - u);
+            }
+        }
+        z
+    }
+
+    /// Exact pseudo-tensions `k_j` (thesis 5.10-5.11, 6.45-6.46; D.13 in sheared coordinates)
+    /// at canonical position `p` and acceleration `a`:
+    /// `k_j = N_jx (x (zdd'+g) - z' xdd) + N_jy (y (zdd'+g) - z' ydd) + N_j0 (zdd'+g)`.
     #[inline]
     pub fn pseudo_tensions(&self, p: [f64; 3], a: [f64; 3]) -> [f64; 3] {
+        let (p, a) = (self.shear_point(p), self.shear_vec(a));
         let w = a[2] + self.g;
         let qx = p[0] * w - p[2] * a[0];
         let qy = p[1] * w - p[2] * a[1];
@@ -403,11 +481,12 @@ impl Canonical {
         k
     }
 
-    /// Pseudo-tension to tension: `tau_j = -m rho_j k_j / (D z)` (thesis 5.10 with `D = hl`).
+    /// Pseudo-tension to tension: `tau_j = -m rho_j k_j / (D z')` (thesis 5.10 with `D = hl`;
+    /// `z' = z - P(x, y)`, D.13), `rho_j` the true cable length.
     #[inline]
     pub fn tension_from_pseudo(&self, j: usize, p: [f64; 3], k: f64) -> f64 {
         let d = sub(self.anchors[j], p);
-        -self.mass * norm(d) * k / (self.d * p[2])
+        -self.mass * norm(d) * k / (self.d * self.shear_point(p)[2])
     }
 }
 
@@ -436,4 +515,83 @@ fn intact_list(geo: &EllipseGeometry) -> Vec3List {
         }
     }
     out
+}
+
+/// Thesis frame for an axis-aligned rectangle corner of the horizontal projection: rotation
+/// rows and the canonical order `[A1, A2, A3]` (indices into `intact`); `None` otherwise.
+fn rectangle_frame(intact: &Vec3List) -> Option<([[f64; 3]; 3], [usize; 3])> {
+    let hor = |k: usize, c: usize| {
+        let e = sub(intact.a[k], intact.a[c]);
+        [e[0], e[1], 0.0]
+    };
+    // Corner: the intact anchor whose two horizontal edges are orthogonal.
+    let mut best = (f64::INFINITY, 0usize);
+    for c in 0..3 {
+        let e1 = hor((c + 1) % 3, c);
+        let e2 = hor((c + 2) % 3, c);
+        let (n1, n2) = (norm(e1), norm(e2));
+        if !(n1 > 0.0 && n2 > 0.0) {
+            return None;
+        }
+        let ca = (dot(e1, e2) / (n1 * n2)).abs();
+        if ca < best.0 {
+            best = (ca, c);
+        }
+    }
+    if best.0 > 1e-6 {
+        return None;
+    }
+    let c = best.1;
+    // Pick the x-neighbour so that the other neighbour lies at negative canonical y with a
+    // proper rotation (e_y = e_z x e_x).
+    let (mut nx, mut ny) = ((c + 1) % 3, (c + 2) % 3);
+    let ex_of = |k: usize| {
+        let e = hor(k, c);
+        let n = norm(e);
+        [e[0] / n, e[1] / n, 0.0]
+    };
+    let ey_of = |ex: [f64; 3]| [-ex[1], ex[0], 0.0];
+    let mut ex = ex_of(nx);
+    if dot(hor(ny, c), ey_of(ex)) > 0.0 {
+        std::mem::swap(&mut nx, &mut ny);
+        ex = ex_of(nx);
+    }
+    // The box must map onto an axis-aligned canonical box (rotation by a multiple of 90 deg).
+    let axis_ok = ex
+        .iter()
+        .all(|v| v.abs() < 1e-9 || (v.abs() - 1.0).abs() < 1e-9);
+    if !axis_ok {
+        return None;
+    }
+    Some(([ex, ey_of(ex), [0.0, 0.0, 1.0]], [ny, c, nx]))
+}
+
+/// Canonical order `[A1, A2, A3]` for a general footprint: `A2` is the intact anchor for which
+/// the segment from the broken anchor is a diagonal of the quadrilateral (the two others lie
+/// on opposite sides of it, horizontally), else the one farthest from the broken anchor.
+fn general_order(intact: &Vec3List, broken: [f64; 3]) -> [usize; 3] {
+    let side = |k: usize, q: usize| {
+        let (b, a, p) = (broken, intact.a[k], intact.a[q]);
+        (a[0] - b[0]) * (p[1] - b[1]) - (a[1] - b[1]) * (p[0] - b[0])
+    };
+    let dist2 =
+        |k: usize| (intact.a[k][0] - broken[0]).powi(2) + (intact.a[k][1] - broken[1]).powi(2);
+    let mut corner = None;
+    for k in 0..3 {
+        let (o1, o2) = ((k + 1) % 3, (k + 2) % 3);
+        if side(k, o1) * side(k, o2) < 0.0 {
+            corner = Some(k);
+            break;
+        }
+    }
+    let k = corner.unwrap_or_else(|| {
+        let mut best = 0;
+        for k in 1..3 {
+            if dist2(k) > dist2(best) {
+                best = k;
+            }
+        }
+        best
+    });
+    [(k + 1) % 3, k, (k + 2) % 3]
 }

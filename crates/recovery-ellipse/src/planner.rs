@@ -24,6 +24,9 @@ pub struct PlannerSettings {
     pub brake_scan_dt_s: f64,
     /// Longest braking transition tried, s.
     pub brake_max_s: f64,
+    /// Longest ellipse duration accepted, s (a landing whose conservative `T` exceeds it is
+    /// answered `NoFiniteTime`; `INFINITY` in the thesis defaults).
+    pub max_duration_s: f64,
 }
 
 impl PlannerSettings {
@@ -35,6 +38,7 @@ impl PlannerSettings {
             verify_dt_s: 1e-3,
             brake_scan_dt_s: 0.02,
             brake_max_s: 5.0,
+            max_duration_s: f64::INFINITY,
         }
     }
 }
@@ -88,6 +92,13 @@ impl EllipsePlanner {
     /// (`cos(beta_max) >= 1`).
     pub fn new(geo: EllipseGeometry, set: PlannerSettings) -> Result<Self, EllipseError> {
         let canon = Canonical::new(&geo)?;
+        if !(set.max_duration_s > 0.0) {
+            return Err(EllipseError::InvalidParameter {
+                name: "max_duration_s",
+                value: set.max_duration_s,
+                reason: "must be > 0",
+            });
+        }
         if !(set.cos_beta_factor > 0.0) || !(set.verify_dt_s > 0.0) {
             return Err(EllipseError::InvalidParameter {
                 name: "cos_beta_factor/verify_dt_s",
@@ -243,7 +254,8 @@ impl EllipsePlanner {
         l: &Landing,
         brake: Option<BrakeSegment>,
     ) -> Option<EllipsePlan> {
-        let e = Ellipse::through(p, v, l.pc, self.canon.g, l.t_min_s)?;
+        let omega = self.canon.omega_sq_at(l.pc)?.sqrt();
+        let e = Ellipse::through_omega(p, v, l.pc, omega, l.t_min_s)?;
         Some(EllipsePlan::new(self.canon, brake, e, self.geo.n_cables))
     }
 
@@ -270,7 +282,10 @@ impl EllipsePlanner {
         l: &Landing,
         brake: Option<BrakeSegment>,
     ) -> PlanOutcome {
-        let Some(plan) = self.plan_from_landing(p, v, l, brake) else {
+        let plan = (l.t_min_s <= self.set.max_duration_s)
+            .then(|| self.plan_from_landing(p, v, l, brake))
+            .flatten();
+        let Some(plan) = plan else {
             return PlanOutcome {
                 status: PlanStatus::NoFiniteTime,
                 plan: None,

@@ -133,7 +133,10 @@ impl Ctx<'_> {
         let s = m + (1.0 - 2.0 * m) * s.clamp(0.0, 1.0);
         self.range.w2_min + (self.range.w2_max - self.range.w2_min) * s
     }
-    fn t_at(&self, x: f64, y: f64, zc: f64) -> f64 {
+    /// Conservative `T` at the centre `(x, y)` whose depth below the anchor plane is `hc`
+    /// (`z_c = P(x, y) - hc`, D.13; `-hc` for level anchors).
+    fn t_at(&self, x: f64, y: f64, hc: f64) -> f64 {
+        let zc = self.canon.plane_height(x, y) - hc;
         t_min(self.canon, self.lim.kw, self.pf, self.vf, [x, y, zc])
     }
     fn gamma(&self, w2: f64) -> Polygon {
@@ -146,18 +149,18 @@ impl Ctx<'_> {
     /// Barycenter value at `s`: `(T, x, y)`.
     fn bary_at(&self, s: f64) -> (f64, f64, f64) {
         let w2 = self.w2(s);
-        let zc = -self.canon.g / w2;
+        let hc = self.canon.g / w2;
         if self.canon.planar {
             return match self.interval(w2) {
                 Some((a, b)) => {
                     let x = 0.5 * (a + b);
-                    (self.t_at(x, 0.0, zc), x, 0.0)
+                    (self.t_at(x, 0.0, hc), x, 0.0)
                 }
                 None => (f64::INFINITY, 0.0, 0.0),
             };
         }
         match self.gamma(w2).centroid() {
-            Some([x, y]) => (self.t_at(x, y, zc), x, y),
+            Some([x, y]) => (self.t_at(x, y, hc), x, y),
             None => (f64::INFINITY, 0.0, 0.0),
         }
     }
@@ -166,7 +169,7 @@ impl Ctx<'_> {
     fn heur_at(&self, s: f64) -> (f64, f64, f64) {
         let w2 = self.w2(s);
         let omega = w2.sqrt();
-        let zc = -self.canon.g / w2;
+        let hc = self.canon.g / w2;
         let (u0, u1, dir) = if self.canon.planar {
             // Planar analogue: the whole interval Gamma (a segment of the x axis).
             match self.interval(w2) {
@@ -192,15 +195,37 @@ impl Ctx<'_> {
                 self.canon.lo[1],
                 self.canon.hi[1],
             );
-            // A2 is the canonical origin; A2S = [x_cl, y_cu] is the rectangle corner nearest A2.
-            let a2s = [x0, y1];
+            // A2S is the corner of the collision rectangle nearest A2 (thesis: [x_cl, y_cu] with
+            // A2 at the origin); the search runs along the ray A2 -> A2S.
+            let (x1, y0) = (
+                crate::gamma::axis_interval(
+                    self.pf[0],
+                    self.vf[0],
+                    omega,
+                    self.canon.lo[0],
+                    self.canon.hi[0],
+                )
+                .1,
+                crate::gamma::axis_interval(
+                    self.pf[1],
+                    self.vf[1],
+                    omega,
+                    self.canon.lo[1],
+                    self.canon.hi[1],
+                )
+                .0,
+            );
+            let o = self.canon.corner_xy;
+            let near = |a: f64, b: f64, c: f64| if (a - c).abs() <= (b - c).abs() { a } else { b };
+            let a2s = [near(x0, x1, o[0]), near(y1, y0, o[1])];
+            let dir = [a2s[0] - o[0], a2s[1] - o[1]];
             let (mut ua, mut ub) = (f64::NEG_INFINITY, f64::INFINITY);
             for i in 0..poly.n {
                 let (a, b) = (poly.v[i], poly.v[(i + 1) % poly.n]);
                 let e = [b[0] - a[0], b[1] - a[1]];
-                // inside: cross(e, u d - a) >= 0  <=>  u cross(e, d) >= cross(e, a)
-                let k = e[0] * a2s[1] - e[1] * a2s[0];
-                let r = e[0] * a[1] - e[1] * a[0];
+                // inside: cross(e, o + u d - a) >= 0  <=>  u cross(e, d) >= cross(e, a - o)
+                let k = e[0] * dir[1] - e[1] * dir[0];
+                let r = e[0] * (a[1] - o[1]) - e[1] * (a[0] - o[0]);
                 if k.abs() < 1e-300 {
                     if r > 0.0 {
                         return (f64::INFINITY, 0.0, 0.0);
@@ -216,13 +241,18 @@ impl Ctx<'_> {
             }
             if ua <= 1.0 && 1.0 <= ub {
                 // A2S belongs to Gamma: it is the heuristic optimum for this omega.
-                return (self.t_at(a2s[0], a2s[1], zc), a2s[0], a2s[1]);
+                return (self.t_at(a2s[0], a2s[1], hc), a2s[0], a2s[1]);
             }
-            (ua, ub, a2s)
+            (ua, ub, dir)
+        };
+        let o = if self.canon.planar {
+            [0.0; 2]
+        } else {
+            self.canon.corner_xy
         };
         let f = |u: f64| {
             let u = u0 + (u1 - u0) * u;
-            self.t_at(u * dir[0], u * dir[1], zc)
+            self.t_at(o[0] + u * dir[0], o[1] + u * dir[1], hc)
         };
         let ends = [(0.0, f(0.0)), (1.0, f(1.0))];
         let mut best = if ends[0].1 <= ends[1].1 {
@@ -233,13 +263,17 @@ impl Ctx<'_> {
         let mut ff = f;
         best = golden(&mut ff, 0.0, 1.0, self.set.inner_iters, best);
         let u = u0 + (u1 - u0) * best.0;
-        (best.1, u * dir[0], u * dir[1])
+        (best.1, o[0] + u * dir[0], o[1] + u * dir[1])
     }
 
     fn finish(&self, s: f64, x: f64, y: f64, t: f64) -> Result<Landing, PlanStatus> {
         if t.is_finite() {
             Ok(Landing {
-                pc: [x, y, -self.canon.g / self.w2(s)],
+                pc: [
+                    x,
+                    y,
+                    self.canon.plane_height(x, y) - self.canon.g / self.w2(s),
+                ],
                 t_min_s: t,
             })
         } else {
@@ -287,7 +321,7 @@ impl Ctx<'_> {
     fn three_var_at(&self, q: [f64; 3]) -> (f64, [f64; 3]) {
         let s = q[0].clamp(0.0, 1.0);
         let w2 = self.w2(s);
-        let zc = -self.canon.g / w2;
+        let hc = self.canon.g / w2;
         let (x, y) = if self.canon.planar {
             match self.interval(w2) {
                 Some((a, b)) => (q[1].clamp(a, b), 0.0),
@@ -301,7 +335,7 @@ impl Ctx<'_> {
         };
         // Small penalty on the projection distance keeps the simplex near Gamma.
         let pen = 1e-6 * ((x - q[1]).abs() + (y - q[2]).abs()) + (q[0] - s).abs() * 1e-3;
-        (self.t_at(x, y, zc) + pen, [s, x, y])
+        (self.t_at(x, y, hc) + pen, [s, x, y])
     }
 
     /// Full minimisation seeded by `seeds` (canonical landings from the other strategies).
@@ -325,7 +359,7 @@ impl Ctx<'_> {
             .filter(|l| l.t_min_s.is_finite())
             .take(self.set.nm_seeds.max(1))
         {
-            let w2 = -self.canon.g / sd.pc[2];
+            let w2 = self.canon.omega_sq_at(sd.pc).unwrap_or(self.range.w2_min);
             let m = self.set.omega_margin;
             let s = ((w2 - self.range.w2_min) / (self.range.w2_max - self.range.w2_min) - m)
                 / (1.0 - 2.0 * m);
@@ -351,7 +385,7 @@ impl Ctx<'_> {
             }
         }
         let (t, q) = self.three_var_at(best.1);
-        let t_clean = self.t_at(q[1], q[2], -self.canon.g / self.w2(q[0]));
+        let t_clean = self.t_at(q[1], q[2], self.canon.g / self.w2(q[0]));
         let _ = t;
         // Never worse than a seed.
         let mut out = (t_clean, q);

@@ -2,9 +2,10 @@
 //! decaying ellipse on a block of `CHUNK` consecutive grid samples, laid out as
 //! structure-of-arrays so that the compiler vectorises it.
 //!
-//! Tensions come from the closed form (D.1)-(D.2) of `S tau = m (pdd - g)`:
-//! `tau_j = -m rho_j k_j / (D z)`, evaluated squared and signed (`z < 0`, so
-//! `sign(tau_j) = sign(k_j)`): `tau_j |tau_j| = (m / D)^2 rho_j^2 k_j |k_j| / z^2` (no square
+//! Tensions come from the closed form (D.1)-(D.2) of `S tau = m (pdd - g)` in sheared
+//! coordinates (D.13, `z' = z - P(x, y)`; `z' = z` for level anchors):
+//! `tau_j = -m rho_j k_j / (D z')`, evaluated squared and signed (`z' < 0`, so
+//! `sign(tau_j) = sign(k_j)`): `tau_j |tau_j| = (m / D)^2 rho_j^2 k_j |k_j| / z'^2` (no square
 //! root). `sin / cos(omega t)` on the block come from one `sin_cos` at the block start and a
 //! per-plan table of `sin / cos(omega i dt)`, `i < CHUNK` (angle addition: no drift, no
 //! recurrence chain). Nothing allocates.
@@ -46,7 +47,10 @@ pub(crate) struct Kernel {
     g: f64,
     coef2: f64,
     n: [[f64; 3]; 3],
-    anchors_xy: [[f64; 2]; 3],
+    /// Intact anchors, canonical, m.
+    anchors: [[f64; 3]; 3],
+    /// Anchor plane `P(x, y) = plane . [x, y, 1]` (D.13; zero for level anchors).
+    plane: [f64; 3],
     n_active: usize,
     sin_i: [f64; CHUNK],
     cos_i: [f64; CHUNK],
@@ -71,7 +75,8 @@ impl Kernel {
             g: c.g,
             coef2: (c.mass / c.d).powi(2),
             n: c.n,
-            anchors_xy: core::array::from_fn(|j| [c.anchors[j][0], c.anchors[j][1]]),
+            anchors: c.anchors,
+            plane: c.plane,
             n_active: c.n_active,
             sin_i,
             cos_i,
@@ -132,17 +137,20 @@ impl Kernel {
             a[ax] = ka * ss + kb * cc;
             out.p[ax][i] = p[ax];
         }
-        let wz = a[2] + self.g;
-        let qx = p[0] * wz - p[2] * a[0];
-        let qy = p[1] * wz - p[2] * a[1];
-        let z2 = p[2] * p[2];
-        let scale = self.coef2 / z2;
+        // sheared coordinates (D.13): z' = z - P(x, y), zdd' = zdd - gx xdd - gy ydd
+        let pl = self.plane;
+        let zs = p[2] - (pl[0] * p[0] + pl[1] * p[1] + pl[2]);
+        let wz = a[2] - pl[0] * a[0] - pl[1] * a[1] + self.g;
+        let qx = p[0] * wz - zs * a[0];
+        let qy = p[1] * wz - zs * a[1];
+        let scale = self.coef2 / (zs * zs);
         for j in 0..NA {
             let nj = self.n[j];
             let k = nj[0] * qx + nj[1] * qy + nj[2] * wz;
-            let dx = self.anchors_xy[j][0] - p[0];
-            let dy = self.anchors_xy[j][1] - p[1];
-            let rho2 = dx * dx + dy * dy + z2;
+            let dx = self.anchors[j][0] - p[0];
+            let dy = self.anchors[j][1] - p[1];
+            let dz = self.anchors[j][2] - p[2];
+            let rho2 = dx * dx + dy * dy + dz * dz;
             out.t2[j][i] = scale * rho2 * k * k.abs();
         }
     }

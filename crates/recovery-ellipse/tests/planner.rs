@@ -288,17 +288,32 @@ fn bad_input_is_a_typed_error() {
         EllipsePlanner::new(g, PlannerSettings::thesis(false)),
         Err(EllipseError::BrokenCableOutOfRange { index: 7, .. })
     ));
+    // uneven and non-rectangular layouts are supported (D.13) ...
     let mut g = stadium(3);
     g.anchors_in_world[0][2] = 1.0;
+    assert!(Canonical::new(&g).is_ok_and(|c| c.plane[1] != 0.0));
+    let mut g = stadium(3);
+    g.anchors_in_world[0] = [10.0, -80.0, 0.0];
+    assert!(Canonical::new(&g).is_ok_and(|c| c.plane == [0.0; 3]));
+    // ... but not intact anchors collinear in plan view, nor a box above the anchor plane
+    let mut g = stadium(3);
+    g.anchors_in_world[0] = [0.0, -80.0, 5.0];
+    g.anchors_in_world[2] = [0.0, 40.0, 0.0];
+    assert!(matches!(
+        Canonical::new(&g),
+        Err(EllipseError::DegenerateAnchors { .. })
+    ));
+    let mut g = stadium(3);
+    g.anchors_in_world[0][2] = -1.0;
+    assert!(matches!(
+        Canonical::new(&g),
+        Err(EllipseError::BoxAboveAnchors { .. })
+    ));
+    let mut g = prototype();
+    g.anchors_in_world[1][1] = 1.2;
     assert!(matches!(
         Canonical::new(&g),
         Err(EllipseError::AnchorsNotLevel { .. })
-    ));
-    let mut g = stadium(3);
-    g.anchors_in_world[0] = [10.0, -80.0, 0.0];
-    assert!(matches!(
-        Canonical::new(&g),
-        Err(EllipseError::NotRectangleCorner { .. })
     ));
     let mut g = stadium(3);
     g.tension_max_n = 200.0; // m g / tau_max > 1
