@@ -283,3 +283,57 @@ def test_python_drive_against_the_daemon(
         answered = {c[1] for c in after}
         assert len(answered) == 1, answered
         assert 0 <= drive["exit_last_seq"] - answered.pop() <= 50
+
+
+def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
+    guard_bin: Path, tmp_path: Path
+) -> None:
+    """A cable cut on the Python plant: the guard detects it, names it, commands the
+    recovery and the drive applies its torques (`FollowingGuard`); SIGKILL of the guard
+    during the recovery: no command any more, the drive stops by its own `T_cmd` watchdog."""
+    instance = f"pydrive{os.getpid()}cut"
+    cut_at, cut_cable, kill_after = 1.5, 3, 1.5
+    procs = Procs()
+    try:
+        guard = procs.start(
+            [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+             "--duration-s", "20"],
+            tmp_path / "guard.log",
+        )
+        time.sleep(1.0)
+        assert guard.poll() is None, (tmp_path / "guard.log").read_text()
+        observer = procs.start(
+            _py("observe", "--robot", str(STADIUM), "--instance", instance,
+                "--duration", "5.5", "--report", str(tmp_path / "observer.json")),
+            tmp_path / "observer.log",
+        )
+        time.sleep(0.3)
+        drive = procs.start(
+            _py("drive", "--robot", str(STADIUM), "--instance", instance, "--duration", "5",
+                "--cut-at", str(cut_at), "--cut-cable", str(cut_cable),
+                "--report", str(tmp_path / "drive.json")),
+            tmp_path / "drive.log",
+        )
+        time.sleep(0.2 + cut_at + kill_after)
+        assert guard.poll() is None, (tmp_path / "guard.log").read_text()
+        guard.kill()  # SIGKILL, by its handle
+        guard.wait()
+        assert drive.wait(timeout=60) == 0, (tmp_path / "drive.log").read_text()
+        assert observer.wait(timeout=60) == 0, (tmp_path / "observer.log").read_text()
+    finally:
+        procs.stop_all()
+    d = json.loads((tmp_path / "drive.json").read_text())
+    obs = json.loads((tmp_path / "observer.json").read_text())
+    assert d["commands_invalid"] == 0 and d["commands_stale"] == 0
+    # the guard named the cut cable after the cut and flew a recovery
+    assert obs["detected_cable"] == cut_cable
+    assert obs["detected_mono_ns"] > d["cut_mono_ns"]
+    assert obs["modes_in_order"][:3] == ["disarmed", "monitor", "recovery"], obs["modes_in_order"]
+    assert d["command_modes"].get("recovery", 0) > 100
+    states = [s["state"] for s in d["states"]]
+    assert states == ["nominal", "following_guard", "local_stop"], d["states"]
+    following_ns = d["states"][1]["t_mono_ns"]
+    assert following_ns > d["cut_mono_ns"]
+    # the guard died while the drive followed it: the drive's own watchdog stopped it
+    assert d["local_stop_reason"] == "command_timeout"
+    assert d["local_stop_mono_ns"] > following_ns

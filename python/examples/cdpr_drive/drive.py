@@ -14,7 +14,8 @@ on the first counted `Recovery` / `Hold` command; any state -> `LocalStop` on a 
 (`--t-cmd-s`, default 0.020 s); `LocalStop` is latched.
 
 Faults for tests: `--stall-at/--stall-s` (the process neither publishes nor reads for a
-while: a frozen drive), `--exit-at` (`os._exit`, no clean-up: the node shows dead).
+while: a frozen drive), `--exit-at` (`os._exit`, no clean-up: the node shows dead),
+`--cut-at/--cut-cable` (the plant loses a cable: no tension, its drum turns freely).
 At the end (or just before a hard exit) a JSON report is written to `--report`.
 """
 
@@ -99,6 +100,8 @@ class Drive:
             "stall_start_mono_ns": None,
             "stall_end_mono_ns": None,
             "stall_last_seq": None,
+            "cut_mono_ns": None,
+            "cut_cable": None,
             "exit_mono_ns": None,
             "late_cycles": 0,
             "max_position_error_m": 0.0,
@@ -231,6 +234,7 @@ class Drive:
         stall_at = None if a.stall_at is None else self.t0_ns + int(a.stall_at * 1e9)
         stall_end = None if stall_at is None else stall_at + int(a.stall_s * 1e9)
         exit_at = None if a.exit_at is None else self.t0_ns + int(a.exit_at * 1e9)
+        cut_at = None if a.cut_at is None else self.t0_ns + int(a.cut_at * 1e9)
         end_ns = self.t0_ns + int(a.duration * 1e9)
         t_cmd_ns = int(round(a.t_cmd_s * 1e9))
         cycle = 0
@@ -252,6 +256,11 @@ class Drive:
                 stall_at = None
                 next_ns = time.monotonic_ns()
                 continue
+            if cut_at is not None and now >= cut_at:
+                self.plant.cut_cable(a.cut_cable)
+                self.report["cut_mono_ns"] = now
+                self.report["cut_cable"] = a.cut_cable
+                cut_at = None
             self.take_commands(now)
             if (
                 self.state == wire.DRIVE_FOLLOWING_GUARD
@@ -296,6 +305,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--stall-at", type=float, default=None, help="stall start, s")
     ap.add_argument("--stall-s", type=float, default=0.5, help="stall length, s")
     ap.add_argument("--exit-at", type=float, default=None, help="hard exit (os._exit), s")
+    ap.add_argument("--cut-at", type=float, default=None, help="cut a cable at this time, s")
+    ap.add_argument("--cut-cable", type=int, default=0, help="cable index for --cut-at")
     ap.add_argument("--report", default=None, help="JSON report path")
     return ap.parse_args(argv)
 

@@ -55,6 +55,8 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
         "alarm_first_mono_ns": {},
         # [guard t_mono_ns, alarm_flags] whenever the flags change (from 0 at start)
         "alarm_changes": [],
+        "detected_cable": None,
+        "detected_mono_ns": None,
         "modes_in_order": [],
         "last_counters": None,
         "command_frames": 0,
@@ -89,6 +91,9 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
                 rep["mode_first_mono_ns"][mode] = t
             if not rep["modes_in_order"] or rep["modes_in_order"][-1] != mode:
                 rep["modes_in_order"].append(mode)
+            if st.detected_cable >= 0 and rep["detected_cable"] is None:
+                rep["detected_cable"] = int(st.detected_cable)
+                rep["detected_mono_ns"] = int(t)
             if st.alarm_flags != last_alarms:
                 rep["alarm_changes"].append([int(t), int(st.alarm_flags)])
                 last_alarms = st.alarm_flags

@@ -134,6 +134,17 @@ class Plant:
         self.substeps = substeps
         self.state = PlantState(robot.home_m.copy(), np.zeros(3), np.zeros(robot.n_cables))
         self._mass_eye = robot.mass_kg * np.eye(3)
+        # cut cables: no tension; their drums turn freely, I beta_dd = tau - C beta_dot
+        self.cut = np.zeros(robot.n_cables, dtype=bool)
+        self.free_beta = np.zeros(robot.n_cables)
+        self.free_rate = np.zeros(robot.n_cables)
+
+    def cut_cable(self, i: int) -> None:
+        """Cuts cable `i`: from now on it carries no tension and its drum turns freely from
+        its current angle and rate."""
+        beta, rate = self.angles_rates()
+        self.free_beta[i], self.free_rate[i] = beta[i], rate[i]
+        self.cut[i] = True
 
     def angles_rates(self) -> tuple[Vec, Vec]:
         """Pulley angles beta (rad) and rates (rad/s) of the current state."""
@@ -143,6 +154,8 @@ class Plant:
         rate = (u @ self.state.v) / r.drum_radius_m
         if self.state.braked:
             rate = np.zeros(r.n_cables)
+        beta = np.where(self.cut, self.free_beta, beta)
+        rate = np.where(self.cut, self.free_rate, rate)
         return beta, rate
 
     def tensions(self, torque_nm: Vec) -> tuple[Vec, Vec]:
@@ -153,7 +166,7 @@ class Plant:
         udv = u @ v
         k = (v @ v - udv**2) / lengths
         beta_dot = udv / r.drum_radius_m
-        taut = np.ones(r.n_cables, dtype=bool)
+        taut = ~self.cut
         g = r.gravity_m_s2
         acc = g.copy()
         tension = np.zeros(r.n_cables)
@@ -199,10 +212,17 @@ class Plant:
             )
         h = dt_s / self.substeps
         tension = np.zeros(self.robot.n_cables)
+        r = self.robot
         for _ in range(self.substeps):
             acc, tension = self.tensions(st.torque_nm)
             st.v = st.v + h * acc
             st.p = st.p + h * st.v
+            if self.cut.any():
+                dd = (st.torque_nm - r.winch_damping_nm_s_per_rad * self.free_rate) / (
+                    r.winch_inertia_kg_m2
+                )
+                self.free_rate = np.where(self.cut, self.free_rate + h * dd, self.free_rate)
+                self.free_beta = np.where(self.cut, self.free_beta + h * self.free_rate, self.free_beta)
         return tension
 
 
