@@ -337,3 +337,45 @@ def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
     # the guard died while the drive followed it: the drive's own watchdog stopped it
     assert d["local_stop_reason"] == "command_timeout"
     assert d["local_stop_mono_ns"] > following_ns
+
+
+def test_a_drive_first_without_the_event_settings_stops_the_guard(
+    guard_bin: Path, tmp_path: Path
+) -> None:
+    """What the page said before: counts only, no notifier event ids. Created first by a
+    drive, the guard cannot open the event service (iceoryx2 compares the ids it sets)."""
+    import iceoryx2 as iox2
+
+    from cdpr_drive import services
+
+    instance = f"pydrive{os.getpid()}old"
+    h = wire.config_hash(STADIUM)
+    node = services.create_node("old-page-drive")
+    names = services.names(instance)
+    old_event = (
+        node.service_builder(iox2.ServiceName.new(names["sample_event"]))
+        .event()
+        .max_notifiers(services.EVENT_MAX_NOTIFIERS)
+        .max_listeners(services.EVENT_MAX_LISTENERS)
+        .max_nodes(services.EVENT_MAX_NODES)
+        .event_id_max_value(services.EVENT_ID_MAX_VALUE)
+        .open_or_create_with_attributes(services.verifier(h))
+    )
+    out = subprocess.run(
+        [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+         "--duration-s", "2"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert out.returncode != 0
+    assert "IncompatibleNotifierDroppedEvent" in out.stderr + out.stdout, out.stderr
+    del old_event
+    # the page's settings (services.open_event) on a fresh instance: the guard runs
+    instance = f"pydrive{os.getpid()}new"
+    ok_event = services.open_event(node, services.names(instance)["sample_event"], h)
+    out = subprocess.run(
+        [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+         "--duration-s", "0.5"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    del ok_event
