@@ -2,11 +2,17 @@
 //! (daemon side), each owning its node and ports.
 //!
 //! Per-cycle calls (`publish_*`, `receive_*`, `try_wait_*`) copy one frame into / out of
-//! shared memory and neither allocate nor block (`wait_*` block up to their timeout).
+//! shared memory and neither allocate nor block (`wait_*` block up to their timeout;
+//! [`SampleWaiter::wait_until`] blocks until an absolute deadline without overshooting it).
 //! [`PeerState`] polling reads node files and may allocate: call it at a low rate
 //! (e.g. every 100 ms), not every cycle. iceoryx2 does not push peer death: it must be polled.
 
 use core::time::Duration;
+use std::time::Instant;
+
+use iceoryx2_bb_posix::file_descriptor_set::{
+    FileDescriptorSet, FileDescriptorSetAddError, FileDescriptorSetWaitError, FileEvent,
+};
 
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -444,6 +450,23 @@ impl GuardEndpoint {
         drain_events(&self.sample_listener, Role::SampleEvent)
     }
 
+    /// A precise waiter on the sample event for the daemon's tick (allocates its descriptor
+    /// set once; start-up only). See [`SampleWaiter`].
+    ///
+    /// # Errors
+    /// [`SampleWaitError::Setup`] when the listener's descriptor cannot be watched.
+    pub fn sample_waiter(&self) -> Result<SampleWaiter<'_>, SampleWaitError> {
+        let set = FileDescriptorSet::new();
+        let guard = set
+            .add(&self.sample_listener)
+            .map_err(SampleWaitError::Setup)?;
+        // The guard only removes the descriptor from the set on drop; forgetting it keeps the
+        // descriptor in the set for the set's whole life. The set lives in a `SampleWaiter`
+        // that borrows this endpoint, so the listener (and its descriptor) outlives it.
+        std::mem::forget(guard);
+        Ok(SampleWaiter { set, ep: self })
+    }
+
     /// The sample-event listener (attach it to a `WaitSet`).
     pub fn sample_listener(&self) -> &Listener<ipc::Service> {
         &self.sample_listener
@@ -454,5 +477,80 @@ impl GuardEndpoint {
     /// event). May allocate: call at a low rate, not every cycle.
     pub fn poll_drive(&self) -> PeerState {
         poll_peers(&self.node, &self.samples)
+    }
+}
+
+/// Failure of a [`SampleWaiter`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SampleWaitError {
+    /// The listener's descriptor could not be added to the waiter's set.
+    #[error("watching the sample event failed: {0:?}")]
+    Setup(FileDescriptorSetAddError),
+    /// `select(2)` failed (`Interrupt`: a signal arrived).
+    #[error("select on the sample event failed: {0:?}")]
+    Select(FileDescriptorSetWaitError),
+    /// Draining the notifications failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+impl SampleWaitError {
+    /// `true` for a wait cut short by a signal (see [`IpcError::is_interrupt`]).
+    pub fn is_interrupt(&self) -> bool {
+        match self {
+            Self::Select(e) => *e == FileDescriptorSetWaitError::Interrupt,
+            Self::Ipc(e) => e.is_interrupt(),
+            Self::Setup(_) => false,
+        }
+    }
+}
+
+/// Waits for the guard's sample event or an absolute deadline, whichever comes first, without
+/// overshooting the deadline by more than the kernel's wake-up latency.
+///
+/// Why not the listener's own timed wait: it is a socket receive timeout (`SO_RCVTIMEO`),
+/// which the kernel counts in scheduler ticks, so while no sample arrives a 1 ms wait returns
+/// up to a tick (4-10 ms) late. iceoryx2's `WaitSet` waits in `epoll_wait`, whose timeout is
+/// rounded up to whole milliseconds (a 0.3 ms wait lasts 1 ms) and which allocates per
+/// wake-up. This waiter blocks in `select(2)` on the listener's descriptor with a
+/// microsecond timeout (a high-resolution timer: its slack is the thread's timer slack,
+/// 50 us by default, 0 under SCHED_FIFO), recomputed from the absolute deadline on every
+/// call, so the caller's tick grid does not drift. It blocks in the kernel (no polling: the
+/// drive keeps its CPU share on a two-core host). No allocation per call.
+#[derive(Debug)]
+pub struct SampleWaiter<'ep> {
+    set: FileDescriptorSet,
+    ep: &'ep GuardEndpoint,
+}
+
+impl SampleWaiter<'_> {
+    /// Blocks until a sample notification arrives or `deadline` passes (returns at once when
+    /// it already passed). Drains the pending notifications and returns
+    /// `(new_sample, drive_dead)` as [`GuardEndpoint::wait_sample`] does; both `false` when
+    /// the deadline passed first. No allocation.
+    ///
+    /// # Errors
+    /// [`SampleWaitError::Select`] (a signal: [`SampleWaitError::is_interrupt`]) or a drain
+    /// failure.
+    pub fn wait_until(&self, deadline: Instant) -> Result<(bool, bool), SampleWaitError> {
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(self.ep.try_wait_sample()?);
+            }
+            // the timeout is whole microseconds, truncated: round up so the deadline has
+            // passed when select returns without an event
+            let timeout = Duration::from_micros(
+                u64::try_from(left.as_nanos().div_ceil(1000)).unwrap_or(u64::MAX),
+            );
+            let mut ready = false;
+            self.set
+                .timed_wait(timeout, FileEvent::Read, |_| ready = true)
+                .map_err(SampleWaitError::Select)?;
+            if ready {
+                return Ok(self.ep.try_wait_sample()?);
+            }
+        }
     }
 }

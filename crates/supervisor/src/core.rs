@@ -141,6 +141,11 @@ impl Supervisor {
         self.counters.deadline_misses = self.counters.deadline_misses.saturating_add(n);
     }
 
+    /// Adds command / status publish failures observed by the adapter.
+    pub fn note_publish_failures(&mut self, n: u64) {
+        self.counters.publish_failures = self.counters.publish_failures.saturating_add(n);
+    }
+
     /// The executing plan (kind `None` in nominal flight).
     pub fn plan(&self) -> &Plan {
         &self.plan
@@ -480,6 +485,7 @@ impl Supervisor {
         out.status.alarm = self.plan.kind == PlanKind::Fallback
             || self.mode == Mode::SafeStop
             || (self.mode == Mode::Monitor && out.status.readiness.warn_unrecoverable);
+        out.status.samples_stale = stale;
         out.estimate.fresh = accepted.is_some();
         out.estimate.position_m = self.p.into();
         out.estimate.velocity_m_s = self.v.into();

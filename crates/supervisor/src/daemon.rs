@@ -1,12 +1,16 @@
 //! The daemon adapter: the pure core on iceoryx2 (`cdpr_wire::GuardEndpoint`) at 1 kHz, with
 //! the MCAP recorder, dead-drive polling and clean SIGINT/SIGTERM handling.
 //!
-//! Loop: wait for the sample event until the next tick (the listener's blocking timed wait;
-//! it can return up to a scheduler tick late while no sample arrives, and the core then ages
-//! its stale-sample watchdog by the periods that really passed); step the core once per received
-//! sample (in order) and once with no sample when a tick passes without one; publish one
-//! command (and the status) per core step; copy the cycle into the recorder queue; poll the
-//! drive's node state every 100 ms (iceoryx2 does not push peer death). A drive declared dead
+//! Loop: wait for the sample event until the next tick of an absolute 1 kHz grid
+//! ([`tick::TickGrid`]; [`cdpr_wire::SampleWaiter`]: a `select(2)` on the listener's
+//! descriptor with a microsecond timeout, which wakes at the deadline instead of up to a
+//! scheduler tick after it, and blocks in the kernel instead of polling); step the core once
+//! per received sample (in order) and once with no sample at a tick when no step happened
+//! since the previous tick (a period without a sample); publish one command (and the status)
+//! per core step ([`cycle::CycleEmitter`], one alarm latch for the run, failed publishes
+//! counted); copy the cycle into the recorder queue; count every tick serviced more than one
+//! period late as a deadline miss; poll the drive's node state every 100 ms (iceoryx2 does
+//! not push peer death). A drive declared dead
 //! is alive again once a drive node is attached and the core accepts a sample of a session
 //! other than the dead drive's (a restarted drive); the core itself stays Disarmed / SafeStop
 //! until an explicit re-arm (SUP-REQ-011). SIGINT / SIGTERM end the loop (iceoryx2's signal
@@ -15,28 +19,35 @@
 //! ends the loop with an error. The recorder is finished explicitly in every case.
 //!
 //! Timing: every loop iteration that steps the core records its wake-to-wake interval and its
-//! work time (wake-up to the last command published and record queued) into preallocated
+//! work time (wake-up to the last command published and record queued), and every serviced
+//! tick its interval from the previous one and its lateness, into preallocated
 //! [`histogram::CycleHistogram`]s ([`CycleTiming`]): no allocation in the cycle.
 //!
 //! Real-time set-up ([`DaemonOptions::realtime`]) runs on the loop thread after the recorder
 //! thread was spawned, so only the loop gets SCHED_FIFO and the CPU pin; what it obtained is
 //! written into the MCAP as the [`META_REALTIME`] metadata record.
 
+pub mod cycle;
 pub mod histogram;
+pub mod tick;
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use cdpr_wire::{EncoderSample, GuardEndpoint, monotonic_ns, new_session_id};
 
+use self::cycle::CycleEmitter;
 use self::histogram::CycleHistogram;
+use self::tick::TickGrid;
 use crate::core::Supervisor;
 use crate::error::SupervisorError;
 use crate::frame::{CycleInput, OperatorRequest};
 use crate::output::{CycleOutput, Mode};
 use crate::record::CycleRecord;
 use crate::recorder::{RecordSink, RecorderMode, RunMeta};
-use crate::wire::{AlarmTracker, decode_sample, encode_command, encode_status_with};
+use crate::wire::decode_sample;
 
 /// Metadata record name of the real-time report (what SCHED_FIFO / mlockall / pinning gave).
 pub const META_REALTIME: &str = "cdpr_guard.realtime";
@@ -48,6 +59,10 @@ pub struct CycleTiming {
     pub interval: CycleHistogram,
     /// Wake-up to end of the iteration's work (steps, publishes, recorder pushes), ns.
     pub work: CycleHistogram,
+    /// Interval between consecutive serviced ticks of the 1 kHz grid (the loop period), ns.
+    pub tick_interval: CycleHistogram,
+    /// Lateness of each serviced tick (wake-up minus due time), ns.
+    pub tick_late: CycleHistogram,
 }
 
 impl CycleTiming {
@@ -100,6 +115,11 @@ pub struct DaemonOptions {
     /// Which flight recorder the daemon feeds: the writer thread on `mcap` (default) or a
     /// separate `cdpr-guard record` process ([`crate::recorder::sink`]).
     pub recorder: RecorderMode,
+    /// Set (by a watcher of the drive's child process) once the drive process exited: the
+    /// loop stops at once if no sample was received by then (the run never started;
+    /// [`DaemonReport::drive_exited_early`]). After the first sample the stop policy's
+    /// `drive_gone_for` applies as for any drive.
+    pub drive_exited: Option<Arc<AtomicBool>>,
 }
 
 /// What the loop observed.
@@ -107,14 +127,23 @@ pub struct DaemonOptions {
 pub struct DaemonReport {
     /// Core steps.
     pub steps: u64,
-    /// Loop ticks that started later than one period after their deadline.
+    /// Ticks of the 1 kHz grid serviced one period or more after they were due (a wake-up
+    /// `n` periods late counts `n`).
     pub deadline_misses: u64,
+    /// Ticks serviced.
+    pub ticks: u64,
+    /// Command / status frames that failed to publish.
+    pub publish_failures: u64,
     /// Recorder drops.
     pub recorder_drops: u64,
+    /// Samples received from the drive (valid or not).
+    pub samples: u64,
     /// Final mode.
     pub final_mode: Mode,
     /// `true` when a signal ended the loop.
     pub signalled: bool,
+    /// `true` when the loop stopped because the drive process exited before its first sample.
+    pub drive_exited_early: bool,
 }
 
 fn dur_ns(d: Duration) -> u64 {
@@ -155,12 +184,13 @@ pub fn run_timed(
             r.add_metadata(META_REALTIME, &got)?;
         }
     }
-    let session = new_session_id();
+    let waiter = ep.sample_waiter().map_err(ipc_err)?;
+    let mut emit = CycleEmitter::new(sup, new_session_id());
     let mut report = DaemonReport::default();
     let mut frame = EncoderSample::ZERO;
     let mut out = CycleOutput::default();
     let start = Instant::now();
-    let mut next = start + opts.cycle;
+    let mut grid = TickGrid::new(start, opts.cycle);
     let mut last_poll = start;
     let mut drive_seen = false;
     let mut drive_alive = true;
@@ -172,20 +202,19 @@ pub fn run_timed(
     let mut last_sample_at = start;
     let mut mode_since = (Mode::Disarmed, start);
     let mut armed_requested = false;
-    let mut cmd_seq = 0u64;
     let mut last_woke: Option<Instant> = None;
+    let mut last_tick: Option<Instant> = None;
+    // the core stepped since the last serviced tick (a sample arrived in this period)
+    let mut stepped_since_tick = false;
     let mut fatal: Option<SupervisorError> = None;
     loop {
-        let now_i = Instant::now();
-        let wait = next.saturating_duration_since(now_i);
         if cdpr_wire::termination_requested(ep.node()) {
             report.signalled = true;
             break;
         }
         // EINTR from a signal that is not a stop request (SIGCONT after a SIGSTOP freeze of
         // the daemon) is not an error: keep cycling; SIGINT / SIGTERM are caught above
-        if !wait.is_zero()
-            && let Err(e) = ep.wait_sample(wait)
+        if let Err(e) = waiter.wait_until(grid.next_due())
             && !e.is_interrupt()
         {
             fatal = Some(ipc_err(e));
@@ -193,38 +222,6 @@ pub fn run_timed(
         }
         let woke = Instant::now();
         let mut stepped = false;
-        // per-cycle rejection alarms plus the latched new-session alarm, on the wire
-        let mut alarms = AlarmTracker::default();
-        let mut step_one = |input: &CycleInput,
-                            sup: &mut Supervisor,
-                            out: &mut CycleOutput,
-                            rec: &mut Option<RecordSink>| {
-            let now_ns = monotonic_ns();
-            let step = sup.step(input, now_ns, out);
-            cmd_seq += 1;
-            let cmd = encode_command(&out.command, session, cmd_seq, now_ns, hash);
-            let _ = ep.publish_command(&cmd);
-            let st = encode_status_with(
-                &out.status,
-                &out.counters,
-                alarms.update(out),
-                false,
-                !input.drive_alive,
-                session,
-                cmd_seq,
-                now_ns,
-                hash,
-            );
-            let _ = ep.publish_status(&st);
-            if let Some(r) = rec.as_mut() {
-                r.push(&CycleRecord {
-                    now_ns,
-                    input: *input,
-                    output: *out,
-                });
-            }
-            step
-        };
         while let Ok(true) = ep.receive_sample(&mut frame) {
             let (s, chk) = decode_sample(&frame);
             let mut input = CycleInput {
@@ -236,7 +233,15 @@ pub fn run_timed(
             {
                 input.request = OperatorRequest::Arm;
             }
-            let st = step_one(&input, sup, &mut out, &mut rec);
+            let now_ns = monotonic_ns();
+            let st = emit.step(sup, &input, now_ns, &mut out, &ep);
+            if let Some(r) = rec.as_mut() {
+                r.push(&CycleRecord {
+                    now_ns,
+                    input,
+                    output: out,
+                });
+            }
             if !drive_alive && drive_node_up && st.accepted && dead_session != Some(s.session_id) {
                 // a new drive node publishes valid samples of a new session: the drive is
                 // alive again (the core stays Disarmed / SafeStop until an explicit re-arm)
@@ -247,31 +252,46 @@ pub fn run_timed(
                 armed_requested = true;
             }
             report.steps += 1;
+            report.samples += 1;
             stepped = true;
+            stepped_since_tick = true;
             drive_seen = true;
             last_sample_at = Instant::now();
         }
         let now_i = Instant::now();
-        let mut ticked = false;
-        if now_i >= next {
-            if !stepped {
+        if let Some(tick) = grid.service(now_i) {
+            if !stepped_since_tick {
                 let input = CycleInput {
                     drive_alive,
                     ..CycleInput::EMPTY
                 };
-                step_one(&input, sup, &mut out, &mut rec);
+                let now_ns = monotonic_ns();
+                emit.step(sup, &input, now_ns, &mut out, &ep);
+                if let Some(r) = rec.as_mut() {
+                    r.push(&CycleRecord {
+                        now_ns,
+                        input,
+                        output: out,
+                    });
+                }
                 report.steps += 1;
-                ticked = true;
+                stepped = true;
             }
-            if now_i > next + opts.cycle {
-                report.deadline_misses += 1;
-                sup.note_deadline_misses(1);
-                next = now_i + opts.cycle;
-            } else {
-                next += opts.cycle;
+            stepped_since_tick = false;
+            report.ticks += 1;
+            if tick.missed > 0 {
+                report.deadline_misses += tick.missed;
+                sup.note_deadline_misses(tick.missed);
             }
+            timing.tick_late.record(tick.late_ns);
+            if let Some(prev) = last_tick {
+                timing
+                    .tick_interval
+                    .record(dur_ns(now_i.duration_since(prev)));
+            }
+            last_tick = Some(now_i);
         }
-        if stepped || ticked {
+        if stepped {
             let done = Instant::now();
             timing.work.record(dur_ns(done.duration_since(woke)));
             if let Some(prev) = last_woke {
@@ -307,8 +327,18 @@ pub fn run_timed(
         if stop {
             break;
         }
+        if !drive_seen
+            && opts
+                .drive_exited
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Acquire))
+        {
+            report.drive_exited_early = true;
+            break;
+        }
     }
     report.final_mode = sup.mode();
+    report.publish_failures = sup.counters().publish_failures;
     if let Some(r) = rec {
         report.recorder_drops = r.drops();
         r.finish()?;

@@ -140,8 +140,12 @@ pub struct Counters {
     pub session_changes: u64,
     /// Commands produced (one per cycle).
     pub commands_sent: u64,
-    /// Deadline misses reported by the adapter (the core cannot see wall time).
+    /// Deadline misses reported by the adapter (the core cannot see wall time): loop ticks
+    /// serviced more than one period after they were due.
     pub deadline_misses: u64,
+    /// Command or status frames the adapter failed to publish (reported by the adapter, like
+    /// `deadline_misses`; the frame of that cycle is lost, the next cycle publishes anew).
+    pub publish_failures: u64,
 }
 
 /// Per-cable readiness: if this cable broke now, would a recovery be feasible?
@@ -173,6 +177,9 @@ pub struct Status {
     pub readiness: Readiness,
     /// Alarm raised (fallback engaged, unrecoverable state, fault).
     pub alarm: bool,
+    /// The stale-sample watchdog has expired: no valid sample for more than
+    /// `stale_cycles` periods (the wire's `ALARM_STALE_SAMPLES`).
+    pub samples_stale: bool,
 }
 
 /// Platform state estimate.

@@ -318,6 +318,9 @@ pub struct CountersMsg {
     pub deadline_misses: u64,
     /// Commands sent.
     pub commands_sent: u64,
+    /// Command / status frames the daemon failed to publish.
+    #[serde(default)]
+    pub publish_failures: u64,
     /// Session changes.
     pub session_changes: u64,
     /// Records dropped by the recorder queue before this one was queued (exact: counted by

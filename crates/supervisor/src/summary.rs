@@ -31,6 +31,9 @@ pub struct SummaryCounters {
     pub cycles: u64,
     /// Records dropped by the recorder.
     pub recorder_drops: u64,
+    /// Command / status frames the daemon failed to publish.
+    #[serde(default)]
+    pub publish_failures: u64,
 }
 
 /// `summary.json`.
@@ -207,6 +210,7 @@ impl SummaryBuilder {
             commands_sent: c.commands_sent,
             cycles: c.cycles,
             recorder_drops: c.recorder_drops,
+            publish_failures: c.publish_failures,
         };
     }
 

@@ -106,9 +106,15 @@ pub fn cycle_alarms(o: &CycleOutput) -> u32 {
 }
 
 /// Daemon-side alarm state for the status frame: [`cycle_alarms`] plus a latched
-/// `ALARM_FOREIGN_SESSION` from the cycle a new drive session is seen (the core counts it in
-/// `Counters::session_changes`: the delta between consecutive cycles) until the supervisor is
-/// armed again (`Monitor` without a new session). `Copy`, allocation-free.
+/// `ALARM_FOREIGN_SESSION` (SUP-REQ-036).
+///
+/// Latch: set from the cycle the core accepts a sample of a new drive session (a restarted
+/// or another drive; the core counts it in `Counters::session_changes`, the delta between
+/// consecutive cycles is the event) and kept while the supervisor is not armed again
+/// (Disarmed, SafeStop, a drive declared dead and alive again); cleared by the first cycle in
+/// `Monitor` without a new session, i.e. by an explicit re-arm. One tracker lives for the whole
+/// daemon run (it must see every cycle's counters); a restarted daemon starts unlatched.
+/// `Copy`, allocation-free.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct AlarmTracker {
     session_changes: u64,
@@ -134,53 +140,40 @@ impl AlarmTracker {
     }
 }
 
-/// Encodes and seals a status frame (alarm bits from `st`, `stale`, `drive_dead` only; the
-/// daemon uses [`encode_status_with`] to add the per-cycle rejection / session alarms).
-#[allow(clippy::too_many_arguments)]
+/// Header fields and the robot's cable count of one status frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StatusStamp {
+    /// The guard's session id.
+    pub session_id: u64,
+    /// Frame sequence number.
+    pub seq: u64,
+    /// Send time, CLOCK_MONOTONIC ns.
+    pub t_mono_ns: u64,
+    /// The robot's config hash.
+    pub config_hash: u64,
+    /// The robot's cable count (the frame's `n_cables` in every mode).
+    pub n_cables: usize,
+}
+
+/// Encodes and seals a status frame. Alarm bits: `extra_alarms` (the daemon passes
+/// [`AlarmTracker::update`]), `ALARM_NO_RECOVERY` / `ALARM_FALLBACK` / `ALARM_STALE_SAMPLES`
+/// from `st`, `ALARM_DRIVE_DEAD` from `drive_dead`. `n_cables` is the robot's cable count in
+/// every mode; the per-cable readiness slots the core did not evaluate (e.g. while Disarmed)
+/// stay 0 ("not evaluated") with a zero margin.
 pub fn encode_status(
     st: &Status,
     counters: &crate::output::Counters,
-    stale: bool,
-    drive_dead: bool,
-    session_id: u64,
-    seq: u64,
-    t_mono_ns: u64,
-    config_hash: u64,
-) -> SupervisorStatus {
-    encode_status_with(
-        st,
-        counters,
-        0,
-        stale,
-        drive_dead,
-        session_id,
-        seq,
-        t_mono_ns,
-        config_hash,
-    )
-}
-
-/// [`encode_status`] with `extra_alarms` (e.g. [`AlarmTracker::update`]) OR-ed into the
-/// alarm bits.
-#[allow(clippy::too_many_arguments)]
-pub fn encode_status_with(
-    st: &Status,
-    counters: &crate::output::Counters,
     extra_alarms: u32,
-    stale: bool,
     drive_dead: bool,
-    session_id: u64,
-    seq: u64,
-    t_mono_ns: u64,
-    config_hash: u64,
+    stamp: &StatusStamp,
 ) -> SupervisorStatus {
     let mut f = SupervisorStatus::ZERO;
     f.header = FrameHeader::new(
         FrameKind::SupervisorStatus,
-        session_id,
-        seq,
-        t_mono_ns,
-        config_hash,
+        stamp.session_id,
+        stamp.seq,
+        stamp.t_mono_ns,
+        stamp.config_hash,
     );
     f.mode = match st.mode {
         Mode::Disarmed => SupervisorMode::Disarmed,
@@ -191,10 +184,10 @@ pub fn encode_status_with(
     } as u32;
     f.detected_cable = st.detected_cable.map_or(-1, |c| c as i32);
     f.plan_kind = wire_plan(st.plan_kind) as u32;
-    let n = st.readiness.n_cables.min(MAX_CABLES);
-    f.n_cables = n.max(1) as u32;
+    let n = stamp.n_cables.min(MAX_CABLES);
+    f.n_cables = n as u32;
     let mut ready = 0u32;
-    for i in 0..n {
+    for i in 0..st.readiness.n_cables.min(n) {
         let b = st.readiness.branch[i];
         if b != PlanKind::Fallback && b != PlanKind::None {
             ready |= 1 << i;
@@ -211,7 +204,7 @@ pub fn encode_status_with(
     if st.plan_kind == PlanKind::Fallback {
         alarm |= ALARM_FALLBACK;
     }
-    if stale {
+    if st.samples_stale {
         alarm |= ALARM_STALE_SAMPLES;
     }
     if drive_dead {
@@ -254,6 +247,33 @@ pub fn to_wire_command(c: &Command, config_hash: u64) -> TensionCommand {
 mod tests {
     use super::*;
     use crate::output::Counters;
+
+    #[test]
+    fn disarmed_status_carries_the_robots_cable_count() {
+        // the core evaluates no readiness while Disarmed (readiness.n_cables = 0): the frame
+        // still names the robot's 8 cables, passes check_robot for them, and marks every
+        // slot "not evaluated"
+        let o = out(Mode::Disarmed, None, 0);
+        assert_eq!(o.status.readiness.n_cables, 0);
+        let stamp = StatusStamp {
+            session_id: 1,
+            seq: 1,
+            t_mono_ns: 5,
+            config_hash: 0xabc,
+            n_cables: 8,
+        };
+        let f = encode_status(&o.status, &o.counters, 0, false, &stamp);
+        assert_eq!(f.n_cables, 8);
+        assert!(f.validate().is_ok());
+        assert!(
+            f.check_robot(0xabc, 8).is_ok(),
+            "{:?}",
+            f.check_robot(0xabc, 8)
+        );
+        assert!(f.check_robot(0xabc, 1).is_err());
+        assert_eq!(f.readiness_kind, [0; MAX_CABLES]);
+        assert_eq!(f.ready_mask, 0);
+    }
 
     fn out(mode: Mode, rejection: Option<Rejection>, session_changes: u64) -> CycleOutput {
         let mut o = CycleOutput::default();
@@ -307,12 +327,20 @@ mod tests {
             "cleared by a re-arm"
         );
         // and reaches the sealed status frame next to the stateful bits
-        let o = out(Mode::Disarmed, None, 2);
+        let mut o = out(Mode::Disarmed, None, 2);
+        o.status.samples_stale = true;
         let a = t.update(&o);
-        let f = encode_status_with(&o.status, &o.counters, a, true, false, 7, 1, 2, 3);
+        let stamp = StatusStamp {
+            session_id: 7,
+            seq: 1,
+            t_mono_ns: 2,
+            config_hash: 3,
+            n_cables: 4,
+        };
+        let f = encode_status(&o.status, &o.counters, a, false, &stamp);
         assert!(f.validate().is_ok());
         assert_eq!(f.alarm_flags, ALARM_FOREIGN_SESSION | ALARM_STALE_SAMPLES);
-        let plain = encode_status(&o.status, &o.counters, true, false, 7, 1, 2, 3);
-        assert_eq!(plain.alarm_flags, ALARM_STALE_SAMPLES);
+        let plain = encode_status(&o.status, &o.counters, 0, true, &stamp);
+        assert_eq!(plain.alarm_flags, ALARM_STALE_SAMPLES | ALARM_DRIVE_DEAD);
     }
 }

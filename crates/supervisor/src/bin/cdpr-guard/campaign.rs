@@ -481,7 +481,7 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
     )?;
     cleanup_dead_nodes();
     let baseline = shm_footprint();
-    let mut drive = drive::spawn_drive(
+    let drive = drive::DriveChild::spawn(
         &args.robot,
         &scenario,
         &instance,
@@ -496,6 +496,11 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         .config_hash();
     let watch = StatusWatch::start(&instance, hash)?;
     std::thread::sleep(Duration::from_millis(500));
+    if drive.exit_status().is_some() {
+        // the drive could not start: fail before the first round, with its error
+        let end = drive.finish();
+        return Err(err("kill-campaign", end.describe()));
+    }
     let drive_only = shm_footprint();
     let mut rng = Rng(args.seed);
     let mut rounds = Vec::new();
@@ -526,7 +531,7 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         }
     }
     drop(watch);
-    drive::stop_child(&mut drive);
+    drive.finish();
     let (_, mut drive_leftovers) = settle(&drive_node, true);
     if drive_node.ports.is_empty() {
         drive_leftovers.push("drive node not found".into());
@@ -553,12 +558,12 @@ pub fn run(args: &CampaignArgs) -> Result<CampaignReport, SupervisorError> {
         silence_ms_max: silences.last().copied().unwrap_or(0.0),
         unobserved_kills: kills.iter().filter(|r| !r.observed).count() as u32,
         recorder_rt_kills: kills.iter().filter(|r| r.recorder_rt).count() as u32,
+        recorder_process: args.recorder_process,
         cycles_recovered: rounds.iter().map(|r| r.cycles).sum(),
         counted_drops: rounds.iter().map(|r| r.counted_drops).sum(),
         drive_objects: drive_node.ports.len() + drive_node.services.len(),
         drive_leftovers,
         shm_baseline: baseline,
-        recorder_process: args.recorder_process,
         shm_drive_only: drive_only,
         shm_end,
         per_round: rounds,

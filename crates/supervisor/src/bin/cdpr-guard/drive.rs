@@ -1,8 +1,15 @@
-//! The drive child process: finding `cdpr-drive-sim`, starting and stopping it, and the
+//! The drive child process: finding `cdpr-drive-sim`, starting, watching and stopping it
+//! ([`DriveChild`]: its exit is seen at once and its error kept, so a command fails fast with
+//! the drive's own message), the robot a scenario is flown with ([`resolve_robot`]), and the
 //! looping nominal scenario that soaks and kill campaigns fly.
 
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::Duration;
 
 use supervisor::SupervisorError;
@@ -37,16 +44,15 @@ pub fn drive_sim_binary() -> Result<PathBuf, SupervisorError> {
     }
 }
 
-/// Starts the drive on `scenario` for `robot` on iceoryx2 instance `instance`.
-pub fn spawn_drive(
+fn drive_command(
     robot: &Path,
     scenario: &Path,
     instance: &str,
     truth_json: &Path,
-) -> Result<Child, SupervisorError> {
+) -> Result<Command, SupervisorError> {
     let bin = drive_sim_binary()?;
-    Command::new(&bin)
-        .arg("--scenario")
+    let mut c = Command::new(&bin);
+    c.arg("--scenario")
         .arg(scenario)
         .arg("--robot")
         .arg(robot)
@@ -54,9 +60,200 @@ pub fn spawn_drive(
         .arg(instance)
         .arg("--truth-json")
         .arg(truth_json)
-        .stdout(Stdio::null())
-        .spawn()
-        .map_err(|e| err("spawn cdpr-drive-sim", e))
+        .stdout(Stdio::null());
+    Ok(c)
+}
+
+/// Lines of the drive's stderr kept for an error message.
+const TAIL_LINES: usize = 20;
+
+/// A drive child whose stderr is echoed to ours (its last lines kept) and whose exit is
+/// watched by a helper thread (20 ms polls): [`Self::exited`] is the flag the daemon loop
+/// reads to stop at once when the drive ended before its first sample.
+pub struct DriveChild {
+    child: Arc<Mutex<Child>>,
+    exited: Arc<AtomicBool>,
+    status: Arc<Mutex<Option<ExitStatus>>>,
+    tail: Arc<Mutex<VecDeque<String>>>,
+    quit: Arc<AtomicBool>,
+    threads: Vec<JoinHandle<()>>,
+    pid: u32,
+}
+
+/// How a watched drive ended.
+#[derive(Debug, Clone)]
+pub struct DriveEnd {
+    /// The exit status if the drive exited by itself (before it was asked to stop).
+    pub exited_by_itself: Option<ExitStatus>,
+    /// Its last stderr lines.
+    pub stderr_tail: String,
+}
+
+impl DriveEnd {
+    /// `... exited with <status>: <stderr tail>` for an error message.
+    pub fn describe(&self) -> String {
+        let how = self
+            .exited_by_itself
+            .map_or_else(|| "was stopped".to_string(), |s| format!("exited ({s})"));
+        if self.stderr_tail.is_empty() {
+            format!("the drive {how}")
+        } else {
+            format!("the drive {how}: {}", self.stderr_tail)
+        }
+    }
+}
+
+impl DriveChild {
+    /// Starts `cdpr-drive-sim` on `scenario` for `robot` on instance `instance` and watches it.
+    ///
+    /// # Errors
+    /// The binary is missing or cannot be spawned.
+    pub fn spawn(
+        robot: &Path,
+        scenario: &Path,
+        instance: &str,
+        truth_json: &Path,
+    ) -> Result<Self, SupervisorError> {
+        let mut child = drive_command(robot, scenario, instance, truth_json)?
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| err("spawn cdpr-drive-sim", e))?;
+        let pid = child.id();
+        let tail = Arc::new(Mutex::new(VecDeque::with_capacity(TAIL_LINES)));
+        let mut threads = Vec::new();
+        if let Some(stderr) = child.stderr.take() {
+            let tail2 = Arc::clone(&tail);
+            let echo = std::thread::Builder::new()
+                .name("cdpr-drive-stderr".into())
+                .spawn(move || {
+                    for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                        eprintln!("{line}");
+                        if let Ok(mut t) = tail2.lock() {
+                            if t.len() == TAIL_LINES {
+                                t.pop_front();
+                            }
+                            t.push_back(line);
+                        }
+                    }
+                })
+                .map_err(|e| err("spawn drive stderr reader", e))?;
+            threads.push(echo);
+        }
+        let child = Arc::new(Mutex::new(child));
+        let exited = Arc::new(AtomicBool::new(false));
+        let status = Arc::new(Mutex::new(None));
+        let quit = Arc::new(AtomicBool::new(false));
+        let (c2, e2, s2, q2) = (
+            Arc::clone(&child),
+            Arc::clone(&exited),
+            Arc::clone(&status),
+            Arc::clone(&quit),
+        );
+        let watch = std::thread::Builder::new()
+            .name("cdpr-drive-watch".into())
+            .spawn(move || {
+                while !q2.load(Ordering::Relaxed) {
+                    let got = c2.lock().ok().and_then(|mut c| c.try_wait().ok().flatten());
+                    if let Some(st) = got {
+                        if let Ok(mut s) = s2.lock() {
+                            *s = Some(st);
+                        }
+                        e2.store(true, Ordering::Release);
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+            })
+            .map_err(|e| err("spawn drive watcher", e))?;
+        threads.push(watch);
+        Ok(Self {
+            child,
+            exited,
+            status,
+            tail,
+            quit,
+            threads,
+            pid,
+        })
+    }
+
+    /// Set once the drive process has exited (by itself).
+    pub fn exited(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.exited)
+    }
+
+    /// Process id.
+    pub fn id(&self) -> u32 {
+        self.pid
+    }
+
+    /// Its exit status, if it already exited by itself.
+    pub fn exit_status(&self) -> Option<ExitStatus> {
+        self.status.lock().ok().and_then(|s| *s)
+    }
+
+    /// Stops the drive (SIGTERM, then SIGKILL after 2 s) unless it already exited, and
+    /// reports how it ended.
+    pub fn finish(mut self) -> DriveEnd {
+        // the watcher first (it returns within one poll), so its verdict is final
+        self.quit.store(true, Ordering::Relaxed);
+        let mut threads = std::mem::take(&mut self.threads);
+        let watch = threads.pop();
+        if let Some(w) = watch {
+            let _ = w.join();
+        }
+        let exited_by_itself = if self.exited.load(Ordering::Acquire) {
+            self.exit_status()
+        } else {
+            if let Ok(mut c) = self.child.lock() {
+                stop_child(&mut c);
+            }
+            None
+        };
+        // the stderr reader ends with the drive's stderr
+        for t in threads {
+            let _ = t.join();
+        }
+        let stderr_tail = self
+            .tail
+            .lock()
+            .map(|t| t.iter().cloned().collect::<Vec<_>>().join(" | "))
+            .unwrap_or_default();
+        DriveEnd {
+            exited_by_itself,
+            stderr_tail,
+        }
+    }
+}
+
+/// The robot a scenario is flown with: `robot` if given, else the scenario's own `robot`.
+/// A given robot that is not the scenario's (another config hash) is refused, naming both.
+///
+/// # Errors
+/// Unreadable scenario or robot files; a robot that is not the scenario's.
+pub fn resolve_robot(robot: Option<&Path>, scenario: &Path) -> Result<PathBuf, SupervisorError> {
+    let sc =
+        cdpr_drive_sim::Scenario::from_toml_path(scenario).map_err(|e| cfg_err(scenario, e))?;
+    let Some(given) = robot else {
+        return Ok(sc.robot_path);
+    };
+    let load = |p: &Path| cdpr_model::Robot::from_toml_path(p).map_err(|e| cfg_err(p, e));
+    let (own, other) = (load(&sc.robot_path)?, load(given)?);
+    if own.config_hash() != other.config_hash() {
+        return Err(cfg_err(
+            scenario,
+            format!(
+                "scenario {:?} is for robot {:?} ({}), not robot {:?} ({}); leave out --robot to \
+                 fly it with its own robot",
+                sc.name,
+                own.name(),
+                sc.robot_path.display(),
+                other.name(),
+                given.display()
+            ),
+        ));
+    }
+    Ok(given.to_path_buf())
 }
 
 /// SIGTERM, then SIGKILL after 2 s.

@@ -78,10 +78,12 @@ enum Cmd {
     /// --recorder process`), write its MCAP, finish it when the daemon stops or dies.
     Record(record::RecordArgs),
     /// Start `cdpr-drive-sim` with a scenario, supervise it, write run.mcap and summary.json.
+    /// Fails (exit 2, no summary.json) when the drive cannot start or exits before its first
+    /// sample, naming the drive's error.
     Demo {
-        /// Robot description.
+        /// Robot description; default: the scenario's `robot` (if given, it must be that robot).
         #[arg(long)]
-        robot: PathBuf,
+        robot: Option<PathBuf>,
         /// Scenario (configs/scenarios/*.toml).
         #[arg(long)]
         scenario: PathBuf,
@@ -97,9 +99,9 @@ enum Cmd {
     /// SIGKILL the daemon at random moments while it logs beside a drive; check every
     /// recovered MCAP (contiguous prefix, loss before the kill, shared memory back to baseline).
     KillCampaign {
-        /// Robot description.
+        /// Robot description; default: the scenario's `robot` (if given, it must be that robot).
         #[arg(long)]
-        robot: PathBuf,
+        robot: Option<PathBuf>,
         /// Scenario whose trajectory is flown in a loop (faults are stripped).
         #[arg(long)]
         scenario: PathBuf,
@@ -138,9 +140,9 @@ enum Cmd {
     /// Run the daemon beside the drive (two processes, 1 kHz) on a looping nominal flight and
     /// report cycle times, deadline misses and resource growth (JSON + table).
     Soak {
-        /// Robot description.
+        /// Robot description; default: the scenario's `robot` (if given, it must be that robot).
         #[arg(long)]
-        robot: PathBuf,
+        robot: Option<PathBuf>,
         /// Scenario whose trajectory is flown in a loop (faults are stripped).
         #[arg(long)]
         scenario: PathBuf,
@@ -289,20 +291,50 @@ fn run(
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
         recorder,
+        drive_exited: None,
     };
-    let rep = daemon::run(&mut sup, &opts)?;
+    let mut timing = daemon::CycleTiming::new();
+    let rep = daemon::run_timed(&mut sup, &opts, &mut timing)?;
     eprintln!(
-        "cdpr-guard: stopped ({}), {} steps, {} deadline misses, {} recorder drops, final mode {}",
+        "cdpr-guard: stopped ({}), {} steps, {} samples, {} ticks, {} deadline misses, {} publish \
+         failures, {} recorder drops, final mode {}",
         if rep.signalled { "signal" } else { "policy" },
         rep.steps,
+        rep.samples,
+        rep.ticks,
         rep.deadline_misses,
+        rep.publish_failures,
         rep.recorder_drops,
         rep.final_mode.name()
     );
+    eprintln!("cdpr-guard: {}", loop_timing_line(&timing));
     Ok(())
 }
 
-fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError> {
+/// One line: tick period and lateness percentiles (us) of a run.
+fn loop_timing_line(t: &daemon::CycleTiming) -> String {
+    let (p, l) = (t.tick_interval.percentiles(), t.tick_late.percentiles());
+    format!(
+        "loop period p50 {:.1} us, p99 {:.1} us, max {:.1} us ({} ticks); tick lateness p50 \
+         {:.1} us, p99 {:.1} us, max {:.1} us",
+        p.p50_us, p.p99_us, p.max_us, p.count, l.p50_us, l.p99_us, l.max_us
+    )
+}
+
+/// Exit codes a scenario scripts for its drive (`exit` faults).
+fn scripted_exit_codes(sc: &cdpr_drive_sim::Scenario) -> Vec<i32> {
+    sc.faults
+        .iter()
+        .filter_map(|f| match f.kind {
+            cdpr_drive_sim::FaultKind::Exit { exit_code } => Some(exit_code),
+            _ => None,
+        })
+        .collect()
+}
+
+fn demo(robot: Option<&Path>, scenario: &Path, out: &Path) -> Result<(), SupervisorError> {
+    let robot = drive::resolve_robot(robot, scenario)?;
+    let robot = robot.as_path();
     let (model, mut sup) = load(robot)?;
     let sc = cdpr_drive_sim::Scenario::from_toml_path(scenario).map_err(|e| {
         SupervisorError::Config {
@@ -315,6 +347,18 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         path: out.display().to_string(),
         source,
     })?;
+    // a summary left by an earlier run in this folder must not pass for this one's
+    let summary_path = out.join("summary.json");
+    match std::fs::remove_file(&summary_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(SupervisorError::Io {
+                action: "remove",
+                path: summary_path.display().to_string(),
+                source: e,
+            });
+        }
+        _ => {}
+    }
     let instance = format!("demo{}", std::process::id());
     let mut meta = meta_for(&model, robot);
     meta.entries.insert("scenario".into(), sc.name.clone());
@@ -323,6 +367,7 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         meta.entries.insert("injected_at_s".into(), t.to_string());
     }
     let mcap = out.join("run.mcap");
+    let drive = drive::DriveChild::spawn(robot, scenario, &instance, &out.join("truth.json"))?;
     let opts = DaemonOptions {
         instance: instance.clone(),
         cycle: Duration::from_millis(1),
@@ -340,26 +385,53 @@ fn demo(robot: &Path, scenario: &Path, out: &Path) -> Result<(), SupervisorError
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
         recorder: supervisor::recorder::RecorderMode::Thread,
+        drive_exited: Some(drive.exited()),
     };
-    let mut child = drive::spawn_drive(robot, scenario, &instance, &out.join("truth.json"))?;
-    let rep = daemon::run(&mut sup, &opts);
-    drive::stop_child(&mut child);
+    let mut timing = daemon::CycleTiming::new();
+    let rep = daemon::run_timed(&mut sup, &opts, &mut timing);
+    let end = drive.finish();
     let rep = rep?;
     eprintln!(
-        "cdpr-guard: {} steps, {} deadline misses, {} recorder drops, final mode {}",
+        "cdpr-guard: {} steps, {} samples, {} deadline misses, {} publish failures, {} recorder \
+         drops, final mode {}",
         rep.steps,
+        rep.samples,
         rep.deadline_misses,
+        rep.publish_failures,
         rep.recorder_drops,
         rep.final_mode.name()
     );
+    eprintln!("cdpr-guard: {}", loop_timing_line(&timing));
+    if rep.samples == 0 {
+        // the run never happened: no summary
+        let why = if rep.drive_exited_early {
+            end.describe()
+        } else {
+            format!(
+                "the drive published no sample in {:.1} s",
+                sc.duration_s + 10.0
+            )
+        };
+        return Err(err(
+            "demo",
+            format!(
+                "{why}; no summary written (scenario {})",
+                scenario.display()
+            ),
+        ));
+    }
     let js = summary_json(&mcap)?;
-    let path = out.join("summary.json");
-    std::fs::write(&path, js.as_bytes()).map_err(|source| SupervisorError::Io {
-        action: "write",
-        path: path.display().to_string(),
-        source,
-    })?;
+    write_file(&summary_path, &js)?;
     println!("{js}");
+    // a drive that failed by itself mid-run (not an exit the scenario scripts) fails the demo
+    if let Some(st) = end.exited_by_itself
+        && !st.success()
+        && !st
+            .code()
+            .is_some_and(|c| scripted_exit_codes(&sc).contains(&c))
+    {
+        return Err(err("demo", end.describe()));
+    }
     Ok(())
 }
 
@@ -473,7 +545,7 @@ fn main() -> ExitCode {
             robot,
             scenario,
             out,
-        } => demo(&robot, &scenario, &out),
+        } => demo(robot.as_deref(), &scenario, &out),
         Cmd::Inspect { file } => summary_json(&file).map(|js| println!("{js}")),
         Cmd::KillCampaign {
             robot,
@@ -488,19 +560,21 @@ fn main() -> ExitCode {
             keep,
             rt,
             recorder_process,
-        } => kill_campaign(&campaign::CampaignArgs {
-            robot,
-            scenario,
-            out,
-            kills,
-            term_every,
-            min_ms,
-            max_ms: max_ms.max(min_ms),
-            max_loss_ms,
-            seed,
-            keep,
-            rt,
-            recorder_process,
+        } => drive::resolve_robot(robot.as_deref(), &scenario).and_then(|robot| {
+            kill_campaign(&campaign::CampaignArgs {
+                robot,
+                scenario,
+                out,
+                kills,
+                term_every,
+                min_ms,
+                max_ms: max_ms.max(min_ms),
+                max_loss_ms,
+                seed,
+                keep,
+                rt,
+                recorder_process,
+            })
         }),
         Cmd::Soak {
             robot,
@@ -510,14 +584,16 @@ fn main() -> ExitCode {
             out,
             no_record,
             mcap_segment_s,
-        } => run_soak(&soak::SoakArgs {
-            robot,
-            scenario,
-            out,
-            minutes,
-            warmup_s,
-            record: !no_record,
-            mcap_segment_s,
+        } => drive::resolve_robot(robot.as_deref(), &scenario).and_then(|robot| {
+            run_soak(&soak::SoakArgs {
+                robot,
+                scenario,
+                out,
+                minutes,
+                warmup_s,
+                record: !no_record,
+                mcap_segment_s,
+            })
         }),
     };
     match r {

@@ -219,8 +219,13 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
         realtime: Some(rt::tune_and_report),
         recorder_realtime: Some(rt::recorder_thread),
         recorder: supervisor::recorder::RecorderMode::Thread,
+        drive_exited: None,
     };
-    let mut child = drive::spawn_drive(&args.robot, &scenario, &instance, &truth)?;
+    let child = drive::DriveChild::spawn(&args.robot, &scenario, &instance, &truth)?;
+    let opts = DaemonOptions {
+        drive_exited: Some(child.exited()),
+        ..opts
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = Arc::clone(&stop);
     let pid = child.id();
@@ -237,8 +242,17 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, SupervisorError> {
     stop.store(true, Ordering::Relaxed);
     let (start, end, timeline, rss_max) =
         mon.join().map_err(|_| err("soak monitor", "panicked"))?;
-    drive::stop_child(&mut child);
+    let drive_end = child.finish();
     let rep = rep?;
+    if rep.samples == 0 {
+        return Err(err(
+            "soak",
+            format!(
+                "no sample from the drive ({}); no report",
+                drive_end.describe()
+            ),
+        ));
+    }
     let drive_counters: DriveCounters = std::fs::read(&truth)
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())
