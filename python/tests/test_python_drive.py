@@ -39,6 +39,19 @@ sys.path.insert(0, str(EXAMPLES))
 from cdpr_drive import vectors, wire  # noqa: E402
 
 STADIUM = ROBOTS / "stadium_camera.toml"
+# best-effort SCHED_FIFO of the drive (below the guard's 80)
+DRIVE_RT_PRIORITY = 40
+# a drive whose host did not run it for this long starved the guard's 100 ms watchdog
+STARVED_NS = 90_000_000
+ATTEMPTS = 3
+
+
+def starved(drive: dict[str, Any]) -> bool:
+    """`True` when the host did not let the drive publish for longer than the guard's
+    stale watchdog allows (outside its own --stall): the run did not test the contract.
+    As the two-process e2e test does, such an attempt is re-run, at most twice, and only for
+    that reason (measured by the drive itself)."""
+    return int(drive["max_publish_gap_ns"]) > STARVED_NS
 
 
 @pytest.fixture(scope="module")
@@ -162,13 +175,13 @@ def run_pair(
 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], str]:
     """Runs guard, observer and drive; returns (drive report, observer report, guard
     summary, guard log)."""
-    instance = f"pydrive{os.getpid()}{order[0]}{fault[0]}"
+    instance = f"pydrive{os.getpid()}{order[0]}{fault[0]}{tmp.name}"
     mcap = tmp / "run.mcap"
     drive_s, fault_at = 5.0, 2.5
     drive_args = _py(
         "drive",
         "--robot", str(STADIUM), "--instance", instance, "--duration", str(drive_s),
-        "--report", str(tmp / "drive.json"),
+        "--report", str(tmp / "drive.json"), "--rt-priority", str(DRIVE_RT_PRIORITY),
     )
     drive_args += (
         ["--stall-at", str(fault_at), "--stall-s", "1.0"]
@@ -232,7 +245,14 @@ def rises(obs: dict[str, Any], bit: int, after_ns: int, before_ns: int | None) -
 def test_python_drive_against_the_daemon(
     guard_bin: Path, tmp_path: Path, order: str, fault: str
 ) -> None:
-    drive, obs, summary, guard_log = run_pair(guard_bin, tmp_path, order, fault)
+    for attempt in range(ATTEMPTS):
+        tmp = tmp_path / f"attempt{attempt}"
+        tmp.mkdir()
+        drive, obs, summary, guard_log = run_pair(guard_bin, tmp, order, fault)
+        if not starved(drive):
+            break
+    else:
+        pytest.fail(f"host starved the drive in {ATTEMPTS} attempts: {drive['max_publish_gap_ns']} ns")
     assert "Error" not in guard_log and "failed" not in guard_log, guard_log
     assert drive["config_hash"] == wire.hash_hex(wire.config_hash(STADIUM))
 
@@ -285,48 +305,63 @@ def test_python_drive_against_the_daemon(
         assert 0 <= drive["exit_last_seq"] - answered.pop() <= 50
 
 
+CUT_AT_S, CUT_CABLE, KILL_AFTER_S = 1.5, 3, 1.5
+
+
+def run_cut(guard_bin: Path, tmp: Path, instance: str) -> None:
+    """Guard, observer and a drive that loses `CUT_CABLE`; the guard is SIGKILLed
+    `KILL_AFTER_S` after the cut."""
+    procs = Procs()
+    try:
+        guard = procs.start(
+            [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+             "--duration-s", "20"],
+            tmp / "guard.log",
+        )
+        time.sleep(1.0)
+        assert guard.poll() is None, (tmp / "guard.log").read_text()
+        observer = procs.start(
+            _py("observe", "--robot", str(STADIUM), "--instance", instance,
+                "--duration", "5.5", "--report", str(tmp / "observer.json")),
+            tmp / "observer.log",
+        )
+        time.sleep(0.3)
+        drive = procs.start(
+            _py("drive", "--robot", str(STADIUM), "--instance", instance, "--duration", "5",
+                "--cut-at", str(CUT_AT_S), "--cut-cable", str(CUT_CABLE),
+                "--report", str(tmp / "drive.json"),
+                "--rt-priority", str(DRIVE_RT_PRIORITY)),
+            tmp / "drive.log",
+        )
+        time.sleep(0.2 + CUT_AT_S + KILL_AFTER_S)
+        assert guard.poll() is None, (tmp / "guard.log").read_text()
+        guard.kill()  # SIGKILL, by its handle
+        guard.wait()
+        assert drive.wait(timeout=60) == 0, (tmp / "drive.log").read_text()
+        assert observer.wait(timeout=60) == 0, (tmp / "observer.log").read_text()
+    finally:
+        procs.stop_all()
+
+
 def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
     guard_bin: Path, tmp_path: Path
 ) -> None:
     """A cable cut on the Python plant: the guard detects it, names it, commands the
     recovery and the drive applies its torques (`FollowingGuard`); SIGKILL of the guard
     during the recovery: no command any more, the drive stops by its own `T_cmd` watchdog."""
-    instance = f"pydrive{os.getpid()}cut"
-    cut_at, cut_cable, kill_after = 1.5, 3, 1.5
-    procs = Procs()
-    try:
-        guard = procs.start(
-            [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
-             "--duration-s", "20"],
-            tmp_path / "guard.log",
-        )
-        time.sleep(1.0)
-        assert guard.poll() is None, (tmp_path / "guard.log").read_text()
-        observer = procs.start(
-            _py("observe", "--robot", str(STADIUM), "--instance", instance,
-                "--duration", "5.5", "--report", str(tmp_path / "observer.json")),
-            tmp_path / "observer.log",
-        )
-        time.sleep(0.3)
-        drive = procs.start(
-            _py("drive", "--robot", str(STADIUM), "--instance", instance, "--duration", "5",
-                "--cut-at", str(cut_at), "--cut-cable", str(cut_cable),
-                "--report", str(tmp_path / "drive.json")),
-            tmp_path / "drive.log",
-        )
-        time.sleep(0.2 + cut_at + kill_after)
-        assert guard.poll() is None, (tmp_path / "guard.log").read_text()
-        guard.kill()  # SIGKILL, by its handle
-        guard.wait()
-        assert drive.wait(timeout=60) == 0, (tmp_path / "drive.log").read_text()
-        assert observer.wait(timeout=60) == 0, (tmp_path / "observer.log").read_text()
-    finally:
-        procs.stop_all()
-    d = json.loads((tmp_path / "drive.json").read_text())
-    obs = json.loads((tmp_path / "observer.json").read_text())
+    for attempt in range(ATTEMPTS):
+        tmp = tmp_path / f"attempt{attempt}"
+        tmp.mkdir()
+        run_cut(guard_bin, tmp, f"pydrive{os.getpid()}cut{attempt}")
+        d = json.loads((tmp / "drive.json").read_text())
+        if not starved(d):
+            break
+    else:
+        pytest.fail(f"host starved the drive in {ATTEMPTS} attempts: {d['max_publish_gap_ns']} ns")
+    obs = json.loads((tmp / "observer.json").read_text())
     assert d["commands_invalid"] == 0 and d["commands_stale"] == 0
     # the guard named the cut cable after the cut and flew a recovery
-    assert obs["detected_cable"] == cut_cable
+    assert obs["detected_cable"] == CUT_CABLE
     assert obs["detected_mono_ns"] > d["cut_mono_ns"]
     assert obs["modes_in_order"][:3] == ["disarmed", "monitor", "recovery"], obs["modes_in_order"]
     assert d["command_modes"].get("recovery", 0) > 100

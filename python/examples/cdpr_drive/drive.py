@@ -78,6 +78,7 @@ class Drive:
         self.frame = wire.EncoderSample()
         self.cmd_buf = wire.TensionCommand()
         self.t0_ns = time.monotonic_ns()
+        self.last_publish_ns: int | None = None
         self.report: dict[str, Any] = {
             "robot": self.robot.name,
             "config_hash": wire.hash_hex(self.config_hash),
@@ -104,6 +105,10 @@ class Drive:
             "cut_cable": None,
             "exit_mono_ns": None,
             "late_cycles": 0,
+            # longest time between two published samples outside a --stall, ns (a drive
+            # starved by its host for longer than the guard's 100 ms watchdog is stale)
+            "max_publish_gap_ns": 0,
+            "rt": None,
             "max_position_error_m": 0.0,
         }
 
@@ -215,6 +220,10 @@ class Drive:
         u.write_payload(f).send()
         self.sample_notifier.notify()
         self.report["samples_published"] += 1
+        if self.last_publish_ns is not None:
+            gap = now_ns - self.last_publish_ns
+            self.report["max_publish_gap_ns"] = max(self.report["max_publish_gap_ns"], gap)
+        self.last_publish_ns = now_ns
 
     def write_report(self) -> None:
         if self.args.report:
@@ -253,6 +262,7 @@ class Drive:
                 self.report["stall_last_seq"] = self.seq
                 time.sleep((stall_end - now) * 1e-9)  # frozen: neither reads nor publishes
                 self.report["stall_end_mono_ns"] = time.monotonic_ns()
+                self.last_publish_ns = None  # the stall is not a gap of the host
                 stall_at = None
                 next_ns = time.monotonic_ns()
                 continue
@@ -308,13 +318,30 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--cut-at", type=float, default=None, help="cut a cable at this time, s")
     ap.add_argument("--cut-cable", type=int, default=0, help="cable index for --cut-at")
     ap.add_argument("--report", default=None, help="JSON report path")
+    ap.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="try SCHED_FIFO at this priority (best effort; 0: no)",
+    )
     return ap.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     iox2.set_log_level(iox2.LogLevel.Warn)
     wire.check_layout()
-    return Drive(parse_args(argv)).run()
+    args = parse_args(argv)
+    rt = None
+    if args.rt_priority > 0:
+        # best effort: a drive is a real-time process, the guard's watchdog is 100 ms
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
+            rt = f"SCHED_FIFO {args.rt_priority}"
+        except (OSError, AttributeError) as e:
+            rt = f"not obtained: {e}"
+    d = Drive(args)
+    d.report["rt"] = rt
+    return d.run()
 
 
 if __name__ == "__main__":
