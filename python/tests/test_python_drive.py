@@ -4,13 +4,18 @@
 - the contract page's reference vectors hold for the Python implementation (config hash
   from the TOML, frame CRCs with zlib), and the Python config hash equals the one the Rust
   binary prints for every shipped robot;
-- both start orders (guard first, drive first) x two faults (a 1 s stall, a hard exit):
-  the guard starts, accepts samples and reaches `Monitor`; every command the drive and an
+- both start orders (guard first, drive first) x two faults (a 1 s stall after a short
+  flight, a hard exit while holding): the guard starts, accepts samples, reaches `Monitor`
+  and sees no break; every command the drive and an
   observer receive is CRC-valid and the drive's counted commands answer one of its last 50
   samples; after a stall the guard is in `SafeStop` (stale samples) while the drive is still
   frozen, kept publishing commands that repeat the last `answers_seq`, and the drive stops
   locally on the `SafeStop` it reads when it resumes; after a hard exit the guard flags the
-  drive dead and goes to `SafeStop`.
+  drive dead and goes to `SafeStop`;
+- a cable cut on the Python plant: the guard names it and flies the recovery, the drive
+  applies the guard's torques; SIGKILL of the guard: the drive stops on its `T_cmd`;
+- a drive first that follows the old page (no notifier event ids) stops the guard with
+  `IncompatibleNotifierDroppedEvent`.
 
 The daemon binary is built with `cargo build -p supervisor --bin cdpr-guard` (or taken from
 `CDPR_GUARD_BIN`).
@@ -44,6 +49,7 @@ DRIVE_RT_PRIORITY = 40
 # a drive whose host did not run it for this long starved the guard's 100 ms watchdog
 STARVED_NS = 90_000_000
 ATTEMPTS = 3
+FLIGHT_M = (10.0, -5.0, 2.0)
 
 
 def starved(drive: dict[str, Any]) -> bool:
@@ -184,7 +190,9 @@ def run_pair(
         "--report", str(tmp / "drive.json"), "--rt-priority", str(DRIVE_RT_PRIORITY),
     )
     drive_args += (
-        ["--stall-at", str(fault_at), "--stall-s", "1.0"]
+        # a flight (11.4 m in 2 s, rest to rest) before the stall; a hold before the exit
+        ["--move-by", ",".join(map(str, FLIGHT_M)), "--move-at", "0.3", "--move-s", "2.0",
+         "--stall-at", str(fault_at), "--stall-s", "1.0"]
         if fault == "stall"
         else ["--exit-at", str(fault_at)]
     )
@@ -263,6 +271,8 @@ def test_python_drive_against_the_daemon(
     assert obs["mode_first_mono_ns"]["monitor"] < fault_ns
     assert summary["counters"]["invalid_samples"] == 0, summary
     assert summary["robot"] == "stadium_camera"
+    # the plant's dynamics agree with the guard's model: no break seen in flight or hold
+    assert obs["detected_cable"] is None and summary["detected_cable"] is None
 
     # every command CRC-valid and for this robot; the counted ones answer a recent sample
     assert drive["commands_received"] > 100
@@ -296,6 +306,10 @@ def test_python_drive_against_the_daemon(
         assert drive["local_stop_reason"] == "safe_stop_command"
         assert drive["local_stop_mono_ns"] >= end_ns
         assert drive["final_state"] == "local_stop"
+        # the flight arrived before the stall; the brakes held the platform there
+        home = wire.load_robot(STADIUM)["home_pose"]
+        target = [h + d for h, d in zip(home, FLIGHT_M)]
+        assert max(abs(p - t) for p, t in zip(drive["final_position_m"], target)) < 0.01
     else:
         assert rises(obs, wire.ALARM_DRIVE_DEAD, fault_ns, None), obs["alarm_changes"]
         # no sample after the exit: the guard's commands keep answering the last one
