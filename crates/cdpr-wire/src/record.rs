@@ -335,6 +335,24 @@ impl RecordPublisher {
         }
     }
 
+    /// Waits (polling every 1 ms; shutdown only) until no subscriber is attached; returns
+    /// whether that happened within `timeout`. iceoryx2 drops the frames still queued for a
+    /// subscriber when their publisher goes away, so a guard that stops cleanly publishes
+    /// `EndOfRun` and waits here for the recorder to detach (it does after reading the mark)
+    /// before dropping its publisher.
+    pub fn wait_for_no_subscriber(&self, timeout: Duration) -> bool {
+        let until = Instant::now() + timeout;
+        loop {
+            if self.subscribers() == 0 {
+                return true;
+            }
+            if Instant::now() >= until {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
     /// Frames published so far (the last header `seq`).
     pub fn published(&self) -> u64 {
         self.seq

@@ -5,7 +5,8 @@
 //!
 //! Order on the service: the run metadata ([`super::META_RUN`] with [`super::META_START_NS`]
 //! and the run id) first, as `Metadata` frames, then cycles and any later metadata record in
-//! the order the daemon produced them, then `EndOfRun` on a clean stop. The daemon waits at
+//! the order the daemon produced them, then `EndOfRun` on a clean stop (the daemon then waits
+//! for the recorder to detach before it drops its publisher). The daemon waits at
 //! start-up until a subscriber (the recorder) is attached, because the service keeps no
 //! history: a recorder that attaches later would miss the run metadata.
 
@@ -21,6 +22,9 @@ use crate::record::CycleRecord;
 
 /// How long [`RecordPublisher::start`] waits for the recorder to subscribe by default.
 pub const DEFAULT_SUBSCRIBER_WAIT: Duration = Duration::from_secs(10);
+
+/// How long [`RecordPublisher::finish`] waits for the recorder to detach after the end mark.
+pub const DETACH_WAIT: Duration = Duration::from_secs(2);
 
 /// One metadata record as sent in `Metadata` frames (JSON, split into parts).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -164,11 +168,13 @@ impl RecordPublisher {
         self.pushed
     }
 
-    /// Publishes `EndOfRun` (the recorder finishes its file); returns the records published.
+    /// Publishes `EndOfRun` and waits up to [`DETACH_WAIT`] for the recorder to read every
+    /// frame and detach (iceoryx2 drops the frames still queued when the publisher goes);
+    /// returns the records published. Shutdown only.
     ///
     /// # Errors
-    /// The end mark could not be published (the recorder still finishes when it sees the
-    /// daemon's node gone).
+    /// The end mark could not be published, or the recorder did not detach in time (its
+    /// file may then miss the last frames; it finishes the file when it sees the daemon gone).
     pub fn finish(mut self) -> Result<u64, SupervisorError> {
         self.inner
             .publish_with(
@@ -179,6 +185,16 @@ impl RecordPublisher {
                 |_| 0,
             )
             .map_err(ipc)?;
+        if !self.inner.wait_for_no_subscriber(DETACH_WAIT) {
+            return Err(SupervisorError::Runtime {
+                context: "recorder publisher",
+                message: format!(
+                    "the flight recorder did not detach within {:.1} s of the end mark: its \
+                     last frames may be lost",
+                    DETACH_WAIT.as_secs_f64()
+                ),
+            });
+        }
         Ok(self.pushed - self.failures)
     }
 }

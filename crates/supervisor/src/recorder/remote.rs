@@ -328,5 +328,7 @@ pub fn record(opts: RemoteOptions) -> Result<RemoteReport, SupervisorError> {
         }
     }
     st.report.ended = ended;
+    // detach first: a cleanly stopping daemon waits for it before dropping its publisher
+    drop(sub);
     st.finish()
 }
