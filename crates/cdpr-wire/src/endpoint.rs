@@ -2,7 +2,9 @@
 //! (daemon side), each owning its node and ports.
 //!
 //! Per-cycle calls (`publish_*`, `receive_*`, `try_wait_*`) copy one frame into / out of
-//! shared memory and neither allocate nor block (`wait_*` block up to their timeout;
+//! shared memory and do not block; they do not allocate, except that iceoryx2 0.10's
+//! `Publisher::loan_uninit` allocates one small `Arc` per loaned sample (the chunk's shared
+//! state), so each `publish_*` makes one heap allocation inside iceoryx2 (`wait_*` block up to their timeout;
 //! [`SampleWaiter::wait_until`] blocks until an absolute deadline without overshooting it).
 //! [`PeerState`] polling reads node files and may allocate: call it at a low rate
 //! (e.g. every 100 ms), not every cycle. iceoryx2 does not push peer death: it must be polled.

@@ -262,6 +262,10 @@ pub struct SeenStatus {
     pub mode: u32,
     /// Alarm bits (`cdpr_wire::ALARM_*`).
     pub alarm_flags: u32,
+    /// Cable count the frame names.
+    pub n_cables: u32,
+    /// The frame passes its own checks (CRC, codes, counts).
+    pub valid: bool,
 }
 
 /// A wire observer in the test process: a node subscribed to the sample, command and status
@@ -327,6 +331,8 @@ impl Observer {
                             rx_ns: cdpr_wire::monotonic_ns(),
                             mode: f.mode,
                             alarm_flags: f.alarm_flags,
+                            n_cables: f.n_cables,
+                            valid: cdpr_wire::Frame::validate(f).is_ok(),
                         });
                     }
                     std::thread::sleep(Duration::from_micros(200));
