@@ -1,5 +1,5 @@
 /*
- * cdpr_wire.h - the cdpr-guard drive <-> guard frames in C (C11), per docs/ipc.md.
+ * cdpr_wire.h - the cdpr-guard drive <-> guard frames in C (C11; also C++11), per docs/ipc.md.
  *
  * Wire version 1. Little-endian hosts only (x86-64, aarch64): the byte image of a frame is
  * the struct's memory. Every struct is 8-byte aligned and has no padding; the
@@ -128,12 +128,19 @@ typedef struct cdpr_supervisor_status {
 } cdpr_supervisor_status;
 
 /* ---- layout pinned to docs/ipc.md ---------------------------------------------------- */
+#ifdef __cplusplus
+#define CDPR_STATIC_ASSERT static_assert
+#define CDPR_ALIGNOF alignof
+#else
+#define CDPR_STATIC_ASSERT _Static_assert
+#define CDPR_ALIGNOF _Alignof
+#endif
 #define CDPR_AT(T, f, off, size)                                                             \
-    _Static_assert(offsetof(T, f) == (off) && sizeof(((T *)0)->f) == (size),                 \
-                   #T "." #f " is not at " #off " (" #size " bytes)")
+    CDPR_STATIC_ASSERT(offsetof(T, f) == (off) && sizeof(((T *)0)->f) == (size),             \
+                       #T "." #f " is not at " #off " (" #size " bytes)")
 
-_Static_assert(sizeof(cdpr_frame_header) == 48, "header is 48 bytes");
-_Static_assert(_Alignof(cdpr_frame_header) == 8, "header is 8-byte aligned");
+CDPR_STATIC_ASSERT(sizeof(cdpr_frame_header) == 48, "header is 48 bytes");
+CDPR_STATIC_ASSERT(CDPR_ALIGNOF(cdpr_frame_header) == 8, "header is 8-byte aligned");
 CDPR_AT(cdpr_frame_header, version, 0, 2);
 CDPR_AT(cdpr_frame_header, kind, 2, 2);
 CDPR_AT(cdpr_frame_header, flags, 4, 4);
@@ -144,8 +151,8 @@ CDPR_AT(cdpr_frame_header, config_hash, 32, 8);
 CDPR_AT(cdpr_frame_header, crc32, 40, 4);
 CDPR_AT(cdpr_frame_header, reserved, 44, 4);
 
-_Static_assert(sizeof(cdpr_encoder_sample) == 440, "EncoderSample is 440 bytes");
-_Static_assert(_Alignof(cdpr_encoder_sample) == 8, "EncoderSample is 8-byte aligned");
+CDPR_STATIC_ASSERT(sizeof(cdpr_encoder_sample) == 440, "EncoderSample is 440 bytes");
+CDPR_STATIC_ASSERT(CDPR_ALIGNOF(cdpr_encoder_sample) == 8, "EncoderSample is 8-byte aligned");
 CDPR_AT(cdpr_encoder_sample, header, 0, 48);
 CDPR_AT(cdpr_encoder_sample, n_cables, 48, 4);
 CDPR_AT(cdpr_encoder_sample, drive_state, 52, 4);
@@ -154,8 +161,8 @@ CDPR_AT(cdpr_encoder_sample, rate_rad_s, 152, 96);
 CDPR_AT(cdpr_encoder_sample, tension_n, 248, 96);
 CDPR_AT(cdpr_encoder_sample, torque_nm, 344, 96);
 
-_Static_assert(sizeof(cdpr_tension_command) == 256, "TensionCommand is 256 bytes");
-_Static_assert(_Alignof(cdpr_tension_command) == 8, "TensionCommand is 8-byte aligned");
+CDPR_STATIC_ASSERT(sizeof(cdpr_tension_command) == 256, "TensionCommand is 256 bytes");
+CDPR_STATIC_ASSERT(CDPR_ALIGNOF(cdpr_tension_command) == 8, "TensionCommand is 8-byte aligned");
 CDPR_AT(cdpr_tension_command, header, 0, 48);
 CDPR_AT(cdpr_tension_command, mode, 48, 4);
 CDPR_AT(cdpr_tension_command, n_cables, 52, 4);
@@ -163,8 +170,8 @@ CDPR_AT(cdpr_tension_command, answers_seq, 56, 8);
 CDPR_AT(cdpr_tension_command, tension_n, 64, 96);
 CDPR_AT(cdpr_tension_command, torque_nm, 160, 96);
 
-_Static_assert(sizeof(cdpr_supervisor_status) == 224, "SupervisorStatus is 224 bytes");
-_Static_assert(_Alignof(cdpr_supervisor_status) == 8, "SupervisorStatus is 8-byte aligned");
+CDPR_STATIC_ASSERT(sizeof(cdpr_supervisor_status) == 224, "SupervisorStatus is 224 bytes");
+CDPR_STATIC_ASSERT(CDPR_ALIGNOF(cdpr_supervisor_status) == 8, "SupervisorStatus is 8-byte aligned");
 CDPR_AT(cdpr_supervisor_status, header, 0, 48);
 CDPR_AT(cdpr_supervisor_status, mode, 48, 4);
 CDPR_AT(cdpr_supervisor_status, detected_cable, 52, 4);
@@ -182,6 +189,8 @@ CDPR_AT(cdpr_supervisor_status, deadline_misses, 208, 8);
 CDPR_AT(cdpr_supervisor_status, commands_sent, 216, 8);
 
 #undef CDPR_AT
+#undef CDPR_ALIGNOF
+#undef CDPR_STATIC_ASSERT
 
 /* ---- CRC ------------------------------------------------------------------------------ */
 
