@@ -9,6 +9,9 @@
 //!
 //! SUP-REQ-031: `cdpr-guard run` reports in its log line and in the recorded file what the
 //! real-time set-up obtained.
+//!
+//! Issue 17, item 6: with `--recorder-process` (a `cdpr-guard record` process per round) every
+//! round, SIGKILL or SIGTERM, leaves a finished file holding every cycle the recorder wrote.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeMap;
@@ -180,6 +183,61 @@ fn sigkill_campaign_leaves_contiguous_prefixes_and_clean_shared_memory() {
         );
     }
     assert!(recovered > 0, "the daemon logged cycles");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn sigkill_campaign_with_the_recorder_process_leaves_finished_files() {
+    let out = std::env::temp_dir().join(format!("cdpr-guard-kill-proc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let r = root();
+    let st = Command::new(env!("CARGO_BIN_EXE_cdpr-guard"))
+        .arg("kill-campaign")
+        .arg("--robot")
+        .arg(r.join("configs/robots/planar_square_4.toml"))
+        .arg("--scenario")
+        .arg(r.join("configs/scenarios/planar_square_linear.toml"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--kills", "6", "--term-every", "3", "--min-ms", "50"])
+        .args([
+            "--max-ms",
+            "700",
+            "--seed",
+            "11",
+            "--keep",
+            "--recorder-process",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&st.stderr);
+    println!("{}\n{stderr}", String::from_utf8_lossy(&st.stdout));
+    assert!(st.status.success(), "campaign failed: {stderr}");
+    let rep: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(rep["recorder_process"], true);
+    assert_eq!(rep["kills"], 4);
+    assert_eq!(rep["failures"], 0);
+    assert!(rep["loss_ms_max"].as_f64().unwrap() <= 100.0);
+    for round in rep["per_round"].as_array().unwrap() {
+        let k = round["round"].as_u64().unwrap();
+        let path = out.join(format!("kill_{k:03}.mcap"));
+        let sigterm = round["mode"] == "sigterm";
+        assert_eq!(round["ok"], true, "{round}");
+        // the recorder outlived the daemon, killed or not: always a finished file
+        assert_eq!(round["finished"], true, "{round}");
+        let ended = if sigterm { "end_of_run" } else { "daemon_dead" };
+        assert_eq!(round["recorder_ended"], ended, "{round}");
+        assert_eq!(round["recorder_lost"], 0, "{round}");
+        // both of the daemon's nodes (loop and record publisher) were found and cleaned
+        assert!(round["daemon_ports"].as_u64().unwrap() > 0, "{round}");
+        assert_eq!(round["leftover_objects"].as_array().unwrap().len(), 0);
+        let (cycles, errors) = recheck(&path, true);
+        assert_eq!(errors, 0);
+        assert_eq!(Some(cycles), round["recorder_written"].as_u64(), "{round}");
+        assert_eq!(cycles, round["cycles"].as_u64().unwrap());
+        assert!(cycles > 0, "{round}");
+    }
     std::fs::remove_dir_all(&out).ok();
 }
 
