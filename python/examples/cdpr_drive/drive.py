@@ -59,6 +59,8 @@ class Drive:
         self.plant = plant.Plant(self.robot)
         self.ctrl = plant.HoldController(self.robot)
         self.target = self.robot.home_m + np.array(args.move_by + [0.0] * (3 - len(args.move_by)))
+        if self.robot.planar:
+            self.target[2] = 0.0
         self.session_id = _new_session_id()
         self.seq = 0
         self.state = wire.DRIVE_NOMINAL
@@ -329,6 +331,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     iox2.set_log_level(iox2.LogLevel.Warn)
+    services.install_stop_handlers()
     wire.check_layout()
     args = parse_args(argv)
     rt = None

@@ -129,6 +129,7 @@ def observe(args: argparse.Namespace) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     iox2.set_log_level(iox2.LogLevel.Warn)
+    services.install_stop_handlers()
     ap = argparse.ArgumentParser(description="observe the cdpr-guard status and commands")
     ap.add_argument("--robot", required=True)
     ap.add_argument("--instance", default="default")

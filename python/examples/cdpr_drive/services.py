@@ -9,6 +9,7 @@ contract page for the exact rules).
 
 from __future__ import annotations
 
+import signal
 from dataclasses import dataclass
 from typing import Any
 
@@ -123,10 +124,26 @@ class Services:
         self.command_event = open_event(node, n["command_event"], robot_hash)
 
 
+_STOP = {"requested": False}
+
+
+def install_stop_handlers() -> None:
+    """SIGINT / SIGTERM set a flag (read by `termination_requested`) instead of killing the
+    process, so the loop ends cleanly: ports and node are released, the report written."""
+
+    def handler(signum: int, frame: Any) -> None:
+        _STOP["requested"] = True
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+
+
 def termination_requested(node: Any) -> bool:
-    """`True` once iceoryx2's handler has seen SIGINT / SIGTERM."""
+    """`True` once SIGINT / SIGTERM arrived (our handler, or iceoryx2's)."""
+    if _STOP["requested"]:
+        return True
     try:
         node.wait(iox2.Duration.from_secs(0))
-    except iox2.NodeWaitFailure as e:
-        return "Termination" in repr(e) or "Termination" in str(e)
+    except iox2.NodeWaitFailure:
+        return True
     return False
