@@ -1,11 +1,14 @@
-//! The drive's own nominal controller: inverse-dynamics feed-forward + PD in task space, a
-//! tension distribution (least squares about the mid tensions, clamped to the bounds) and
-//! the winch model (thesis 2.10) to turn tensions into motor torques.
+//! The drive's own nominal controller: inverse-dynamics feed-forward + PD in task space, the
+//! model's tension distribution (`cdpr_model::tension::distribute_tensions_over`: minimum norm
+//! about the mid tensions, re-solved with every cable that leaves its limits fixed at that
+//! limit) and the winch model (thesis 2.10) to turn tensions into motor torques.
 //!
-//! Allocation free: fixed-size nalgebra types only.
+//! Allocation free: fixed-size types and the model's preallocated kinematics only.
 
+use cdpr_model::kinematics::Kinematics;
+use cdpr_model::tension::{DistributionStatus, distribute_tensions_over};
 use cdpr_model::{MAX_CABLES, Robot};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use crate::trajectory::Reference;
 
@@ -14,7 +17,6 @@ use crate::trajectory::Reference;
 struct Winch {
     anchor_eff: Vector3<f64>,
     tmin: f64,
-    tmax: f64,
     r: f64,
     inertia: f64,
     damping: f64,
@@ -24,9 +26,12 @@ struct Winch {
     kw: f64,
 }
 
-/// Nominal controller state (gains and per-cable constants).
+/// Nominal controller state (gains, per-cable constants, the robot and its kinematics for the
+/// tension distribution).
 #[derive(Debug, Clone)]
 pub struct NominalController {
+    robot: Robot,
+    ik: Kinematics,
     n: usize,
     planar: bool,
     mass_kg: f64,
@@ -62,7 +67,6 @@ impl NominalController {
             w[i] = Winch {
                 anchor_eff: a,
                 tmin: c.tension_min_n,
-                tmax: c.tension_max_n,
                 r: c.drum_radius_m,
                 inertia: c.winch_inertia_kg_m2,
                 damping: c.winch_damping_nm_s_per_rad,
@@ -71,6 +75,8 @@ impl NominalController {
             };
         }
         Self {
+            robot: robot.clone(),
+            ik: Kinematics::new(robot),
             n,
             planar: robot.motion().is_planar(),
             mass_kg: robot.mass_kg(),
@@ -81,59 +87,40 @@ impl NominalController {
         }
     }
 
-    /// Tension distribution for the wrench `f` at position `p`: least squares about the
-    /// mid tensions (`tau = tau_mid + S^T (S S^T)^-1 (f - S tau_mid)`), clamped to bounds.
-    /// Also returns the unit vectors.
+    /// Tension distribution for the wrench `f` (world, N) at position `p` (world, m) over the
+    /// cables not in `skip` (those carry nothing): `cdpr-model`'s distribution (minimum norm
+    /// about the mid tensions, re-solved with violating cables fixed at their limits; clamped
+    /// to the limits when it reports infeasible). Also returns the unit vectors (platform ->
+    /// anchor) and the distribution's status. Allocation free.
     pub fn distribute(
-        &self,
+        &mut self,
         p: &Vector3<f64>,
         f: &Vector3<f64>,
         skip: &[bool; MAX_CABLES],
-    ) -> ([f64; MAX_CABLES], [Vector3<f64>; MAX_CABLES]) {
-        let mut u = [Vector3::zeros(); MAX_CABLES];
-        let mut mid = [0.0; MAX_CABLES];
-        let mut sst = Matrix3::zeros();
-        let mut s_mid = Vector3::zeros();
-        for i in 0..self.n {
-            let d = self.w[i].anchor_eff - p;
-            let l = d.norm();
-            if l > 1e-9 {
-                u[i] = d / l;
-            }
-            if skip[i] {
-                continue;
-            }
-            mid[i] = 0.5 * (self.w[i].tmin + self.w[i].tmax);
-            sst += u[i] * u[i].transpose();
-            s_mid += u[i] * mid[i];
-        }
-        if self.planar {
-            sst[(2, 2)] += 1.0;
-        }
-        let lam = sst
-            .try_inverse()
-            .map(|inv| inv * (f - s_mid))
-            .unwrap_or_else(Vector3::zeros);
-        let mut tau = [0.0; MAX_CABLES];
-        for i in 0..self.n {
-            if !skip[i] {
-                tau[i] = (mid[i] + u[i].dot(&lam)).clamp(self.w[i].tmin, self.w[i].tmax);
-            }
-        }
-        (tau, u)
+    ) -> (
+        [f64; MAX_CABLES],
+        [Vector3<f64>; MAX_CABLES],
+        DistributionStatus,
+    ) {
+        distribute_with(&self.robot, &self.w, &mut self.ik, p, f, skip)
     }
 
-    /// Static tensions holding the platform at rest at `p` (for the initial state).
+    /// Static tensions holding the platform at rest at `p` (for the initial state; see
+    /// `DriveSim::new`, which refuses a start pose where they do not exist).
     pub fn static_tensions(&self, p: &[f64; 3]) -> [f64; MAX_CABLES] {
         let pv = Vector3::new(p[0], p[1], p[2]);
-        let f = -self.gravity * self.mass_kg;
-        self.distribute(&pv, &f, &[false; MAX_CABLES]).0
+        let mut f = -self.gravity * self.mass_kg;
+        if self.planar {
+            f.z = 0.0;
+        }
+        let mut ik = Kinematics::new(&self.robot);
+        distribute_with(&self.robot, &self.w, &mut ik, &pv, &f, &[false; MAX_CABLES]).0
     }
 
     /// One evaluation: reference `r`, measured position/velocity, winch rates. Cables marked
     /// in `skip` get zero tension and zero torque. Allocation free.
     pub fn compute(
-        &self,
+        &mut self,
         r: &Reference,
         p: &[f64; 3],
         v: &[f64; 3],
@@ -148,7 +135,7 @@ impl NominalController {
         if self.planar {
             f.z = 0.0;
         }
-        let (tau, u) = self.distribute(&pv, &f, skip);
+        let (tau, u, _) = self.distribute(&pv, &f, skip);
         let mut torque = [0.0; MAX_CABLES];
         for i in 0..self.n {
             if skip[i] {
@@ -172,4 +159,55 @@ impl NominalController {
             torque_nm: torque,
         }
     }
+}
+
+/// [`NominalController::distribute`] with the kinematics workspace passed in.
+fn distribute_with(
+    robot: &Robot,
+    w: &[Winch; MAX_CABLES],
+    ik: &mut Kinematics,
+    p: &Vector3<f64>,
+    f: &Vector3<f64>,
+    skip: &[bool; MAX_CABLES],
+) -> (
+    [f64; MAX_CABLES],
+    [Vector3<f64>; MAX_CABLES],
+    DistributionStatus,
+) {
+    let n = robot.n_cables().min(MAX_CABLES);
+    let mut u = [Vector3::zeros(); MAX_CABLES];
+    for i in 0..n {
+        let d = w[i].anchor_eff - p;
+        let l = d.norm();
+        if l > 1e-9 {
+            u[i] = d / l;
+        }
+    }
+    let dim = if robot.motion().is_planar() { 2 } else { 3 };
+    let mut active: u16 = 0;
+    for (i, s) in skip.iter().enumerate().take(n) {
+        if !s {
+            active |= 1 << i;
+        }
+    }
+    let mut tau = [0.0; MAX_CABLES];
+    // the pose and wrench have the robot's point dimension, so these cannot fail; on a
+    // failure the tensions stay at the lower limits (status infeasible)
+    let solved = ik.update(&p.as_slice()[..dim]).and_then(|_| {
+        distribute_tensions_over(robot, ik, &f.as_slice()[..dim], active, &mut tau[..n])
+    });
+    let (status, failed) = match solved {
+        Ok(st) => (st, tau[..n].iter().any(|t| !t.is_finite())),
+        Err(_) => (DistributionStatus::Infeasible, true),
+    };
+    for i in 0..n {
+        tau[i] = if skip[i] {
+            0.0
+        } else if failed {
+            w[i].tmin
+        } else {
+            tau[i]
+        };
+    }
+    (tau, u, status)
 }

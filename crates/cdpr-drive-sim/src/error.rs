@@ -34,6 +34,26 @@ pub enum SimError {
     /// The model simulator rejected its inputs.
     #[error("model simulator: {0}")]
     Model(#[from] cdpr_model::ModelError),
+    /// The drive would start the platform out of static equilibrium: at its start pose the
+    /// model's tension distribution finds no tensions within the limits that hold it, or one
+    /// cable would start slack. A configuration error of the robot file or the scenario.
+    #[error(
+        "robot `{robot}`: no static equilibrium at the start pose {pose_m:?} m within the tension limits: cable {cable:?} (range [{tension_min_n}, {tension_max_n}] N) {reason}"
+    )]
+    NoStaticEquilibrium {
+        /// Robot name.
+        robot: String,
+        /// Start pose (first waypoint), world, m.
+        pose_m: [f64; 3],
+        /// The cable that blocks the equilibrium (`None`: the cables do not span the wrench).
+        cable: Option<usize>,
+        /// That cable's lower tension limit, N (NaN without a cable).
+        tension_min_n: f64,
+        /// That cable's upper tension limit, N (NaN without a cable).
+        tension_max_n: f64,
+        /// What the cable would have to do.
+        reason: &'static str,
+    },
     /// This plant supports point-mass platforms only.
     #[error("motion type {motion} is not supported by the simulated plant (point masses only)")]
     UnsupportedMotion {

@@ -107,6 +107,48 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
     Ok(())
 }
 
+/// Tensions holding the platform at rest at the start pose `p0` (world, m), from the model's
+/// tension distribution (`cdpr_model::tension::static_equilibrium`).
+///
+/// # Errors
+/// [`SimError::NoStaticEquilibrium`] naming the robot, the cable and its tension range when
+/// no tensions within the limits hold the platform there, or when one would start slack
+/// (0 N: a robot with `tension_min_n = 0`): the drive would start with the platform falling
+/// or a slack cable, which the guard rightly reads as a broken one.
+pub fn start_tensions(robot: &Robot, p0: &[f64; 3]) -> Result<[f64; MAX_CABLES], SimError> {
+    let dim = robot.motion().point_dim();
+    let mut ik = cdpr_model::kinematics::Kinematics::new(robot);
+    let eq = cdpr_model::tension::static_equilibrium(robot, &mut ik, &p0[..dim])?;
+    let fail = |cable: Option<usize>, reason: &'static str| {
+        let (lo, hi) = cable
+            .and_then(|i| robot.cables().get(i))
+            .map_or((f64::NAN, f64::NAN), |c| (c.tension_min_n, c.tension_max_n));
+        SimError::NoStaticEquilibrium {
+            robot: robot.name().to_owned(),
+            pose_m: *p0,
+            cable,
+            tension_min_n: lo,
+            tension_max_n: hi,
+            reason,
+        }
+    };
+    match eq.status {
+        cdpr_model::tension::DistributionStatus::Feasible => {}
+        _ => {
+            return Err(match eq.blocking {
+                Some((i, true)) => fail(Some(i), "would have to be slacker than its lower limit"),
+                Some((i, false)) => fail(Some(i), "would have to exceed its upper limit"),
+                None => fail(None, "the cable directions do not span the gravity wrench"),
+            });
+        }
+    }
+    let n = robot.n_cables().min(MAX_CABLES);
+    if let Some(i) = (0..n).find(|i| eq.tension_n[*i] <= 0.0) {
+        return Err(fail(Some(i), "would start slack (0 N)"));
+    }
+    Ok(eq.tension_n)
+}
+
 pub(crate) fn nonzero(x: u64) -> u64 {
     if x == 0 { 1 } else { x }
 }
@@ -121,7 +163,7 @@ impl DriveSim {
         let d = scenario.drive;
         let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
         let p0 = scenario.waypoints[0].position_in_world_m;
-        let tau0 = ctrl.static_tensions(&p0);
+        let tau0 = start_tensions(robot, &p0)?;
         let plant = Plant::new(robot, p0, &tau0, scenario.period_s)?;
         let n = robot.n_cables().min(MAX_CABLES);
         let mut rad_per_count = [0.0; MAX_CABLES];

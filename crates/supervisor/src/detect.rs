@@ -10,6 +10,16 @@
 //! 3. leave-one-out FK residual (redundancy >= 2): the fit without the broken cable is consistent,
 //!    all others are not.
 //!
+//! 4. the same winch-model tension as a mean over the last `m` samples, `m` in
+//!    [`WINDOWS`] (the momentum form of 2.10, no differentiated rate: over a window the drum
+//!    equation integrates to `int T dt = I (beta_d(t) - beta_d(t - m dt)) + C int beta_d dt +
+//!    r int tau dt`, so the mean tension over the window is
+//!    `(sum_j T_j dt_j - I (beta_d,k - beta_d,k-m) - C sum_j (beta_d,j + beta_d,j-1) dt_j / 2) /
+//!    (r sum_j dt_j)`). Its encoder-rate noise is `sqrt(2) sigma_rate I / (r m dt)`, `m` times
+//!    below the one-sample estimate: on `stadium_camera` (`I / r = 13 kg m`) the one-sample
+//!    estimate has ~38 N of noise at 0.002 rad/s of rate noise, as much as a lightly loaded
+//!    cable carries, while the 16-sample mean has ~2.4 N. See `docs/detection.md`.
+//!
 //! A cable votes when its tension estimate (or measurement) is below
 //! `max(slack_fraction * tension_min_n, slack_floor_n)`, or when it is the unique consistent
 //! leave-one-out exclusion while the full fit is inconsistent. `debounce_cycles` consecutive votes
@@ -33,6 +43,141 @@ use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
 pub const MAX_ACCEL_GAP: u64 = 4;
+
+/// Lengths (samples) of the windows over which the winch-model tension is averaged
+/// (residual 4 of the module docs). The longest bounds the declaration delay of a cut seen
+/// only by it (its mean falls below `slack_fraction` of the level `1 - slack_fraction` of
+/// the way through the window, plus the debounce: ~13 cycles); shorter windows decide
+/// sooner when the drop is large against their noise.
+pub const WINDOWS: [usize; 4] = [2, 4, 8, 16];
+
+/// Largest window, samples.
+pub const MAX_WINDOW: usize = 16;
+
+/// Samples of nominal statistics (running mean and mean absolute deviation of each windowed
+/// estimate) before its votes count: until then the mean is a cumulative average and the
+/// deviation not yet representative. About two time constants of the mean (1 / 0.02).
+pub const WINDOW_WARMUP: u32 = 100;
+
+/// A windowed estimate votes when it lies more than this many mean absolute deviations
+/// (its own, measured in nominal flight: encoder noise, model mismatch and the real tension
+/// variation around the 50 ms mean) below its level. For Gaussian noise the mean absolute
+/// deviation is `sqrt(2 / pi) sigma ~ 0.8 sigma`, so 7.5 of them are 6 sigma: a one-sided
+/// tail of 1e-9 per test. Windowed estimates are correlated over their window, so the
+/// debounce does not multiply their tails; the factor alone is sized for < 1 false vote in
+/// 10 armed hours per window and cable (3.6e7 cycles), see `docs/detection.md`.
+pub const WINDOW_SIGMA_FACTOR: f64 = 7.5;
+
+/// A windowed estimate is "slack" below this fraction of its level: the midpoint between the
+/// intact hypothesis (the level) and the cut one (0 N), the decision boundary of two equal
+/// noise distributions. Wider than `slack_fraction` (0.35) of the one-sample rule because a
+/// model mismatch biases both hypotheses alike (a damping error `dC` by `dC beta_d / r`): the
+/// drop of a cut is then the whole tension while the level includes the bias.
+pub const WINDOW_SLACK_FRACTION: f64 = 0.5;
+
+/// Ring buffer of the last [`MAX_WINDOW`] samples of one cable's winch signals and the
+/// nominal statistics of its windowed tension estimates.
+#[derive(Debug, Clone, Copy)]
+struct WinchWindow {
+    /// Motor torque of sample j times its interval, N m s (index: ring slot).
+    torque_dt: [f64; MAX_WINDOW + 1],
+    /// Pulley rate of sample j, rad/s.
+    rate: [f64; MAX_WINDOW + 1],
+    /// Interval from sample j-1 to j, s.
+    dt: [f64; MAX_WINDOW + 1],
+    /// Slot of the newest sample.
+    head: usize,
+    /// Consecutive valid intervals ending at the newest sample (<= MAX_WINDOW).
+    fill: usize,
+    /// Running mean of each window's estimate, N.
+    mean_n: [f64; WINDOWS.len()],
+    /// Running mean absolute deviation of each window's estimate, N.
+    dev_n: [f64; WINDOWS.len()],
+    /// Statistics updates so far (saturating).
+    count: [u32; WINDOWS.len()],
+}
+
+impl Default for WinchWindow {
+    fn default() -> Self {
+        Self {
+            torque_dt: [0.0; MAX_WINDOW + 1],
+            rate: [0.0; MAX_WINDOW + 1],
+            dt: [0.0; MAX_WINDOW + 1],
+            head: 0,
+            fill: 0,
+            mean_n: [0.0; WINDOWS.len()],
+            dev_n: [0.0; WINDOWS.len()],
+            count: [0; WINDOWS.len()],
+        }
+    }
+}
+
+impl WinchWindow {
+    /// Appends a sample; `interval_s` is `None` when the interval from the previous sample is
+    /// not trusted (the windows restart at this sample).
+    fn push(&mut self, torque_nm: f64, rate_rad_s: f64, interval_s: Option<f64>) {
+        self.head = (self.head + 1) % (MAX_WINDOW + 1);
+        let dt = interval_s.unwrap_or(0.0);
+        self.torque_dt[self.head] = torque_nm * dt;
+        self.rate[self.head] = rate_rad_s;
+        self.dt[self.head] = dt;
+        self.fill = match interval_s {
+            Some(_) => (self.fill + 1).min(MAX_WINDOW),
+            None => 0,
+        };
+    }
+
+    /// Mean winch-model tension over each window of [`WINDOWS`] (NaN where the buffer holds
+    /// fewer valid intervals), N.
+    fn estimates(&self, c: &crate::params::CableParams, out: &mut [f64; WINDOWS.len()]) {
+        let (mut sum_t, mut sum_w, mut sum_dt) = (0.0, 0.0, 0.0);
+        let mut w = 0;
+        *out = [f64::NAN; WINDOWS.len()];
+        let newest = self.rate[self.head];
+        for m in 1..=self.fill {
+            let j = (self.head + MAX_WINDOW + 1 - (m - 1)) % (MAX_WINDOW + 1);
+            let prev = (j + MAX_WINDOW) % (MAX_WINDOW + 1);
+            sum_t += self.torque_dt[j];
+            sum_w += 0.5 * (self.rate[j] + self.rate[prev]) * self.dt[j];
+            sum_dt += self.dt[j];
+            if w < WINDOWS.len() && m == WINDOWS[w] {
+                let mean = (sum_t
+                    - c.winch_inertia_kg_m2 * (newest - self.rate[prev])
+                    - c.winch_damping_nm_s_per_rad * sum_w)
+                    / (c.drum_radius_m * sum_dt);
+                out[w] = if mean.is_finite() { mean } else { f64::NAN };
+                w += 1;
+            }
+        }
+    }
+
+    /// Updates the nominal statistics of each window with its estimate (NaN skipped).
+    fn learn(&mut self, est: &[f64; WINDOWS.len()]) {
+        for w in 0..WINDOWS.len() {
+            let t = est[w];
+            if !t.is_finite() {
+                continue;
+            }
+            self.count[w] = self.count[w].saturating_add(1);
+            // cumulative average first, then exponential (~50 ms mean, ~100 ms deviation)
+            let k = f64::from(self.count[w]);
+            let a_mean = (1.0 / k).max(0.02);
+            let a_dev = (1.0 / k).max(0.01);
+            if self.count[w] == 1 {
+                self.mean_n[w] = t;
+                self.dev_n[w] = 0.0;
+            } else {
+                self.dev_n[w] += a_dev * ((t - self.mean_n[w]).abs() - self.dev_n[w]);
+                self.mean_n[w] += a_mean * (t - self.mean_n[w]);
+            }
+        }
+    }
+
+    /// Forgets the samples and the statistics.
+    fn reset(&mut self) {
+        *self = Self::default();
+    }
+}
 
 /// Debounce of a second break when the winch reel-in deficit confirms it, cycles (instead of
 /// `recovery_debounce_cycles`). A broken cable's estimate stays at ~0 against a commanded
@@ -80,6 +225,7 @@ pub struct Detector {
     ref_n: [f64; MAX_CABLES],
     dev_n: [f64; MAX_CABLES],
     has_ref: bool,
+    windows: [WinchWindow; MAX_CABLES],
 }
 
 impl Default for Detector {
@@ -94,6 +240,7 @@ impl Default for Detector {
             ref_n: [0.0; MAX_CABLES],
             dev_n: [0.0; MAX_CABLES],
             has_ref: false,
+            windows: [WinchWindow::default(); MAX_CABLES],
         }
     }
 }
@@ -127,6 +274,36 @@ impl Detector {
         self.has_prev = false;
         self.has_ref = false;
         self.votes = [0; MAX_CABLES];
+        for w in &mut self.windows {
+            w.reset();
+        }
+    }
+
+    /// Residual 4: some window's mean tension is below the slack threshold of its level
+    /// ([`WINDOW_SLACK_FRACTION`] of its running mean, at most half of `tension_min_n`, at
+    /// least `slack_floor_n`) and more than [`WINDOW_SIGMA_FACTOR`] of its own mean absolute
+    /// deviations below that level, after [`WINDOW_WARMUP`] samples of statistics.
+    fn window_vote(
+        &self,
+        c: &crate::params::CableParams,
+        cfg: &SupervisorConfig,
+        i: usize,
+        est: &[f64; WINDOWS.len()],
+    ) -> bool {
+        let w = &self.windows[i];
+        (0..WINDOWS.len()).any(|k| {
+            let t = est[k];
+            let level = w.mean_n[k];
+            if !(t.is_finite() && w.count[k] >= WINDOW_WARMUP) {
+                return false;
+            }
+            let mut thr = WINDOW_SLACK_FRACTION * level.max(c.tension_min_n);
+            if c.tension_min_n > 0.0 {
+                thr = thr.min(0.5 * c.tension_min_n);
+            }
+            let thr = thr.max(cfg.slack_floor_n);
+            t < thr && level - t > WINDOW_SIGMA_FACTOR * w.dev_n[k]
+        })
     }
 
     /// Runs one detection step, fills `res` and returns the cable declared broken this cycle.
@@ -155,6 +332,12 @@ impl Detector {
         };
         let accel_ok =
             self.has_prev && dt > 0.5 * period && dt < (MAX_ACCEL_GAP as f64 + 0.5) * period;
+        let interval = accel_ok.then_some(dt);
+        let mut win_est = [[f64::NAN; WINDOWS.len()]; MAX_CABLES];
+        for i in 0..n {
+            self.windows[i].push(s.torque_nm[i], s.rate_rad_s[i], interval);
+            self.windows[i].estimates(&robot.cables[i], &mut win_est[i]);
+        }
         let all = full_mask(n);
         let active = all & !d.broken;
         // full fit over the still-trusted cables
@@ -245,7 +428,10 @@ impl Detector {
             let measured = s.tension_n[i];
             let slack = (accel_ok && self.has_ref && tau_hat < thr && clear_drop)
                 || (measured.is_finite() && measured < thr);
-            let vote = slack || loo_vote == Some(i);
+            // residual 4 (nominal flight only: during a recovery the guard commands the
+            // tensions itself and the rules above apply)
+            let windowed = d.expected_n.is_none() && self.window_vote(c, cfg, i, &win_est[i]);
+            let vote = slack || windowed || loo_vote == Some(i);
             self.votes[i] = if vote {
                 self.votes[i].saturating_add(1)
             } else {
@@ -290,6 +476,11 @@ impl Detector {
                 }
             }
             self.has_ref = true;
+        }
+        for i in 0..n {
+            if self.votes[i] == 0 {
+                self.windows[i].learn(&win_est[i]);
+            }
         }
         res.votes = self.votes;
         self.prev_rate_rad_s = s.rate_rad_s;
