@@ -6,7 +6,8 @@
 //!   last status the daemon published (status k is published just before record k) and
 //!   replays bit for bit;
 //! - a clean stop: the file holds every cycle the daemon stepped (its own count) and replays;
-//! - a daemon whose recorder never subscribes fails at start-up with the service named.
+//! - a daemon whose recorder never subscribes fails at start-up with the service named; a wait
+//!   that is not a duration is refused.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod harness;
@@ -240,4 +241,19 @@ fn a_daemon_without_its_recorder_fails_at_start_up() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no flight recorder subscribed"), "{err}");
     assert!(err.contains(&format!("cdpr-guard/{inst}/records")), "{err}");
+    // a wait that is not a duration is refused by name before anything starts
+    for bad in ["-1", "NaN", "inf"] {
+        let o = Command::new(guard_bin())
+            .env("CDPR_GUARD_NO_RT", "1")
+            .arg("run")
+            .arg("--robot")
+            .arg(config(ROBOT))
+            .args(["--instance", &inst, "--recorder", "process"])
+            .arg(format!("--recorder-wait-s={bad}"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("--recorder-wait-s"), "{bad}: {err}");
+    }
 }

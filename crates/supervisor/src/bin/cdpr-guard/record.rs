@@ -23,6 +23,15 @@ pub enum RecorderKind {
     Process,
 }
 
+/// A duration in seconds: finite and >= 0 (clap refuses anything else, naming the option).
+fn seconds(text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|e| format!("{text:?}: {e}"))?;
+    if Duration::try_from_secs_f64(v).is_err() {
+        return Err(format!("{text:?}: not a finite number of seconds >= 0"));
+    }
+    Ok(v)
+}
+
 /// `run`'s recorder options.
 #[derive(Debug, Clone, Copy, Args)]
 pub struct RecorderArg {
@@ -31,7 +40,7 @@ pub struct RecorderArg {
     #[arg(long, value_enum, default_value_t = RecorderKind::Thread)]
     pub recorder: RecorderKind,
     /// With `--recorder process`: longest wait at start-up for the recorder to subscribe, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = seconds)]
     pub recorder_wait_s: f64,
 }
 
@@ -65,7 +74,7 @@ pub struct RecordArgs {
     pub mcap_segment_s: Option<f64>,
     /// Give up (finishing an empty log) when no daemon published within this many seconds
     /// (default: wait until a signal).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = seconds)]
     pub wait_s: Option<f64>,
 }
 
