@@ -66,7 +66,7 @@ pub enum EllipseError {
         /// What is required.
         reason: &'static str,
     },
-    /// The collision box does not lie below the anchor plane (at some footprint corner).
+    /// The collision box top is above the anchor plane over its whole footprint.
     #[error("collision box top {box_top_m} m must lie below the anchor plane {anchor_height_m} m")]
     BoxAboveAnchors {
         /// Top of the box (world vertical), m.

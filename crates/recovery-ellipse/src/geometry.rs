@@ -246,14 +246,18 @@ impl Canonical {
             [hi[0], hi[1]],
             [lo[0], hi[1]],
         ];
-        for c in &footprint {
-            let ph = plane[0] * c[0] + plane[1] * c[1] + plane[2];
-            if hi[2] - ph > 1e-9 {
-                return Err(EllipseError::BoxAboveAnchors {
-                    box_top_m: geo.box_max_in_world[2],
-                    anchor_height_m: ph + origin[2],
-                });
-            }
+        // The box top must be below the anchor plane somewhere over the footprint (level:
+        // below the anchors); where the plane dips below it, the height limit z_max (D.13e)
+        // cuts the box.
+        let ph_max = footprint
+            .iter()
+            .map(|c| plane[0] * c[0] + plane[1] * c[1] + plane[2])
+            .fold(f64::NEG_INFINITY, f64::max);
+        if hi[2] - ph_max > 1e-9 {
+            return Err(EllipseError::BoxAboveAnchors {
+                box_top_m: geo.box_max_in_world[2],
+                anchor_height_m: ph_max + origin[2],
+            });
         }
         let mut dmax: f64 = 0.0;
         for a in &anchors {

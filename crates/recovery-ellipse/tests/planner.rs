@@ -304,7 +304,9 @@ fn bad_input_is_a_typed_error() {
         Err(EllipseError::DegenerateAnchors { .. })
     ));
     let mut g = stadium(3);
-    g.anchors_in_world[0][2] = -1.0;
+    for a in &mut g.anchors_in_world[..3] {
+        a[2] = -1.0;
+    }
     assert!(matches!(
         Canonical::new(&g),
         Err(EllipseError::BoxAboveAnchors { .. })
