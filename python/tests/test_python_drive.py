@@ -12,7 +12,8 @@
   frozen, kept publishing commands that repeat the last `answers_seq`, and the drive stops
   locally on the `SafeStop` it reads when it resumes; after a hard exit the guard flags the
   drive dead and goes to `SafeStop`;
-- a cable cut on the Python plant: the guard names it and flies the recovery, the drive
+- a cable cut on the Python plant (stadium_camera: ellipse, planar_square_4: linear): the
+  guard names it and flies the recovery, the drive
   applies the guard's torques; SIGKILL of the guard: the drive stops on its `T_cmd`;
 - a drive first that follows the old page (no notifier event ids) stops the guard with
   `IncompatibleNotifierDroppedEvent`.
@@ -319,30 +320,30 @@ def test_python_drive_against_the_daemon(
         assert 0 <= drive["exit_last_seq"] - answered.pop() <= 50
 
 
-CUT_AT_S, CUT_CABLE, KILL_AFTER_S = 1.5, 3, 1.5
+CUT_AT_S, KILL_AFTER_S = 1.5, 1.5
 
 
-def run_cut(guard_bin: Path, tmp: Path, instance: str) -> None:
-    """Guard, observer and a drive that loses `CUT_CABLE`; the guard is SIGKILLed
+def run_cut(guard_bin: Path, tmp: Path, instance: str, robot: Path, cable: int) -> None:
+    """Guard, observer and a drive on `robot` that loses `cable`; the guard is SIGKILLed
     `KILL_AFTER_S` after the cut."""
     procs = Procs()
     try:
         guard = procs.start(
-            [str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
+            [str(guard_bin), "run", "--robot", str(robot), "--instance", instance, "--arm",
              "--duration-s", "20"],
             tmp / "guard.log",
         )
         time.sleep(1.0)
         assert guard.poll() is None, (tmp / "guard.log").read_text()
         observer = procs.start(
-            _py("observe", "--robot", str(STADIUM), "--instance", instance,
+            _py("observe", "--robot", str(robot), "--instance", instance,
                 "--duration", "5.5", "--report", str(tmp / "observer.json")),
             tmp / "observer.log",
         )
         time.sleep(0.3)
         drive = procs.start(
-            _py("drive", "--robot", str(STADIUM), "--instance", instance, "--duration", "5",
-                "--cut-at", str(CUT_AT_S), "--cut-cable", str(CUT_CABLE),
+            _py("drive", "--robot", str(robot), "--instance", instance, "--duration", "5",
+                "--cut-at", str(CUT_AT_S), "--cut-cable", str(cable),
                 "--report", str(tmp / "drive.json"),
                 "--rt-priority", str(DRIVE_RT_PRIORITY)),
             tmp / "drive.log",
@@ -357,16 +358,22 @@ def run_cut(guard_bin: Path, tmp: Path, instance: str) -> None:
         procs.stop_all()
 
 
+@pytest.mark.parametrize(
+    ("robot", "cable"),
+    [("stadium_camera", 3), ("planar_square_4", 0)],  # ellipse, linear recovery
+)
 def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
-    guard_bin: Path, tmp_path: Path
+    guard_bin: Path, tmp_path: Path, robot: str, cable: int
 ) -> None:
     """A cable cut on the Python plant: the guard detects it, names it, commands the
     recovery and the drive applies its torques (`FollowingGuard`); SIGKILL of the guard
-    during the recovery: no command any more, the drive stops by its own `T_cmd` watchdog."""
+    while the drive follows it: no command any more, the drive stops by its own `T_cmd`
+    watchdog."""
     for attempt in range(ATTEMPTS):
         tmp = tmp_path / f"attempt{attempt}"
         tmp.mkdir()
-        run_cut(guard_bin, tmp, f"pydrive{os.getpid()}cut{attempt}")
+        run_cut(guard_bin, tmp, f"pydrive{os.getpid()}cut{robot[:3]}{attempt}",
+                ROBOTS / f"{robot}.toml", cable)
         d = json.loads((tmp / "drive.json").read_text())
         if not starved(d):
             break
@@ -375,7 +382,7 @@ def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
     obs = json.loads((tmp / "observer.json").read_text())
     assert d["commands_invalid"] == 0 and d["commands_stale"] == 0
     # the guard named the cut cable after the cut and flew a recovery
-    assert obs["detected_cable"] == CUT_CABLE
+    assert obs["detected_cable"] == cable
     assert obs["detected_mono_ns"] > d["cut_mono_ns"]
     assert obs["modes_in_order"][:3] == ["disarmed", "monitor", "recovery"], obs["modes_in_order"]
     assert d["command_modes"].get("recovery", 0) > 100
