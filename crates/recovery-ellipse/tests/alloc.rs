@@ -1,5 +1,6 @@
 //! The real-time calls do not allocate: landing selection (all strategies), the verified
-//! `plan`, `sample(t)`, the feed-forward tensions and the exact verification.
+//! `plan`, `sample(t)`, the feed-forward tensions and the exact verification, on the level
+//! rectangle, the planar prototype and a general layout (anchors at different heights).
 #![allow(unsafe_code)]
 #![allow(clippy::unwrap_used, clippy::needless_range_loop, clippy::float_cmp)]
 mod common;
@@ -58,6 +59,15 @@ fn hot_calls_do_not_allocate() {
         velocity_in_world: [0.3, 0.1, 0.0],
     };
     let plan = spatial.plan(&s, Strategy::Heuristic).plan.unwrap();
+    // general layout (anchors at different heights, trapezoid footprint, D.13)
+    let uneven = uneven_planner(3);
+    let (pu, vu) = uneven_failure();
+    let su = FailureState {
+        position_in_world: pu,
+        velocity_in_world: vu,
+    };
+    let uplan = uneven.plan(&su, Strategy::Heuristic).plan.unwrap();
+    assert!(uneven.canonical().plane != [0.0; 3]);
     let pplan = planar.plan(&sp, Strategy::Barycenter).plan.unwrap();
     let mut out = [0.0; 4];
     let mut acc = 0.0;
@@ -72,6 +82,9 @@ fn hot_calls_do_not_allocate() {
         acc += p[0] + v[1] + a[2];
         assert!(plan.feedforward_tensions(t, &mut out));
         assert!(pplan.feedforward_tensions(t, &mut out));
+        let (p, v, a) = uplan.sample(t);
+        acc += p[0] + v[1] + a[2];
+        assert!(uplan.feedforward_tensions(t, &mut out));
         acc += out[0];
         if k % 20 == 0 {
             for st in [
@@ -81,6 +94,7 @@ fn hot_calls_do_not_allocate() {
             ] {
                 acc += spatial.select_landing(&s, st).t_min_s;
                 acc += planar.select_landing(&sp, st).t_min_s;
+                acc += uneven.select_landing(&su, st).t_min_s;
             }
             acc += f64::from(u8::from(
                 spatial.plan(&s, Strategy::Barycenter).status == PlanStatus::Feasible,
@@ -91,6 +105,12 @@ fn hot_calls_do_not_allocate() {
             let rep = verify_plan(&short, &spatial.verify_bounds(), 1e-3);
             acc += f64::from(u8::from(rep.pass)) + rep.t_violation_s;
             acc += verify_plan(&pplan, &planar.verify_bounds(), 1e-3).min_tension_n;
+            acc += f64::from(u8::from(
+                uneven.plan(&su, Strategy::ThreeVar).status == PlanStatus::Feasible,
+            ));
+            acc += verify_plan(&uplan, &uneven.verify_bounds(), 1e-3).max_tension_n;
+            let ushort = uplan.with_duration(0.2 * uplan.ellipse().duration_s);
+            acc += verify_plan(&ushort, &uneven.verify_bounds(), 1e-3).samples as f64;
         }
     }
     ACTIVE.with(|a| a.set(false));

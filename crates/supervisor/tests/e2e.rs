@@ -28,6 +28,7 @@ fn demo_two_processes_per_shipped_scenario() {
         .unwrap_or(1);
     let scenarios = [
         ("stadium_camera", "stadium_camera_ellipse"),
+        ("stadium_uneven", "stadium_uneven_ellipse"),
         ("planar_square_4", "planar_square_linear"),
         ("prototype_2dof", "prototype_2dof_break"),
     ];

@@ -65,3 +65,34 @@ pub fn thesis_failure() -> ([f64; 3], [f64; 3]) {
         [7.31 * d[0] / n, 7.31 * d[1] / n, 7.31 * d[2] / n],
     )
 }
+
+/// Uneven stadium rig of `configs/robots/stadium_uneven.toml` (anchors at 32-48 m, trapezoid
+/// footprint, z up from the floor), tension window of its weaker cables.
+pub fn uneven(broken: usize) -> EllipseGeometry {
+    EllipseGeometry {
+        anchors_in_world: [
+            [0.0, 0.0, 36.0],
+            [118.0, 6.0, 44.0],
+            [104.0, 78.0, 32.0],
+            [10.0, 70.0, 48.0],
+        ],
+        n_cables: 4,
+        broken_cable: broken,
+        planar: false,
+        mass_kg: 45.0,
+        g_m_s2: 9.81,
+        tension_min_n: 50.0,
+        tension_max_n: 4000.0,
+        box_min_in_world: [14.0, 10.0, 1.0],
+        box_max_in_world: [100.0, 66.0, 30.0],
+    }
+}
+
+pub fn uneven_planner(broken: usize) -> EllipsePlanner {
+    EllipsePlanner::new(uneven(broken), PlannerSettings::thesis(false)).unwrap()
+}
+
+/// Mid-pass failure of the shipped uneven scenario (cable 3 cut at 8.8 m/s).
+pub fn uneven_failure() -> ([f64; 3], [f64; 3]) {
+    ([61.0, 39.5, 10.5], [7.81, 3.91, 0.47])
+}
