@@ -21,8 +21,9 @@ use crate::readiness;
 use crate::recovery::RecoveryPlanners;
 use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 
-/// Most nominal periods one core step may age the stale-sample watchdog by: covers a listener
-/// wake-up up to 32 ms late (the kernel's coarse timer), not a host pause of the guard itself.
+/// Most nominal periods one core step may age the stale-sample watchdog by: covers a daemon
+/// step up to 32 ms late (its loop descheduled by the host), not a host pause of the guard
+/// itself.
 pub const MAX_AGING_PERIODS: u64 = 32;
 
 /// Maximum number of safe points kept by the core.
@@ -55,6 +56,11 @@ pub struct Supervisor {
     detector: Detector,
     counters: Counters,
     cycles_since_valid: u32,
+    /// Core steps since the last valid sample.
+    steps_since_valid: u32,
+    /// Time since the last valid sample, ns (each step's share clamped at
+    /// `MAX_AGING_PERIODS` periods).
+    ns_since_valid: u64,
     consecutive_invalid: u32,
     last_sample: Sample,
     has_estimate: bool,
@@ -103,6 +109,8 @@ impl Supervisor {
             detector: Detector::default(),
             counters: Counters::default(),
             cycles_since_valid: u32::MAX / 2,
+            steps_since_valid: u32::MAX / 2,
+            ns_since_valid: 0,
             consecutive_invalid: 0,
             last_sample: Sample::ZERO,
             has_estimate: false,
@@ -356,20 +364,13 @@ impl Supervisor {
         let dt_ns = now_ns.saturating_sub(self.last_now_ns);
         let dt_s = dt_ns as f64 * 1e-9;
         self.last_now_ns = now_ns;
-        // Nominal periods this step covers (at least one, at most MAX_AGING_PERIODS): a step
-        // that comes late because the daemon's listener wait wakes on a coarse timer while no
-        // sample arrives ages the stale-sample watchdog by the time that really passed, so the
-        // watchdog measures time, not steps. A longer single gap means the guard itself was
-        // not running (a host pause that froze both processes): that is not evidence of a
-        // stale drive, and the following steps keep aging the watchdog if samples stay away.
-        let periods = u32::try_from(
-            dt_ns
-                .saturating_add(self.cfg.cycle_ns / 2)
-                .checked_div(self.cfg.cycle_ns)
-                .unwrap_or(1)
-                .clamp(1, MAX_AGING_PERIODS),
-        )
-        .unwrap_or(1);
+        // This step's share of the stale-sample watchdog's time: the time that really passed
+        // (a step that comes late because the daemon's loop was descheduled ages the watchdog
+        // by it, so the watchdog measures time, not steps), at most MAX_AGING_PERIODS periods:
+        // a longer single gap means the guard itself was not running (a host pause that froze
+        // both processes), which is not evidence of a stale drive; the following steps keep
+        // aging the watchdog if samples stay away.
+        let aged_ns = dt_ns.min(MAX_AGING_PERIODS.saturating_mul(self.cfg.cycle_ns));
 
         // (1) validate
         let accepted = self.validate(input, now_ns, &mut ev);
@@ -378,11 +379,26 @@ impl Supervisor {
         let mut fk_res = f64::NAN;
         if let Some(s) = &accepted {
             self.cycles_since_valid = 0;
+            self.steps_since_valid = 0;
+            self.ns_since_valid = 0;
             // (2) estimate
             fk_res = self.estimate(s, &mut lengths, &mut rates);
             self.last_sample = *s;
         } else {
-            self.cycles_since_valid = self.cycles_since_valid.saturating_add(periods);
+            // periods without a valid sample: the elapsed time in whole periods (rounded once,
+            // over the whole gap: per-step rounding over-counted the gap when late and early
+            // steps alternate), and never fewer than the steps taken (a core stepped without
+            // a clock, e.g. lockstep tests, counts one period per step)
+            self.steps_since_valid = self.steps_since_valid.saturating_add(1);
+            self.ns_since_valid = self.ns_since_valid.saturating_add(aged_ns);
+            let by_time = self
+                .ns_since_valid
+                .saturating_add(self.cfg.cycle_ns / 2)
+                .checked_div(self.cfg.cycle_ns)
+                .unwrap_or(0);
+            self.cycles_since_valid = self
+                .steps_since_valid
+                .max(u32::try_from(by_time).unwrap_or(u32::MAX));
             self.counters.missed_samples = self.counters.missed_samples.saturating_add(1);
             if self.has_estimate && dt_s > 0.0 && dt_s < 0.1 {
                 self.p += self.v * dt_s; // dead reckoning between samples

@@ -109,7 +109,18 @@ impl Rig {
         request: OperatorRequest,
         ports: &Capture,
     ) -> Option<u64> {
-        self.now_ns += PERIOD_NS;
+        self.cycle_after(PERIOD_NS, drive, request, ports)
+    }
+
+    /// [`Self::cycle`] `dt_ns` after the previous one.
+    fn cycle_after(
+        &mut self,
+        dt_ns: u64,
+        drive: Option<&mut DriveSim>,
+        request: OperatorRequest,
+        ports: &Capture,
+    ) -> Option<u64> {
+        self.now_ns += dt_ns;
         let mut input = CycleInput {
             request,
             ..CycleInput::EMPTY
@@ -261,4 +272,47 @@ fn failed_publishes_are_counted_and_the_stale_bit_follows_the_watchdog() {
             assert_eq!(s.mode, SupervisorMode::SafeStop as u32);
         }
     }
+}
+
+#[test]
+fn stale_watchdog_measures_the_gap_when_tick_steps_jitter() {
+    // a loaded host: after the drive falls silent the daemon's empty steps come alternately
+    // 0.6 ms late and on time (1.6 ms, 0.4 ms apart: one period on average). The watchdog
+    // must expire after stale_cycles periods of real time, not earlier (rounding each step
+    // to at least one period counted 3 periods per 2 ms)
+    let mut rig = Rig::new();
+    let ports = Capture::default();
+    let mut d = rig.drive(0x4444);
+    for k in 0..200 {
+        let req = if k == 20 {
+            OperatorRequest::Arm
+        } else {
+            OperatorRequest::None
+        };
+        rig.cycle(Some(&mut d), req, &ports);
+    }
+    assert_eq!(rig.sup.mode(), supervisor::Mode::Monitor);
+    let last_sample_ns = rig.now_ns;
+    let stale_ns = u64::from(SupervisorConfig::default().stale_cycles) * PERIOD_NS;
+    let mut tripped = None;
+    for k in 0..200u64 {
+        let dt = if k % 2 == 0 { 1_600_000 } else { 400_000 };
+        rig.cycle_after(dt, None, OperatorRequest::None, &ports);
+        let st = *ports.statuses.borrow().last().unwrap();
+        if st.mode == SupervisorMode::SafeStop as u32 {
+            tripped = Some(rig.now_ns - last_sample_ns);
+            assert!(st.alarm_flags & ALARM_STALE_SAMPLES != 0);
+            break;
+        }
+    }
+    let after_ns = tripped.expect("the silent drive trips the watchdog");
+    println!(
+        "tripped {:.1} ms after the last sample (stale after {:.1} ms)",
+        after_ns as f64 * 1e-6,
+        stale_ns as f64 * 1e-6
+    );
+    assert!(
+        after_ns > stale_ns && after_ns <= stale_ns + 2 * PERIOD_NS,
+        "tripped {after_ns} ns after the last sample"
+    );
 }
