@@ -144,6 +144,38 @@ def test_config_hash_equals_the_rust_binary_for_every_robot(guard_bin: Path) -> 
         assert wire.hash_hex(wire.config_hash(f)) == m.group(1), f.name
 
 
+def test_config_hash_of_an_edited_file_equals_the_rust_binary(
+    guard_bin: Path, tmp_path: Path
+) -> None:
+    """Unnamed cables (`cable<i>`), integer spelling, -0.0 and a changed value: the Python
+    canonical form follows the Rust one on each (and the value change moves the hash)."""
+    base = STADIUM.read_text()
+    edits = {
+        "unnamed": "\n".join(
+            line for line in base.splitlines() if not line.startswith('name = "A')
+        ),
+        "integer": base.replace("mass_kg = 30.0", "mass_kg = 30"),
+        "negzero": base.replace("gravity_in_world_m_s2 = [0.0,", "gravity_in_world_m_s2 = [-0.0,"),
+        "heavier": base.replace("mass_kg = 30.0", "mass_kg = 30.5"),
+    }
+    hashes = {}
+    for tag, text in edits.items():
+        assert text != base, tag
+        f = tmp_path / f"{tag}.toml"
+        f.write_text(text)
+        out = subprocess.run(
+            [str(guard_bin), "pose", "--robot", str(f), "--pose", "60,-40,-15"],
+            capture_output=True, text=True, check=True,
+        ).stdout
+        m = re.search(r"config hash ([0-9a-f]{16})", out)
+        assert m is not None, out
+        hashes[tag] = wire.hash_hex(wire.config_hash(f))
+        assert hashes[tag] == m.group(1), tag
+    stadium = wire.hash_hex(wire.config_hash(STADIUM))
+    assert hashes["integer"] == hashes["negzero"] == stadium
+    assert hashes["unnamed"] != stadium and hashes["heavier"] != stadium
+
+
 # --- the drive against the daemon --------------------------------------------------------
 
 
