@@ -203,6 +203,21 @@ class Procs:
                 p.wait()
 
 
+def wait_created(instance: str, proc: subprocess.Popen[str], log: Path) -> None:
+    """Waits until `proc` has opened (here: created) all five services of `instance`: the
+    command event is the last one both sides open."""
+    import iceoryx2 as iox2
+
+    name = iox2.ServiceName.new(f"cdpr-guard/{instance}/commands/event")
+    deadline = time.monotonic() + 30.0
+    while not iox2.Service.does_exist(
+        name, iox2.config.default(), iox2.MessagingPattern.Event, iox2.ServiceType.Ipc
+    ):
+        assert proc.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, "services not created in 30 s"
+        time.sleep(0.02)
+
+
 def _py(module: str, *args: str) -> list[str]:
     return [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(EXAMPLES)!r}); "
             f"from cdpr_drive.{module} import main; raise SystemExit(main(sys.argv[1:]))",
@@ -231,24 +246,24 @@ def run_pair(
     )
     guard_args = [
         str(guard_bin), "run", "--robot", str(STADIUM), "--instance", instance, "--arm",
-        "--duration-s", str(drive_s + 2.0), "--mcap", str(mcap),
+        "--duration-s", str(drive_s + 3.0), "--mcap", str(mcap),
     ]
     observer_args = _py(
         "observe", "--robot", str(STADIUM), "--instance", instance,
-        "--duration", str(drive_s + 2.5), "--report", str(tmp / "observer.json"),
+        "--duration", str(drive_s + 3.5), "--report", str(tmp / "observer.json"),
     )
     procs = Procs()
     try:
+        # the first process creates the services (checked), then the observer, the other
         if order == "guard_first":
             guard = procs.start(guard_args, tmp / "guard.log")
-            time.sleep(1.0)
-            assert guard.poll() is None, (tmp / "guard.log").read_text()
+            wait_created(instance, guard, tmp / "guard.log")
             observer = procs.start(observer_args, tmp / "observer.log")
             time.sleep(0.5)
             drive = procs.start(drive_args, tmp / "drive.log")
         else:
             drive = procs.start(drive_args, tmp / "drive.log")
-            time.sleep(0.5)
+            wait_created(instance, drive, tmp / "drive.log")
             observer = procs.start(observer_args, tmp / "observer.log")
             time.sleep(0.3)
             guard = procs.start(guard_args, tmp / "guard.log")
@@ -365,8 +380,7 @@ def run_cut(guard_bin: Path, tmp: Path, instance: str, robot: Path, cable: int) 
              "--duration-s", "20"],
             tmp / "guard.log",
         )
-        time.sleep(1.0)
-        assert guard.poll() is None, (tmp / "guard.log").read_text()
+        wait_created(instance, guard, tmp / "guard.log")
         observer = procs.start(
             _py("observe", "--robot", str(robot), "--instance", instance,
                 "--duration", "5.5", "--report", str(tmp / "observer.json")),
