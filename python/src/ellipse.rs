@@ -145,13 +145,14 @@ impl EllipsePlanner {
     /// `tension_max` (N, both or neither) replace the config's tension window (e.g. 200 N for
     /// the prototype's ellipse tests, thesis 7.2). Raises `PlanError`.
     #[new]
-    #[pyo3(signature = (robot, broken_cable, verify_dt = None, tension_min = None, tension_max = None))]
+    #[pyo3(signature = (robot, broken_cable, verify_dt = None, tension_min = None, tension_max = None, max_duration = None))]
     fn new(
         robot: &Robot,
         broken_cable: usize,
         verify_dt: Option<f64>,
         tension_min: Option<f64>,
         tension_max: Option<f64>,
+        max_duration: Option<f64>,
     ) -> PyResult<Self> {
         let over = match (tension_min, tension_max) {
             (None, None) => None,
@@ -183,6 +184,17 @@ impl EllipsePlanner {
             }
             set.verify_dt_s = dt;
         }
+        if let Some(t) = max_duration {
+            if !(t > 0.0) {
+                return Err(arg_err(
+                    ArgKind::Value,
+                    "max_duration",
+                    "a positive float (s) or inf",
+                    &t.to_string(),
+                ));
+            }
+            set.max_duration_s = t;
+        }
         let inner = RsPlanner::new(geo, set).map_err(|e| plan_err(&e))?;
         Ok(Self {
             inner,
@@ -196,6 +208,31 @@ impl EllipsePlanner {
     #[getter]
     fn z_max(&self) -> f64 {
         self.inner.z_max_in_world()
+    }
+
+    /// Plane through the intact anchors in world, `z = a x + b y + c`: numpy `[a, b, c]`
+    /// (zero slopes for level anchors; docs/ellipse-derivation.md D.13). Spatial robots only.
+    fn anchor_plane<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        if self.dim != 3 {
+            return Err(arg_err(
+                ArgKind::Value,
+                "robot",
+                "a spatial point-mass robot",
+                "a planar one",
+            ));
+        }
+        Ok(array1(
+            py,
+            self.inner.canonical().anchor_plane_in_world().to_vec(),
+        ))
+    }
+
+    /// Natural frequency of an ellipse centred at `p_c` (world), `sqrt(g / h)` with `h` its
+    /// depth below the anchor plane (D.13c), rad/s; `None` if `p_c` is not below the plane.
+    fn natural_frequency(&self, p_c: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+        let p = point(p_c, "p_c", self.dim)?;
+        let c = self.inner.canonical();
+        Ok(c.omega_sq_at(c.to_canonical(p)).map(f64::sqrt))
     }
 
     /// Limits at failure position `p_f` (and velocity `v_f`, default zero, for the omega window).

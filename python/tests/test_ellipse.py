@@ -99,3 +99,53 @@ def test_bit_for_bit_against_rust(reference) -> None:  # type: ignore[no-untyped
         assert same_bits(plan.tensions(t), unbits(ref["tau"]))
         rep = plan.verify(2e-3)
         assert same_bits(rep.min_tension, unbits(ref["min_tension"])) and rep.passed == ref["passed"]
+
+
+UNEVEN = cg.Robot.from_toml(config("stadium_uneven"))
+# mid-pass state of configs/scenarios/stadium_uneven_ellipse.toml (cable 3 cut at 8.8 m/s)
+P_U = np.array([61.0, 39.5, 10.5])
+V_U = np.array([7.81, 3.91, 0.47])
+ANCHORS_U = np.array([[0.0, 0.0, 36.0], [118.0, 6.0, 44.0], [104.0, 78.0, 32.0], [10.0, 70.0, 48.0]])
+
+
+def _plane(anchors: np.ndarray) -> np.ndarray:
+    """[a, b, c] of z = a x + b y + c through three anchors (independent numpy solve)."""
+    m = np.column_stack([anchors[:, 0], anchors[:, 1], np.ones(3)])
+    return np.linalg.solve(m, anchors[:, 2])
+
+
+@pytest.mark.parametrize("strategy", ["heuristic", "barycenter", "optimal"])
+def test_uneven_stadium_plan_is_the_general_layout_ellipse(strategy: str) -> None:
+    """Anchors at different heights, trapezoid footprint (docs/ellipse-derivation.md D.13)."""
+    pl = cg.EllipsePlanner(UNEVEN, 3)
+    plane = _plane(ANCHORS_U[:3])
+    np.testing.assert_allclose(pl.anchor_plane(), plane, rtol=1e-12, atol=1e-12)
+    plan = pl.plan(P_U, V_U, strategy=strategy)
+    assert plan.feasible, plan.status
+    # omega^2 = g / (depth of the centre below the plane of the intact anchors)
+    c = plan.center
+    depth = plane[0] * c[0] + plane[1] * c[1] + plane[2] - c[2]
+    assert plan.omega == pytest.approx(np.sqrt(9.81 / depth), rel=1e-12)
+    assert pl.natural_frequency(c) == pytest.approx(plan.omega, rel=1e-12)
+    # independent oracle: numerical acceleration of the samples, 3x3 force balance by numpy
+    t = np.linspace(0.0, plan.duration, 4001)[1:-1]
+    h = 2e-3
+    p, _, _ = plan.sample(t)
+    acc = (plan.sample(t + h)[0] - 2.0 * p + plan.sample(t - h)[0]) / h**2
+    tau = plan.tensions(t)
+    for k in range(0, t.size, 50):
+        u = ANCHORS_U[:3] - p[k]
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        ref = np.linalg.solve(u.T, 45.0 * (acc[k] + np.array([0.0, 0.0, 9.81])))
+        np.testing.assert_allclose(tau[k, :3], ref, rtol=1e-5, atol=0.05)
+        assert tau[k, 3] == 0.0
+    assert tau[:, :3].min() >= 50.0 - 1e-6 and tau[:, :3].max() <= 4000.0 + 1e-6
+    assert plan.verify(1e-3).passed
+
+
+def test_uneven_planner_max_duration_and_bad_input() -> None:
+    assert cg.EllipsePlanner(UNEVEN, 3, max_duration=1e-3).plan(P_U, V_U).status == "no_finite_time"
+    with pytest.raises(cg.ArgumentError):
+        cg.EllipsePlanner(UNEVEN, 3, max_duration=-1.0)
+    # a centre above the anchor plane has no natural frequency
+    assert cg.EllipsePlanner(UNEVEN, 3).natural_frequency([60.0, 40.0, 60.0]) is None

@@ -413,6 +413,18 @@ impl Canonical {
         self.plane[0] * x + self.plane[1] * y + self.plane[2]
     }
 
+    /// The anchor plane in world coordinates: `z = c[0] x + c[1] y + c[2]` (m; spatial; for
+    /// the planar case the anchor line `y = c[2]`).
+    pub fn anchor_plane_in_world(&self) -> [f64; 3] {
+        if self.planar {
+            return [0.0, 0.0, self.origin[1]];
+        }
+        let (r, o, pl) = (&self.rot, &self.origin, &self.plane);
+        let gx = pl[0] * r[0][0] + pl[1] * r[1][0];
+        let gy = pl[0] * r[0][1] + pl[1] * r[1][1];
+        [gx, gy, pl[2] + o[2] - gx * o[0] - gy * o[1]]
+    }
+
     /// Vertical depth of the canonical point `p` below the anchor plane,
     /// `h(p) = P(x, y) - z`, m (`-z` for level anchors).
     #[inline]
