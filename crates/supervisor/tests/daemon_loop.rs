@@ -1,11 +1,12 @@
 //! The stale-sample watchdog measures time even when the daemon loop wakes late
 //! (SUP-REQ-004): `cdpr-guard demo` on `fault_stall` (the drive publishes nothing for 5 ms at
-//! 0.8 s and for 300 ms at 1.5 s, two real processes over iceoryx2). The listener's timed
-//! wait can wake the loop only every scheduler tick (~10 ms) while no sample arrives; each
-//! core step then ages the watchdog by the nominal periods that passed. The log must show the
-//! guard going to SafeStop 100-150 ms after the last sample of the long stall (stale_cycles =
-//! 100 periods, plus the lateness of the coarse wake-ups) and staying there; the 5 ms stall is
-//! tolerated.
+//! 0.8 s and for 300 ms at 1.5 s, two real processes over iceoryx2). The daemon steps the
+//! core on every tick of its 1 kHz grid while no sample arrives; a step that comes late (the
+//! loop descheduled on a loaded host) ages the watchdog by the time that passed. The log must
+//! show the guard going to SafeStop 100-150 ms after the last sample of the long stall
+//! (stale_cycles = 100 periods, plus the lateness of descheduled wake-ups) and staying there;
+//! the 5 ms stall is tolerated. (Until issue 17 the listener's timed wait woke the loop only
+//! every scheduler tick, ~10 ms, while no sample arrived.)
 //!
 //! Before the fix the watchdog counted loop steps: a 300 ms stall gave ~30 steps and the run
 //! ended in Monitor. (A 100 us polling wait fixed the count but starved the drive's process on
@@ -68,9 +69,9 @@ fn sample_stall_trips_the_stale_watchdog_after_its_time() {
         span_cycles >= 250,
         "the long stall was not seen: {span_cycles} ms"
     );
-    // The watchdog measures time, not loop steps: the listener's timed wait may wake the loop
-    // a scheduler tick late while no sample arrives, and each step then ages the watchdog by
-    // the periods that passed. SafeStop must come after stale_cycles (100) periods of the
+    // The watchdog measures time, not loop steps: a step that comes late ages the watchdog by
+    // the periods that passed (and rounding happens once over the whole gap, so it never
+    // expires before 100 ms). SafeStop must come after stale_cycles (100) periods of the
     // stall and at most a few coarse wake-ups later (each step ages it by at most
     // MAX_AGING_PERIODS = 32 periods; 150 ms bound).
     let safe_stop_ns = modes
