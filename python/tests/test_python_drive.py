@@ -218,6 +218,15 @@ def wait_created(instance: str, proc: subprocess.Popen[str], log: Path) -> None:
         time.sleep(0.02)
 
 
+def wait_ready(ready: Path, proc: subprocess.Popen[str], log: Path) -> None:
+    """Waits for the drive's `--ready-file` (its clock starts then)."""
+    deadline = time.monotonic() + 30.0
+    while not ready.exists():
+        assert proc.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, "drive not ready in 30 s"
+        time.sleep(0.01)
+
+
 def _py(module: str, *args: str) -> list[str]:
     return [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(EXAMPLES)!r}); "
             f"from cdpr_drive.{module} import main; raise SystemExit(main(sys.argv[1:]))",
@@ -391,10 +400,11 @@ def run_cut(guard_bin: Path, tmp: Path, instance: str, robot: Path, cable: int) 
             _py("drive", "--robot", str(robot), "--instance", instance, "--duration", "5",
                 "--cut-at", str(CUT_AT_S), "--cut-cable", str(cable),
                 "--report", str(tmp / "drive.json"),
-                "--rt-priority", str(DRIVE_RT_PRIORITY)),
+                "--rt-priority", str(DRIVE_RT_PRIORITY), "--ready-file", str(tmp / "ready")),
             tmp / "drive.log",
         )
-        time.sleep(0.2 + CUT_AT_S + KILL_AFTER_S)
+        wait_ready(tmp / "ready", drive, tmp / "drive.log")
+        time.sleep(CUT_AT_S + KILL_AFTER_S)
         assert guard.poll() is None, (tmp / "guard.log").read_text()
         guard.kill()  # SIGKILL, by its handle
         guard.wait()
@@ -430,7 +440,9 @@ def test_python_drive_follows_a_recovery_and_stops_on_t_cmd_when_the_guard_dies(
     # the guard named the cut cable after the cut and flew a recovery
     assert obs["detected_cable"] == cable
     assert obs["detected_mono_ns"] > d["cut_mono_ns"]
-    assert obs["modes_in_order"][:3] == ["disarmed", "monitor", "recovery"], obs["modes_in_order"]
+    # (the observer may connect after the guard armed: `disarmed` need not be seen)
+    modes = [m for m in obs["modes_in_order"] if m != "disarmed"]
+    assert modes[:2] == ["monitor", "recovery"], obs["modes_in_order"]
     assert d["command_modes"].get("recovery", 0) > 100
     states = [s["state"] for s in d["states"]]
     assert states == ["nominal", "following_guard", "local_stop"], d["states"]

@@ -239,6 +239,8 @@ class Drive:
 
     def run(self) -> int:
         a = self.args
+        if a.ready_file:
+            Path(a.ready_file).write_text(str(self.t0_ns))
         period_ns = int(round(a.period_s * 1e9))
         dt = a.period_s
         next_ns = time.monotonic_ns()
@@ -320,6 +322,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--cut-at", type=float, default=None, help="cut a cable at this time, s")
     ap.add_argument("--cut-cable", type=int, default=0, help="cable index for --cut-at")
     ap.add_argument("--report", default=None, help="JSON report path")
+    ap.add_argument(
+        "--ready-file",
+        default=None,
+        help="written (start time, ns) once every service and port is open and the clock runs",
+    )
     ap.add_argument(
         "--rt-priority",
         type=int,
