@@ -5,7 +5,8 @@
 //!   prefix holding exactly the cycles the recorder reports, ends at most one cycle before the
 //!   last status the daemon published (status k is published just before record k) and
 //!   replays bit for bit;
-//! - a clean stop: the file holds every cycle the daemon stepped (its own count) and replays;
+//! - a clean stop, the recorder rotating its log: the run (every segment) holds every cycle the
+//!   daemon stepped (its own count) and replays;
 //! - a daemon whose recorder never subscribes fails at start-up with the service named; a wait
 //!   that is not a duration is refused.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -22,10 +23,13 @@ use supervisor::recorder::verify::check_log;
 
 const ROBOT: &str = "robots/planar_square_4.toml";
 
-fn spawn_recorder(inst: &str, mcap: &std::path::Path) -> Child {
-    Command::new(guard_bin())
-        .env("CDPR_GUARD_NO_RT", "1")
-        .arg("record")
+fn spawn_recorder(inst: &str, mcap: &std::path::Path, segment_s: Option<&str>) -> Child {
+    let mut c = Command::new(guard_bin());
+    c.arg("record");
+    if let Some(s) = segment_s {
+        c.args(["--mcap-segment-s", s]);
+    }
+    c.env("CDPR_GUARD_NO_RT", "1")
         .arg("--robot")
         .arg(config(ROBOT))
         .args(["--instance", inst])
@@ -117,7 +121,7 @@ fn sigkilled_daemon_loses_nothing_the_recorder_process_received() {
     let _ = drive_bin();
     cdpr_wire::quiet_iceoryx2_logs();
     let watch = StatusStamps::start(&inst, model.config_hash());
-    let mut rec = spawn_recorder(&inst, &mcap);
+    let mut rec = spawn_recorder(&inst, &mcap, None);
     let mut guard = spawn_guard(&inst, "30");
     let mut drive = spawn_drive(
         &config("scenarios/rel_flight.toml"),
@@ -192,7 +196,7 @@ fn clean_stop_records_every_cycle_the_daemon_stepped() {
     let out = out_dir("recprocend");
     let mcap = out.join("run.mcap");
     let _ = drive_bin();
-    let mut rec = spawn_recorder(&inst, &mcap);
+    let mut rec = spawn_recorder(&inst, &mcap, Some("0.6"));
     let mut guard = spawn_guard(&inst, "2.5");
     let mut drive = spawn_drive(
         &config("scenarios/rel_flight.toml"),
@@ -215,8 +219,17 @@ fn clean_stop_records_every_cycle_the_daemon_stepped() {
         .and_then(|s| s.rsplit(' ').next())
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no step count in: {gerr}"));
+    // rotated by the recorder process: read, checked and replayed from the first segment
+    let segs = supervisor::recorder::segments::run_segments(&mcap).unwrap();
+    assert!(
+        segs.len() >= 3,
+        "{} segments for 2.5 s at 0.6 s",
+        segs.len()
+    );
+    assert_eq!(report["segments"].as_u64(), Some(segs.len() as u64));
     let chk = check_log(&mcap).unwrap();
     assert!(chk.finished && chk.is_contiguous_prefix(), "{chk:?}");
+    assert_eq!(chk.segments, segs.len() as u64);
     assert_eq!(chk.counted_drops, 0, "{chk:?}");
     assert_eq!(chk.cycles, steps, "every stepped cycle recorded");
     let n = assert_replays(&mcap, &model, "recorder process, clean stop");
