@@ -4,8 +4,12 @@
 //!
 //! After the break the remaining cables (3 of the 4 stadium-camera cables, or 2 of the planar
 //! prototype's) fully constrain the point mass. The planner flies an ellipse at the natural
-//! frequency `omega_n = sqrt(-g / z_c)` whose amplitude decays with the quintic `U` to a
-//! landing point `p_c`, continuous in position and velocity with the detected failure state.
+//! frequency `omega_n = sqrt(g / h(p_c))` (`h` the depth of the landing point below the plane of
+//! the intact anchors; `sqrt(-g / z_c)` for the thesis's level anchors) whose amplitude decays
+//! with the quintic `U` to a landing point `p_c`, continuous in position and velocity with the
+//! detected failure state. Any spatial layout is supported (anchors at different heights, any
+//! footprint; docs/ellipse-derivation.md D.13): the tension analysis runs in coordinates sheared
+//! so that the anchor plane is level, where the thesis's formulas hold verbatim.
 //! Every formula is re-derived (see `docs/ellipse-derivation.md`): pseudo-tensions,
 //! conservative bounds and `T_min`, `z_max`, the `omega_n` window, `v_f,max` and `Gamma`.
 //! Beyond the thesis, every returned plan is verified by inverse dynamics on a fine grid, an

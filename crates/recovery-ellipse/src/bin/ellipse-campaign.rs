@@ -5,6 +5,7 @@
 //! 10 ms grid and a 1 % random sample on a 1 ms grid.
 //!
 //! `cargo run --release -p recovery-ellipse --bin ellipse-campaign -- --n 10000 --nv 100`
+//! (`--config configs/robots/stadium_uneven.toml` for the general layout, D.13).
 
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
@@ -341,6 +342,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!(
             "{side} no plan   {}",
             row(&|k| format!("{:>22}", st.infeasible[k]))
+        );
+        println!(
+            "{side} planned   {}",
+            row(&|k| format!(
+                "{:>22}",
+                format!("{:.1} %", 100.0 * (1.0 - st.infeasible[k] as f64 / states))
+            ))
         );
         if !args.no_verify {
             let (sv, vwall, vcpu) = run(&pl, &args, inside, true);
