@@ -303,7 +303,11 @@ pub fn run_timed(
         if now_i.duration_since(last_poll) >= Duration::from_millis(100) {
             last_poll = now_i;
             let ps = ep.poll_drive();
-            if drive_seen && ps.alive == 0 && ps.dead > 0 {
+            // a drive was seen and no drive node is alive any more: dead (a dead node is
+            // listed), or gone without a trace because another process's node creation
+            // already cleaned the dead node up (iceoryx2 cleans dead nodes host-wide), or
+            // exited cleanly; all three leave the winches without a drive
+            if drive_seen && ps.alive == 0 {
                 if drive_alive {
                     dead_session = last_session;
                 }

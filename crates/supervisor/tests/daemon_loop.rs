@@ -145,8 +145,17 @@ fn restarted_drive_is_alive_again_but_the_core_stays_stopped_until_rearm() {
         k_new - k_dead,
         k_alive - k_new
     );
-    // once alive again it stays alive (the second drive runs, then exits cleanly)
-    assert!(c[k_alive..].iter().all(|x| x.0.drive_alive));
+    // once alive again it stays alive while the second drive runs; after its clean exit no
+    // drive node is left, which is a drive gone too (declared within two 100 ms polls)
+    let last_sample = c.iter().rposition(|x| x.0.has_sample).unwrap();
+    assert!(c[k_alive..=last_sample].iter().all(|x| x.0.drive_alive));
+    if let Some(k_gone) = (last_sample..c.len()).find(|&k| !c[k].0.drive_alive) {
+        let dt_ms = (c[k_gone].0.now_ns - c[last_sample].0.now_ns) as f64 * 1e-6;
+        assert!(
+            dt_ms <= 250.0,
+            "clean exit declared gone {dt_ms:.1} ms late"
+        );
+    }
     // the core never resumes by itself: Disarmed / SafeStop from the kill on, no re-arm
     for (k, x) in c.iter().enumerate().skip(k_dead) {
         assert!(
@@ -156,5 +165,57 @@ fn restarted_drive_is_alive_again_but_the_core_stays_stopped_until_rearm() {
         );
         assert_ne!(x.0.request, 1, "cycle {k}: automatic arm");
     }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// Third test (SUP-REQ-011, issue 17): a killed drive is declared dead even when another
+/// process cleans its dead node up before the guard's next 100 ms poll (creating any iceoryx2
+/// node, or `try_cleanup_dead_nodes`, cleans dead nodes host-wide). The guard used to require
+/// a listed dead node, so it then saw neither an alive nor a dead drive and never raised
+/// drive-dead (only the stale watchdog reported the loss).
+#[test]
+fn drive_death_is_seen_after_another_process_cleaned_up_its_node() {
+    use harness::{config, instance, log, out_dir, signal, spawn_drive, spawn_guard, wait_exit};
+    let rp = config("robots/planar_square_4.toml");
+    let inst = instance("cleaned");
+    let out = out_dir("cleaned");
+    let mcap = out.join("run.mcap");
+    let sc = config("scenarios/rel_flight.toml");
+    harness::drive_bin();
+    let mut guard = spawn_guard(&rp, &inst, &mcap, true, 2.5);
+    let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth.json"), 12.0);
+    std::thread::sleep(std::time::Duration::from_millis(1200));
+    signal(&d1, "KILL");
+    wait_exit(&mut d1, 5.0);
+    // a third process cleans the dead drive's node up at once, before the guard's poll
+    cdpr_wire::quiet_iceoryx2_logs();
+    let node = cdpr_wire::create_node("cleaner").unwrap();
+    let cleaned = node.try_cleanup_dead_nodes();
+    println!("cleanup right after the kill: {cleaned:?}");
+    let _ = wait_exit(&mut guard, 10.0);
+    let log = log(&mcap);
+    let c = &log.cycles;
+    let armed = c
+        .iter()
+        .position(|x| x.1.supervisor_mode == "Monitor")
+        .expect("armed on the drive");
+    let last_sample = c
+        .iter()
+        .rposition(|x| x.0.has_sample)
+        .expect("samples were received");
+    let k_dead = (armed..c.len()).find(|&k| !c[k].0.drive_alive).expect(
+        "the killed drive is declared dead although its node was cleaned up by another process",
+    );
+    assert!(
+        k_dead > last_sample,
+        "declared dead while the drive was running"
+    );
+    // the 10 Hz poll declares it within two poll periods of its last sample
+    let dt_ms = (c[k_dead].0.now_ns - c[last_sample].0.now_ns) as f64 * 1e-6;
+    println!("drive declared dead {dt_ms:.1} ms after its last sample");
+    assert!(
+        dt_ms <= 250.0,
+        "drive declared dead {dt_ms:.1} ms after its last sample"
+    );
     std::fs::remove_dir_all(&out).ok();
 }
