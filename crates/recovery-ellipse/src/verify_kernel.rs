@@ -51,6 +51,8 @@ pub(crate) struct Kernel {
     anchors: [[f64; 3]; 3],
     /// Anchor plane `P(x, y) = plane . [x, y, 1]` (D.13; zero for level anchors).
     plane: [f64; 3],
+    /// Level anchors at canonical `z = 0` (the thesis frame): the shear is the identity.
+    level: bool,
     n_active: usize,
     sin_i: [f64; CHUNK],
     cos_i: [f64; CHUNK],
@@ -77,6 +79,7 @@ impl Kernel {
             n: c.n,
             anchors: c.anchors,
             plane: c.plane,
+            level: c.plane.iter().all(|&x| x == 0.0) && c.anchors.iter().all(|a| a[2] == 0.0),
             n_active: c.n_active,
             sin_i,
             cos_i,
@@ -87,37 +90,53 @@ impl Kernel {
     pub(crate) fn block(&self, k0: usize, m: usize, out: &mut Block) {
         let m = m.min(CHUNK);
         let (s0, c0) = (self.w * (k0 as f64 * self.dt)).sin_cos();
-        if self.n_active == 3 {
-            self.block_n::<3>(k0, m, s0, c0, out);
-        } else {
-            self.block_n::<2>(k0, m, s0, c0, out);
+        match (self.n_active == 3, self.level) {
+            (true, true) => self.block_n::<3, true>(k0, m, s0, c0, out),
+            (true, false) => self.block_n::<3, false>(k0, m, s0, c0, out),
+            (false, true) => self.block_n::<2, true>(k0, m, s0, c0, out),
+            (false, false) => self.block_n::<2, false>(k0, m, s0, c0, out),
         }
     }
 
     /// One sample at ellipse time `t` into slot 0 of `out` (the final instant `t = T`).
     pub(crate) fn single(&self, t: f64, out: &mut Block) {
         let (s, c) = (self.w * t).sin_cos();
-        if self.n_active == 3 {
-            self.eval::<3>(0, t, s, c, out);
-        } else {
-            self.eval::<2>(0, t, s, c, out);
+        match (self.n_active == 3, self.level) {
+            (true, true) => self.eval::<3, true>(0, t, s, c, out),
+            (true, false) => self.eval::<3, false>(0, t, s, c, out),
+            (false, true) => self.eval::<2, true>(0, t, s, c, out),
+            (false, false) => self.eval::<2, false>(0, t, s, c, out),
         }
     }
 
     /// The block with the cable count as a constant (fully unrolled inner loops).
     #[inline(always)]
-    fn block_n<const NA: usize>(&self, k0: usize, m: usize, s0: f64, c0: f64, out: &mut Block) {
+    fn block_n<const NA: usize, const LEVEL: bool>(
+        &self,
+        k0: usize,
+        m: usize,
+        s0: f64,
+        c0: f64,
+        out: &mut Block,
+    ) {
         for i in 0..m {
             let t = (k0 + i) as f64 * self.dt;
             let sn = s0 * self.cos_i[i] + c0 * self.sin_i[i];
             let cs = c0 * self.cos_i[i] - s0 * self.sin_i[i];
-            self.eval::<NA>(i, t, sn, cs, out);
+            self.eval::<NA, LEVEL>(i, t, sn, cs, out);
         }
     }
 
     /// Sample `i` of the block at ellipse time `t`, `(sn, cs) = (sin, cos)(omega t)`.
     #[inline(always)]
-    fn eval<const NA: usize>(&self, i: usize, t: f64, sn: f64, cs: f64, out: &mut Block) {
+    fn eval<const NA: usize, const LEVEL: bool>(
+        &self,
+        i: usize,
+        t: f64,
+        sn: f64,
+        cs: f64,
+        out: &mut Block,
+    ) {
         let inv_t = self.inv_t;
         let phi = 1.0 - t * inv_t;
         let p2 = phi * phi;
@@ -138,9 +157,16 @@ impl Kernel {
             out.p[ax][i] = p[ax];
         }
         // sheared coordinates (D.13): z' = z - P(x, y), zdd' = zdd - gx xdd - gy ydd
+        // (for level anchors the same values without the zero terms)
         let pl = self.plane;
-        let zs = p[2] - (pl[0] * p[0] + pl[1] * p[1] + pl[2]);
-        let wz = a[2] - pl[0] * a[0] - pl[1] * a[1] + self.g;
+        let (zs, wz) = if LEVEL {
+            (p[2], a[2] + self.g)
+        } else {
+            (
+                p[2] - (pl[0] * p[0] + pl[1] * p[1] + pl[2]),
+                a[2] - pl[0] * a[0] - pl[1] * a[1] + self.g,
+            )
+        };
         let qx = p[0] * wz - zs * a[0];
         let qy = p[1] * wz - zs * a[1];
         let scale = self.coef2 / (zs * zs);
@@ -149,7 +175,11 @@ impl Kernel {
             let k = nj[0] * qx + nj[1] * qy + nj[2] * wz;
             let dx = self.anchors[j][0] - p[0];
             let dy = self.anchors[j][1] - p[1];
-            let dz = self.anchors[j][2] - p[2];
+            let dz = if LEVEL {
+                p[2]
+            } else {
+                self.anchors[j][2] - p[2]
+            };
             let rho2 = dx * dx + dy * dy + dz * dz;
             out.t2[j][i] = scale * rho2 * k * k.abs();
         }
