@@ -185,7 +185,7 @@ impl EllipsePlanner {
             set.verify_dt_s = dt;
         }
         if let Some(t) = max_duration {
-            if !(t > 0.0) {
+            if t.is_nan() || t <= 0.0 {
                 return Err(arg_err(
                     ArgKind::Value,
                     "max_duration",

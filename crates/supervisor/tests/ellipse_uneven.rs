@@ -44,8 +44,8 @@ fn the_rig_is_uneven_and_not_a_rectangle() {
     // no corner of the footprint is a right angle
     for i in 0..4 {
         let (e1, e2) = (
-            (a[(i + 1) % 4] - a[i]).xy().normalize(),
-            (a[(i + 3) % 4] - a[i]).xy().normalize(),
+            (a[(i + 1) % 4] - a[i]).xy().try_normalize(1e-9).unwrap(),
+            (a[(i + 3) % 4] - a[i]).xy().try_normalize(1e-9).unwrap(),
         );
         assert!(e1.dot(&e2).abs() > 0.05, "corner {i} is a right angle");
     }
@@ -74,7 +74,7 @@ fn starts_in_static_equilibrium_within_tension_bounds() {
                 "{p:?}: cable {i} static tension {} N",
                 tau[i]
             );
-            s.set_column(i, &(c.anchor_in_world - pv).normalize());
+            s.set_column(i, &(c.anchor_in_world - pv).try_normalize(1e-9).unwrap());
         }
         let f = s * nalgebra::Vector4::new(tau[0], tau[1], tau[2], tau[3]);
         let w = r.mass_kg() * r.gravity_in_world_m_s2();
