@@ -49,7 +49,7 @@ pub const MAX_ACCEL_GAP: u64 = 4;
 /// only by it (its mean falls below `slack_fraction` of the level `1 - slack_fraction` of
 /// the way through the window, plus the debounce: ~13 cycles); shorter windows decide
 /// sooner when the drop is large against their noise.
-pub const WINDOWS: [usize; 4] = [2, 4, 8, 16];
+pub const WINDOWS: [usize; 3] = [4, 8, 16];
 
 /// Largest window, samples.
 pub const MAX_WINDOW: usize = 16;
@@ -75,16 +75,26 @@ pub const WINDOW_SIGMA_FACTOR: f64 = 7.5;
 /// drop of a cut is then the whole tension while the level includes the bias.
 pub const WINDOW_SLACK_FRACTION: f64 = 0.5;
 
-/// Ring buffer of the last [`MAX_WINDOW`] samples of one cable's winch signals and the
-/// nominal statistics of its windowed tension estimates.
+/// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
+const RING: usize = 32;
+const RING_MASK: usize = RING - 1;
+
+/// Running sums are rebased when their interval sum exceeds this, s.
+const REBASE_S: f64 = 100.0;
+
+/// Ring buffer of one cable's winch signals over the last [`MAX_WINDOW`] samples, as running
+/// sums (so each window's sums are one difference, O(1) per window), and the nominal
+/// statistics of its windowed tension estimates.
 #[derive(Debug, Clone, Copy)]
 struct WinchWindow {
-    /// Motor torque of sample j times its interval, N m s (index: ring slot).
-    torque_dt: [f64; MAX_WINDOW + 1],
-    /// Pulley rate of sample j, rad/s.
-    rate: [f64; MAX_WINDOW + 1],
-    /// Interval from sample j-1 to j, s.
-    dt: [f64; MAX_WINDOW + 1],
+    /// Running sum of motor torque times interval since the windows last restarted, N m s.
+    cum_torque_dt: [f64; RING],
+    /// Running sum of the trapezoidal pulley-rate integral, rad.
+    cum_rate_dt: [f64; RING],
+    /// Running sum of the intervals, s.
+    cum_dt: [f64; RING],
+    /// Pulley rate of the sample in each slot, rad/s.
+    rate: [f64; RING],
     /// Slot of the newest sample.
     head: usize,
     /// Consecutive valid intervals ending at the newest sample (<= MAX_WINDOW).
@@ -100,9 +110,10 @@ struct WinchWindow {
 impl Default for WinchWindow {
     fn default() -> Self {
         Self {
-            torque_dt: [0.0; MAX_WINDOW + 1],
-            rate: [0.0; MAX_WINDOW + 1],
-            dt: [0.0; MAX_WINDOW + 1],
+            cum_torque_dt: [0.0; RING],
+            cum_rate_dt: [0.0; RING],
+            cum_dt: [0.0; RING],
+            rate: [0.0; RING],
             head: 0,
             fill: 0,
             mean_n: [0.0; WINDOWS.len()],
@@ -114,40 +125,86 @@ impl Default for WinchWindow {
 
 impl WinchWindow {
     /// Appends a sample; `interval_s` is `None` when the interval from the previous sample is
-    /// not trusted (the windows restart at this sample).
+    /// not trusted (the windows restart at this sample, the running sums from 0).
     fn push(&mut self, torque_nm: f64, rate_rad_s: f64, interval_s: Option<f64>) {
-        self.head = (self.head + 1) % (MAX_WINDOW + 1);
-        let dt = interval_s.unwrap_or(0.0);
-        self.torque_dt[self.head] = torque_nm * dt;
-        self.rate[self.head] = rate_rad_s;
-        self.dt[self.head] = dt;
-        self.fill = match interval_s {
-            Some(_) => (self.fill + 1).min(MAX_WINDOW),
-            None => 0,
-        };
+        let prev = self.head;
+        let h = (prev + 1) & RING_MASK;
+        self.head = h;
+        self.rate[h] = rate_rad_s;
+        match interval_s {
+            Some(dt) => {
+                self.cum_torque_dt[h] = self.cum_torque_dt[prev] + torque_nm * dt;
+                self.cum_rate_dt[h] =
+                    self.cum_rate_dt[prev] + 0.5 * (rate_rad_s + self.rate[prev]) * dt;
+                self.cum_dt[h] = self.cum_dt[prev] + dt;
+                self.fill = (self.fill + 1).min(MAX_WINDOW);
+                if self.cum_dt[h] > REBASE_S {
+                    self.rebase();
+                }
+            }
+            _ => {
+                self.cum_torque_dt[h] = 0.0;
+                self.cum_rate_dt[h] = 0.0;
+                self.cum_dt[h] = 0.0;
+                self.fill = 0;
+            }
+        }
+    }
+
+    /// Subtracts the running sums of the oldest slot a window can reach from every slot
+    /// (keeps the sums small, so their differences keep full precision in long runs).
+    fn rebase(&mut self) {
+        let base = self.head.wrapping_sub(MAX_WINDOW) & RING_MASK;
+        let (t0, w0, d0) = (
+            self.cum_torque_dt[base],
+            self.cum_rate_dt[base],
+            self.cum_dt[base],
+        );
+        for k in 0..RING {
+            self.cum_torque_dt[k] -= t0;
+            self.cum_rate_dt[k] -= w0;
+            self.cum_dt[k] -= d0;
+        }
+    }
+
+    /// Reciprocal durations of each window of [`WINDOWS`], 1/s (0 where the buffer holds
+    /// fewer valid intervals). Every cable sees the same intervals, so one cable's buffer
+    /// gives them for all.
+    fn inverse_durations(&self, out: &mut [f64; WINDOWS.len()]) {
+        let h = self.head;
+        for (o, m) in out.iter_mut().zip(WINDOWS) {
+            let j = h.wrapping_sub(m) & RING_MASK;
+            let d = self.cum_dt[h] - self.cum_dt[j];
+            *o = if m <= self.fill && d > 0.0 {
+                1.0 / d
+            } else {
+                0.0
+            };
+        }
     }
 
     /// Mean winch-model tension over each window of [`WINDOWS`] (NaN where the buffer holds
-    /// fewer valid intervals), N.
-    fn estimates(&self, c: &crate::params::CableParams, out: &mut [f64; WINDOWS.len()]) {
-        let (mut sum_t, mut sum_w, mut sum_dt) = (0.0, 0.0, 0.0);
-        let mut w = 0;
-        *out = [f64::NAN; WINDOWS.len()];
-        let newest = self.rate[self.head];
-        for m in 1..=self.fill {
-            let j = (self.head + MAX_WINDOW + 1 - (m - 1)) % (MAX_WINDOW + 1);
-            let prev = (j + MAX_WINDOW) % (MAX_WINDOW + 1);
-            sum_t += self.torque_dt[j];
-            sum_w += 0.5 * (self.rate[j] + self.rate[prev]) * self.dt[j];
-            sum_dt += self.dt[j];
-            if w < WINDOWS.len() && m == WINDOWS[w] {
-                let mean = (sum_t
-                    - c.winch_inertia_kg_m2 * (newest - self.rate[prev])
-                    - c.winch_damping_nm_s_per_rad * sum_w)
-                    / (c.drum_radius_m * sum_dt);
-                out[w] = if mean.is_finite() { mean } else { f64::NAN };
-                w += 1;
-            }
+    /// fewer valid intervals), N; `inv_dur_s` from [`WinchWindow::inverse_durations`].
+    fn estimates(
+        &self,
+        c: &crate::params::CableParams,
+        inv_dur_s: &[f64; WINDOWS.len()],
+        out: &mut [f64; WINDOWS.len()],
+    ) {
+        let h = self.head;
+        let inv_r = 1.0 / c.drum_radius_m;
+        for ((o, m), inv) in out.iter_mut().zip(WINDOWS).zip(inv_dur_s) {
+            *o = if m <= self.fill && *inv > 0.0 {
+                let j = h.wrapping_sub(m) & RING_MASK;
+                let mean = (self.cum_torque_dt[h]
+                    - self.cum_torque_dt[j]
+                    - c.winch_inertia_kg_m2 * (self.rate[h] - self.rate[j])
+                    - c.winch_damping_nm_s_per_rad * (self.cum_rate_dt[h] - self.cum_rate_dt[j]))
+                    * (inv * inv_r);
+                if mean.is_finite() { mean } else { f64::NAN }
+            } else {
+                f64::NAN
+            };
         }
     }
 
@@ -160,9 +217,12 @@ impl WinchWindow {
             }
             self.count[w] = self.count[w].saturating_add(1);
             // cumulative average first, then exponential (~50 ms mean, ~100 ms deviation)
-            let k = f64::from(self.count[w]);
-            let a_mean = (1.0 / k).max(0.02);
-            let a_dev = (1.0 / k).max(0.01);
+            let (a_mean, a_dev) = if self.count[w] > 100 {
+                (0.02, 0.01)
+            } else {
+                let inv = 1.0 / f64::from(self.count[w]);
+                (inv.max(0.02), inv.max(0.01))
+            };
             if self.count[w] == 1 {
                 self.mean_n[w] = t;
                 self.dev_n[w] = 0.0;
@@ -336,7 +396,11 @@ impl Detector {
         let mut win_est = [[f64::NAN; WINDOWS.len()]; MAX_CABLES];
         for i in 0..n {
             self.windows[i].push(s.torque_nm[i], s.rate_rad_s[i], interval);
-            self.windows[i].estimates(&robot.cables[i], &mut win_est[i]);
+        }
+        let mut inv_dur = [0.0; WINDOWS.len()];
+        self.windows[0].inverse_durations(&mut inv_dur);
+        for i in 0..n {
+            self.windows[i].estimates(&robot.cables[i], &inv_dur, &mut win_est[i]);
         }
         let all = full_mask(n);
         let active = all & !d.broken;
@@ -488,5 +552,75 @@ impl Detector {
         self.prev_seq = s.seq;
         self.has_prev = true;
         declared.map(|(i, _, _)| i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::CableParams;
+
+    /// A drum under piecewise-constant motor torque `T` and constant cable tension `tau`,
+    /// integrated exactly over each period: `I w' + C w = T - r tau` gives
+    /// `w1 = w_ss + (w0 - w_ss) exp(-C dt / I)`, `w_ss = (T - r tau) / C`.
+    fn drum_step(c: &CableParams, w0: f64, torque: f64, tau: f64, dt: f64) -> f64 {
+        let w_ss = (torque - c.drum_radius_m * tau) / c.winch_damping_nm_s_per_rad;
+        w_ss + (w0 - w_ss) * (-c.winch_damping_nm_s_per_rad * dt / c.winch_inertia_kg_m2).exp()
+    }
+
+    /// The windowed estimates recover the mean cable tension over each window from torque and
+    /// rate alone (the stadium camera's winch), fall linearly after a cut (the window mean of
+    /// a step), and keep their precision after the running sums were rebased (> 100 s).
+    #[test]
+    fn windowed_estimates_are_window_means_of_the_tension() {
+        let c = CableParams {
+            drum_radius_m: 0.15,
+            winch_inertia_kg_m2: 2.0,
+            winch_damping_nm_s_per_rad: 0.5,
+            ..CableParams::ZERO
+        };
+        let dt = 1e-3;
+        let mut win = WinchWindow::default();
+        let mut w = 0.0;
+        win.push(0.0, w, None);
+        let mut est = [0.0; WINDOWS.len()];
+        let mut inv = [0.0; WINDOWS.len()];
+        let torque = |k: usize| 22.5 + 30.0 * (k as f64 * 7e-3).sin();
+        // intact, 120 s (rebases the running sums)
+        let n = 120_000;
+        for k in 0..n {
+            let t = torque(k);
+            w = drum_step(&c, w, t, 150.0, dt);
+            win.push(t, w, Some(dt));
+            if k == 50 || k == n - 1 {
+                win.inverse_durations(&mut inv);
+                win.estimates(&c, &inv, &mut est);
+                for (m, e) in WINDOWS.iter().zip(est) {
+                    // the trapezoid of the damping integral is the only approximation
+                    assert!((e - 150.0).abs() < 1e-3, "window {m} at {k}: {e}");
+                }
+            }
+        }
+        assert!(win.cum_dt[win.head] < 2.0 * REBASE_S);
+        // cut: the window means fall linearly over each window
+        for k in 1..=MAX_WINDOW {
+            let t = torque(n + k);
+            w = drum_step(&c, w, t, 0.0, dt);
+            win.push(t, w, Some(dt));
+            win.inverse_durations(&mut inv);
+            win.estimates(&c, &inv, &mut est);
+            for (m, e) in WINDOWS.iter().zip(est) {
+                let expect = 150.0 * (m.saturating_sub(k)) as f64 / *m as f64;
+                assert!(
+                    (e - expect).abs() < 1e-3,
+                    "window {m}, {k} after the cut: {e}"
+                );
+            }
+        }
+        // an untrusted interval restarts the windows
+        win.push(torque(0), w, None);
+        win.inverse_durations(&mut inv);
+        win.estimates(&c, &inv, &mut est);
+        assert!(est.iter().all(|e| e.is_nan()));
     }
 }
