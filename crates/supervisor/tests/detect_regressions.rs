@@ -114,7 +114,9 @@ fn run_with(
             let e = out.residuals.tension_est_n[c];
             r.est_after_cut_n = (r.est_after_cut_n.0.min(e), r.est_after_cut_n.1.max(e));
         }
-        if std::env::var("DBG").is_ok() && (k.is_multiple_of(250) || out.events.break_detected.is_some()) {
+        if std::env::var("DBG").is_ok()
+            && (k.is_multiple_of(250) || out.events.break_detected.is_some())
+        {
             let n = params.n_cables;
             println!(
                 "{k} {:?} est={:.1?} truth={:.1?} votes={:?}",
