@@ -22,16 +22,6 @@ pub enum EllipseError {
         /// Number of cables.
         n_cables: usize,
     },
-    /// The intact anchors do not sit on one horizontal plane.
-    #[error("anchor of cable {cable} is at height {height_m} m, expected {expected_m} m")]
-    AnchorsNotLevel {
-        /// Offending cable (0-based).
-        cable: usize,
-        /// Its height in world, m.
-        height_m: f64,
-        /// Height of the first intact anchor, m.
-        expected_m: f64,
-    },
     /// The intact anchors do not form the right-angled corner of a rectangle (spatial case),
     /// or coincide (planar case).
     #[error("intact anchors do not form a rectangle corner (cos of corner angle {cos_angle})")]

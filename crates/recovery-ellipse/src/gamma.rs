@@ -209,6 +209,8 @@ pub fn gamma_polygon(
 }
 
 /// `Gamma(omega)` for the planar case: an interval of `x_c` (6.51-6.54), `None` if empty.
+/// For an anchor line that is not level (D.14) the vertical collision interval of
+/// `z_c = P(x_c) - g / omega^2` further restricts `x_c` (the planar slab of D.13).
 pub fn gamma_interval(
     canon: &Canonical,
     lim: &Limits,
@@ -228,6 +230,21 @@ pub fn gamma_interval(
         } else {
             x0 = x0.max(hi_v / n[0]);
             x1 = x1.min(lo_v / n[0]);
+        }
+    }
+    let pl = canon.plane;
+    if pl[0] != 0.0 {
+        // z0 < pl0 x + pl2 - hc < z1
+        let (z0, z1) = axis_interval(pf[2], vf[2], omega, canon.lo[2], lim.z_hi);
+        let hc = canon.g / (omega * omega);
+        // (an empty z interval, z0 >= z1, must stay empty: no swapping of the ends)
+        let (e0, e1) = ((z0 + hc - pl[2]) / pl[0], (z1 + hc - pl[2]) / pl[0]);
+        if pl[0] > 0.0 {
+            x0 = x0.max(e0);
+            x1 = x1.min(e1);
+        } else {
+            x0 = x0.max(e1);
+            x1 = x1.min(e0);
         }
     }
     (x1 > x0).then_some((x0, x1))

@@ -1,12 +1,13 @@
 //! Robot geometry after the break and its canonical frame.
 //!
 //! Every case (any of the 4 stadium cables broken, the planar 2-cable case) is mapped onto one
-//! canonical frame: the intact anchors lie on the plane `z = 0`, gravity is `-g e_z`, and in the
+//! canonical frame: gravity is `-g e_z`, level intact anchors lie on the plane `z = 0` (uneven
+//! ones on the anchor plane / line `z = P(x, y)`, D.13 / D.14), and in the
 //! spatial case the intact corner diagonally opposite the broken anchor is the origin (the
 //! thesis's `A2`), with the other two intact anchors at `A3 = [l, 0, 0]` and `A1 = [0, -h, 0]`
 //! (a proper rotation about the vertical, so reflections are never needed). In the planar case
 //! (thesis 6.3) the canonical `x` is the world `x`, the canonical `z` is the world `y` minus the
-//! anchor height and the canonical `y` is unused (always 0).
+//! height of the first intact anchor and the canonical `y` is unused (always 0).
 //!
 //! Pseudo-tensions are written for any triangle of anchors through the affine maps
 //! `L_j(p) = N_j . [x, y, 1]` with `L_j(A_k) = D delta_jk` and `sum_j L_j = D` (`D` = twice the
@@ -72,9 +73,11 @@ pub struct Canonical {
     pub d_horizontal_max: f64,
     /// Anchor plane through the 3 intact anchors, canonical: height
     /// `P(x, y) = plane[0] x + plane[1] y + plane[2]`, m (all zero for level anchors;
-    /// planar: always zero). See docs/ellipse-derivation.md D.13.
+    /// planar: the anchor line `z = plane[0] x + plane[2]`, `plane[1] = 0`). See
+    /// docs/ellipse-derivation.md D.13, D.14.
     pub plane: [f64; 3],
-    /// `|n'| = sqrt(1 + plane[0]^2 + plane[1]^2)`: upper bound of `h / rho_j` (D.13; 1 level).
+    /// `|n'| = sqrt(1 + plane[0]^2 + plane[1]^2)`: upper bound of `h / rho_j` (D.13, D.14;
+    /// 1 level).
     pub gamma_hi: f64,
     /// Canonical `[x, y]` of the heuristic corner anchor `A2` (the intact anchor diagonal to
     /// the broken one; the origin for the rectangle frame), m.
@@ -112,7 +115,7 @@ impl Canonical {
     /// Build the canonical frame (validates the geometry).
     ///
     /// # Errors
-    /// Bad counts, indices, non-level or non-rectangular anchors, boxes above the anchors.
+    /// Bad counts, indices or parameters, degenerate anchors, boxes above the anchor plane/line.
     pub fn new(geo: &EllipseGeometry) -> Result<Self, EllipseError> {
         let required = if geo.planar { 3 } else { 4 };
         let motion = if geo.planar {
@@ -294,14 +297,6 @@ impl Canonical {
     }
 
     fn new_planar(geo: &EllipseGeometry, intact: &Vec3List) -> Result<Self, EllipseError> {
-        let yh = intact.a[0][1];
-        if (intact.a[1][1] - yh).abs() > 1e-9 * (1.0 + yh.abs()) {
-            return Err(EllipseError::AnchorsNotLevel {
-                cable: intact.idx[1],
-                height_m: intact.a[1][1],
-                expected_m: yh,
-            });
-        }
         // Order so that a < b (thesis 6.3: A1 = [a, 0], A2 = [b, 0]).
         let (i1, i2) = if intact.a[0][0] <= intact.a[1][0] {
             (0, 1)
@@ -313,22 +308,31 @@ impl Canonical {
             return Err(EllipseError::NotRectangleCorner { cos_angle: 1.0 });
         }
         // canonical x = world x, canonical y = 0 (world z unused), canonical z = world y - yh
+        // with yh the height of the first intact anchor (both anchors at z = 0 when level).
+        let yh = intact.a[0][1];
         let rot = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]];
         let origin = [0.0, yh, 0.0];
+        let (za, zb) = (intact.a[i1][1] - yh, intact.a[i2][1] - yh);
+        // Anchor line z = P(x) = s (x - a) + z_a (D.14; exactly zero for level anchors).
+        let slope = (zb - za) / (b - a);
+        let plane = [slope, 0.0, za - slope * a];
         let lo = [geo.box_min_in_world[0], 0.0, geo.box_min_in_world[1] - yh];
         let hi = [geo.box_max_in_world[0], 0.0, geo.box_max_in_world[1] - yh];
-        if hi[2] > 1e-9 {
+        // The box top must be below the anchor line somewhere over the box's x range (level:
+        // below the anchors); where the line dips below it, z_max (D.14) cuts the box.
+        let ph_max = (plane[0] * lo[0]).max(plane[0] * hi[0]) + plane[2];
+        if hi[2] - ph_max > 1e-9 {
             return Err(EllipseError::BoxAboveAnchors {
                 box_top_m: geo.box_max_in_world[1],
-                anchor_height_m: yh,
+                anchor_height_m: ph_max + yh,
             });
         }
-        let anchors = [[a, 0.0, 0.0], [b, 0.0, 0.0], [0.0; 3]];
+        let anchors = [[a, 0.0, za], [b, 0.0, zb], [0.0; 3]];
         let mut anchors_world = [[0.0; 3]; 3];
         anchors_world[0] = intact.a[i1];
         anchors_world[1] = intact.a[i2];
         let cable_index = [intact.idx[i1], intact.idx[i2], usize::MAX];
-        // L1 = b - x, L2 = x - a, D = b - a (thesis 6.45-6.46).
+        // L1 = b - x, L2 = x - a, D = b - a (thesis 6.45-6.46; horizontal projection, D.14).
         let n = [[-1.0, 0.0, b], [1.0, 0.0, -a], [0.0; 3]];
         let dmax = [lo[0], hi[0]]
             .iter()
@@ -349,8 +353,8 @@ impl Canonical {
             lo,
             hi,
             d_horizontal_max: dmax,
-            plane: [0.0; 3],
-            gamma_hi: 1.0,
+            plane,
+            gamma_hi: (1.0 + slope * slope).sqrt(),
             corner_xy: [a, 0.0],
             footprint: [[lo[0], 0.0], [hi[0], 0.0], [hi[0], 0.0], [lo[0], 0.0]],
             mass: geo.mass_kg,
@@ -414,10 +418,11 @@ impl Canonical {
     }
 
     /// The anchor plane in world coordinates: `z = c[0] x + c[1] y + c[2]` (m; spatial; for
-    /// the planar case the anchor line `y = c[2]`).
+    /// the planar case the anchor line `y = c[0] x + c[2]`, `c[1] = 0`).
     pub fn anchor_plane_in_world(&self) -> [f64; 3] {
         if self.planar {
-            return [0.0, 0.0, self.origin[1]];
+            // canonical x = world x, canonical z = world y - origin_y
+            return [self.plane[0], 0.0, self.plane[2] + self.origin[1]];
         }
         let (r, o, pl) = (&self.rot, &self.origin, &self.plane);
         let gx = pl[0] * r[0][0] + pl[1] * r[1][0];
@@ -461,16 +466,17 @@ impl Canonical {
     /// Highest canonical height `z_max` such that every point of the box footprint at or
     /// below it sees every intact cable with `h / rho_j >= c` (D.13: the 8 vertices of a box
     /// inside the convex cone of each anchor; `-d c / sqrt(1 - c^2)` for level anchors).
-    /// Spatial only (planar: the level formula). `c` in `(0, 1)`.
+    /// Planar (D.14): the same with the 4 corners of the box rectangle in the vertical plane
+    /// and the wedge of each of the 2 anchors. `c` in `(0, 1)`.
     pub fn z_top_for_ratio(&self, c: f64) -> f64 {
         let q = 1.0 - c * c;
-        if self.planar {
+        if self.planar && self.plane.iter().all(|&x| x == 0.0) {
             return -self.d_horizontal_max * c / q.sqrt();
         }
         let mut z = f64::INFINITY;
         for f in &self.footprint {
             let ph = self.plane_height(f[0], f[1]);
-            for a in &self.anchors {
+            for a in self.anchors.iter().take(self.n_active) {
                 let d2 = (f[0] - a[0]).powi(2) + (f[1] - a[1]).powi(2);
                 let s = ph - a[2];
                 // (s + u)^2 = c^2 (d^2 + u^2), u = a_z - z: the root with s + u > 0

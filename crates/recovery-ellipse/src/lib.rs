@@ -8,8 +8,9 @@
 //! the intact anchors; `sqrt(-g / z_c)` for the thesis's level anchors) whose amplitude decays
 //! with the quintic `U` to a landing point `p_c`, continuous in position and velocity with the
 //! detected failure state. Any spatial layout is supported (anchors at different heights, any
-//! footprint; docs/ellipse-derivation.md D.13): the tension analysis runs in coordinates sheared
-//! so that the anchor plane is level, where the thesis's formulas hold verbatim.
+//! footprint; docs/ellipse-derivation.md D.13), and so is any planar one (the two intact anchors
+//! at different heights, D.14): the tension analysis runs in coordinates sheared so that the
+//! anchor plane (planar: line) is level, where the thesis's formulas hold verbatim.
 //! Every formula is re-derived (see `docs/ellipse-derivation.md`): pseudo-tensions,
 //! conservative bounds and `T_min`, `z_max`, the `omega_n` window, `v_f,max` and `Gamma`.
 //! Beyond the thesis, every returned plan is verified by inverse dynamics on a fine grid, an

@@ -67,6 +67,21 @@ fn plane_range(canon: &Canonical, lambda_max: f64) -> [f64; 2] {
     if canon.plane[0] == 0.0 && canon.plane[1] == 0.0 {
         return [canon.plane[2], canon.plane[2]];
     }
+    if canon.planar {
+        // the box's x range clipped by 0 <= L_j <= lambda_max D (D.14); P is linear in x
+        let (mut x0, mut x1) = (canon.lo[0], canon.hi[0]);
+        for j in 0..canon.n_active {
+            let n = canon.n[j];
+            let (ea, eb) = (-n[2] / n[0], (lambda_max * canon.d - n[2]) / n[0]);
+            x0 = x0.max(ea.min(eb));
+            x1 = x1.min(ea.max(eb));
+        }
+        if !(x1 >= x0) {
+            (x0, x1) = (canon.lo[0], canon.hi[0]);
+        }
+        let (h0, h1) = (canon.plane_height(x0, 0.0), canon.plane_height(x1, 0.0));
+        return [h0.min(h1), h0.max(h1)];
+    }
     let f = &canon.footprint;
     let mut poly = crate::gamma::Polygon::rect(f[0][0], f[2][0], f[0][1], f[2][1]);
     for j in 0..canon.n_active {

@@ -311,11 +311,13 @@ fn bad_input_is_a_typed_error() {
         Canonical::new(&g),
         Err(EllipseError::BoxAboveAnchors { .. })
     ));
+    // planar anchor line (1.05 m .. 1.10 m) below the box top (1.12 m) over the whole box
     let mut g = prototype();
-    g.anchors_in_world[1][1] = 1.2;
+    g.anchors_in_world[0][1] = 1.05;
+    g.anchors_in_world[1][1] = 1.10;
     assert!(matches!(
         Canonical::new(&g),
-        Err(EllipseError::AnchorsNotLevel { .. })
+        Err(EllipseError::BoxAboveAnchors { .. })
     ));
     let mut g = stadium(3);
     g.tension_max_n = 200.0; // m g / tau_max > 1
