@@ -1,6 +1,7 @@
 //! The real-time calls do not allocate: landing selection (all strategies), the verified
 //! `plan`, `sample(t)`, the feed-forward tensions and the exact verification, on the level
-//! rectangle, the planar prototype and a general layout (anchors at different heights).
+//! rectangle, the planar prototype (level and with a raised anchor) and a general layout
+//! (anchors at different heights).
 #![allow(unsafe_code)]
 #![allow(clippy::unwrap_used, clippy::needless_range_loop, clippy::float_cmp)]
 mod common;
@@ -69,6 +70,12 @@ fn hot_calls_do_not_allocate() {
     let uplan = uneven.plan(&su, Strategy::Heuristic).plan.unwrap();
     assert!(uneven.canonical().plane != [0.0; 3]);
     let pplan = planar.plan(&sp, Strategy::Barycenter).plan.unwrap();
+    // planar prototype with A2 raised by 0.10 m (tilted anchor line, D.14)
+    let mut tg = prototype();
+    tg.anchors_in_world[1][1] += 0.10;
+    let tilted = EllipsePlanner::new(tg, PlannerSettings::thesis(true)).unwrap();
+    assert!(tilted.canonical().plane[0] != 0.0);
+    let tplan = tilted.plan(&sp, Strategy::Barycenter).plan.unwrap();
     let mut out = [0.0; 4];
     let mut acc = 0.0;
     let mut before = 0;
@@ -82,6 +89,7 @@ fn hot_calls_do_not_allocate() {
         acc += p[0] + v[1] + a[2];
         assert!(plan.feedforward_tensions(t, &mut out));
         assert!(pplan.feedforward_tensions(t, &mut out));
+        assert!(tplan.feedforward_tensions(t, &mut out));
         let (p, v, a) = uplan.sample(t);
         acc += p[0] + v[1] + a[2];
         assert!(uplan.feedforward_tensions(t, &mut out));
@@ -94,6 +102,7 @@ fn hot_calls_do_not_allocate() {
             ] {
                 acc += spatial.select_landing(&s, st).t_min_s;
                 acc += planar.select_landing(&sp, st).t_min_s;
+                acc += tilted.select_landing(&sp, st).t_min_s;
                 acc += uneven.select_landing(&su, st).t_min_s;
             }
             acc += f64::from(u8::from(
@@ -105,6 +114,12 @@ fn hot_calls_do_not_allocate() {
             let rep = verify_plan(&short, &spatial.verify_bounds(), 1e-3);
             acc += f64::from(u8::from(rep.pass)) + rep.t_violation_s;
             acc += verify_plan(&pplan, &planar.verify_bounds(), 1e-3).min_tension_n;
+            acc += verify_plan(&tplan, &tilted.verify_bounds(), 1e-3).min_tension_n;
+            let tshort = tplan.with_duration(0.2 * tplan.ellipse().duration_s);
+            acc += verify_plan(&tshort, &tilted.verify_bounds(), 1e-3).samples as f64;
+            acc += f64::from(u8::from(
+                tilted.plan(&sp, Strategy::ThreeVar).status == PlanStatus::Feasible,
+            ));
             acc += f64::from(u8::from(
                 uneven.plan(&su, Strategy::ThreeVar).status == PlanStatus::Feasible,
             ));
