@@ -226,8 +226,15 @@ fn sigkill_campaign_with_the_recorder_process_leaves_finished_files() {
         assert_eq!(round["ok"], true, "{round}");
         // the recorder outlived the daemon, killed or not: always a finished file
         assert_eq!(round["finished"], true, "{round}");
-        let ended = if sigterm { "end_of_run" } else { "daemon_dead" };
-        assert_eq!(round["recorder_ended"], ended, "{round}");
+        // a killed daemon ends the recording by its dead node, or by its publisher vanishing
+        // when another process's node creation cleaned that dead node up first (iceoryx2
+        // cleans dead nodes host-wide); either way nothing it received is lost (below)
+        let ended = round["recorder_ended"].as_str().unwrap_or("");
+        if sigterm {
+            assert_eq!(ended, "end_of_run", "{round}");
+        } else {
+            assert!(matches!(ended, "daemon_dead" | "publisher_gone"), "{round}");
+        }
         assert_eq!(round["recorder_lost"], 0, "{round}");
         // both of the daemon's nodes (loop and record publisher) were found and cleaned
         assert!(round["daemon_ports"].as_u64().unwrap() > 0, "{round}");
