@@ -12,6 +12,9 @@
     clippy::float_cmp
 )]
 
+mod limit_compare;
+
+use limit_compare::rel;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -432,32 +435,14 @@ fn level_rectangle_is_the_limit_of_uneven_layouts() {
         let pl1 = EllipsePlanner::new(uneven, PlannerSettings::thesis(false)).unwrap();
         assert!(pl0.canonical().plane.iter().all(|&x| x == 0.0));
         assert!(pl1.canonical().plane[0] != 0.0 || pl1.canonical().plane[1] != 0.0);
-        let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs().max(b.abs()));
         assert!(rel(pl0.z_max_in_world(), pl1.z_max_in_world()) < 1e-3);
         for (p, v) in states {
             let s = FailureState {
                 position_in_world: p,
                 velocity_in_world: v,
             };
-            assert!(rel(pl0.max_failure_speed_m_s(p), pl1.max_failure_speed_m_s(p)) < 1e-3);
-            match (pl0.omega_range(&s), pl1.omega_range(&s)) {
-                (Ok(a), Ok(b)) => {
-                    assert!(rel(a.w2_min, b.w2_min) < 1e-3 && rel(a.w2_max, b.w2_max) < 1e-3);
-                }
-                (a, b) => assert_eq!(a.is_ok(), b.is_ok()),
-            }
-            for st in [Landing::Barycenter, Landing::Heuristic] {
-                let (a, b) = (pl0.select_landing(&s, st), pl1.select_landing(&s, st));
-                assert_eq!(a.status, b.status, "broken {broken} {p:?} {st:?}");
-                if a.status == PlanStatus::Feasible {
-                    compared += 1;
-                    assert!(rel(a.t_min_s, b.t_min_s) < 1e-3, "{a:?} vs {b:?}");
-                    for k in 0..3 {
-                        assert!(
-                            (a.landing_in_world[k] - b.landing_in_world[k]).abs() < 1e-2,
-                            "{a:?} vs {b:?}"
-                        );
-                    }
+            compared +=
+                limit_compare::assert_same_answers(&pl0, &pl1, &s, 1e-3, 1e-2, 3, |a, _| {
                     // the same landing point has the same conservative time in both frames
                     let t_cross = recovery_ellipse::t_min(
                         pl1.canonical(),
@@ -467,8 +452,7 @@ fn level_rectangle_is_the_limit_of_uneven_layouts() {
                         pl1.canonical().to_canonical(a.landing_in_world),
                     );
                     assert!(rel(a.t_min_s, t_cross) < 1e-3, "{} vs {t_cross}", a.t_min_s);
-                }
-            }
+                });
         }
     }
     assert!(compared >= 16, "only {compared} feasible comparisons");

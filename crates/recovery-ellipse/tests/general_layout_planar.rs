@@ -14,6 +14,9 @@
     clippy::float_cmp
 )]
 
+mod limit_compare;
+
+use limit_compare::rel;
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -435,7 +438,6 @@ fn level_prototype_is_the_limit_of_tilted_anchor_lines() {
     let pl1 = EllipsePlanner::new(tilted, PlannerSettings::thesis(true)).unwrap();
     assert!(pl0.canonical().plane.iter().all(|&x| x == 0.0));
     assert!(pl1.canonical().plane[0] != 0.0);
-    let rel = |a: f64, b: f64| (a - b).abs() / (1.0 + a.abs().max(b.abs()));
     assert!(rel(pl0.z_max_in_world(), pl1.z_max_in_world()) < 1e-5);
     let mut compared = 0;
     for i in 0..5 {
@@ -447,27 +449,8 @@ fn level_prototype_is_the_limit_of_tilted_anchor_lines() {
                 position_in_world: p,
                 velocity_in_world: v,
             };
-            assert!(rel(pl0.max_failure_speed_m_s(p), pl1.max_failure_speed_m_s(p)) < 1e-4);
-            match (pl0.omega_range(&s), pl1.omega_range(&s)) {
-                (Ok(a), Ok(b)) => {
-                    assert!(rel(a.w2_min, b.w2_min) < 1e-4 && rel(a.w2_max, b.w2_max) < 1e-4);
-                }
-                (a, b) => assert_eq!(a.is_ok(), b.is_ok()),
-            }
-            for st in [Landing::Barycenter, Landing::Heuristic] {
-                let (a, b) = (pl0.select_landing(&s, st), pl1.select_landing(&s, st));
-                assert_eq!(a.status, b.status, "{p:?} {st:?}");
-                if a.status == PlanStatus::Feasible {
-                    compared += 1;
-                    assert!(rel(a.t_min_s, b.t_min_s) < 1e-4, "{a:?} vs {b:?}");
-                    for k in 0..2 {
-                        assert!(
-                            (a.landing_in_world[k] - b.landing_in_world[k]).abs() < 1e-4,
-                            "{a:?} vs {b:?}"
-                        );
-                    }
-                }
-            }
+            compared +=
+                limit_compare::assert_same_answers(&pl0, &pl1, &s, 1e-4, 1e-4, 2, |_, _| {});
         }
     }
     assert!(compared >= 10, "only {compared} feasible comparisons");
