@@ -21,8 +21,19 @@ mod harness;
 
 use supervisor::record::{InputMsg, ModeMsg};
 
+/// The three tests each run a guard and a drive as real 1 kHz processes; on two cores, three
+/// such pairs at once starve each other and the latencies under test measure the load instead.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 #[test]
 fn sample_stall_trips_the_stale_watchdog_after_its_time() {
+    let _serial = serial();
     let demo = harness::Demo::run(&harness::config("scenarios/fault_stall.toml"));
     let (out, s) = (demo.out, demo.summary);
     let bytes = std::fs::read(out.join("run.mcap")).unwrap();
@@ -98,6 +109,7 @@ fn sample_stall_trips_the_stale_watchdog_after_its_time() {
 
 #[test]
 fn restarted_drive_is_alive_again_but_the_core_stays_stopped_until_rearm() {
+    let _serial = serial();
     use harness::{
         config, instance, log, out_dir, signal, spawn_drive, spawn_guard, stop, wait_exit,
     };
@@ -175,6 +187,7 @@ fn restarted_drive_is_alive_again_but_the_core_stays_stopped_until_rearm() {
 /// drive-dead (only the stale watchdog reported the loss).
 #[test]
 fn drive_death_is_seen_after_another_process_cleaned_up_its_node() {
+    let _serial = serial();
     use harness::{config, instance, log, out_dir, signal, spawn_drive, spawn_guard, wait_exit};
     let rp = config("robots/planar_square_4.toml");
     let inst = instance("cleaned");
@@ -185,6 +198,8 @@ fn drive_death_is_seen_after_another_process_cleaned_up_its_node() {
     let mut guard = spawn_guard(&rp, &inst, &mcap, true, 2.5);
     let mut d1 = spawn_drive(&sc, &rp, &inst, &out.join("truth.json"), 12.0);
     std::thread::sleep(std::time::Duration::from_millis(1200));
+    // CLOCK_MONOTONIC, the clock of the guard's `now_ns`: the drive is alive until here
+    let t_kill_ns = cdpr_wire::monotonic_ns();
     signal(&d1, "KILL");
     wait_exit(&mut d1, 5.0);
     // a third process cleans the dead drive's node up at once, before the guard's poll
@@ -210,12 +225,18 @@ fn drive_death_is_seen_after_another_process_cleaned_up_its_node() {
         k_dead > last_sample,
         "declared dead while the drive was running"
     );
-    // the 10 Hz poll declares it within two poll periods of its last sample
-    let dt_ms = (c[k_dead].0.now_ns - c[last_sample].0.now_ns) as f64 * 1e-6;
-    println!("drive declared dead {dt_ms:.1} ms after its last sample");
+    // the 10 Hz poll declares it within two poll periods of the kill (measured from the kill,
+    // not from the last sample: a drive descheduled on a loaded host stops publishing before
+    // it is killed, which is the stale watchdog's business, not the liveness poll's)
+    let t_from_ns = t_kill_ns.max(c[last_sample].0.now_ns);
+    let dt_ms = c[k_dead].0.now_ns.saturating_sub(t_from_ns) as f64 * 1e-6;
+    let gap_ms = t_kill_ns.saturating_sub(c[last_sample].0.now_ns) as f64 * 1e-6;
+    println!(
+        "drive declared dead {dt_ms:.1} ms after the kill (last sample {gap_ms:.1} ms before it)"
+    );
     assert!(
         dt_ms <= 250.0,
-        "drive declared dead {dt_ms:.1} ms after its last sample"
+        "drive declared dead {dt_ms:.1} ms after the kill"
     );
     std::fs::remove_dir_all(&out).ok();
 }
