@@ -1,6 +1,7 @@
-//! Typed errors of the supervisor crate (bad input at construction, I/O in the adapters).
+//! Typed errors of the supervisor core (bad input at construction). The I/O errors of the
+//! adapters are `cdpr_guard::GuardError`.
 
-/// Errors of the supervisor crate. The real-time `step` never returns an error.
+/// Errors of the supervisor core. The real-time `step` never returns an error.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SupervisorError {
@@ -21,50 +22,5 @@ pub enum SupervisorError {
         robot: String,
         /// Motion type.
         motion: String,
-    },
-    /// A file could not be read or written.
-    #[error("{action} `{path}`: {source}")]
-    Io {
-        /// What was attempted.
-        action: &'static str,
-        /// Path.
-        path: String,
-        /// Cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// An MCAP file could not be written or read.
-    #[error("mcap {action}: {source}")]
-    Mcap {
-        /// What was attempted.
-        action: &'static str,
-        /// Cause.
-        #[source]
-        source: mcap::McapError,
-    },
-    /// A JSON record could not be encoded or decoded.
-    #[error("json {context}: {source}")]
-    Json {
-        /// Where.
-        context: &'static str,
-        /// Cause.
-        #[source]
-        source: serde_json::Error,
-    },
-    /// A configuration file was rejected.
-    #[error("config `{path}`: {message}")]
-    Config {
-        /// Path.
-        path: String,
-        /// What was wrong.
-        message: String,
-    },
-    /// A child process or IPC service failed.
-    #[error("{context}: {message}")]
-    Runtime {
-        /// Where.
-        context: &'static str,
-        /// What happened.
-        message: String,
     },
 }

@@ -1,7 +1,8 @@
-//! The cdpr-guard supervisor: a pure, allocation-free state machine that turns encoder samples
-//! of a cable-driven parallel robot into tension/torque commands, detects and names a broken
-//! cable, selects and executes a recovery, and monitors readiness; plus the adapters around it
-//! (MCAP flight recorder, iceoryx2 daemon, demo and inspect commands of the `cdpr-guard` binary).
+//! The cdpr-guard supervisor core: a pure, allocation-free state machine that turns encoder
+//! samples of a cable-driven parallel robot into tension/torque commands, detects and names a
+//! broken cable, selects and executes a recovery, and monitors readiness. No I/O, no IPC, no
+//! clock: time comes in as `now_ns`; the wire, daemon and flight recorder adapters around it
+//! live in the `cdpr-guard` crate.
 //!
 //! One cycle of [`Supervisor::step`]: (1) validate the frame, (2) estimate the state, (3) detect,
 //! (4) run the mode machine, (5) select a recovery on the break cycle, (6) execute, (7) assess
@@ -22,7 +23,6 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod core;
-pub mod daemon;
 pub mod detect;
 pub mod error;
 pub mod exec;
@@ -34,13 +34,8 @@ pub mod output;
 pub mod params;
 pub mod plan;
 pub mod readiness;
-pub mod record;
-pub mod recorder;
 pub mod recovery;
-pub mod replay;
-pub mod summary;
 pub mod validate;
-pub mod wire;
 
 #[cfg(test)]
 mod testutil;

@@ -1,0 +1,224 @@
+//! `cdpr-guard-tools`: test and operations tools around the `cdpr-guard` daemon.
+//!
+//! - `kill-campaign`: SIGKILLs the daemon (`cdpr-guard run`, found next to this binary) at
+//!   random moments while it logs and checks every recovered flight log (issue 8);
+//! - `soak`: the daemon beside the drive for minutes, with cycle-time histograms and resource
+//!   growth.
+
+mod campaign;
+mod procinfo;
+mod soak;
+mod watch;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use cdpr_guard::GuardError;
+use cdpr_guard::drive;
+use cdpr_guard::setup::err;
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    version,
+    about = "cdpr-guard-tools: kill campaign and soak of the cdpr-guard daemon"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// SIGKILL the daemon at random moments while it logs beside a drive; check every
+    /// recovered MCAP (contiguous prefix, loss before the kill, shared memory back to baseline).
+    KillCampaign {
+        /// Robot description; default: the scenario's `robot` (if given, it must be that robot).
+        #[arg(long)]
+        robot: Option<PathBuf>,
+        /// Scenario whose trajectory is flown in a loop (faults are stripped).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder (report `campaign.json`, failing rounds' files).
+        #[arg(long, default_value = "out/kill-campaign")]
+        out: PathBuf,
+        /// Rounds.
+        #[arg(long, default_value_t = 200)]
+        kills: u32,
+        /// Every n-th round is a clean SIGTERM stop instead (0: never).
+        #[arg(long, default_value_t = 10)]
+        term_every: u32,
+        /// Shortest logging time before the signal, ms.
+        #[arg(long, default_value_t = 50)]
+        min_ms: u64,
+        /// Longest logging time before the signal, ms.
+        #[arg(long, default_value_t = 2000)]
+        max_ms: u64,
+        /// Allowed loss before a kill, ms.
+        #[arg(long, default_value_t = 100.0)]
+        max_loss_ms: f64,
+        /// RNG seed of the kill times.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Keep the MCAP files of passing rounds.
+        #[arg(long)]
+        keep: bool,
+        /// Let the daemons try SCHED_FIFO / mlockall / pinning (default: CDPR_GUARD_NO_RT=1).
+        #[arg(long)]
+        rt: bool,
+        /// Record each round with a `cdpr-guard record` process (`run --recorder process`)
+        /// instead of the daemon's writer thread.
+        #[arg(long)]
+        recorder_process: bool,
+    },
+    /// Run the daemon beside the drive (two processes, 1 kHz) on a looping nominal flight and
+    /// report cycle times, deadline misses and resource growth (JSON + table).
+    Soak {
+        /// Robot description; default: the scenario's `robot` (if given, it must be that robot).
+        #[arg(long)]
+        robot: Option<PathBuf>,
+        /// Scenario whose trajectory is flown in a loop (faults are stripped).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Duration, minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Warm-up before the "start" resource snapshot, s.
+        #[arg(long, default_value_t = 5.0)]
+        warmup_s: f64,
+        /// Output folder (`soak.json`, `soak.mcap`).
+        #[arg(long, default_value = "out/soak")]
+        out: PathBuf,
+        /// Do not record the MCAP flight log.
+        #[arg(long)]
+        no_record: bool,
+        /// Log rotation: a new MCAP segment every this many seconds (> 0); without it: no
+        /// rotation, one `soak.mcap`.
+        #[arg(long, value_name = "SECONDS")]
+        mcap_segment_s: Option<f64>,
+    },
+}
+
+fn to_json<T: serde::Serialize>(v: &T, context: &'static str) -> Result<String, GuardError> {
+    serde_json::to_string_pretty(v).map_err(|source| GuardError::Json { context, source })
+}
+
+fn write_file(path: &Path, body: &str) -> Result<(), GuardError> {
+    std::fs::write(path, body.as_bytes()).map_err(|source| GuardError::Io {
+        action: "write",
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+fn kill_campaign(args: &campaign::CampaignArgs) -> Result<(), GuardError> {
+    let rep = campaign::run(args)?;
+    let js = to_json(&rep, "campaign report")?;
+    write_file(&args.out.join("campaign.json"), &js)?;
+    println!(
+        "kill-campaign: {} rounds ({} SIGKILL, {} timed to a flush, {} SIGTERM): {} failures; \
+         torn tails {}; loss (last published - last logged cycle) p50 {:.1} ms, max {:.1} ms \
+         (limit {} ms; {} kills unobserved; recorder SCHED_FIFO in {} kills); silence (kill - last logged cycle) p50 {:.1} ms, \
+         max {:.1} ms; \
+         {} cycles recovered, {} counted drops; daemon objects left after any kill: {}; \
+         drive objects ({}) left after it stopped: {}; machine-wide iceoryx2 objects \
+         baseline {:?}, drive only {:?}, end {:?}",
+        rep.rounds,
+        rep.kills,
+        rep.mid_flush_kills,
+        rep.clean_stops,
+        rep.failures,
+        rep.torn_tails,
+        rep.loss_ms_p50,
+        rep.loss_ms_max,
+        rep.max_loss_ms,
+        rep.unobserved_kills,
+        rep.recorder_rt_kills,
+        rep.silence_ms_p50,
+        rep.silence_ms_max,
+        rep.cycles_recovered,
+        rep.counted_drops,
+        rep.per_round
+            .iter()
+            .map(|r| r.leftover_objects.len())
+            .sum::<usize>(),
+        rep.drive_objects,
+        rep.drive_leftovers.len(),
+        rep.shm_baseline,
+        rep.shm_drive_only,
+        rep.shm_end
+    );
+    if rep.failures > 0 {
+        return Err(err("kill-campaign", format!("{} failures", rep.failures)));
+    }
+    Ok(())
+}
+
+fn run_soak(args: &soak::SoakArgs) -> Result<(), GuardError> {
+    let rep = soak::run(args)?;
+    let js = to_json(&rep, "soak report")?;
+    write_file(&args.out.join("soak.json"), &js)?;
+    println!("{}", soak::table(&rep));
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        Cmd::KillCampaign {
+            robot,
+            scenario,
+            out,
+            kills,
+            term_every,
+            min_ms,
+            max_ms,
+            max_loss_ms,
+            seed,
+            keep,
+            rt,
+            recorder_process,
+        } => drive::resolve_robot(robot.as_deref(), &scenario).and_then(|robot| {
+            kill_campaign(&campaign::CampaignArgs {
+                robot,
+                scenario,
+                out,
+                kills,
+                term_every,
+                min_ms,
+                max_ms: max_ms.max(min_ms),
+                max_loss_ms,
+                seed,
+                keep,
+                rt,
+                recorder_process,
+            })
+        }),
+        Cmd::Soak {
+            robot,
+            scenario,
+            minutes,
+            warmup_s,
+            out,
+            no_record,
+            mcap_segment_s,
+        } => drive::resolve_robot(robot.as_deref(), &scenario).and_then(|robot| {
+            run_soak(&soak::SoakArgs {
+                robot,
+                scenario,
+                out,
+                minutes,
+                warmup_s,
+                record: !no_record,
+                mcap_segment_s,
+            })
+        }),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cdpr-guard-tools: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

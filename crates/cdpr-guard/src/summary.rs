@@ -1,0 +1,364 @@
+//! Run summary (`summary.json`) built from the per-cycle records, live (demo) or from an MCAP
+//! log (`cdpr-guard inspect`), one file or a rotated run read segment by segment. Off the
+//! real-time path (allocates).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::GuardError;
+use crate::record::{CommandMsg, CountersMsg, EstimateMsg, InputMsg, ModeMsg, PlanMsg};
+use crate::recorder::segments::{META_SEGMENT, for_each_segment};
+
+/// Counters block of the summary.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct SummaryCounters {
+    /// Samples rejected as invalid.
+    pub invalid_samples: u64,
+    /// Samples rejected as late (older than `max_sample_age_ns` on arrival).
+    #[serde(default)]
+    pub late_samples: u64,
+    /// Missing sequence numbers.
+    pub gaps: u64,
+    /// Duplicate/old frames.
+    pub duplicates: u64,
+    /// Deadline misses of the daemon loop.
+    pub deadline_misses: u64,
+    /// Commands sent.
+    pub commands_sent: u64,
+    /// Cycles.
+    pub cycles: u64,
+    /// Records dropped by the recorder.
+    pub recorder_drops: u64,
+    /// Command / status frames the daemon failed to publish.
+    #[serde(default)]
+    pub publish_failures: u64,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Summary {
+    /// Robot name.
+    pub robot: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Cable cut by the scenario.
+    pub injected_cable: Option<usize>,
+    /// Scenario time of the cut, s (drive clock since its start).
+    pub injected_at_s: Option<f64>,
+    /// Cable named by the detector.
+    pub detected_cable: Option<usize>,
+    /// Drive time of the detection, s (sample sequence x period, same clock as `injected_at_s`).
+    pub detected_at_s: Option<f64>,
+    /// Detection latency in 1 ms cycles.
+    pub detection_latency_cycles: Option<i64>,
+    /// Recovery branch: "ellipse", "linear" or "fallback" ("none" without a break).
+    pub recovery: String,
+    /// Time from detection to `Hold`, s.
+    pub time_to_rest_s: Option<f64>,
+    /// Per cable minimum commanded tension after the break, N.
+    pub tension_min_n: Vec<f64>,
+    /// Per cable maximum commanded tension after the break, N.
+    pub tension_max_n: Vec<f64>,
+    /// Minimum distance of the estimated platform position to the collision box faces, m.
+    pub min_clearance_m: f64,
+    /// Final estimated position, m.
+    pub final_position_m: [f64; 3],
+    /// Final estimated speed, m/s.
+    pub final_speed_m_s: f64,
+    /// Final supervisor mode.
+    pub final_mode: String,
+    /// Counters.
+    pub counters: SummaryCounters,
+    /// Rejected samples per logged reason (`/command` `rejection.reason`).
+    #[serde(default)]
+    pub rejections: BTreeMap<String, u64>,
+    /// The first plan selection as logged (kind and the planners' answers).
+    #[serde(default)]
+    pub selection: Option<crate::record::SelectionMsg>,
+}
+
+/// Incremental summary builder.
+#[derive(Debug, Clone)]
+pub struct SummaryBuilder {
+    s: Summary,
+    box_min: [f64; 3],
+    box_max: [f64; 3],
+    dims: usize,
+    drive_t0_ns: Option<u64>,
+    last_sample_t_ns: u64,
+    last_sample_seq: u64,
+    detect_now_ns: Option<u64>,
+    broken: bool,
+}
+
+impl SummaryBuilder {
+    /// Starts a summary for a robot with the given collision box (`dims` motion axes).
+    pub fn new(
+        robot: &str,
+        scenario: &str,
+        box_min: [f64; 3],
+        box_max: [f64; 3],
+        dims: usize,
+    ) -> Self {
+        Self {
+            s: Summary {
+                robot: robot.into(),
+                scenario: scenario.into(),
+                recovery: "none".into(),
+                min_clearance_m: f64::INFINITY,
+                ..Summary::default()
+            },
+            box_min,
+            box_max,
+            dims,
+            drive_t0_ns: None,
+            last_sample_t_ns: 0,
+            last_sample_seq: 0,
+            detect_now_ns: None,
+            broken: false,
+        }
+    }
+
+    /// Sets the injected fault from the scenario.
+    pub fn injected(&mut self, cable: Option<usize>, at_s: Option<f64>) {
+        self.s.injected_cable = cable;
+        self.s.injected_at_s = at_s;
+    }
+
+    /// Feeds one cycle.
+    pub fn cycle(
+        &mut self,
+        input: &InputMsg,
+        cmd: &CommandMsg,
+        est: &EstimateMsg,
+        mode: Option<&ModeMsg>,
+        plan: Option<&PlanMsg>,
+    ) {
+        if let Some(r) = &cmd.rejection {
+            *self.s.rejections.entry(r.reason.clone()).or_insert(0) += 1;
+        }
+        if let (Some(sel), None) = (&cmd.selection, &self.s.selection) {
+            self.s.selection = Some(sel.clone());
+        }
+        if input.has_sample && input.frame_check == 0 {
+            if self.drive_t0_ns.is_none() {
+                self.drive_t0_ns = Some(
+                    input
+                        .t_mono_ns
+                        .saturating_sub(input.seq.saturating_sub(1) * 1_000_000),
+                );
+            }
+            self.last_sample_t_ns = self.last_sample_t_ns.max(input.t_mono_ns);
+            self.last_sample_seq = self.last_sample_seq.max(input.seq);
+        }
+        if let Some(m) = mode {
+            if let (Some(c), None) = (m.break_detected, self.s.detected_cable) {
+                self.s.detected_cable = Some(c);
+                self.detect_now_ns = Some(m.now_ns);
+                // drive time of the sample = sequence number x 1 ms period (the simulated
+                // drive integrates one period per sample even when its host delays it)
+                let t = self.last_sample_seq as f64 * 1e-3;
+                self.s.detected_at_s = Some(t);
+                self.broken = true;
+                if let Some(inj) = self.s.injected_at_s {
+                    self.s.detection_latency_cycles = Some(((t - inj) * 1000.0).round() as i64);
+                }
+            }
+            if let (true, None, Some(d)) =
+                (m.to == "Hold", self.s.time_to_rest_s, self.detect_now_ns)
+            {
+                self.s.time_to_rest_s = Some(m.now_ns.saturating_sub(d) as f64 * 1e-9);
+            }
+        }
+        if let Some(p) = plan {
+            self.s.recovery = p.kind.clone();
+        }
+        if self.broken && (cmd.supervisor_mode == "Recovery" || cmd.supervisor_mode == "Hold") {
+            let n = cmd.tension_n.len();
+            if self.s.tension_min_n.len() != n {
+                self.s.tension_min_n = vec![f64::INFINITY; n];
+                self.s.tension_max_n = vec![f64::NEG_INFINITY; n];
+            }
+            for (i, t) in cmd.tension_n.iter().enumerate() {
+                self.s.tension_min_n[i] = self.s.tension_min_n[i].min(*t);
+                self.s.tension_max_n[i] = self.s.tension_max_n[i].max(*t);
+            }
+        }
+        if est.fresh {
+            for k in 0..self.dims.min(3) {
+                let p = est.position_m[k];
+                let c = (p - self.box_min[k]).min(self.box_max[k] - p);
+                self.s.min_clearance_m = self.s.min_clearance_m.min(c);
+            }
+            self.s.final_position_m = est.position_m;
+            let v = est.velocity_m_s;
+            self.s.final_speed_m_s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        }
+        self.s.final_mode.clone_from(&cmd.supervisor_mode);
+    }
+
+    /// Feeds the latest counters.
+    pub fn counters(&mut self, c: &CountersMsg) {
+        self.s.counters = SummaryCounters {
+            invalid_samples: c.invalid_samples,
+            late_samples: c.late_samples,
+            gaps: c.gaps,
+            duplicates: c.duplicates,
+            deadline_misses: c.deadline_misses,
+            commands_sent: c.commands_sent,
+            cycles: c.cycles,
+            recorder_drops: c.recorder_drops,
+            publish_failures: c.publish_failures,
+        };
+    }
+
+    /// The finished summary.
+    pub fn finish(mut self) -> Summary {
+        if !self.s.min_clearance_m.is_finite() {
+            self.s.min_clearance_m = 0.0;
+        }
+        self.s
+    }
+}
+
+/// One logged cycle: input, command, estimate, mode change, plan selection.
+pub type LoggedCycle = (
+    InputMsg,
+    CommandMsg,
+    EstimateMsg,
+    Option<ModeMsg>,
+    Option<PlanMsg>,
+);
+
+type PendingCycle = (
+    InputMsg,
+    Option<CommandMsg>,
+    Option<EstimateMsg>,
+    Option<ModeMsg>,
+    Option<PlanMsg>,
+);
+
+/// Everything read back from a log: metadata, per-cycle messages in order.
+#[derive(Debug, Default)]
+pub struct LogContents {
+    /// Run metadata.
+    pub meta: BTreeMap<String, String>,
+    /// `(input, command, estimate, mode, plan)` per cycle, in log order.
+    pub cycles: Vec<LoggedCycle>,
+    /// Last counters.
+    pub counters: Option<CountersMsg>,
+}
+
+fn json<T: for<'de> Deserialize<'de>>(data: &[u8]) -> Result<T, GuardError> {
+    serde_json::from_slice(data).map_err(|source| GuardError::Json {
+        context: "decode log message",
+        source,
+    })
+}
+
+/// Reads a cdpr-guard MCAP log (finished or a crash-truncated prefix); `path` is the first
+/// segment of a rotated run, whose following segments are read in order and concatenated
+/// ([`crate::recorder::segments::for_each_segment`]).
+///
+/// # Errors
+/// I/O, MCAP or JSON errors.
+pub fn read_log(path: &Path) -> Result<LogContents, GuardError> {
+    let mut out = LogContents::default();
+    for_each_segment(path, |_, bytes, _| read_segment(bytes, &mut out))?;
+    Ok(out)
+}
+
+/// Appends one segment (or a whole one-file log) to `out`: a cycle never spans two files.
+fn read_segment(bytes: &[u8], out: &mut LogContents) -> Result<(), GuardError> {
+    let mcap_err = |source| GuardError::Mcap {
+        action: "open",
+        source,
+    };
+    // metadata records (the segment record describes the file, not the run)
+    for rec in mcap::read::LinearReader::new(bytes).map_err(mcap_err)? {
+        match rec {
+            Ok(mcap::records::Record::Metadata(m)) if m.name != META_SEGMENT => {
+                out.meta.extend(m.metadata);
+            }
+            Ok(_) => {}
+            Err(_) => break, // truncated tail of a crashed recording
+        }
+    }
+    let mut pending: Option<PendingCycle> = None;
+    let flush = |p: &mut Option<PendingCycle>, out: &mut LogContents| {
+        if let Some((i, Some(c), Some(e), m, pl)) = p.take() {
+            out.cycles.push((i, c, e, m, pl));
+        }
+    };
+    for msg in mcap::MessageStream::new(bytes).map_err(mcap_err)? {
+        let Ok(msg) = msg else { break };
+        match msg.channel.topic.as_str() {
+            "/input" => {
+                flush(&mut pending, out);
+                pending = Some((json(&msg.data)?, None, None, None, None));
+            }
+            "/command" => {
+                if let Some(p) = pending.as_mut() {
+                    p.1 = Some(json(&msg.data)?);
+                }
+            }
+            "/estimate" => {
+                if let Some(p) = pending.as_mut() {
+                    p.2 = Some(json(&msg.data)?);
+                }
+            }
+            "/mode" => {
+                if let Some(p) = pending.as_mut() {
+                    p.3 = Some(json(&msg.data)?);
+                }
+            }
+            "/plan" => {
+                if let Some(p) = pending.as_mut() {
+                    p.4 = Some(json(&msg.data)?);
+                }
+            }
+            "/counters" => out.counters = Some(json(&msg.data)?),
+            _ => {}
+        }
+    }
+    flush(&mut pending, out);
+    Ok(())
+}
+
+/// Builds the summary of a log (what `cdpr-guard inspect` prints).
+///
+/// # Errors
+/// See [`read_log`].
+pub fn summarize_log(path: &Path) -> Result<Summary, GuardError> {
+    let log = read_log(path)?;
+    let get = |k: &str| log.meta.get(k).cloned().unwrap_or_default();
+    let parse3 = |k: &str| -> [f64; 3] {
+        let v: Vec<f64> = serde_json::from_str(&get(k)).unwrap_or_default();
+        let mut a = [0.0; 3];
+        for (d, s) in a.iter_mut().zip(v) {
+            *d = s;
+        }
+        a
+    };
+    let dims = get("dims").parse().unwrap_or(3);
+    let mut b = SummaryBuilder::new(
+        &get("robot"),
+        &get("scenario"),
+        parse3("box_min_m"),
+        parse3("box_max_m"),
+        dims,
+    );
+    b.injected(
+        get("injected_cable").parse().ok(),
+        get("injected_at_s").parse().ok(),
+    );
+    for (i, c, e, m, p) in &log.cycles {
+        b.cycle(i, c, e, m.as_ref(), p.as_ref());
+    }
+    if let Some(c) = &log.counters {
+        b.counters(c);
+    }
+    Ok(b.finish())
+}

@@ -1,0 +1,135 @@
+//! SUP-REQ-013 (issue 8): deterministic replay. A lockstep run is recorded to MCAP through the
+//! real recorder; feeding the recorded `/input` (raw float bits + injected clock) through a
+//! fresh core reproduces every command bit for bit, and the same mode changes and detections.
+//! SUP-REQ-014: the log is a readable MCAP whose summary names the detected cable.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use cdpr_drive_sim::{DriveSim, Publish, Scenario};
+use cdpr_guard::record::{CommandMsg, CycleRecord};
+use cdpr_guard::recorder::{RecorderHandle, RunMeta};
+use cdpr_guard::summary::{read_log, summarize_log};
+use cdpr_guard::wire::{decode_sample, encode_command};
+use cdpr_wire::{EncoderSample, TensionCommand};
+use supervisor::{
+    CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
+};
+
+fn build(robot: &cdpr_model::Robot) -> Supervisor {
+    let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
+    Supervisor::new(
+        params,
+        SupervisorConfig::default(),
+        &safe,
+        RecoveryPlanners::from_robot(robot),
+    )
+    .unwrap()
+}
+
+#[test]
+fn recorded_inputs_replay_to_identical_commands() {
+    for name in ["prototype_2dof_break", "fault_nan_sample"] {
+        let p = format!(
+            "{}/../../configs/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let sc = Scenario::from_toml_path(p).unwrap();
+        let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
+        let dir =
+            std::env::temp_dir().join(format!("cdpr-guard-replay-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.mcap");
+        let mut meta = RunMeta::default();
+        meta.entries.insert("robot".into(), robot.name().into());
+        meta.entries.insert("scenario".into(), sc.name.clone());
+        if let Some((c, t)) = sc.first_cut() {
+            meta.entries.insert("injected_cable".into(), c.to_string());
+            meta.entries.insert("injected_at_s".into(), t.to_string());
+        }
+        let mut rec = RecorderHandle::start(&path, 8192, &meta).unwrap();
+        let mut sim = DriveSim::new(&robot, &sc, sc.seed).unwrap();
+        let mut sup = build(&robot);
+        let mut out = CycleOutput::default();
+        let mut frame = EncoderSample::ZERO;
+        let mut cmd: Option<TensionCommand> = None;
+        let mut live: Vec<CommandMsg> = Vec::new();
+        let mut k = 0u64;
+        loop {
+            let rep = sim.step(cmd.as_ref(), &mut frame);
+            let (s, chk) = decode_sample(&frame);
+            let mut input = if rep.publish == Publish::Skip {
+                CycleInput::EMPTY
+            } else {
+                CycleInput::with_sample(s)
+            };
+            if let Some((_, c)) = input.sample.as_mut() {
+                *c = chk;
+            }
+            if k == 10 {
+                input.request = OperatorRequest::Arm;
+            }
+            let now = (rep.t_s * 1e9) as u64 + 200_000;
+            sup.step(&input, now, &mut out);
+            assert!(rec.push(&CycleRecord {
+                now_ns: now,
+                input,
+                output: out
+            }));
+            live.push(CommandMsg::from_output(now, &out));
+            cmd = Some(encode_command(
+                &out.command,
+                1,
+                k + 1,
+                now,
+                robot.config_hash(),
+            ));
+            k += 1;
+            if rep.done {
+                break;
+            }
+        }
+        assert_eq!(rec.drops(), 0);
+        rec.finish().unwrap();
+
+        let log = read_log(&path).unwrap();
+        assert_eq!(log.cycles.len(), live.len(), "{name}: every cycle recorded");
+        let mut fresh = build(&robot);
+        let mut o2 = CycleOutput::default();
+        let mut breaks = 0;
+        for ((input, cmd, _, mode, _), l) in log.cycles.iter().zip(&live) {
+            fresh.step(&input.to_input(), input.now_ns, &mut o2);
+            let replayed = CommandMsg::from_output(input.now_ns, &o2);
+            assert_eq!(replayed.mode, cmd.mode);
+            assert_eq!(replayed.supervisor_mode, cmd.supervisor_mode);
+            assert_eq!(replayed.answers_seq, cmd.answers_seq);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(&replayed.tension_n),
+                bits(&cmd.tension_n),
+                "{name}: tensions differ at {}",
+                input.now_ns
+            );
+            assert_eq!(bits(&replayed.torque_nm), bits(&cmd.torque_nm));
+            assert_eq!(
+                bits(&cmd.tension_n),
+                bits(&l.tension_n),
+                "{name}: log differs from the live command"
+            );
+            if let Some(m) = mode {
+                assert_eq!(m.break_detected, o2.events.break_detected);
+                breaks += usize::from(m.break_detected.is_some());
+            }
+        }
+        let s = summarize_log(&path).unwrap();
+        if name == "prototype_2dof_break" {
+            assert_eq!(breaks, 1);
+            assert_eq!(s.detected_cable, Some(1));
+            assert_eq!(s.injected_cable, Some(1));
+            assert!(s.detection_latency_cycles.unwrap() <= 5);
+            assert_eq!(s.counters.commands_sent, s.counters.cycles);
+        } else {
+            assert!(s.counters.invalid_samples >= 8);
+            assert_eq!(s.detected_cable, None);
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
