@@ -41,9 +41,9 @@
 pub mod basis_enum;
 pub mod boxlp;
 pub mod error;
-pub mod frames;
-pub mod kinematics;
+mod frames;
 mod knapsack;
+mod model;
 pub mod motion_law;
 pub mod offline;
 pub mod planner;
@@ -62,7 +62,4 @@ pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
 pub use sectors::{Sector, SectorTable};
 pub use settings::{ConnectingPathMethod, RecoverySettings};
 
-/// Fixed capacity of cables (`cdpr_model::MAX_CABLES`).
-pub const MAX_CABLES: usize = cdpr_model::MAX_CABLES;
-/// Fixed capacity of degrees of freedom (`cdpr_model::MAX_DOF`).
-pub const MAX_DOF: usize = cdpr_model::MAX_DOF;
+pub use cdpr_model::{MAX_CABLES, MAX_DOF};

@@ -6,16 +6,15 @@
 //! the control cycle.
 
 use crate::error::RecoveryError;
-use crate::kinematics::Geometry;
+use crate::model::Model;
 use crate::{MAX_CABLES, MAX_DOF};
 use cdpr_model::Robot;
-use nalgebra::DMatrixView;
 use wec_zonotope::{MarginStatus, WrenchZonotope};
 
 /// Evaluates capacity margins of one failure scenario.
 #[derive(Debug, Clone)]
 pub struct ScenarioAnalyzer {
-    geom: Geometry,
+    model: Model,
     lo: [f64; MAX_CABLES],
     hi: [f64; MAX_CABLES],
     zono: WrenchZonotope,
@@ -60,7 +59,7 @@ impl ScenarioAnalyzer {
         broken: &[usize],
         tension_cap_n: Option<f64>,
     ) -> Result<Self, RecoveryError> {
-        let geom = Geometry::from_robot(robot);
+        let model = Model::new(robot);
         let mut lo = [0.0; MAX_CABLES];
         let mut hi = [0.0; MAX_CABLES];
         for (i, c) in robot.cables().iter().enumerate().take(MAX_CABLES) {
@@ -73,21 +72,21 @@ impl ScenarioAnalyzer {
             });
         }
         for &b in broken {
-            if b >= geom.m {
+            if b >= model.m() {
                 return Err(RecoveryError::CableIndex {
                     index: b,
-                    n_cables: geom.m,
+                    n_cables: model.m(),
                 });
             }
         }
-        let zono = WrenchZonotope::new(geom.dof, geom.m)?;
+        let zono = WrenchZonotope::new(model.dof(), model.m())?;
         let mut home = [0.0; MAX_DOF];
         for (h, v) in home.iter_mut().zip(robot.home_pose()) {
             *h = *v;
         }
         let b = robot.collision_box();
         Ok(Self {
-            geom,
+            model,
             lo,
             hi,
             zono,
@@ -99,7 +98,7 @@ impl ScenarioAnalyzer {
 
     fn pose(&self, p: &[f64; 3]) -> [f64; MAX_DOF] {
         let mut pose = self.home;
-        let nf = self.geom.n_force();
+        let nf = self.model.n_force();
         pose[..nf].copy_from_slice(&p[..nf]);
         pose
     }
@@ -107,24 +106,21 @@ impl ScenarioAnalyzer {
     /// Capacity margin (force components only, moment held at zero for rigid
     /// bodies) at position `p` with the home orientation, N. `None` if degenerate.
     pub fn margin(&mut self, p: &[f64; 3]) -> Option<f64> {
-        let (dof, m) = (self.geom.dof, self.geom.m);
-        let mut s = [[0.0; MAX_CABLES]; MAX_DOF];
-        let mut w = [0.0; MAX_DOF];
-        if !self.geom.structure(&self.pose(p)[..dof], &mut s, &mut w) {
+        let (dof, m) = (self.model.dof(), self.model.m());
+        let pose = self.pose(p);
+        if !self.model.update(&pose) {
             return None;
         }
-        let mut buf = [0.0; MAX_DOF * MAX_CABLES];
-        for c in 0..m {
-            for r in 0..dof {
-                buf[c * dof + r] = s[r][c];
-            }
-        }
-        let view = DMatrixView::from_slice(&buf[..dof * m], dof, m);
         self.zono
-            .compute(view, &self.lo[..m], &self.hi[..m], Some(&w[..dof]))
+            .compute(
+                self.model.structure_matrix(),
+                &self.lo[..m],
+                &self.hi[..m],
+                Some(self.model.w_ext()),
+            )
             .ok()?;
         let mut mask = [false; MAX_DOF];
-        for k in mask.iter_mut().take(self.geom.n_force()) {
+        for k in mask.iter_mut().take(self.model.n_force()) {
             *k = true;
         }
         let r = self
@@ -140,7 +136,7 @@ impl ScenarioAnalyzer {
     /// Residual workspace on an `n_per_axis` grid over the collision box.
     pub fn residual_workspace(&mut self, n_per_axis: usize) -> ResidualWorkspace {
         let n = n_per_axis.max(2);
-        let nf = self.geom.n_force();
+        let nf = self.model.n_force();
         let nz = if nf == 3 { n } else { 1 };
         let mut out = ResidualWorkspace {
             points: Vec::new(),
@@ -178,7 +174,7 @@ impl ScenarioAnalyzer {
             .max_by(|a, b| a.1.total_cmp(b.1))?;
         let mut best = ws.points[idx];
         let mut best_m = ws.margin_n[idx];
-        let nf = self.geom.n_force();
+        let nf = self.model.n_force();
         let size = (0..nf)
             .map(|a| self.box_max[a] - self.box_min[a])
             .fold(0.0, f64::max);

@@ -20,13 +20,13 @@
 use crate::basis_enum::Basis;
 use crate::boxlp::{BoxLp, LpSolution, LpStatus};
 use crate::error::RecoveryError;
-use crate::frames::{cross, dot, norm, path_frame, perpendicular_pair, unit};
-use crate::kinematics::Geometry;
+use crate::frames::{PathFrame, path_frame, perpendicular_pair};
+use crate::model::{Model, position_in_world};
 use crate::quadrant::{QuadrantInput, quadrant_rule};
 use crate::settings::{ConnectingPathMethod, RecoverySettings};
 use crate::{MAX_CABLES, MAX_DOF};
 use cdpr_model::{MotionType, Robot};
-use nalgebra::DMatrixView;
+use nalgebra::Vector3;
 use wec_zonotope::{DistributionStatus, TensionDistributor};
 
 /// Platform state: generalised pose and velocity (`dof` entries used; see the
@@ -105,7 +105,7 @@ pub struct StepReport {
 /// The linear recovery planner for one failure scenario (broken cables).
 #[derive(Debug, Clone)]
 pub struct LinearRecovery {
-    geom: Geometry,
+    model: Model,
     settings: RecoverySettings,
     broken: [bool; MAX_CABLES],
     active: [usize; MAX_CABLES],
@@ -113,11 +113,9 @@ pub struct LinearRecovery {
     lo: [f64; MAX_CABLES],
     hi: [f64; MAX_CABLES],
     mode: Mode,
-    hold_point: [f64; 3],
+    hold_point: Vector3<f64>,
     speed_at_failure: f64,
     distributor: TensionDistributor,
-    s: [[f64; MAX_CABLES]; MAX_DOF],
-    w: [f64; MAX_DOF],
     report: StepReport,
     /// Warm-start bases: connecting path, line max, line min, static equilibrium.
     hints: [Basis; 4],
@@ -139,8 +137,8 @@ impl LinearRecovery {
         settings: RecoverySettings,
     ) -> Result<Self, RecoveryError> {
         settings.validate()?;
-        let geom = Geometry::from_robot(robot);
-        let m = geom.m;
+        let model = Model::new(robot);
+        let m = model.m();
         let mut is_broken = [false; MAX_CABLES];
         for &b in broken {
             if b >= m {
@@ -177,20 +175,20 @@ impl LinearRecovery {
             return Err(RecoveryError::TooFewCables {
                 broken: nb,
                 remaining: n_active,
-                dof: geom.dof,
+                dof: model.dof(),
             });
         }
         if matches!(settings.method, ConnectingPathMethod::QuadrantRule { .. })
-            && !geom.motion.is_planar()
+            && !model.motion().is_planar()
         {
             return Err(RecoveryError::Setting {
                 setting: "method",
                 rule: "the quadrant rule is for planar robots",
             });
         }
-        let distributor = TensionDistributor::new(geom.dof, m)?;
+        let distributor = TensionDistributor::new(model.dof(), m)?;
         Ok(Self {
-            geom,
+            model,
             settings,
             broken: is_broken,
             active,
@@ -198,11 +196,9 @@ impl LinearRecovery {
             lo,
             hi,
             mode: Mode::Start,
-            hold_point: [0.0; 3],
+            hold_point: Vector3::zeros(),
             speed_at_failure: 0.0,
             distributor,
-            s: [[0.0; MAX_CABLES]; MAX_DOF],
-            w: [0.0; MAX_DOF],
             report: StepReport::default(),
             hints: [Basis::default(); 4],
         })
@@ -211,13 +207,13 @@ impl LinearRecovery {
     /// After-failure lower tension limits, all cables (N; 0 for broken ones).
     #[must_use]
     pub fn tension_min_n(&self) -> &[f64] {
-        &self.lo[..self.geom.m]
+        &self.lo[..self.model.m()]
     }
 
     /// After-failure upper tension limits, all cables (N; 0 for broken ones).
     #[must_use]
     pub fn tension_max_n(&self) -> &[f64] {
-        &self.hi[..self.geom.m]
+        &self.hi[..self.model.m()]
     }
 
     /// Whether cable `i` is broken in this scenario.
@@ -250,8 +246,8 @@ impl LinearRecovery {
         state: &PlatformState,
         tensions_out: &mut [f64],
     ) -> Result<Phase, RecoveryError> {
-        let m = self.geom.m;
-        let dof = self.geom.dof;
+        let m = self.model.m();
+        let dof = self.model.dof();
         if tensions_out.len() != m {
             return Err(RecoveryError::SizeMismatch {
                 input: "tensions_out",
@@ -266,27 +262,14 @@ impl LinearRecovery {
         {
             return Err(RecoveryError::NonFinite { input: "state" });
         }
-        if !self
-            .geom
-            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
-        {
+        if !self.model.update(&state.pose) {
             return Err(RecoveryError::NonFinite {
                 input: "state.pose (attachment at an anchor)",
             });
         }
-        let planar = self.geom.motion.is_planar();
-        let p = self.geom.position(&state.pose);
-        let v = if planar {
-            [state.twist[0], state.twist[1], 0.0]
-        } else {
-            [state.twist[0], state.twist[1], state.twist[2]]
-        };
-        let speed = norm(&v);
-        let mut sp = self.settings.safe_point_in_world_m;
-        if planar {
-            sp[2] = 0.0;
-        }
-        let frame = path_frame(&p, &v, &sp, planar);
+        let (p, v, sp) = self.points(state);
+        let speed = v.norm();
+        let frame = path_frame(&p, &v, &sp, self.model.motion().is_planar());
         self.report = StepReport {
             lambda_min_n: f64::NAN,
             lambda_max_n: f64::NAN,
@@ -299,14 +282,14 @@ impl LinearRecovery {
             self.report.distance_m = f.distance_m;
         }
         let moment = self.moment_demand(state);
-        let mass = self.geom.mass_kg;
+        let mass = self.model.mass_kg();
 
         let rest = self.settings.rest_speed_m_s;
         let vt_star = self.settings.v_t_threshold_m_s;
         if self.mode == Mode::Start {
             self.speed_at_failure = speed;
             self.mode = Mode::Connecting;
-            match unit(&v, 1e-9) {
+            match v.try_normalize(1e-9) {
                 Some(d) if speed >= rest => {
                     if self.settings.brake_first_if_possible
                         && self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0)
@@ -328,7 +311,7 @@ impl LinearRecovery {
         // comes free with the WEC along the line: static equilibrium is lambda = 0 in
         // [lambda_min, lambda_max] (no force along the line exertable: not inside).
         let dir = if speed >= rest {
-            unit(&v, 1e-12)
+            v.try_normalize(1e-12)
         } else {
             frame.map(|f| f.r)
         };
@@ -420,77 +403,70 @@ impl LinearRecovery {
     /// after-failure limits: `(lambda_min, lambda_max)` in N, `None` if no force
     /// along `d` is exertable. Allocation-free.
     pub fn wec_along(&mut self, state: &PlatformState, d: &[f64; 3]) -> Option<(f64, f64)> {
-        let dof = self.geom.dof;
-        if !self
-            .geom
-            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
-        {
+        if !self.model.update(&state.pose) {
             return None;
         }
         let moment = self.moment_demand(state);
-        self.line_wec(d, &moment).map(|l| (l.lmin, l.lmax))
+        self.line_wec(&Vector3::from(*d), &moment)
+            .map(|l| (l.lmin, l.lmax))
+    }
+
+    /// Position, velocity and safe point (world; `z = 0` planar) of `state`.
+    fn points(&self, state: &PlatformState) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let motion = self.model.motion();
+        let mut sp = Vector3::from(self.settings.safe_point_in_world_m);
+        if motion.is_planar() {
+            sp.z = 0.0;
+        }
+        (
+            position_in_world(motion, &state.pose),
+            position_in_world(motion, &state.twist),
+            sp,
+        )
     }
 
     /// Moment demand for rigid bodies (angular damping), zero otherwise.
+    /// Uses the rotation of the last [`Model::update`] (the pose of `st`).
     fn moment_demand(&self, st: &PlatformState) -> [f64; 3] {
         let kd = self.settings.attitude_kd_1_s;
-        match self.geom.motion {
-            MotionType::PlanarRigidBody => {
-                [-kd * self.geom.inertia_kg_m2[2][2] * st.twist[2], 0.0, 0.0]
-            }
+        let inertia = self.model.inertia_in_platform_kg_m2();
+        match self.model.motion() {
+            MotionType::PlanarRigidBody => [-kd * inertia[(2, 2)] * st.twist[2], 0.0, 0.0],
             MotionType::SpatialRigidBody => {
-                let r = self.geom.rotation(&st.pose);
-                let w = [st.twist[3], st.twist[4], st.twist[5]];
-                // I_world = R I R^T
-                let ii = &self.geom.inertia_kg_m2;
-                let mut iw = [[0.0; 3]; 3];
-                for a in 0..3 {
-                    for b in 0..3 {
-                        let mut s = 0.0;
-                        for c in 0..3 {
-                            for d in 0..3 {
-                                s += r[a][c] * ii[c][d] * r[b][d];
-                            }
-                        }
-                        iw[a][b] = s;
-                    }
-                }
-                let iwv = [dot(&iw[0], &w), dot(&iw[1], &w), dot(&iw[2], &w)];
-                let gyro = cross(&w, &iwv);
-                [
-                    -kd * iwv[0] + gyro[0],
-                    -kd * iwv[1] + gyro[1],
-                    -kd * iwv[2] + gyro[2],
-                ]
+                let r = self.model.rotation();
+                let w = Vector3::new(st.twist[3], st.twist[4], st.twist[5]);
+                let iwv = r * inertia * r.transpose() * w; // I_world w, I_world = R I R^T
+                (-kd * iwv + w.cross(&iwv)).into()
             }
             _ => [0.0; 3],
         }
     }
 
     fn n_moment(&self) -> usize {
-        self.geom.dof - self.geom.n_force()
+        self.model.dof() - self.model.n_force()
     }
 
     /// Row `dir^T S_f` over the active cables and `dir^T w_f`.
-    fn force_row(&self, dir: &[f64; 3]) -> ([f64; MAX_CABLES], f64) {
-        let nf = self.geom.n_force();
+    fn force_row(&self, dir: &Vector3<f64>) -> ([f64; MAX_CABLES], f64) {
+        let nf = self.model.n_force();
         let mut row = [0.0; MAX_CABLES];
         for k in 0..self.n_active {
             let i = self.active[k];
-            row[k] = (0..nf).map(|r| dir[r] * self.s[r][i]).sum();
+            row[k] = (0..nf).map(|r| dir[r] * self.model.s(r, i)).sum();
         }
-        let w = (0..nf).map(|r| dir[r] * self.w[r]).sum();
+        let w_ext = self.model.w_ext();
+        let w = (0..nf).map(|r| dir[r] * w_ext[r]).sum();
         (row, w)
     }
 
     /// Cable force along `dir` plus the external force along `dir` (N), all-cable tensions.
-    fn force_along(&self, dir: &[f64; 3], tau: &[f64]) -> f64 {
-        let nf = self.geom.n_force();
+    fn force_along(&self, dir: &Vector3<f64>, tau: &[f64]) -> f64 {
+        let nf = self.model.n_force();
         let mut f = 0.0;
         for r in 0..nf {
-            let mut s = self.w[r];
-            for (i, t) in tau.iter().enumerate().take(self.geom.m) {
-                s += self.s[r][i] * t;
+            let mut s = self.model.w_ext()[r];
+            for (i, t) in tau.iter().enumerate().take(self.model.m()) {
+                s += self.model.s(r, i) * t;
             }
             f += dir[r] * s;
         }
@@ -504,14 +480,14 @@ impl LinearRecovery {
             lp.lo[k] = self.lo[i];
             lp.hi[k] = self.hi[i];
         }
-        let nf = self.geom.n_force();
+        let nf = self.model.n_force();
         for j in 0..self.n_moment() {
             let r = nf + j;
             let mut row = [0.0; MAX_CABLES];
             for k in 0..self.n_active {
-                row[k] = self.s[r][self.active[k]];
+                row[k] = self.model.s(r, self.active[k]);
             }
-            lp.push_eq(&row[..self.n_active], moment[j] - self.w[r]);
+            lp.push_eq(&row[..self.n_active], moment[j] - self.model.w_ext()[r]);
         }
         lp
     }
@@ -528,16 +504,11 @@ impl LinearRecovery {
 
     /// Always-feasible fallback: the box-only LP maximising the deceleration
     /// `-v^T S_f tau` (or the force towards the safe point when at rest).
-    fn fallback_brake(
-        &self,
-        v: &[f64; 3],
-        frame: Option<&crate::frames::PathFrame>,
-        out: &mut [f64],
-    ) {
-        let dir = match (unit(v, 1e-12), frame) {
-            (Some(d), _) if norm(v) >= self.settings.rest_speed_m_s => [-d[0], -d[1], -d[2]],
+    fn fallback_brake(&self, v: &Vector3<f64>, frame: Option<&PathFrame>, out: &mut [f64]) {
+        let dir = match (v.try_normalize(1e-12), frame) {
+            (Some(d), _) if v.norm() >= self.settings.rest_speed_m_s => -d,
             (_, Some(f)) => f.r,
-            (Some(d), None) => [-d[0], -d[1], -d[2]],
+            (Some(d), None) => -d,
             (None, None) => {
                 self.fallback(out);
                 return;
@@ -566,7 +537,7 @@ impl LinearRecovery {
     }
 
     /// The connecting-path LP (4.2) planar / (4.7) spatial at `f` (without the optional radial cap).
-    fn build_cp_lp(&self, f: &crate::frames::PathFrame, moment: &[f64; 3]) -> BoxLp {
+    fn build_cp_lp(&self, f: &PathFrame, moment: &[f64; 3]) -> BoxLp {
         let mut lp = self.base_lp(moment);
         let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
         let (trow, _) = self.force_row(&f.t);
@@ -581,7 +552,7 @@ impl LinearRecovery {
                 -sgn * trow[k]
             };
         }
-        if !self.geom.motion.is_planar() {
+        if !self.model.motion().is_planar() {
             let (zrow, zw) = self.force_row(&f.z);
             lp.push_eq(&zrow[..self.n_active], -zw); // motion plane (4.7)
         }
@@ -595,54 +566,35 @@ impl LinearRecovery {
     /// (variables: the intact cables in index order), e.g. to compare with a
     /// reference solver. `None` at the safe point. Allocation-free.
     pub fn connecting_path_lp(&mut self, state: &PlatformState) -> Option<BoxLp> {
-        let dof = self.geom.dof;
-        if !self
-            .geom
-            .structure(&state.pose[..dof], &mut self.s, &mut self.w)
-        {
+        if !self.model.update(&state.pose) {
             return None;
         }
-        let planar = self.geom.motion.is_planar();
-        let p = self.geom.position(&state.pose);
-        let v = if planar {
-            [state.twist[0], state.twist[1], 0.0]
-        } else {
-            [state.twist[0], state.twist[1], state.twist[2]]
-        };
-        let mut sp = self.settings.safe_point_in_world_m;
-        if planar {
-            sp[2] = 0.0;
-        }
-        let f = path_frame(&p, &v, &sp, planar)?;
+        let (p, v, sp) = self.points(state);
+        let f = path_frame(&p, &v, &sp, self.model.motion().is_planar())?;
         let moment = self.moment_demand(state);
         Some(self.build_cp_lp(&f, &moment))
     }
 
     /// Connecting-path tensions; `(feasible, phase)`.
-    fn connecting(
-        &mut self,
-        f: &crate::frames::PathFrame,
-        moment: &[f64; 3],
-        out: &mut [f64],
-    ) -> (bool, Phase) {
+    fn connecting(&mut self, f: &PathFrame, moment: &[f64; 3], out: &mut [f64]) -> (bool, Phase) {
         if let ConnectingPathMethod::QuadrantRule { v_max_m_s } = self.settings.method {
             let mut units = [[0.0; 3]; MAX_CABLES];
             let mut tmin = [0.0; MAX_CABLES];
             let mut tmax = [0.0; MAX_CABLES];
             for k in 0..self.n_active {
                 let i = self.active[k];
-                units[k] = [self.s[0][i], self.s[1][i], 0.0];
+                units[k] = [self.model.s(0, i), self.model.s(1, i), 0.0];
                 tmin[k] = self.lo[i];
                 tmax[k] = self.hi[i];
             }
-            let g = self.geom.gravity_m_s2;
+            let w_ext = self.model.w_ext();
             let inp = QuadrantInput {
                 unit_vectors: &units[..self.n_active],
                 tau_min: &tmin[..self.n_active],
                 tau_max: &tmax[..self.n_active],
-                weight_n: [self.geom.mass_kg * g[0], self.geom.mass_kg * g[1], 0.0],
-                d: f.r,
-                o: f.t,
+                weight_n: [w_ext[0], w_ext[1], 0.0],
+                d: f.r.into(),
+                o: f.t.into(),
                 v_o: f.v_t,
                 speed_at_failure_m_s: self.speed_at_failure,
                 v_max_m_s,
@@ -684,10 +636,10 @@ impl LinearRecovery {
     }
 
     /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
-    fn line_wec(&mut self, d: &[f64; 3], moment: &[f64; 3]) -> Option<Line> {
+    fn line_wec(&mut self, d: &Vector3<f64>, moment: &[f64; 3]) -> Option<Line> {
         let mut lp = self.base_lp(moment);
-        if self.geom.motion.is_planar() {
-            let e = [-d[1], d[0], 0.0];
+        if self.model.motion().is_planar() {
+            let e = Vector3::new(-d.y, d.x, 0.0);
             let (row, w) = self.force_row(&e);
             lp.push_eq(&row[..self.n_active], -w);
         } else {
@@ -723,8 +675,8 @@ impl LinearRecovery {
     /// Static equilibrium feasible at the current pose (residual workspace membership).
     fn static_feasible(&mut self, moment: &[f64; 3]) -> bool {
         let mut lp = self.base_lp(moment);
-        for r in 0..self.geom.n_force() {
-            let mut e = [0.0; 3];
+        for r in 0..self.model.n_force() {
+            let mut e = Vector3::zeros();
             e[r] = 1.0;
             let (row, w) = self.force_row(&e);
             lp.push_eq(&row[..self.n_active], -w);
@@ -742,19 +694,18 @@ impl LinearRecovery {
         sol
     }
 
-    fn hold(&mut self, p: &[f64; 3], v: &[f64; 3], moment: &[f64; 3], out: &mut [f64]) -> Phase {
-        let (m, dof, nf) = (self.geom.m, self.geom.dof, self.geom.n_force());
-        let mut buf = [0.0; MAX_DOF * MAX_CABLES];
-        for c in 0..m {
-            for r in 0..dof {
-                buf[c * dof + r] = self.s[r][c];
-            }
-        }
-        let s = DMatrixView::from_slice(&buf[..dof * m], dof, m);
+    fn hold(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        moment: &[f64; 3],
+        out: &mut [f64],
+    ) -> Phase {
+        let (m, dof, nf) = (self.model.m(), self.model.dof(), self.model.n_force());
         let (kp, kd, mass) = (
             self.settings.hold_kp_1_s2,
             self.settings.hold_kd_1_s,
-            self.geom.mass_kg,
+            self.model.mass_kg(),
         );
         let mut w_req = [0.0; MAX_DOF];
         for r in 0..nf {
@@ -767,11 +718,11 @@ impl LinearRecovery {
                 w_req[r] *= scale;
             }
             let res = self.distributor.distribute(
-                s,
+                self.model.structure_matrix(),
                 &self.lo[..m],
                 &self.hi[..m],
                 &w_req[..dof],
-                Some(&self.w[..dof]),
+                Some(self.model.w_ext()),
                 &mut tau[..m],
             );
             if let Ok(r) = res

@@ -12,7 +12,11 @@
 //! harm to `f_d`) is selected.
 
 use crate::MAX_CABLES;
-use crate::frames::dot;
+use nalgebra::Vector3;
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    Vector3::from(*a).dot(&Vector3::from(*b))
+}
 
 /// Which element the quadrant rule selected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
