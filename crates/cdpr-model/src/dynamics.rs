@@ -3,7 +3,8 @@
 //! Platform (Newton-Euler with the twist convention of [`crate::rotation`]):
 //! `M xi_dot + c(xi) = S tau + w_ext`, with `M = diag(m I, R I_p R^T)`,
 //! gyroscopic term `c = [0; omega x I_w omega]`, `w_ext = [m g; 0]`.
-//! Winches (2.10 / 6.25): `T = I_m beta_dd + C_m beta_dot + R tau`, `R = diag(r_i)`.
+//! Winches (2.10 / 6.25): `T = I_m beta_dd + C_m beta_dot + R tau`, `R = diag(r_i)`
+//! ([`crate::winch`], the one implementation of the winch equation).
 //! Eliminating tau with `beta_dot = J xi`, `beta_dd = J_dot xi + J xi_dot`:
 //! `M_eq xi_dot + N = S R^-1 T + w_ext` with
 //! `M_eq = M + S R^-1 I_m J` and `N = S R^-1 (I_m J_dot + C_m J) xi + c`
@@ -13,6 +14,7 @@ use crate::error::{ModelError, check_slice};
 use crate::kinematics::{Jacobian, Kinematics, check_out, split_twist};
 use crate::linalg::{min_norm_tensions, solve_in_place};
 use crate::robot::{MotionType, Robot};
+use crate::winch::{Winch, motor_torques_into, winches};
 use crate::{MAX_CABLES, MAX_DOF};
 use nalgebra::{Matrix3, Vector3};
 
@@ -40,9 +42,7 @@ pub struct Dynamics {
     mass_kg: f64,
     inertia_p: Matrix3<f64>,
     gravity: Vector3<f64>,
-    radius: [f64; MAX_CABLES],
-    winch_i: [f64; MAX_CABLES],
-    winch_c: [f64; MAX_CABLES],
+    winch: [Winch; MAX_CABLES],
     ik: Kinematics,
     jac: Jacobian,
 }
@@ -50,23 +50,13 @@ pub struct Dynamics {
 impl Dynamics {
     /// Allocate for `robot`.
     pub fn new(robot: &Robot) -> Self {
-        let mut radius = [1.0; MAX_CABLES];
-        let mut winch_i = [0.0; MAX_CABLES];
-        let mut winch_c = [0.0; MAX_CABLES];
-        for (i, c) in robot.cables().iter().enumerate() {
-            radius[i] = c.drum_radius_m;
-            winch_i[i] = c.winch_inertia_kg_m2;
-            winch_c[i] = c.winch_damping_nm_s_per_rad;
-        }
         Self {
             motion: robot.motion(),
             m: robot.n_cables(),
             mass_kg: robot.mass_kg(),
             inertia_p: robot.inertia_in_platform_kg_m2(),
             gravity: robot.gravity_in_world_m_s2(),
-            radius,
-            winch_i,
-            winch_c,
+            winch: winches(robot),
             ik: Kinematics::new(robot),
             jac: Jacobian::new(robot),
         }
@@ -159,18 +149,19 @@ impl Dynamics {
         }
         for i in 0..self.m {
             let s = self.ik.structure_column(i);
-            let f = self.winch_i[i] / self.radius[i];
+            let w = &self.winch[i];
+            let f = w.inertia_kg_m2 / w.drum_radius_m;
             let mut ndot = 0.0;
             for q in 0..n {
-                ndot += (self.winch_i[i] * self.jac.jdot(i, q)
-                    + self.winch_c[i] * self.jac.j(i, q))
+                ndot += (w.inertia_kg_m2 * self.jac.jdot(i, q)
+                    + w.damping_nm_s_per_rad * self.jac.j(i, q))
                     * xi[q];
             }
             for p in 0..n {
                 for q in 0..n {
                     meq[p][q] += s[p] * f * self.jac.j(i, q);
                 }
-                n_out[p] += s[p] * ndot / self.radius[i];
+                n_out[p] += s[p] * ndot / w.drum_radius_m;
             }
         }
         Ok(())
@@ -240,9 +231,41 @@ impl Dynamics {
         w
     }
 
+    /// Platform acceleration under given cable tensions (6.24, rigid cables; the winches do
+    /// not enter): `xi_dot = M^-1 (S tau + w_ext - c(xi))`, into `xi_dot_out` (length dof).
+    /// `tau` (N, length m) must be finite. Uses the pose of the last [`Dynamics::update`].
+    /// Returns false (and zeros) if `M` is singular. Real-time safe.
+    pub fn platform_acceleration(
+        &self,
+        xi: &[f64],
+        tau: &[f64],
+        xi_dot_out: &mut [f64],
+    ) -> Result<bool, ModelError> {
+        let n = self.motion.dof();
+        check_slice("xi", xi, n)?;
+        check_out("xi_dot_out", xi_dot_out, n)?;
+        let mut w = [0.0; MAX_DOF];
+        self.ik.wrench_from_tensions(tau, &mut w[..n])?;
+        let mut bias = [0.0; MAX_DOF];
+        self.bias_wrench(xi, &mut bias[..n]);
+        let mut rhs = [0.0; MAX_DOF];
+        for p in 0..n {
+            rhs[p] = w[p] + bias[p];
+        }
+        let mut mm = [[0.0; MAX_DOF]; MAX_DOF];
+        self.mass_matrix(&mut mm);
+        let ok = solve_in_place(&mut mm, &mut rhs, n);
+        if ok {
+            xi_dot_out.copy_from_slice(&rhs[..n]);
+        } else {
+            xi_dot_out.fill(0.0);
+        }
+        Ok(ok)
+    }
+
     /// Motor torques for given tensions and motion (2.10 / 6.25 / 6.26):
-    /// `T_i = i_i beta_dd_i + c_i beta_dot_i + r_i tau_i` with `beta_dot = J xi`,
-    /// `beta_dd = J_dot xi + J xi_dot`. Uses the last [`Dynamics::update`].
+    /// `T_i = i_i beta_dd_i + c_i beta_dot_i + r_i tau_i` ([`Winch::motor_torque_nm`]) with
+    /// `beta_dot = J xi`, `beta_dd = J_dot xi + J xi_dot`. Uses the last [`Dynamics::update`].
     pub fn motor_torques(
         &self,
         xi: &[f64],
@@ -257,11 +280,7 @@ impl Dynamics {
         let mut bdd = [0.0; MAX_CABLES];
         self.jac.pulley_rates(xi, &mut bd[..m])?;
         self.jac.pulley_accelerations(xi, xi_dot, &mut bdd[..m])?;
-        for i in 0..m {
-            torque_out[i] =
-                self.winch_i[i] * bdd[i] + self.winch_c[i] * bd[i] + self.radius[i] * tau[i];
-        }
-        Ok(())
+        motor_torques_into(&self.winch[..m], tau, &bd[..m], &bdd[..m], torque_out)
     }
 
     /// Full inverse dynamics: tensions (as [`Dynamics::tensions_for_motion`])
@@ -306,7 +325,7 @@ impl Dynamics {
         for i in 0..self.m {
             let s = self.ik.structure_column(i);
             for p in 0..n {
-                rhs[p] += s[p] * torques[i] / self.radius[i];
+                rhs[p] += s[p] * torques[i] / self.winch[i].drum_radius_m;
             }
         }
         let ok = solve_in_place(&mut meq, &mut rhs, n);

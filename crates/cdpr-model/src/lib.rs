@@ -45,6 +45,7 @@ pub mod robot;
 pub mod rotation;
 pub mod sim;
 pub mod tension;
+pub mod winch;
 
 pub use error::{ConfigError, ModelError};
 pub use robot::{Cable, CollisionBox, MotionType, NamedPoint, Robot};

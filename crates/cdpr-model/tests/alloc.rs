@@ -11,6 +11,7 @@ use cdpr_model::fk::{LeaveOneOutSolver, LmSolver, closed_form_fk};
 use cdpr_model::kinematics::{Jacobian, Kinematics};
 use cdpr_model::sim::{SimParams, Simulator};
 use cdpr_model::tension::distribute_tensions;
+use cdpr_model::winch::{motor_torques_into, tensions_into, winches};
 use common::robot;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -139,6 +140,17 @@ fn dynamics_tension_estimate_and_distribution_do_not_allocate() {
         assert_no_alloc("inverse dynamics", |_| {
             dy.inverse_dynamics(&x, &xi, &xdd, all_cables(m), &fixed, &mut tau, &mut tq)
                 .unwrap();
+        });
+        let mut acc = vec![0.0; n];
+        assert_no_alloc("platform acceleration (6.24)", |_| {
+            dy.platform_acceleration(&xi, &tau, &mut acc).unwrap();
+        });
+        let ws = winches(&r);
+        let (bd, bdd) = (vec![0.1; m], vec![0.2; m]);
+        let mut est = vec![0.0; m];
+        assert_no_alloc("winch equation (2.10), both directions", |_| {
+            motor_torques_into(&ws[..m], &tau, &bd, &bdd, &mut tq).unwrap();
+            tensions_into(&ws[..m], &tq, &bd, &bdd, &mut est).unwrap();
         });
         let mut ik = Kinematics::new(&r);
         ik.update(&x).unwrap();

@@ -127,6 +127,48 @@ fn prototype_inverse_dynamics_matches_explicit_formulas() {
     }
 }
 
+/// Platform acceleration (6.24) of a point mass by hand: `a = g + sum_i tau_i u_i / m` with
+/// `u_i` the unit vector from the platform to anchor i (point masses: attachment at the
+/// centre), for the prototype and the spatial cube; zero tensions give free fall.
+#[test]
+fn platform_acceleration_of_point_masses_by_hand() {
+    for (name, x) in [
+        ("prototype_2dof", vec![0.6, 0.7]),
+        ("spatial_cube_4", vec![0.7, -1.1, -1.2]),
+    ] {
+        let r = robot(name);
+        let (n, m) = (r.dof(), r.n_cables());
+        let mut dy = Dynamics::new(&r);
+        let xi = vec![0.3; n];
+        dy.update(&x, &xi).unwrap();
+        let tau: Vec<f64> = (0..m).map(|i| 5.0 + 3.0 * i as f64).collect();
+        let g = r.gravity_in_world_m_s2();
+        let mut expect: Vec<f64> = (0..n).map(|k| g[k]).collect();
+        for (i, c) in r.cables().iter().enumerate() {
+            let d: Vec<f64> = (0..n).map(|k| c.anchor_in_world[k] - x[k]).collect();
+            let l = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+            for k in 0..n {
+                expect[k] += tau[i] * d[k] / l / r.mass_kg();
+            }
+        }
+        let mut acc = vec![0.0; n];
+        assert!(dy.platform_acceleration(&xi, &tau, &mut acc).unwrap());
+        for k in 0..n {
+            assert!(
+                (acc[k] - expect[k]).abs() < 1e-12 * (1.0 + expect[k].abs()),
+                "{name} {k}"
+            );
+        }
+        assert!(
+            dy.platform_acceleration(&xi, &vec![0.0; m], &mut acc)
+                .unwrap()
+        );
+        for k in 0..n {
+            assert!((acc[k] - g[k]).abs() < 1e-15, "{name} free fall {k}");
+        }
+    }
+}
+
 /// Static tension distribution: the result reproduces the weight within the limits
 /// at every robot's home pose and safe points.
 #[test]

@@ -8,10 +8,12 @@
 //! * tension `tau_i = max(0, EA_i e_i / L_u,i + d_i e_dot_i / L_u,i)` if
 //!   `e_i > 0` and the cable is intact, else 0 (a cable cannot push; a broken
 //!   cable carries nothing);
-//! * winch: `T_i = i_i beta_dd_i + c_i beta_dot_i + r_i f_i` (2.10 / 6.25),
+//! * winch: `T_i = i_i beta_dd_i + c_i beta_dot_i + r_i f_i` (2.10 / 6.25, integrated
+//!   as `beta_dd = (T - c beta_dot - r f) / i`, [`crate::winch::Winch`]),
 //!   with `f_i = tau_i + EA_i e_i^2 / (2 L_u,i^2)` the exact drum-side force of
 //!   the strain energy `EA e^2 / (2 L_u)` (differs from tau_i by the factor
-//!   `1 + strain / 2`; this keeps the undamped model exactly conservative);
+//!   `1 + strain / 2`; this keeps the undamped model exactly conservative; at rest
+//!   [`static_drum_force_n`]);
 //! * platform: `m a = sum tau_i u_i + m g`, `I_w omega_dot + omega x I_w omega
 //!   = sum r_i x tau_i u_i` (world frame), orientation as a unit quaternion.
 //!
@@ -22,6 +24,7 @@ use crate::error::{ModelError, check_slice};
 use crate::kinematics::{Jacobian, Kinematics, check_out};
 use crate::robot::{MotionType, Robot};
 use crate::rotation::vector_from_rotation;
+use crate::winch::Winch;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 mod model;
@@ -62,9 +65,8 @@ type State = [f64; NS];
 struct CableParams {
     anchor: Vector3<f64>,
     attach: Vector3<f64>,
-    r: f64,
-    inertia: f64,
-    damping: f64,
+    /// Drum radius, inertia and (scaled) damping.
+    winch: Winch,
     ea: f64,
     axial_d: f64,
 }
@@ -128,9 +130,7 @@ impl Simulator {
         let zero = CableParams {
             anchor: Vector3::zeros(),
             attach: Vector3::zeros(),
-            r: 1.0,
-            inertia: 1.0,
-            damping: 0.0,
+            winch: Winch::new(1.0, 1.0, 0.0),
             ea: 1.0,
             axial_d: 0.0,
         };
@@ -143,9 +143,7 @@ impl Simulator {
             cables[i] = CableParams {
                 anchor: c.anchor_in_world,
                 attach: c.attachment_in_platform,
-                r: c.drum_radius_m,
-                inertia: c.winch_inertia_kg_m2,
-                damping: c.winch_damping_nm_s_per_rad * params.winch_damping_scale,
+                winch: Winch::from_cable(c).with_damping_scale(params.winch_damping_scale),
                 ea: c.axial_stiffness_n,
                 axial_d: c.axial_damping_n_s * params.cable_damping_scale,
             };
@@ -155,8 +153,9 @@ impl Simulator {
             rest[i] = l / (1.0 + initial_tensions_n[i] / c.axial_stiffness_n);
             // holding torque: r_i f_i with the exact drum-side force (module docs)
             let e = l - rest[i];
-            torque[i] = c.drum_radius_m
-                * (initial_tensions_n[i] + c.axial_stiffness_n * e * e / (2.0 * rest[i] * rest[i]));
+            torque[i] = cables[i].winch.holding_torque_nm(
+                initial_tensions_n[i] + c.axial_stiffness_n * e * e / (2.0 * rest[i] * rest[i]),
+            );
             x[BD + i] = (0..n).map(|k| jac.j(i, k) * xi0[k]).sum();
         }
         let rot = ik.rotation();
@@ -217,7 +216,8 @@ impl Simulator {
                 for i in 0..self.m {
                     let c = self.cables[i];
                     let tau = self.tension[i];
-                    self.rest[i] = self.length[i] / (1.0 + tau / c.ea) + c.r * self.x[B + i];
+                    self.rest[i] =
+                        self.length[i] / (1.0 + tau / c.ea) + c.winch.drum_radius_m * self.x[B + i];
                 }
             }
             None => {}
@@ -271,7 +271,7 @@ impl Simulator {
         if self.ideal {
             for i in 0..self.m {
                 if !self.broken[i] {
-                    self.x[BD + i] = -self.ldot[i] / self.cables[i].r;
+                    self.x[BD + i] = self.cables[i].winch.drum_rate_rad_s(self.ldot[i]);
                 }
             }
         }
@@ -365,7 +365,7 @@ impl Simulator {
             - self.mass * self.gravity.dot(&p);
         for i in 0..self.m {
             let c = &self.cables[i];
-            e += 0.5 * c.inertia * x[BD + i] * x[BD + i];
+            e += 0.5 * c.winch.inertia_kg_m2 * x[BD + i] * x[BD + i];
             if !self.broken[i] {
                 let lu = self.unwound(x, i);
                 let s = self.length[i] - lu;
@@ -376,6 +376,15 @@ impl Simulator {
         }
         e
     }
+}
+
+/// Drum-side force, N, of an elastic cable (the module's model) at rest under the tension
+/// `tension_n` (N), with axial stiffness `axial_stiffness_n` (EA, N): the strain is `tau / EA`,
+/// so `f = tau + EA strain^2 / 2 = tau (1 + tau / (2 EA))`. The winch torque holding such a
+/// cable still is `r f` ([`Winch::holding_torque_nm`]).
+#[inline]
+pub fn static_drum_force_n(tension_n: f64, axial_stiffness_n: f64) -> f64 {
+    tension_n * (1.0 + 0.5 * tension_n / axial_stiffness_n)
 }
 
 fn pos3(motion: MotionType, x: &[f64]) -> Vector3<f64> {

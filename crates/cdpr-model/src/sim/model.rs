@@ -12,7 +12,7 @@ impl Simulator {
     }
 
     pub(super) fn unwound(&self, x: &State, i: usize) -> f64 {
-        (self.rest[i] - self.cables[i].r * x[B + i]).max(1e-9)
+        (self.rest[i] - self.cables[i].winch.drum_radius_m * x[B + i]).max(1e-9)
     }
 
     pub(super) fn refresh_outputs(&mut self) {
@@ -62,7 +62,7 @@ impl Simulator {
             if e <= 0.0 {
                 continue;
             }
-            let edot = ldot + c.r * x[BD + i];
+            let edot = ldot + c.winch.drum_radius_m * x[BD + i];
             let tau = (c.ea * e / lu + c.axial_d * edot / lu).max(0.0);
             self.tension[i] = tau;
             f[i] = tau + c.ea * e * e / (2.0 * lu * lu);
@@ -106,11 +106,14 @@ impl Simulator {
         for i in 0..self.m {
             let c = self.cables[i];
             if self.ideal && !self.broken[i] {
-                d[B + i] = -self.ldot[i] / c.r;
+                d[B + i] = c.winch.drum_rate_rad_s(self.ldot[i]);
                 continue;
             }
             d[B + i] = x[BD + i];
-            d[BD + i] = (self.torque[i] - c.damping * x[BD + i] - c.r * f[i]) / c.inertia;
+            // the drum ODE: 2.10 solved for beta_dd, with the drum-side force f
+            d[BD + i] = c
+                .winch
+                .drum_acceleration_rad_s2(self.torque[i], f[i], x[BD + i]);
         }
         d
     }
