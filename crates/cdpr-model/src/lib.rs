@@ -40,6 +40,7 @@ pub mod error;
 pub mod fk;
 pub mod kinematics;
 mod linalg;
+pub mod lp;
 pub mod report;
 pub mod robot;
 pub mod rotation;

@@ -8,8 +8,8 @@
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
-use crate::simplex::{BoundedSimplex, LpOutcome};
 use crate::{MAX_CABLES, MAX_DOF, validate};
+use cdpr_model::lp::{BoundedSimplex, LpMatrix, LpProblem, LpStatus, Objective};
 
 /// Which stage produced the tensions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,7 +59,7 @@ impl TensionDistributor {
         Ok(Self {
             n,
             m,
-            simplex: BoundedSimplex::default(),
+            simplex: BoundedSimplex::new(),
         })
     }
 
@@ -144,17 +144,18 @@ impl TensionDistributor {
         }
         // Exact fallback: phase-1 bounded simplex.
         let mut x = [0.0; MAX_CABLES];
-        let out = self.simplex.solve(
-            n,
-            m,
-            |r, i| sc[i * n + r],
-            &b[..n],
-            tau_min,
-            tau_max,
-            None,
-            &mut x[..m],
-        );
-        if out != LpOutcome::Optimal {
+        let feasible = LpMatrix::column_major(&sc[..n * m], n, m).is_ok_and(|a| {
+            let problem = LpProblem {
+                a,
+                b: &b[..n],
+                lo: tau_min,
+                hi: tau_max,
+                objective: Objective::Feasibility,
+                range: None,
+            };
+            matches!(self.simplex.solve(&problem, &mut x[..m]), Ok(r) if r.status == LpStatus::Optimal)
+        });
+        if !feasible {
             for (o, (lo, hi)) in tau_out.iter_mut().zip(tau_min.iter().zip(tau_max)) {
                 *o = 0.5 * (lo + hi);
             }

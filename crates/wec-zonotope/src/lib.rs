@@ -45,7 +45,6 @@ mod linalg;
 mod lp;
 mod map;
 mod margin;
-mod simplex;
 mod validate;
 mod wec;
 mod zonotope;
@@ -63,10 +62,9 @@ pub use margin::{MarginResult, MarginStatus};
 pub use wec::{TensionStatus, WecResult, WecStatus};
 pub use zonotope::{MAX_FACE_PAIRS, WrenchZonotope, ZonotopeStatus, binomial};
 
-/// Maximum wrench-space dimension (spatial rigid body).
-pub const MAX_DOF: usize = 6;
-/// Maximum number of cables.
-pub const MAX_CABLES: usize = 12;
+/// Maximum wrench-space dimension (`MAX_DOF`, spatial rigid body) and number of cables
+/// (`MAX_CABLES`): the capacities of the whole workspace, declared once in `cdpr-model`.
+pub use cdpr_model::{MAX_CABLES, MAX_DOF};
 
 /// Which WEC algorithm to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,7 +3,6 @@
 //! bounded tensions at this pose?). Used to select safe points (thesis 4.1, 4.3.3).
 
 use crate::error::{Input, WecError};
-use crate::simplex::LpOutcome;
 use crate::zonotope::{WrenchZonotope, ZonotopeStatus};
 use crate::{MAX_CABLES, MAX_DOF, validate};
 
@@ -142,18 +141,8 @@ impl WrenchZonotope {
         for r in 0..n {
             b[r] = w[r] - self.w_ext[r];
         }
-        let s = &self.s;
-        let (lo, hi) = (self.lo, self.hi);
+        let (s, lo, hi) = (self.s, self.lo, self.hi);
         let mut x = [0.0; MAX_CABLES];
-        self.simplex.solve(
-            n,
-            m,
-            |r, i| s[i * n + r],
-            &b[..n],
-            &lo[..m],
-            &hi[..m],
-            None,
-            &mut x[..m],
-        ) == LpOutcome::Optimal
+        self.lp_feasible(&s[..n * m], &b[..n], &lo[..m], &hi[..m], &mut x[..m])
     }
 }

@@ -4,9 +4,9 @@
 
 use crate::error::WecError;
 use crate::linalg::face_solve;
-use crate::simplex::LpOutcome;
 use crate::zonotope::{PLANE_TOL, WrenchZonotope, ZonotopeStatus};
 use crate::{MAX_CABLES, MAX_DOF, validate};
+use cdpr_model::lp::{LpMatrix, LpProblem, LpStatus, Objective};
 
 /// Outcome of a WEC query.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -280,12 +280,17 @@ impl WrenchZonotope {
             lo[t] = self.lo[i];
             hi[t] = self.hi[i];
         }
-        let s = &self.s;
-        let a = |r: usize, t: usize| s[free[t] * n + r];
-        let out = self
-            .simplex
-            .solve(n, nfree, a, &target[..n], &lo, &hi, None, &mut x);
-        if out != LpOutcome::Optimal {
+        let mut a = [0.0; MAX_DOF * MAX_CABLES];
+        for (t, &i) in free.iter().enumerate().take(nfree) {
+            a[t * n..(t + 1) * n].copy_from_slice(&self.s[i * n..(i + 1) * n]);
+        }
+        if !self.lp_feasible(
+            &a[..nfree * n],
+            &target[..n],
+            &lo[..nfree],
+            &hi[..nfree],
+            &mut x[..nfree],
+        ) {
             return false;
         }
         for (t, &i) in free.iter().enumerate().take(nfree) {
@@ -306,19 +311,33 @@ impl WrenchZonotope {
         for r in 0..n {
             target[r] = lambda * d[r] - self.w_ext[r];
         }
-        let s = &self.s;
-        let a = |r: usize, i: usize| s[i * n + r];
-        let (lo, hi) = (self.lo, self.hi);
-        self.simplex.solve(
-            n,
-            m,
+        let (s, lo, hi) = (self.s, self.lo, self.hi);
+        self.lp_feasible(&s[..n * m], &target[..n], &lo[..m], &hi[..m], &mut tau[..m])
+    }
+
+    /// Feasibility of `A x = b`, `lo <= x <= hi` (A column-major with `b.len()` rows) on the
+    /// exact bounded simplex of `cdpr_model::lp`; writes a feasible x. The inputs were
+    /// validated by the caller, so an input error cannot occur (it would read as infeasible).
+    pub(crate) fn lp_feasible(
+        &mut self,
+        a_col_major: &[f64],
+        b: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        x: &mut [f64],
+    ) -> bool {
+        let Ok(a) = LpMatrix::column_major(a_col_major, b.len(), lo.len()) else {
+            return false;
+        };
+        let problem = LpProblem {
             a,
-            &target[..n],
-            &lo[..m],
-            &hi[..m],
-            None,
-            &mut tau[..m],
-        ) == LpOutcome::Optimal
+            b,
+            lo,
+            hi,
+            objective: Objective::Feasibility,
+            range: None,
+        };
+        matches!(self.simplex.solve(&problem, x), Ok(r) if r.status == LpStatus::Optimal)
     }
 
     /// Exact LP (3.2) by the bounded simplex: `sign = 1` maximises lambda, `-1` minimises.
@@ -346,20 +365,23 @@ impl WrenchZonotope {
         for r in 0..n {
             b[r] = -self.w_ext[r];
         }
-        let s = &self.s;
-        let a = |r: usize, j: usize| if j < m { s[j * n + r] } else { -d[r] };
+        // columns [S, -d], column-major
+        let mut a = [0.0; MAX_DOF * (MAX_CABLES + 1)];
+        a[..n * m].copy_from_slice(&self.s[..n * m]);
+        for r in 0..n {
+            a[n * m + r] = -d[r];
+        }
         let mut x = [0.0; MAX_CABLES + 1];
-        let out = self.simplex.solve(
-            n,
-            m + 1,
-            a,
-            &b[..n],
-            &lo[..=m],
-            &hi[..=m],
-            Some(&cost[..=m]),
-            &mut x,
-        );
-        if out != LpOutcome::Optimal {
+        let problem = LpProblem {
+            a: LpMatrix::column_major(&a[..n * (m + 1)], n, m + 1).ok()?,
+            b: &b[..n],
+            lo: &lo[..=m],
+            hi: &hi[..=m],
+            objective: Objective::Minimize(&cost[..=m]),
+            range: None,
+        };
+        let out = self.simplex.solve(&problem, &mut x[..=m]).ok()?;
+        if out.status != LpStatus::Optimal {
             return None;
         }
         tau[..m].copy_from_slice(&x[..m]);

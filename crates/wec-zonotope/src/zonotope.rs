@@ -8,11 +8,11 @@
 //! `delta+ = c.(S tau_min + w_ext) + sum_i max(0,  c.s_i) (tau_max_i - tau_min_i)`,
 //! `delta- = -c.(S tau_min + w_ext) + sum_i max(0, -c.s_i) (tau_max_i - tau_min_i)`.
 
+use cdpr_model::lp::BoundedSimplex;
 use nalgebra::DMatrixView;
 
 use crate::error::{Input, WecError};
 use crate::facets::{Columns, FaceSink, enumerate, padded, with_size};
-use crate::simplex::BoundedSimplex;
 use crate::{MAX_CABLES, MAX_DOF, validate};
 
 /// Columns whose relative distance to a face hyperplane is below this lie in the face.
@@ -102,7 +102,7 @@ impl WrenchZonotope {
             n_faces: 0,
             status: ZonotopeStatus::NotComputed,
             scale: 0.0,
-            simplex: BoundedSimplex::default(),
+            simplex: BoundedSimplex::new(),
         })
     }
 
