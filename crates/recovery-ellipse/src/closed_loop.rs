@@ -2,7 +2,8 @@
 //! allocates): the cable is cut, the controller keeps the pre-failure torques during the
 //! detection delay, then plans from the detected state and tracks the plan at the control rate
 //! with inverse-dynamics feed-forward plus a task-space PD, tensions clamped to the bounds, and
-//! motor torques from the winch model `T = I beta_dd + C beta_dot + r tau` (thesis 2.10/6.25).
+//! motor torques from the winch model `T = I beta_dd + C beta_dot + r tau` (thesis 2.10/6.25,
+//! `cdpr_model::winch`).
 
 use crate::error::EllipseError;
 use crate::plan::tensions_canonical;
@@ -11,6 +12,7 @@ use crate::status::PlanStatus;
 use crate::strategies::Strategy;
 use cdpr_model::Robot;
 use cdpr_model::sim::{SimParams, Simulator};
+use cdpr_model::winch::winches;
 
 /// One closed-loop failure scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,7 +123,7 @@ pub fn run_closed_loop(
         planner.geometry().tension_max_n,
     );
     let n_cycles = ((plan.duration_s() + sc.settle_s) / sc.control_dt_s).ceil() as usize;
-    let cables = robot.cables();
+    let winch = winches(robot);
     let mut torques = [0.0; 4];
     for k in 0..n_cycles {
         let t = k as f64 * sc.control_dt_s;
@@ -151,12 +153,10 @@ pub fn run_closed_loop(
             let vv = vd[0] * vd[0] + vd[1] * vd[1] + vd[2] * vd[2];
             let da = -(d[0] * ad[0] + d[1] * ad[1] + d[2] * ad[2]);
             let l_dd = (vv + da) / l - dd * dd / (l * l * l);
-            let c = &cables[i];
-            let beta_dd = -l_dd / c.drum_radius_m;
+            let w = &winch[i];
+            let beta_dd = w.drum_acceleration_from_length_rad_s2(l_dd);
             let beta_d = sim.winch_rates_rad_s()[i];
-            torques[i] = c.winch_inertia_kg_m2 * beta_dd
-                + c.winch_damping_nm_s_per_rad * beta_d
-                + c.drum_radius_m * tj;
+            torques[i] = w.motor_torque_nm(tj, beta_d, beta_dd);
         }
         sim.set_torques(&torques[..m]).map_err(model_err)?;
         for _ in 0..steps_per_cycle {
