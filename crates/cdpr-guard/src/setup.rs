@@ -84,7 +84,7 @@ pub fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
     e.insert(
         "replay".into(),
         "feed /input through Supervisor::new(robot, supervisor_config, safe points, \
-         RecoveryPlanners::from_robot) with now_ns (supervisor::replay::replay_log)"
+         RecoveryPlanners::from_robot) with now_ns (cdpr_guard::replay::replay_log)"
             .into(),
     );
     m

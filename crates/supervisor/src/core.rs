@@ -27,7 +27,7 @@ use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 pub const MAX_AGING_PERIODS: u64 = 32;
 
 /// Maximum number of safe points kept by the core.
-pub const MAX_SAFE_POINTS: usize = 16;
+pub(crate) const MAX_SAFE_POINTS: usize = 16;
 
 /// Summary of one step for the caller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

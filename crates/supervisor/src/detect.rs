@@ -42,22 +42,22 @@ use crate::output::Residuals;
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
-pub const MAX_ACCEL_GAP: u64 = 4;
+pub(crate) const MAX_ACCEL_GAP: u64 = 4;
 
 /// Lengths (samples) of the windows over which the winch-model tension is averaged
 /// (residual 4 of the module docs). The longest bounds the declaration delay of a cut seen
 /// only by it (its mean falls below `slack_fraction` of the level `1 - slack_fraction` of
 /// the way through the window, plus the debounce: ~13 cycles); shorter windows decide
 /// sooner when the drop is large against their noise.
-pub const WINDOWS: [usize; 3] = [4, 8, 16];
+pub(crate) const WINDOWS: [usize; 3] = [4, 8, 16];
 
 /// Largest window, samples.
-pub const MAX_WINDOW: usize = 16;
+pub(crate) const MAX_WINDOW: usize = 16;
 
 /// Samples of nominal statistics (running mean and mean absolute deviation of each windowed
 /// estimate) before its votes count: until then the mean is a cumulative average and the
 /// deviation not yet representative. About two time constants of the mean (1 / 0.02).
-pub const WINDOW_WARMUP: u32 = 100;
+pub(crate) const WINDOW_WARMUP: u32 = 100;
 
 /// A windowed estimate votes when it lies more than this many mean absolute deviations
 /// (its own, measured in nominal flight: encoder noise, model mismatch and the real tension
@@ -66,14 +66,14 @@ pub const WINDOW_WARMUP: u32 = 100;
 /// tail of 1e-9 per test. Windowed estimates are correlated over their window, so the
 /// debounce does not multiply their tails; the factor alone is sized for < 1 false vote in
 /// 10 armed hours per window and cable (3.6e7 cycles), see `docs/detection.md`.
-pub const WINDOW_SIGMA_FACTOR: f64 = 7.5;
+pub(crate) const WINDOW_SIGMA_FACTOR: f64 = 7.5;
 
 /// A windowed estimate is "slack" below this fraction of its level: the midpoint between the
 /// intact hypothesis (the level) and the cut one (0 N), the decision boundary of two equal
 /// noise distributions. Wider than `slack_fraction` (0.35) of the one-sample rule because a
 /// model mismatch biases both hypotheses alike (a damping error `dC` by `dC beta_d / r`): the
 /// drop of a cut is then the whole tension while the level includes the bias.
-pub const WINDOW_SLACK_FRACTION: f64 = 0.5;
+pub(crate) const WINDOW_SLACK_FRACTION: f64 = 0.5;
 
 /// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
 const RING: usize = 32;
@@ -250,7 +250,7 @@ pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
 /// commanded tension, m. A free drum spun up by the motor torque winds in cable
 /// quadratically in time (2 mm after about 10 ms on `planar_square_4`); an intact cable that
 /// goes slack pays out instead (the deficit falls). Encoder and FK noise are ~1e-5 m.
-pub const REEL_IN_GROWTH_M: f64 = 0.002;
+pub(crate) const REEL_IN_GROWTH_M: f64 = 0.002;
 
 /// Length that the geometry of the other trusted cables gives cable `i`, minus its measured
 /// length, m (`None` when the others do not fix the position, or their fit fails).
@@ -275,7 +275,7 @@ fn reel_in_deficit_m(
 
 /// Detector state (debounce counters, previous rates).
 #[derive(Debug, Clone, Copy)]
-pub struct Detector {
+pub(crate) struct Detector {
     prev_rate_rad_s: [f64; MAX_CABLES],
     prev_t_ns: u64,
     prev_seq: u64,
@@ -306,7 +306,7 @@ impl Default for Detector {
 }
 
 /// Inputs of one detection step (already validated and estimated).
-pub struct DetectInput<'a> {
+pub(crate) struct DetectInput<'a> {
     /// The accepted sample.
     pub sample: &'a Sample,
     /// Measured lengths, m.
@@ -330,7 +330,7 @@ pub struct DetectInput<'a> {
 
 impl Detector {
     /// Forgets the rate history (new session, after a gap of stale cycles).
-    pub fn reset_history(&mut self) {
+    pub(crate) fn reset_history(&mut self) {
         self.has_prev = false;
         self.has_ref = false;
         self.votes = [0; MAX_CABLES];

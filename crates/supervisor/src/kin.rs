@@ -18,7 +18,7 @@ pub fn full_mask(n: usize) -> CableMask {
 }
 
 /// `true` when cable `i` is in `mask`.
-pub fn in_mask(mask: CableMask, i: usize) -> bool {
+pub(crate) fn in_mask(mask: CableMask, i: usize) -> bool {
     mask & (1u16 << i) != 0
 }
 
@@ -152,7 +152,7 @@ pub fn fk_ls(
 
 /// Velocity by least squares from length rates: minimises `sum_i (-u_i . v - Ldot_i)^2` over `mask`.
 /// Returns `None` when the masked directions do not span the motion space.
-pub fn velocity_ls(
+pub(crate) fn velocity_ls(
     robot: &RobotParams,
     geom: &CableGeometry,
     length_rate_m_s: &[f64; MAX_CABLES],

@@ -23,7 +23,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod core;
-pub mod detect;
+pub(crate) mod detect;
 pub mod error;
 pub mod exec;
 pub mod frame;
@@ -33,7 +33,7 @@ pub mod model;
 pub mod output;
 pub mod params;
 pub mod plan;
-pub mod readiness;
+pub(crate) mod readiness;
 pub mod recovery;
 pub mod validate;
 

@@ -19,9 +19,9 @@ use recovery_linear::{LinearRecovery, Phase, PlatformState, RecoverySettings, Sc
 use crate::params::MAX_CABLES;
 
 /// Grid resolution (points per axis) of the offline residual-workspace scan, planar robots.
-pub const WORKSPACE_GRID_PLANAR: usize = 15;
+pub(crate) const WORKSPACE_GRID_PLANAR: usize = 15;
 /// Grid resolution (points per axis) of the offline residual-workspace scan, spatial robots.
-pub const WORKSPACE_GRID_SPATIAL: usize = 7;
+pub(crate) const WORKSPACE_GRID_SPATIAL: usize = 7;
 
 /// One failure scenario's linear planner and its safe point.
 #[derive(Debug, Clone)]
@@ -144,7 +144,7 @@ impl LinearBranch {
     /// thesis 4.3.2), N. Positive: the straight line can brake at once; 0 or negative: the
     /// connecting path must steer first. At rest: the force towards the safe point, N. NaN
     /// when no force along the line is exertable. Allocation-free.
-    pub fn brake_capacity_n(&mut self, p: &Vector3<f64>, v: &Vector3<f64>) -> f64 {
+    pub(crate) fn brake_capacity_n(&mut self, p: &Vector3<f64>, v: &Vector3<f64>) -> f64 {
         let s = self.state(p, v);
         let speed = v.norm();
         let d = if speed > 1e-6 {

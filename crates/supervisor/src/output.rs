@@ -35,7 +35,7 @@ pub enum Mode {
 
 impl Mode {
     /// The command mode that goes on the wire for this supervisor mode.
-    pub fn command_mode(self, hold_latched: bool) -> CommandMode {
+    pub(crate) fn command_mode(self, hold_latched: bool) -> CommandMode {
         match self {
             Mode::Disarmed if hold_latched => CommandMode::Hold,
             Mode::Disarmed | Mode::Monitor => CommandMode::Monitor,

@@ -50,7 +50,7 @@ impl Plan {
     }
 
     /// Critically damped approach from `(p_f, v_f)` to `target` with time constant `t_s`.
-    pub fn approach(
+    pub(crate) fn approach(
         p_f: Vector3<f64>,
         v_f: Vector3<f64>,
         target: Vector3<f64>,
@@ -156,7 +156,7 @@ pub fn hold_margin(
 }
 
 /// Clamps `p` into the collision box shrunk by `inset` (m) on every side of the motion space.
-pub fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) -> Vector3<f64> {
+pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) -> Vector3<f64> {
     let mut q = *p;
     let dims = robot.dof();
     for k in 0..dims {
@@ -174,7 +174,7 @@ pub fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) -> Vector
 /// Chooses the fallback hold point: the braking stop point if holdable, else the holdable
 /// candidate closest to it (safe points, then points on the segment towards the centroid of
 /// the remaining anchors). Returns the target and whether it is holdable.
-pub fn fallback_target(
+pub(crate) fn fallback_target(
     robot: &RobotParams,
     healthy: CableMask,
     bounds: &Bounds,
@@ -229,7 +229,7 @@ pub fn fallback_target(
 }
 
 /// A length scale of the robot (largest box side), m.
-pub fn box_scale(robot: &RobotParams) -> f64 {
+pub(crate) fn box_scale(robot: &RobotParams) -> f64 {
     let mut s: f64 = 0.0;
     for k in 0..robot.dof() {
         s = s.max(robot.box_max_in_world_m[k] - robot.box_min_in_world_m[k]);

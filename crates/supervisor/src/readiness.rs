@@ -24,7 +24,7 @@ use crate::plan::{box_scale, clamp_to_box, hold_margin};
 /// exists and either a braking force exists now or the platform (or its braking stop point) is
 /// statically holdable; else `Fallback` (warning raised).
 #[allow(clippy::too_many_arguments)]
-pub fn assess(
+pub(crate) fn assess(
     robot: &RobotParams,
     cfg: &SupervisorConfig,
     bounds: &Bounds,

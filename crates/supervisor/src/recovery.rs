@@ -43,7 +43,7 @@ impl RecoveryPlanners {
     /// the linear planner when that cable's failure leaves a residual workspace (cables where
     /// construction fails simply have none). The linear planner's upper tension bound after the
     /// failure is the core's degraded bound (`cfg.degraded_margin`). Start-up only: allocates.
-    pub fn from_robot_with(robot: &cdpr_model::Robot, cfg: &SupervisorConfig) -> Self {
+    pub(crate) fn from_robot_with(robot: &cdpr_model::Robot, cfg: &SupervisorConfig) -> Self {
         let mut s = Self::default();
         let cap = robot
             .cables()
@@ -99,7 +99,7 @@ impl RecoveryPlanners {
     /// One cycle of the linear recovery of cable `failed` at the estimate `(p, v)`: tensions
     /// into `tension_n`, the phase returned (`None`: no linear planner or state rejected).
     /// Allocation-free.
-    pub fn linear_step(
+    pub(crate) fn linear_step(
         &mut self,
         failed: usize,
         p: &Vector3<f64>,
@@ -111,7 +111,7 @@ impl RecoveryPlanners {
 
     /// Linear braking capacity at `(p, v)` if cable `failed` broke now, N (NaN when that cable
     /// has no linear planner). See [`LinearBranch::brake_capacity_n`]. Allocation-free.
-    pub fn linear_brake_capacity_n(
+    pub(crate) fn linear_brake_capacity_n(
         &mut self,
         failed: usize,
         p: &Vector3<f64>,

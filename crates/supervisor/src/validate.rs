@@ -39,7 +39,12 @@ pub enum Rejection {
 
 /// Checks that each angle advanced by about the trapezoidal integral of the rates since the
 /// previous accepted sample (`dt_s` apart): catches step jumps in any angle field.
-pub fn check_continuity(prev: &Sample, s: &Sample, n: usize, dt_s: f64) -> Result<(), Rejection> {
+pub(crate) fn check_continuity(
+    prev: &Sample,
+    s: &Sample,
+    n: usize,
+    dt_s: f64,
+) -> Result<(), Rejection> {
     if !(dt_s > 0.0 && dt_s < 0.2) {
         return Ok(());
     }
@@ -56,7 +61,7 @@ pub fn check_continuity(prev: &Sample, s: &Sample, n: usize, dt_s: f64) -> Resul
 
 /// What the sequence/session tracker concluded about an incoming frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SeqVerdict {
+pub(crate) enum SeqVerdict {
     /// First frame ever seen.
     First,
     /// Next in order; `gap` frames were skipped (0 when contiguous).
@@ -72,7 +77,7 @@ pub enum SeqVerdict {
 
 /// Tracks session and sequence of accepted frames.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct SeqTracker {
+pub(crate) struct SeqTracker {
     session: Option<u64>,
     last_seq: u64,
     last_t_ns: u64,
@@ -80,7 +85,7 @@ pub struct SeqTracker {
 
 impl SeqTracker {
     /// Classifies a frame (does not update state; call [`SeqTracker::accept`] when used).
-    pub fn classify(&self, session_id: u64, seq: u64) -> SeqVerdict {
+    pub(crate) fn classify(&self, session_id: u64, seq: u64) -> SeqVerdict {
         match self.session {
             None => SeqVerdict::First,
             Some(s) if s != session_id => SeqVerdict::NewSession,
@@ -99,7 +104,7 @@ impl SeqTracker {
     }
 
     /// Timestamp of the last accepted frame, ns.
-    pub fn last_t_ns(&self) -> u64 {
+    pub(crate) fn last_t_ns(&self) -> u64 {
         self.last_t_ns
     }
 
@@ -112,7 +117,7 @@ impl SeqTracker {
 /// Content checks of a sample against the robot: hash, layout, finiteness, ranges.
 ///
 /// Measured tensions may be NaN ("not measured"); Inf or negative-huge ones are rejected.
-pub fn check_content(
+pub(crate) fn check_content(
     s: &Sample,
     check: FrameCheck,
     n_cables: usize,
