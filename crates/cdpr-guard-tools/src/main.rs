@@ -4,6 +4,7 @@
 //!   random moments while it logs and checks every recovered flight log (issue 8);
 //! - `soak`: the daemon beside the drive for minutes, with cycle-time histograms and resource
 //!   growth.
+#![forbid(unsafe_code)]
 
 mod campaign;
 mod procinfo;

@@ -7,6 +7,7 @@
 //! - `inspect`: prints the summary of an MCAP log;
 //!
 //! The kill campaign and the soak are `cdpr-guard-tools kill-campaign` / `soak`.
+#![forbid(unsafe_code)]
 
 mod record;
 
