@@ -18,7 +18,7 @@
 - a drive first that follows the old page (no notifier event ids) stops the guard with
   `IncompatibleNotifierDroppedEvent`.
 
-The daemon binary is built with `cargo build -p supervisor --bin cdpr-guard` (or taken from
+The daemon binary is built with `cargo build -p cdpr-guard --bin cdpr-guard` (or taken from
 `CDPR_GUARD_BIN`).
 """
 
@@ -67,7 +67,7 @@ def guard_bin() -> Path:
     if env:
         return Path(env)
     subprocess.run(
-        ["cargo", "build", "-q", "-p", "supervisor", "--bin", "cdpr-guard"],
+        ["cargo", "build", "-q", "-p", "cdpr-guard", "--bin", "cdpr-guard"],
         cwd=REPO,
         check=True,
     )

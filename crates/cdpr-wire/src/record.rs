@@ -3,7 +3,7 @@
 //!
 //! The frame carries an opaque payload of at most [`RECORD_PAYLOAD_BYTES`] bytes whose
 //! meaning is given by [`RecordContent`]: for a cycle, the guard's fixed little-endian
-//! encoding of its cycle record (defined by the supervisor crate, which owns the record);
+//! encoding of its cycle record (defined by the cdpr-guard crate, which owns the record);
 //! for metadata, one part of a UTF-8 text. The header's `seq` counts the frames of this
 //! session from 1, so a subscriber sees any frame it lost (a full queue overwrote it) as a
 //! sequence gap; `record_index` and `drops_before` say which cycle the frame is and how many
