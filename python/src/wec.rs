@@ -383,7 +383,7 @@ pub fn tension_distribution<'py>(
                     &mut tau,
                 )
             })
-            .map_err(|e| wec_err(&e))
+            .map_err(|e| PyWecError::new_err(e.to_string()))
     })?;
     let status = match res.status {
         DistributionStatus::Feasible => "feasible",

@@ -1,31 +1,387 @@
-//! Static tension distribution within per-cable limits: a clamped
-//! minimum-norm method. Starting from the mid tensions, solve
-//! `S tau = w` by the minimum-norm correction; cables that leave
-//! `[tau_min, tau_max]` are clamped to the violated bound and removed from the
-//! free set; repeat. It is a fast heuristic (no LP), exact when it reports
-//! `Feasible` (the result satisfies `S tau = w` and the limits), but it can
-//! report `Infeasible` for wrenches an LP would still find feasible near the
-//! wrench-set boundary. Real-time safe (fixed capacity, no allocation).
+//! The one tension distribution of the workspace: a tension vector `tau` inside per-cable
+//! bounds with `S tau = w` (the cable wrench; static hold: `w = -w_ext`, feed-forward:
+//! `w = w_req - w_ext`), exact whenever one exists.
+//!
+//! Three stages, cheapest first:
+//! 1. **Closed form** (minimum-norm deviation from the mid tensions `tau_m = (tau_min +
+//!    tau_max) / 2`): `tau = tau_m + S^T (S S^T)^-1 (w - S tau_m)`.
+//! 2. **Improved closed form** (Pott): while a cable violates a bound, fix the most violating
+//!    one at that bound and re-solve the closed form for the others.
+//! 3. **Exact fallback**: when the closed form runs out of cables (fewer free cables than
+//!    wrench components) or `S_A S_A^T` is singular, the bounded simplex of [`crate::lp`]
+//!    decides feasibility exactly; a feasible point is blended towards the last closed-form
+//!    solution as far as the bounds allow.
+//!
+//! `Feasible` means `S tau = w` (to the LP's relative tolerance `1e-10`) with every tension
+//! within its bounds; `Infeasible` that no such tension vector exists, and then `tau_out`
+//! holds a best effort within the bounds that does not reproduce the wrench: the last
+//! closed-form iterate clamped to the bounds (the mid tensions when there is none).
+//!
+//! Entry points: the matrix-level [`TensionDistributor`] (any structure matrix, bounds and
+//! wrench; also behind `wec_zonotope::TensionDistributor`), and the robot-level
+//! [`distribute_tensions`] / [`distribute_tensions_over`] (the structure matrix of a
+//! [`Kinematics`] and the robot's cable limits) and [`static_equilibrium`]. Real-time safe:
+//! fixed capacity ([`MAX_DOF`] x [`MAX_CABLES`]), no allocation, no panic.
 
-use crate::MAX_CABLES;
+use nalgebra::DMatrixView;
+
 use crate::error::{ModelError, check_slice};
 use crate::kinematics::{Kinematics, check_out};
-use crate::linalg::min_norm_tensions;
+use crate::lp::{BoundedSimplex, LpMatrix, LpProblem, LpStatus, Objective};
 use crate::robot::Robot;
+use crate::{MAX_CABLES, MAX_DOF};
 
-/// Outcome of [`distribute_tensions`].
+/// Feasibility of a tension distribution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum DistributionStatus {
     /// `S tau = w` with every tension within its limits.
     Feasible,
-    /// No distribution found (the returned tensions are clamped and do not
-    /// reproduce the wrench).
+    /// No tension vector within the limits exerts the wrench (the returned tensions are a
+    /// best effort within the limits that does not reproduce the wrench; see the module docs).
     Infeasible,
 }
 
-/// Tensions `tau` (length m) with `S tau = w` and `tau_min <= tau <= tau_max`,
-/// for the cable wrench `w` (length dof) at the pose of `ik`.
+/// Which stage produced the tensions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DistributionMethod {
+    /// The plain closed form was inside the bounds.
+    ClosedForm,
+    /// The improved closed form after fixing [`DistributionResult::iterations`] cables at a
+    /// bound.
+    ImprovedClosedForm,
+    /// The exact bounded simplex (blended towards the closed form); also reported when the
+    /// simplex proved infeasibility.
+    ExactFallback,
+}
+
+/// Result of [`TensionDistributor::distribute`] and [`TensionDistributor::distribute_slice`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DistributionResult {
+    /// Feasibility.
+    pub status: DistributionStatus,
+    /// Stage that produced the answer.
+    pub method: DistributionMethod,
+    /// Cables fixed at a bound by the improved closed form.
+    pub iterations: usize,
+}
+
+/// Tension distribution workspace for `n` wrench components and `m` cables (fixed-size
+/// arrays: creating it does not allocate either).
+#[derive(Debug, Clone)]
+pub struct TensionDistributor {
+    n: usize,
+    m: usize,
+    lp: BoundedSimplex,
+}
+
+impl TensionDistributor {
+    /// Creates the workspace (`n = 1..=MAX_DOF`, `m = n..=MAX_CABLES`).
+    ///
+    /// # Errors
+    /// [`ModelError::OutOfRange`] for other sizes.
+    pub fn new(n: usize, m: usize) -> Result<Self, ModelError> {
+        if !(1..=MAX_DOF).contains(&n) {
+            return Err(ModelError::OutOfRange {
+                input: "n",
+                rule: "1 <= n <= MAX_DOF (6) wrench components",
+            });
+        }
+        if !(n..=MAX_CABLES).contains(&m) {
+            return Err(ModelError::OutOfRange {
+                input: "m",
+                rule: "n <= m <= MAX_CABLES (12) cables",
+            });
+        }
+        Ok(Self {
+            n,
+            m,
+            lp: BoundedSimplex::new(),
+        })
+    }
+
+    /// Wrench components n.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
+    /// Cables m.
+    #[must_use]
+    pub fn cables(&self) -> usize {
+        self.m
+    }
+
+    /// Writes into `tau_out` (length m, N) a tension vector with `S tau = w_req - w_ext` inside
+    /// `[tau_min, tau_max]` (N) for the structure matrix `s` (n x m, any strides) and the
+    /// wrenches `w_req`, `w_ext` (length n; `None` = 0), or reports `Infeasible`. Does not
+    /// allocate.
+    ///
+    /// # Errors
+    /// [`ModelError`] for wrong shapes or lengths, non-finite input, `tau_min > tau_max`.
+    pub fn distribute(
+        &mut self,
+        s: DMatrixView<'_, f64>,
+        tau_min: &[f64],
+        tau_max: &[f64],
+        w_req: &[f64],
+        w_ext: Option<&[f64]>,
+        tau_out: &mut [f64],
+    ) -> Result<DistributionResult, ModelError> {
+        let (n, m) = (self.n, self.m);
+        if s.nrows() != n || s.ncols() != m {
+            return Err(ModelError::SizeMismatch {
+                input: "s",
+                found: s.nrows() * s.ncols(),
+                required: n * m,
+            });
+        }
+        check_slice("w_req", w_req, n)?;
+        let mut w = [0.0; MAX_DOF];
+        w[..n].copy_from_slice(w_req);
+        if let Some(e) = w_ext {
+            check_slice("w_ext", e, n)?;
+            for r in 0..n {
+                w[r] -= e[r];
+            }
+        }
+        let mut sc = [0.0; MAX_DOF * MAX_CABLES];
+        for c in 0..m {
+            for r in 0..n {
+                sc[c * n + r] = s[(r, c)];
+            }
+        }
+        let all = crate::dynamics::all_cables(m);
+        self.distribute_slice(&sc[..n * m], tau_min, tau_max, &w[..n], all, tau_out)
+    }
+
+    /// [`distribute`](Self::distribute) for a column-major structure matrix `s` (length
+    /// n * m, entry (k, i) at `s[i * n + k]`, as [`Kinematics::structure_slice`]) and the
+    /// cable wrench `w` (`S tau = w`, length n), over the cables in `active` (bit i set =
+    /// cable i used): the others carry nothing (`tau_out[i] = 0`, e.g. a cable known to be
+    /// cut) and their bounds are ignored. Does not allocate.
+    ///
+    /// # Errors
+    /// [`ModelError`] for wrong lengths, non-finite input, `tau_min > tau_max`.
+    pub fn distribute_slice(
+        &mut self,
+        s: &[f64],
+        tau_min: &[f64],
+        tau_max: &[f64],
+        w: &[f64],
+        active: u16,
+        tau_out: &mut [f64],
+    ) -> Result<DistributionResult, ModelError> {
+        let (n, m) = (self.n, self.m);
+        check_slice("s", s, n * m)?;
+        check_slice("tau_min", tau_min, m)?;
+        check_slice("tau_max", tau_max, m)?;
+        check_slice("w", w, n)?;
+        check_out("tau_out", tau_out, m)?;
+        if tau_min.iter().zip(tau_max).any(|(lo, hi)| lo > hi) {
+            return Err(ModelError::OutOfRange {
+                input: "tau_min",
+                rule: "tau_min <= tau_max for every cable",
+            });
+        }
+        let active = active & crate::dynamics::all_cables(m);
+        let (mut lo, mut hi) = ([0.0; MAX_CABLES], [0.0; MAX_CABLES]);
+        let mut free = [false; MAX_CABLES];
+        for i in 0..m {
+            if active & (1 << i) != 0 {
+                free[i] = true;
+                lo[i] = tau_min[i];
+                hi[i] = tau_max[i];
+            }
+        }
+        let mut b = [0.0; MAX_DOF];
+        b[..n].copy_from_slice(w);
+        let mut tau = [0.0; MAX_CABLES];
+        let mut iterations = 0;
+        let mut have_eq = false;
+        let mut tau_eq = [0.0; MAX_CABLES];
+        loop {
+            let n_free = free[..m].iter().filter(|a| **a).count();
+            if n_free < n || !closed_form(s, n, m, &free, &lo, &hi, &b, &mut tau) {
+                break;
+            }
+            have_eq = true;
+            tau_eq = tau;
+            // most violating free cable
+            let mut worst = None;
+            let mut worst_v = 0.0;
+            for i in 0..m {
+                if !free[i] {
+                    continue;
+                }
+                let v = (lo[i] - tau[i]).max(tau[i] - hi[i]);
+                if v > worst_v {
+                    worst_v = v;
+                    worst = Some(i);
+                }
+            }
+            let Some(i) = worst else {
+                tau_out.copy_from_slice(&tau[..m]);
+                let method = if iterations == 0 {
+                    DistributionMethod::ClosedForm
+                } else {
+                    DistributionMethod::ImprovedClosedForm
+                };
+                return Ok(DistributionResult {
+                    status: DistributionStatus::Feasible,
+                    method,
+                    iterations,
+                });
+            };
+            tau[i] = tau[i].clamp(lo[i], hi[i]);
+            free[i] = false;
+            iterations += 1;
+        }
+        // Exact fallback: phase-1 bounded simplex (inactive cables boxed at 0).
+        let mut x = [0.0; MAX_CABLES];
+        let feasible = LpMatrix::column_major(s, n, m).is_ok_and(|a| {
+            let problem = LpProblem {
+                a,
+                b: &b[..n],
+                lo: &lo[..m],
+                hi: &hi[..m],
+                objective: Objective::Feasibility,
+                range: None,
+            };
+            matches!(self.lp.solve(&problem, &mut x[..m]), Ok(r) if r.status == LpStatus::Optimal)
+        });
+        if !feasible {
+            for i in 0..m {
+                tau_out[i] = if have_eq {
+                    tau_eq[i].clamp(lo[i], hi[i])
+                } else {
+                    0.5 * (lo[i] + hi[i])
+                };
+            }
+            return Ok(DistributionResult {
+                status: DistributionStatus::Infeasible,
+                method: DistributionMethod::ExactFallback,
+                iterations,
+            });
+        }
+        if have_eq {
+            // Blend towards the last closed-form solution (also an exact solution of the
+            // equality) as far as the bounds allow.
+            let mut alpha = 1.0_f64;
+            for i in 0..m {
+                let dlt = tau_eq[i] - x[i];
+                if dlt > 0.0 {
+                    alpha = alpha.min((hi[i] - x[i]) / dlt);
+                } else if dlt < 0.0 {
+                    alpha = alpha.min((lo[i] - x[i]) / dlt);
+                }
+            }
+            let alpha = alpha.clamp(0.0, 1.0);
+            for i in 0..m {
+                x[i] = (x[i] + alpha * (tau_eq[i] - x[i])).clamp(lo[i], hi[i]);
+            }
+        }
+        tau_out.copy_from_slice(&x[..m]);
+        Ok(DistributionResult {
+            status: DistributionStatus::Feasible,
+            method: DistributionMethod::ExactFallback,
+            iterations,
+        })
+    }
+}
+
+/// Closed form on the free cables: `tau_A = tau_m + S_A^T (S_A S_A^T)^-1 (w' - S_A tau_m)`,
+/// with the other cables at their current (bound, or 0 for inactive) values in `tau`; `s`
+/// column-major n x m. False if `S_A S_A^T` is numerically singular (Cholesky pivot below
+/// `1e-13` times its trace).
+#[allow(clippy::too_many_arguments)]
+fn closed_form(
+    s: &[f64],
+    n: usize,
+    m: usize,
+    free: &[bool; MAX_CABLES],
+    lo: &[f64; MAX_CABLES],
+    hi: &[f64; MAX_CABLES],
+    b: &[f64; MAX_DOF],
+    tau: &mut [f64; MAX_CABLES],
+) -> bool {
+    let mut r = *b;
+    let mut g = [[0.0; MAX_DOF]; MAX_DOF];
+    for i in 0..m {
+        let col = &s[i * n..(i + 1) * n];
+        let t = if free[i] {
+            0.5 * (lo[i] + hi[i])
+        } else {
+            tau[i]
+        };
+        for k in 0..n {
+            r[k] -= col[k] * t;
+        }
+        if free[i] {
+            for a in 0..n {
+                for c in 0..=a {
+                    g[a][c] += col[a] * col[c];
+                }
+            }
+        }
+    }
+    // Cholesky G = L L^T (lower triangle in place).
+    let mut trace = 0.0;
+    for a in 0..n {
+        trace += g[a][a];
+    }
+    for a in 0..n {
+        for c in 0..=a {
+            let mut v = g[a][c];
+            for k in 0..c {
+                v -= g[a][k] * g[c][k];
+            }
+            if a == c {
+                if v.is_nan() || v <= 1e-13 * trace {
+                    return false;
+                }
+                g[a][a] = v.sqrt();
+            } else {
+                g[a][c] = v / g[c][c];
+            }
+        }
+    }
+    // y = G^-1 r
+    let mut y = [0.0; MAX_DOF];
+    for a in 0..n {
+        let mut v = r[a];
+        for k in 0..a {
+            v -= g[a][k] * y[k];
+        }
+        y[a] = v / g[a][a];
+    }
+    for a in (0..n).rev() {
+        let mut v = y[a];
+        for k in a + 1..n {
+            v -= g[k][a] * y[k];
+        }
+        y[a] = v / g[a][a];
+    }
+    for i in 0..m {
+        if free[i] {
+            let col = &s[i * n..(i + 1) * n];
+            let mut v = 0.5 * (lo[i] + hi[i]);
+            for k in 0..n {
+                v += col[k] * y[k];
+            }
+            tau[i] = v;
+        }
+    }
+    true
+}
+
+/// Tensions `tau` (length m, N) with `S tau = w` and `tau_min <= tau <= tau_max` (the
+/// robot's cable limits) for the cable wrench `w` (length dof) at the pose of `ik`: the exact
+/// distribution of [`TensionDistributor`]. Allocation free.
+///
+/// # Errors
+/// [`ModelError`] when `w` or `tau_out` has the wrong length or `w` is not finite.
 pub fn distribute_tensions(
     robot: &Robot,
     ik: &Kinematics,
@@ -38,6 +394,9 @@ pub fn distribute_tensions(
 
 /// [`distribute_tensions`] over the cables in `active` (bit mask) only: the others carry
 /// nothing (`tau_out[i] = 0`, e.g. a cable known to be cut). Allocation free.
+///
+/// # Errors
+/// [`ModelError`] when `w` or `tau_out` has the wrong length or `w` is not finite.
 pub fn distribute_tensions_over(
     robot: &Robot,
     ik: &Kinematics,
@@ -49,66 +408,14 @@ pub fn distribute_tensions_over(
     let m = robot.n_cables();
     check_slice("w", w, n)?;
     check_out("tau_out", tau_out, m)?;
-    let cab = robot.cables();
-    let mut fixed = [0.0; MAX_CABLES];
-    let mut free: u16 = active & crate::dynamics::all_cables(m);
-    let s = ik.structure_slice();
-    for _ in 0..=m {
-        // solve for the deviation from the mid tensions: S (mid + d) = w
-        let mut w_dev = [0.0; crate::MAX_DOF];
-        w_dev[..n].copy_from_slice(w);
-        let mut base = [0.0; MAX_CABLES];
-        for i in 0..m {
-            base[i] = if free & (1 << i) != 0 {
-                0.5 * (cab[i].tension_min_n + cab[i].tension_max_n)
-            } else {
-                fixed[i]
-            };
-            if free & (1 << i) != 0 {
-                for k in 0..n {
-                    w_dev[k] -= s[i * n + k] * base[i];
-                }
-            }
-        }
-        let mut d = [0.0; MAX_CABLES];
-        if free.count_ones() as usize >= n
-            && min_norm_tensions(s, n, m, &w_dev[..n], free, &fixed[..m], &mut d[..m])
-        {
-            let mut worst: Option<(usize, f64, f64)> = None;
-            for i in 0..m {
-                tau_out[i] = if free & (1 << i) != 0 {
-                    base[i] + d[i]
-                } else {
-                    fixed[i]
-                };
-                let (lo, hi) = (cab[i].tension_min_n, cab[i].tension_max_n);
-                let viol = (lo - tau_out[i]).max(tau_out[i] - hi);
-                if free & (1 << i) != 0
-                    && viol > 1e-9 * hi
-                    && worst.is_none_or(|(_, v, _)| viol > v)
-                {
-                    worst = Some((i, viol, if tau_out[i] < lo { lo } else { hi }));
-                }
-            }
-            match worst {
-                None => return Ok(DistributionStatus::Feasible),
-                Some((i, _, bound)) => {
-                    free &= !(1 << i);
-                    fixed[i] = bound;
-                }
-            }
-        } else {
-            break;
-        }
+    let (mut lo, mut hi) = ([0.0; MAX_CABLES], [0.0; MAX_CABLES]);
+    for (i, c) in robot.cables().iter().enumerate().take(m) {
+        lo[i] = c.tension_min_n;
+        hi[i] = c.tension_max_n;
     }
-    for i in 0..m {
-        tau_out[i] = if active & (1 << i) != 0 {
-            tau_out[i].clamp(cab[i].tension_min_n, cab[i].tension_max_n)
-        } else {
-            0.0
-        };
-    }
-    Ok(DistributionStatus::Infeasible)
+    let mut dist = TensionDistributor::new(n, m)?;
+    let r = dist.distribute_slice(ik.structure_slice(), &lo[..m], &hi[..m], w, active, tau_out)?;
+    Ok(r.status)
 }
 
 /// Result of [`static_equilibrium`]: the platform at rest at a pose under gravity alone.

@@ -187,3 +187,77 @@ fn simulator_step_does_not_allocate() {
         });
     }
 }
+
+#[test]
+fn lp_engine_and_matrix_distribution_do_not_allocate() {
+    use cdpr_model::lp::{BoundedSimplex, LpMatrix, LpProblem, LpStatus, Objective, RangeRow};
+    use cdpr_model::tension::{DistributionMethod, DistributionStatus, TensionDistributor};
+    // LP: 6 rows, 13 variables, a range row; optimal, feasibility-only and infeasible solves
+    let (p, q) = (6, 13);
+    let a: Vec<f64> = (0..p * q)
+        .map(|k| ((k * 7919) % 101) as f64 / 50.0 - 1.0)
+        .collect();
+    let x0: Vec<f64> = (0..q).map(|j| 10.0 + j as f64).collect();
+    let b: Vec<f64> = (0..p)
+        .map(|i| (0..q).map(|j| a[j * p + i] * x0[j]).sum())
+        .collect();
+    let (lo, hi) = (vec![5.0; q], vec![40.0; q]);
+    let c: Vec<f64> = (0..q).map(|j| (j as f64 - 6.0) / 6.0).collect();
+    let g = vec![1.0; q];
+    let mut lp = BoundedSimplex::new();
+    let mut x = vec![0.0; q];
+    let b_far: Vec<f64> = b.iter().map(|v| v + 1e4).collect();
+    let mut seen = [false; 2];
+    assert_no_alloc("lp solve", |k| {
+        let objective = match k % 3 {
+            0 => Objective::Maximize(&c),
+            1 => Objective::Minimize(&c),
+            _ => Objective::Feasibility,
+        };
+        let problem = LpProblem {
+            a: LpMatrix::column_major(&a, p, q).unwrap(),
+            b: if k % 5 == 4 { &b_far } else { &b },
+            lo: &lo,
+            hi: &hi,
+            objective,
+            range: (k % 2 == 0).then_some(RangeRow {
+                g: &g,
+                lo: 200.0,
+                hi: f64::INFINITY,
+            }),
+        };
+        let s = lp.solve(&problem, &mut x).unwrap();
+        seen[usize::from(s.status == LpStatus::Infeasible)] = true;
+    });
+    assert!(seen[0] && seen[1], "both outcomes exercised");
+    // matrix-level distribution: closed form, improved closed form, exact fallback, infeasible
+    let r = robot("ipanema_8");
+    let (n, m) = (r.dof(), r.n_cables());
+    let mut ik = Kinematics::new(&r);
+    ik.update(r.home_pose()).unwrap();
+    let lo: Vec<f64> = r.cables().iter().map(|c| c.tension_min_n).collect();
+    let hi: Vec<f64> = r.cables().iter().map(|c| c.tension_max_n).collect();
+    let mut dist = TensionDistributor::new(n, m).unwrap();
+    let mut tau = vec![0.0; m];
+    let mut methods = [false; 4];
+    assert_no_alloc("matrix-level distribution", |k| {
+        // scaled gravity wrench, from easy to impossible, and a 3-cable mask
+        let mut w = [0.0; 6];
+        w[2] = r.mass_kg() * 9.81 * [1.0, 30.0, 1e4][k % 3];
+        let active = if k % 4 == 3 { 0b111 } else { all_cables(m) };
+        let res = dist
+            .distribute_slice(ik.structure_slice(), &lo, &hi, &w[..n], active, &mut tau)
+            .unwrap();
+        let slot = match (res.status, res.method) {
+            (DistributionStatus::Infeasible, _) => 3,
+            (_, DistributionMethod::ClosedForm) => 0,
+            (_, DistributionMethod::ImprovedClosedForm) => 1,
+            _ => 2,
+        };
+        methods[slot] = true;
+    });
+    assert!(
+        methods[0] && methods[3],
+        "closed form and infeasible exercised: {methods:?}"
+    );
+}

@@ -2,11 +2,11 @@
 //! available wrench zonotope (Passarini, ch. 3), made real-time and general: any wrench
 //! dimension n = 2..=6, m = n..=12 cables with per-cable tension limits, an external wrench,
 //! any direction of interest, the tension configurations at the extremes, the capacity margin,
-//! a membership test, an off-line workspace map, a tension distribution, and a Clarabel LP
-//! baseline behind the same API.
+//! a membership test, an off-line workspace map, the tension distribution (re-exported from
+//! `cdpr_model::tension`), and a Clarabel LP baseline behind the same API. The exact fallbacks
+//! run on the workspace's LP engine, `cdpr_model::lp`.
 //!
-//! Real-time contract: [`WrenchZonotope::new`] and [`TensionDistributor::new`] allocate; after
-//! that `compute`, `wec`, `wec_with_tensions`, `capacity_margin*`, `contains` and
+//! Real-time contract: [`WrenchZonotope::new`] allocates; after that `compute`, `wec`, `wec_with_tensions`, `capacity_margin*`, `contains` and
 //! `TensionDistributor::distribute` do not allocate, lock or panic (proven by the
 //! allocation-counting test in `tests/alloc_free.rs`). [`ClarabelWec`] and [`workspace_map`]
 //! allocate (off-line tools).
@@ -36,7 +36,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod direct;
-mod distribution;
 mod error;
 mod facet_walk;
 mod facets;
@@ -51,10 +50,14 @@ mod zonotope;
 
 use nalgebra::DMatrixView;
 
-pub use direct::{DirectPath, DirectWec};
-pub use distribution::{
+/// The tension distribution (closed form, improved closed form, exact simplex fallback) is
+/// the workspace's one implementation, in `cdpr_model::tension`; re-exported here because it
+/// works on the same structure matrix, bounds and wrenches as the WEC (its errors are
+/// [`cdpr_model::ModelError`]).
+pub use cdpr_model::tension::{
     DistributionMethod, DistributionResult, DistributionStatus, TensionDistributor,
 };
+pub use direct::{DirectPath, DirectWec};
 pub use error::{Input, WecError};
 pub use lp::ClarabelWec;
 pub use map::{GridAxis, WorkspaceMap, WorkspacePoint, workspace_map};
