@@ -1,25 +1,27 @@
 //! The drive's own nominal controller: inverse-dynamics feed-forward + PD in task space, the
 //! model's tension distribution (`cdpr_model::tension::distribute_tensions_over`: minimum norm
 //! about the mid tensions, re-solved with every cable that leaves its limits fixed at that
-//! limit) and the winch model (thesis 2.10) to turn tensions into motor torques.
+//! limit) and the model's winch equation (thesis 2.10, `cdpr_model::winch`) to turn tensions
+//! into motor torques.
 //!
 //! Allocation free: fixed-size types and the model's preallocated kinematics only.
 
 use cdpr_model::kinematics::Kinematics;
+use cdpr_model::sim::static_drum_force_n;
 use cdpr_model::tension::{DistributionStatus, distribute_tensions_over};
+use cdpr_model::winch::Winch;
 use cdpr_model::{MAX_CABLES, Robot};
 use nalgebra::Vector3;
 
 use crate::trajectory::Reference;
 
 /// Per-cable constants the controller needs.
-#[derive(Debug, Clone, Copy, Default)]
-struct Winch {
+#[derive(Debug, Clone, Copy)]
+struct CableCtl {
     anchor_eff: Vector3<f64>,
     tmin: f64,
-    r: f64,
-    inertia: f64,
-    damping: f64,
+    /// Drum radius, inertia and viscous damping (2.10).
+    winch: Winch,
     /// Cable axial stiffness EA, N.
     ea: f64,
     /// Winch velocity gain damping the cable-winch mode, N m s/rad.
@@ -38,7 +40,7 @@ pub struct NominalController {
     gravity: Vector3<f64>,
     kp: f64,
     kd: f64,
-    w: [Winch; MAX_CABLES],
+    w: [CableCtl; MAX_CABLES],
 }
 
 /// Output of one controller evaluation.
@@ -55,7 +57,13 @@ impl NominalController {
     pub fn new(robot: &Robot, bw_hz: f64, zeta: f64) -> Self {
         let n = robot.n_cables().min(MAX_CABLES);
         let omega = 2.0 * core::f64::consts::PI * bw_hz;
-        let mut w = [Winch::default(); MAX_CABLES];
+        let mut w = [CableCtl {
+            anchor_eff: Vector3::zeros(),
+            tmin: 0.0,
+            winch: Winch::new(1.0, 0.0, 0.0),
+            ea: 1.0,
+            kw: 0.0,
+        }; MAX_CABLES];
         let mut home = Vector3::zeros();
         for (k, v) in robot.home_pose().iter().take(3).enumerate() {
             home[k] = *v;
@@ -64,12 +72,10 @@ impl NominalController {
             let a = c.anchor_in_world - c.attachment_in_platform;
             let l = (a - home).norm().max(1e-3);
             let k_rot = c.axial_stiffness_n / l * c.drum_radius_m * c.drum_radius_m;
-            w[i] = Winch {
+            w[i] = CableCtl {
                 anchor_eff: a,
                 tmin: c.tension_min_n,
-                r: c.drum_radius_m,
-                inertia: c.winch_inertia_kg_m2,
-                damping: c.winch_damping_nm_s_per_rad,
+                winch: Winch::from_cable(c),
                 ea: c.axial_stiffness_n,
                 kw: 1.4 * (k_rot * c.winch_inertia_kg_m2).sqrt(),
             };
@@ -142,16 +148,15 @@ impl NominalController {
                 continue;
             }
             let w = &self.w[i];
-            // beta = (L0 - L)/r, L_dot = -u.v  =>  beta_dot = u.v / r (rigid cable)
-            let beta_dot_d = u[i].dot(&vd) / w.r;
-            let beta_dd_d = u[i].dot(&ad) / w.r;
+            // beta = (L0 - L)/r, L_dot = -u.v  =>  beta_dot = u.v / r (rigid cable); the drum
+            // acceleration keeps only the reference acceleration along the cable, L_dd ~ -u.a
+            let beta_dot_d = w.winch.drum_rate_rad_s(-u[i].dot(&vd));
+            let beta_dd_d = w.winch.drum_acceleration_from_length_rad_s2(-u[i].dot(&ad));
             // thesis 2.10: T = I beta_dd + C beta_d + r f, plus winch velocity damping; f =
             // tau (1 + tau / (2 EA)) is the elastic cable's drum-side force (cdpr-model's
             // simulator), so that the drive holds a static pose exactly
-            let f = tau[i] * (1.0 + 0.5 * tau[i] / w.ea);
-            torque[i] = w.inertia * beta_dd_d
-                + w.damping * beta_rate[i]
-                + w.r * f
+            let f = static_drum_force_n(tau[i], w.ea);
+            torque[i] = w.winch.motor_torque_nm(f, beta_rate[i], beta_dd_d)
                 + w.kw * (beta_dot_d - beta_rate[i]);
         }
         ControlOutput {
@@ -164,7 +169,7 @@ impl NominalController {
 /// [`NominalController::distribute`] with the kinematics workspace passed in.
 fn distribute_with(
     robot: &Robot,
-    w: &[Winch; MAX_CABLES],
+    w: &[CableCtl; MAX_CABLES],
     ik: &mut Kinematics,
     p: &Vector3<f64>,
     f: &Vector3<f64>,

@@ -18,7 +18,8 @@
 
 #![allow(clippy::needless_range_loop)] // per-cable loops index several parallel arrays
 
-use cdpr_model::sim::{SimParams, Simulator};
+use cdpr_model::sim::{SimParams, Simulator, static_drum_force_n};
+use cdpr_model::winch::Winch;
 use cdpr_model::{MAX_CABLES, MotionType, Robot};
 use nalgebra::Vector3;
 
@@ -60,7 +61,7 @@ pub struct Plant {
     n: usize,
     dim: usize,
     offset_rad: [f64; MAX_CABLES],
-    r_m: [f64; MAX_CABLES],
+    winch: [Winch; MAX_CABLES],
     ea_n: [f64; MAX_CABLES],
     k_brake: [f64; MAX_CABLES],
     d_brake: [f64; MAX_CABLES],
@@ -147,7 +148,7 @@ impl Plant {
             n,
             dim,
             offset_rad: [0.0; MAX_CABLES],
-            r_m: [1.0; MAX_CABLES],
+            winch: [Winch::new(1.0, 0.0, 0.0); MAX_CABLES],
             ea_n: [1.0; MAX_CABLES],
             k_brake: [0.0; MAX_CABLES],
             d_brake: [0.0; MAX_CABLES],
@@ -172,7 +173,7 @@ impl Plant {
             let l_home = (a - home).norm();
             let rest = p.sim.initial_lengths_m()[i] / (1.0 + tau[i] / c.axial_stiffness_n);
             p.offset_rad[i] = (l_home - rest) / c.drum_radius_m;
-            p.r_m[i] = c.drum_radius_m;
+            p.winch[i] = Winch::from_cable(c);
             p.ea_n[i] = c.axial_stiffness_n;
             p.k_brake[i] = c.winch_inertia_kg_m2 * omega * omega;
             p.d_brake[i] = 2.0 * omega * c.winch_inertia_kg_m2;
@@ -235,8 +236,8 @@ impl Plant {
                     let rate = self.sim.winch_rates_rad_s()[i];
                     let tau = self.sim.tensions_n()[i];
                     // drum-side force f = tau (1 + strain / 2), strain ~ tau / EA (model docs)
-                    let f = tau * (1.0 + 0.5 * tau / self.ea_n[i]);
-                    self.r_m[i] * f + self.k_brake[i] * (self.lock_rad[i] - beta)
+                    let f = static_drum_force_n(tau, self.ea_n[i]);
+                    self.winch[i].holding_torque_nm(f) + self.k_brake[i] * (self.lock_rad[i] - beta)
                         - self.d_brake[i] * rate
                 } else {
                     self.st.slip_factor[i] * self.st.motor_torque_nm[i]
