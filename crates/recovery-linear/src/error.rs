@@ -73,4 +73,7 @@ pub enum RecoveryError {
     /// The wec-zonotope crate rejected an input.
     #[error("wec: {0}")]
     Wec(#[from] wec_zonotope::WecError),
+    /// The cdpr-model crate rejected an input (e.g. a malformed box LP for its LP engine).
+    #[error("model: {0}")]
+    Model(#[from] cdpr_model::ModelError),
 }
