@@ -1,10 +1,11 @@
-//! recovery-linear benches: the connecting-path LP (exact vs clarabel on the
-//! same LP), the full per-cycle step in the connecting-path and straight-line
+//! recovery-linear benches: the connecting-path LP (exact = cdpr-model's
+//! bounded simplex, vs clarabel on the same LP), the full per-cycle step in the connecting-path and straight-line
 //! phases, for the 2x4 (planar_square_4_ch4), 3x4 (spatial_cube_4) and 6x8
 //! (ipanema_8) robots. Seeded states, real configs.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use cdpr_model::Robot;
+use cdpr_model::lp::BoundedSimplex;
 use criterion::{Criterion, criterion_group, criterion_main};
 use recovery_linear::reference::clarabel_solve;
 use recovery_linear::{LinearRecovery, Phase, PlatformState, RecoverySettings};
@@ -76,7 +77,7 @@ fn bench(c: &mut Criterion) {
         let s = settings(&case.robot, sp_idx);
         let mut planner = LinearRecovery::new(&case.robot, &[case.broken], s).unwrap();
         let lp = planner.connecting_path_lp(&case.cp_state).unwrap();
-        let exact = lp.solve();
+        let exact = lp.solve().unwrap();
         let reference = clarabel_solve(&lp).unwrap();
         eprintln!(
             "{}: CP LP n = {}, k_eq = {}, status {:?} / clarabel {:?}, objective {:.6} / {:.6}",
@@ -88,8 +89,9 @@ fn bench(c: &mut Criterion) {
             exact.objective,
             reference.objective
         );
+        let mut engine = BoundedSimplex::new();
         g.bench_function(format!("cp_lp_exact/{}", case.label), |b| {
-            b.iter(|| black_box(black_box(&lp).solve()))
+            b.iter(|| black_box(black_box(&lp).solve_with(&mut engine).unwrap()))
         });
         g.bench_function(format!("cp_lp_clarabel/{}", case.label), |b| {
             b.iter(|| black_box(clarabel_solve(black_box(&lp))))

@@ -3,7 +3,7 @@
 //!
 //! After a cable breaks, the platform is first steered so that its velocity
 //! points at a precomputed safe point (the *connecting path*, LP (4.2) planar /
-//! (4.7) spatial, solved exactly and without iterations by [`boxlp`]; or the
+//! (4.7) spatial, solved exactly by the workspace's LP engine, see [`lp`]; or the
 //! 2-cable quadrant rule of 6.2 in [`quadrant`]), then braked along that
 //! straight line with the on-line WEC along the velocity (4.3.2, 6.2 phase 2)
 //! and held in static equilibrium inside the residual workspace. Off-line
@@ -12,7 +12,7 @@
 //! config hash) and the polynomial law of 4.2.3.
 //!
 //! Real-time boundary: [`LinearRecovery::new`] allocates; [`LinearRecovery::step`],
-//! [`BoxLp::solve`] and [`StraightLaw::sample`] do not allocate, lock or panic
+//! [`BoxLp::solve_with`] and [`StraightLaw::sample`] do not allocate, lock or panic
 //! (proven by `tests/alloc_free.rs`). [`reference`] (clarabel), [`offline`],
 //! [`sectors`] allocate.
 //!
@@ -38,11 +38,9 @@
 // Index loops over fixed-capacity arrays mirror the thesis's summations (tau_i, S_ij).
 #![allow(clippy::needless_range_loop)]
 
-pub mod basis_enum;
-pub mod boxlp;
 pub mod error;
 mod frames;
-mod knapsack;
+pub mod lp;
 mod model;
 pub mod motion_law;
 pub mod offline;
@@ -52,9 +50,8 @@ pub mod reference;
 pub mod sectors;
 pub mod settings;
 
-pub use basis_enum::Basis;
-pub use boxlp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
 pub use error::RecoveryError;
+pub use lp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
 pub use motion_law::{LawStatus, StraightLaw, plan_straight_law};
 pub use offline::{ResidualWorkspace, SafePoint, Scenario, ScenarioAnalyzer, failure_scenarios};
 pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};

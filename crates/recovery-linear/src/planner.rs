@@ -17,14 +17,14 @@
 //! are commanded exactly 0. After [`LinearRecovery::new`], `step` does not
 //! allocate, lock or panic.
 
-use crate::basis_enum::Basis;
-use crate::boxlp::{BoxLp, LpSolution, LpStatus};
 use crate::error::RecoveryError;
 use crate::frames::{PathFrame, path_frame, perpendicular_pair};
+use crate::lp::{BoxLp, LpSolution, LpStatus};
 use crate::model::{Model, position_in_world};
 use crate::quadrant::{QuadrantInput, quadrant_rule};
 use crate::settings::{ConnectingPathMethod, RecoverySettings};
 use crate::{MAX_CABLES, MAX_DOF};
+use cdpr_model::lp::BoundedSimplex;
 use cdpr_model::{MotionType, Robot};
 use nalgebra::Vector3;
 use wec_zonotope::{DistributionStatus, TensionDistributor};
@@ -117,8 +117,8 @@ pub struct LinearRecovery {
     speed_at_failure: f64,
     distributor: TensionDistributor,
     report: StepReport,
-    /// Warm-start bases: connecting path, line max, line min, static equilibrium.
-    hints: [Basis; 4],
+    /// Workspace of the LP engine (reused by every solve of a cycle).
+    engine: BoundedSimplex,
 }
 
 struct Line {
@@ -200,7 +200,7 @@ impl LinearRecovery {
             speed_at_failure: 0.0,
             distributor,
             report: StepReport::default(),
-            hints: [Basis::default(); 4],
+            engine: BoundedSimplex::new(),
         })
     }
 
@@ -504,7 +504,7 @@ impl LinearRecovery {
 
     /// Always-feasible fallback: the box-only LP maximising the deceleration
     /// `-v^T S_f tau` (or the force towards the safe point when at rest).
-    fn fallback_brake(&self, v: &Vector3<f64>, frame: Option<&PathFrame>, out: &mut [f64]) {
+    fn fallback_brake(&mut self, v: &Vector3<f64>, frame: Option<&PathFrame>, out: &mut [f64]) {
         let dir = match (v.try_normalize(1e-12), frame) {
             (Some(d), _) if v.norm() >= self.settings.rest_speed_m_s => -d,
             (_, Some(f)) => f.r,
@@ -522,7 +522,7 @@ impl LinearRecovery {
             lp.hi[k] = self.hi[i];
             lp.c[k] = row[k];
         }
-        let sol = lp.solve();
+        let sol = self.solve(&lp);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
         } else {
@@ -612,21 +612,21 @@ impl LinearRecovery {
         let rw = self.force_row(&f.r).1;
         if let Some(cap) = self.settings.radial_force_max_n {
             lp.h_ineq_hi = cap - rw;
-            let sol = self.solve_hinted(&mut lp, 0);
+            let sol = self.solve(&lp);
             if sol.status == LpStatus::Optimal {
                 self.scatter(&sol.x, out);
                 return (true, Phase::ConnectingPath);
             }
             lp.h_ineq_hi = f64::INFINITY;
         }
-        let sol = self.solve_hinted(&mut lp, 0);
+        let sol = self.solve(&lp);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
             return (true, Phase::ConnectingPath);
         }
         // fallback: maximal braking without the radial constraint, else lower bounds
         lp.has_ineq = false;
-        let sol = lp.solve();
+        let sol = self.solve(&lp);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
         } else {
@@ -637,6 +637,32 @@ impl LinearRecovery {
 
     /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
     fn line_wec(&mut self, d: &Vector3<f64>, moment: &[f64; 3]) -> Option<Line> {
+        let (mut lp, dw) = self.build_line_lp(d, moment);
+        let drow = lp.c;
+        let smax = self.solve(&lp);
+        if smax.status != LpStatus::Optimal {
+            return None;
+        }
+        for k in 0..self.n_active {
+            lp.c[k] = -drow[k];
+        }
+        let smin = self.solve(&lp);
+        if smin.status != LpStatus::Optimal {
+            return None;
+        }
+        let val =
+            |x: &[f64; MAX_CABLES]| (0..self.n_active).map(|k| drow[k] * x[k]).sum::<f64>() + dw;
+        Some(Line {
+            lmin: val(&smin.x),
+            lmax: val(&smax.x),
+            tmin: smin.x,
+            tmax: smax.x,
+        })
+    }
+
+    /// The LP of the WEC along `d` (maximising `lambda - d^T w_ext`, i.e. `c = d^T S_f`;
+    /// its minimum is the same LP with `-c`) and `d^T w_ext` (N).
+    fn build_line_lp(&self, d: &Vector3<f64>, moment: &[f64; 3]) -> (BoxLp, f64) {
         let mut lp = self.base_lp(moment);
         if self.model.motion().is_planar() {
             let e = Vector3::new(-d.y, d.x, 0.0);
@@ -651,29 +677,17 @@ impl LinearRecovery {
         }
         let (drow, dw) = self.force_row(d);
         lp.c[..self.n_active].copy_from_slice(&drow[..self.n_active]);
-        let smax = self.solve_hinted(&mut lp, 1);
-        if smax.status != LpStatus::Optimal {
-            return None;
-        }
-        for k in 0..self.n_active {
-            lp.c[k] = -drow[k];
-        }
-        let smin = self.solve_hinted(&mut lp, 2);
-        if smin.status != LpStatus::Optimal {
-            return None;
-        }
-        let val =
-            |x: &[f64; MAX_CABLES]| (0..self.n_active).map(|k| drow[k] * x[k]).sum::<f64>() + dw;
-        Some(Line {
-            lmin: val(&smin.x),
-            lmax: val(&smax.x),
-            tmin: smin.x,
-            tmax: smax.x,
-        })
+        (lp, dw)
     }
 
     /// Static equilibrium feasible at the current pose (residual workspace membership).
     fn static_feasible(&mut self, moment: &[f64; 3]) -> bool {
+        let lp = self.build_static_lp(moment);
+        self.solve(&lp).status == LpStatus::Optimal
+    }
+
+    /// The static tension distribution `S tau + w_ext = [0; moment]` in the box (zero objective).
+    fn build_static_lp(&self, moment: &[f64; 3]) -> BoxLp {
         let mut lp = self.base_lp(moment);
         for r in 0..self.model.n_force() {
             let mut e = Vector3::zeros();
@@ -681,17 +695,47 @@ impl LinearRecovery {
             let (row, w) = self.force_row(&e);
             lp.push_eq(&row[..self.n_active], -w);
         }
-        self.solve_hinted(&mut lp, 3).status == LpStatus::Optimal
+        lp
     }
 
-    /// Solves with the warm-start basis of slot `slot` and records the new one.
-    fn solve_hinted(&mut self, lp: &mut BoxLp, slot: usize) -> LpSolution {
-        lp.basis_hint = self.hints[slot];
-        let sol = lp.solve();
-        if sol.basis.len > 0 {
-            self.hints[slot] = sol.basis;
+    /// The LP of the WEC along the force direction `d_in_world` (unit) at `state`:
+    /// maximise `d^T S_f tau` (= `lambda_max - d^T w_ext`; `lambda_min` is the minimum,
+    /// the same LP with `-c`) with the force off the line and the moment demand fixed
+    /// (variables: the intact cables in index order), and `d^T w_ext` (N). E.g. to
+    /// compare with a reference solver. `None` when the pose is invalid. Allocation-free.
+    pub fn line_wec_lp(
+        &mut self,
+        state: &PlatformState,
+        d_in_world: &[f64; 3],
+    ) -> Option<(BoxLp, f64)> {
+        if !self.model.update(&state.pose) {
+            return None;
         }
-        sol
+        let moment = self.moment_demand(state);
+        Some(self.build_line_lp(&Vector3::from(*d_in_world), &moment))
+    }
+
+    /// The static-equilibrium LP (residual-workspace membership: feasible or not, zero
+    /// objective) this planner would solve at `state` (variables: the intact cables in
+    /// index order). `None` when the pose is invalid. Allocation-free.
+    pub fn static_equilibrium_lp(&mut self, state: &PlatformState) -> Option<BoxLp> {
+        if !self.model.update(&state.pose) {
+            return None;
+        }
+        let moment = self.moment_demand(state);
+        Some(self.build_static_lp(&moment))
+    }
+
+    /// Solves `lp` with the planner's engine workspace. The planner's LPs are built
+    /// from finite, validated data; should the engine still reject one, the
+    /// solution is reported not optimal and the caller falls back to safe tensions.
+    fn solve(&mut self, lp: &BoxLp) -> LpSolution {
+        lp.solve_with(&mut self.engine).unwrap_or(LpSolution {
+            status: LpStatus::Infeasible,
+            x: lp.lo,
+            objective: f64::NAN,
+            ineq_active: false,
+        })
     }
 
     fn hold(

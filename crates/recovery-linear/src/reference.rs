@@ -2,8 +2,7 @@
 //! tests and the baseline for the benches. Allocates; not for the control cycle.
 
 use crate::MAX_CABLES;
-use crate::basis_enum::Basis;
-use crate::boxlp::{BoxLp, LpSolution, LpStatus};
+use crate::lp::{BoxLp, LpSolution, LpStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
@@ -85,7 +84,6 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
                 x,
                 objective,
                 ineq_active,
-                basis: Basis::default(),
             })
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Some(LpSolution {
@@ -93,7 +91,6 @@ pub fn clarabel_solve(lp: &BoxLp) -> Option<LpSolution> {
             x,
             objective: f64::NAN,
             ineq_active: false,
-            basis: Basis::default(),
         }),
         _ => None,
     }

@@ -5,7 +5,7 @@ use crate::error::RecoveryError;
 /// How the connecting-path tensions are chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ConnectingPathMethod {
-    /// The exact LP (4.2) planar / (4.7) spatial, see [`crate::boxlp`].
+    /// The exact LP (4.2) planar / (4.7) spatial, see [`crate::lp`].
     ExactLp,
     /// The 2-cable quadrant rule of 6.2 with the proportional braking (6.43),
     /// planar robots only (`v_max_m_s`: maximum platform speed of the robot).

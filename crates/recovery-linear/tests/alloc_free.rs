@@ -10,6 +10,7 @@
 
 mod common;
 
+use cdpr_model::lp::BoundedSimplex;
 use common::{Plant, config};
 use recovery_linear::{BoxLp, LinearRecovery, Phase, PlatformState, RecoverySettings};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -121,12 +122,13 @@ fn exact_lp_does_not_allocate() {
     lp.has_ineq = true;
     lp.g_ineq = [0.5, 0.5, 0.5, -0.5, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     lp.h_ineq = 4.0;
-    let _ = lp.solve();
+    let mut engine = BoundedSimplex::new();
+    let _ = lp.solve_with(&mut engine).unwrap();
     let before = ALLOCS.load(Ordering::Relaxed);
     COUNTING.with(|c| c.set(true));
     let mut acc = 0.0;
     for _ in 0..1000 {
-        acc += lp.solve().objective;
+        acc += lp.solve_with(&mut engine).unwrap().objective;
     }
     COUNTING.with(|c| c.set(false));
     assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0);

@@ -1,4 +1,4 @@
-//! The exact box-LP solver against clarabel (interior point) on seeded random
+//! The exact box-LP solver (cdpr-model's bounded simplex via `BoxLp`) against clarabel (interior point) on seeded random
 //! problems of the shapes used by the recovery: 0..=6 equalities, an optional
 //! inequality, 2..=12 variables, feasible and infeasible, with degeneracies.
 #![allow(
@@ -85,7 +85,7 @@ fn exact_matches_clarabel_on_random_feasible_problems() {
         let k = rng.random_range(0..=n.min(6));
         let ineq = rng.random_bool(0.7) && k < 6;
         let lp = random_lp(&mut rng, n, k, ineq, true);
-        let exact = lp.solve();
+        let exact = lp.solve().unwrap();
         assert_eq!(
             exact.status,
             LpStatus::Optimal,
@@ -115,7 +115,7 @@ fn infeasible_problems_are_reported_as_status() {
         let n = rng.random_range(2..=12);
         let k = rng.random_range(1..=n.min(6));
         let lp = random_lp(&mut rng, n, k, false, false);
-        let exact = lp.solve();
+        let exact = lp.solve().unwrap();
         let refsol = clarabel_solve(&lp).expect("clarabel answers");
         assert_eq!(exact.status, refsol.status, "trial {trial} n={n} k={k}");
         assert_eq!(exact.status, LpStatus::Infeasible);
@@ -133,12 +133,12 @@ fn degenerate_problems_identical_columns_zero_objective_dependent_rows() {
     lp.push_eq(&[1.0, 1.0, 1.0, 1.0], 12.0);
     lp.push_eq(&[1.0, 1.0, -1.0, -1.0], 0.0);
     lp.push_eq(&[2.0, 2.0, 0.0, 0.0], 12.0); // dependent (sum of the two)
-    let s = lp.solve();
+    let s = lp.solve().unwrap();
     assert_eq!(s.status, LpStatus::Optimal);
     check_feasible(&lp, &s.x);
     // inconsistent dependent row
     lp.b_eq[2] = 11.0;
-    assert_eq!(lp.solve().status, LpStatus::Infeasible);
+    assert_eq!(lp.solve().unwrap().status, LpStatus::Infeasible);
     assert_eq!(
         clarabel_solve(&lp).expect("answers").status,
         LpStatus::Infeasible
@@ -146,9 +146,9 @@ fn degenerate_problems_identical_columns_zero_objective_dependent_rows() {
 }
 
 #[test]
-fn knapsack_and_basis_enumeration_agree_via_redundant_row() {
-    // k = 1 uses the sorted-ratio knapsack; adding a duplicate of the same row
-    // forces the rank-reduction + enumeration path. Both must give the same optimum.
+fn redundant_row_gives_the_same_optimum() {
+    // a scaled duplicate of the only equality row makes the rows dependent (a redundant
+    // artificial stays basic at zero in the simplex): the optimum must not change.
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     for _ in 0..200 {
         let n = rng.random_range(2..=12);
@@ -161,8 +161,8 @@ fn knapsack_and_basis_enumeration_agree_via_redundant_row() {
         for v in extra.iter_mut().take(n) {
             *v = rng.random_range(-1.0..1.0);
         }
-        let s1 = lp1.solve();
-        let s2 = lp2.solve();
+        let s1 = lp1.solve().unwrap();
+        let s2 = lp2.solve().unwrap();
         assert_eq!(s1.status, LpStatus::Optimal);
         assert_eq!(s2.status, LpStatus::Optimal);
         assert!((s1.objective - s2.objective).abs() < 1e-8 * (1.0 + s1.objective.abs()));
@@ -177,7 +177,7 @@ fn brute_force_vertices_small_problems() {
     for _ in 0..200 {
         let n = rng.random_range(3..=6);
         let lp = random_lp(&mut rng, n, 2, false, true);
-        let s = lp.solve();
+        let s = lp.solve().unwrap();
         let mut best = f64::NEG_INFINITY;
         for i in 0..n {
             for j in (i + 1)..n {
