@@ -1,14 +1,14 @@
 //! Closed-loop simulation on the cdpr-model simulator (elastic unilateral cables, winches).
 //!
 //! A controller returns commanded tensions once per control period; they become motor
-//! torques through the winch model (thesis 2.10 / 6.25) `T = i beta_dd + c beta_dot + r tau`,
-//! with `beta_dd` from the rigid-cable acceleration `M^-1 (S tau + w_ext - c(xi))` of the
-//! commanded tensions (written here, in the binding crate).
+//! torques through the winch model (thesis 2.10 / 6.25) `T = i beta_dd + c beta_dot + r tau`
+//! (`Dynamics::motor_torques`, i.e. `cdpr_model::winch`), with `beta_dd` from the rigid-cable
+//! platform acceleration `M^-1 (S tau + w_ext - c(xi))` of the commanded tensions
+//! (`Dynamics::platform_acceleration`). The physics is the model's; this module only loops.
 
+use cdpr_model::Robot;
 use cdpr_model::dynamics::Dynamics;
 use cdpr_model::sim::{SimParams, Simulator};
-use cdpr_model::{MAX_DOF, Robot};
-use nalgebra::{DMatrix, DVector};
 use pyo3::prelude::*;
 use wec_zonotope::{DistributionStatus, TensionDistributor};
 
@@ -129,6 +129,7 @@ pub(crate) fn closed_loop(
     let mut dy = Dynamics::new(robot);
     let (mut x, mut xi) = (vec![0.0; n], vec![0.0; n]);
     let mut tau = vec![0.0; m];
+    let mut xdd = vec![0.0; n];
     let mut torque = vec![0.0; m];
     let mut tr = Trace::default();
     for k in 0..=cycles {
@@ -156,29 +157,13 @@ pub(crate) fn closed_loop(
         }
         tr.commanded.extend_from_slice(&tau);
         dy.update(&x, &xi).map_err(|e| model_err(&e))?;
-        let xdd = rigid_acceleration(&dy, &xi, &tau, n)?;
+        // a singular mass matrix (not produced by a validated robot) leaves xdd = 0
+        dy.platform_acceleration(&xi, &tau, &mut xdd)
+            .map_err(|e| model_err(&e))?;
         dy.motor_torques(&xi, &xdd, &tau, &mut torque)
             .map_err(|e| model_err(&e))?;
         sim.set_torques(&torque).map_err(|e| model_err(&e))?;
         sim.run_steps(sub);
     }
     Ok(tr)
-}
-
-/// `M^-1 (S tau + w_ext - c(xi))` of the rigid-cable model at the last `Dynamics::update`.
-fn rigid_acceleration(dy: &Dynamics, xi: &[f64], tau: &[f64], n: usize) -> PyResult<Vec<f64>> {
-    let mut w = vec![0.0; n];
-    dy.kinematics()
-        .wrench_from_tensions(tau, &mut w)
-        .map_err(|e| model_err(&e))?;
-    let mut b = vec![0.0; n];
-    dy.bias_wrench(xi, &mut b);
-    let mut mm = [[0.0; MAX_DOF]; MAX_DOF];
-    dy.mass_matrix(&mut mm);
-    let mat = DMatrix::from_fn(n, n, |r, c| mm[r][c]);
-    let rhs = DVector::from_iterator(n, w.iter().zip(&b).map(|(a, c)| a + c));
-    Ok(mat
-        .lu()
-        .solve(&rhs)
-        .map_or_else(|| vec![0.0; n], |v| v.iter().copied().collect()))
 }
