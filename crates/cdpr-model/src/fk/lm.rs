@@ -75,6 +75,17 @@ impl LmSolver {
         &self.ik
     }
 
+    /// Options in use.
+    pub fn options(&self) -> LmOptions {
+        self.options
+    }
+
+    /// Replaces the options (e.g. fewer iterations for a warm-started per-cycle solve than for
+    /// a cold start). Does not allocate.
+    pub fn set_options(&mut self, options: LmOptions) {
+        self.options = options;
+    }
+
     /// Solve for the pose from `lengths_m` (length m) using the cables whose
     /// bit is set in `active` (bit i = cable i), starting from `x0` (warm
     /// start, length dof). Writes the pose into `x_out`. Real-time safe.
@@ -143,6 +154,12 @@ impl LmSolver {
                     lambda *= 10.0;
                     continue;
                 }
+                let step: f64 = d[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+                if step < self.options.step_tolerance {
+                    // converged: the step would not move the pose (skips the trial
+                    // evaluations a rounding-level cost change would reject)
+                    return Ok(report(FkStatus::Solved, it, rms(cost)));
+                }
                 apply_twist(self.ik.motion(), x_out, &d[..n], &mut cand[..n]);
                 if self.trial.update(&cand[..n]).is_err() {
                     lambda *= 10.0;
@@ -150,7 +167,6 @@ impl LmSolver {
                 }
                 let c_new = cost_of(&self.trial, lengths_m, active);
                 if c_new < cost {
-                    let step: f64 = d[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
                     x_out.copy_from_slice(&cand[..n]);
                     std::mem::swap(&mut self.ik, &mut self.trial);
                     cost = c_new;

@@ -7,7 +7,7 @@
 //! corrupted by it.
 
 use super::closed::{FkStatus, closed_form_fk};
-use super::lm::LmSolver;
+use super::lm::{LmOptions, LmSolver};
 use crate::error::{ModelError, check_slice};
 use crate::kinematics::Kinematics;
 use crate::robot::Robot;
@@ -69,9 +69,15 @@ pub struct LeaveOneOutSolver {
 impl LeaveOneOutSolver {
     /// Allocate for `robot` (clones the description once).
     pub fn new(robot: &Robot) -> Self {
+        Self::with_options(robot, LmOptions::default())
+    }
+
+    /// Allocate with explicit options of the least-squares solves (e.g. a few iterations
+    /// warm-started from the previous estimate in a real-time loop).
+    pub fn with_options(robot: &Robot, options: LmOptions) -> Self {
         Self {
             robot: robot.clone(),
-            lm: LmSolver::new(robot),
+            lm: LmSolver::with_options(robot, options),
             ik: Kinematics::new(robot),
         }
     }
@@ -80,10 +86,27 @@ impl LeaveOneOutSolver {
     /// dof, e.g. the previous estimate). Robots with m - 1 < dof cables give
     /// `Degenerate` statuses.
     pub fn evaluate(&mut self, lengths_m: &[f64], hint: &[f64]) -> Result<LeaveOneOut, ModelError> {
+        let all = ((1u32 << self.robot.n_cables()) - 1) as u16;
+        self.evaluate_over(lengths_m, all, hint)
+    }
+
+    /// [`evaluate`](Self::evaluate) over the cables in `active` only (bit i = cable i, e.g.
+    /// all but a cable known to be cut): case k solves without cable k from the other active
+    /// cables. Cables outside `active` get `Degenerate` and NaN residuals; the closed form is
+    /// used when exactly dof + 1 point-mass cables are active.
+    pub fn evaluate_over(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        hint: &[f64],
+    ) -> Result<LeaveOneOut, ModelError> {
         let m = self.robot.n_cables();
         let n = self.robot.dof();
         check_slice("lengths_m", lengths_m, m)?;
         check_slice("hint", hint, n)?;
+        let all: u16 = ((1u32 << m) - 1) as u16;
+        let active = active & all;
+        let n_active = active.count_ones() as usize;
         let mut out = LeaveOneOut {
             n_cables: m,
             residual_m: [f64::NAN; MAX_CABLES],
@@ -91,17 +114,22 @@ impl LeaveOneOutSolver {
             fit_rms_m: [f64::NAN; MAX_CABLES],
             pose: [[0.0; MAX_DOF]; MAX_CABLES],
         };
-        if m < n + 1 {
+        if n_active < n + 1 {
             return Ok(out);
         }
-        let closed = !self.robot.motion().is_rigid() && m == n + 1;
-        let all: u16 = ((1u32 << m) - 1) as u16;
+        let closed = !self.robot.motion().is_rigid() && n_active == n + 1;
         for k in 0..m {
+            if active & (1 << k) == 0 {
+                continue;
+            }
             let mut x = [0.0; MAX_DOF];
             let mut fit = 0.0;
             let status = if closed {
                 let mut idx = [0usize; MAX_DOF];
-                for (c, i) in (0..m).filter(|&i| i != k).enumerate() {
+                for (c, i) in (0..m)
+                    .filter(|&i| i != k && active & (1 << i) != 0)
+                    .enumerate()
+                {
                     idx[c] = i;
                 }
                 let h = Vector3::new(hint[0], hint[1], if n == 3 { hint[2] } else { 0.0 });
@@ -111,7 +139,7 @@ impl LeaveOneOutSolver {
             } else {
                 let rep = self
                     .lm
-                    .solve(lengths_m, all & !(1 << k), hint, &mut x[..n])?;
+                    .solve(lengths_m, active & !(1 << k), hint, &mut x[..n])?;
                 fit = rep.residual_rms_m;
                 rep.status
             };
@@ -123,5 +151,58 @@ impl LeaveOneOutSolver {
             out.pose[k] = x;
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot(name: &str) -> Robot {
+        let path = format!(
+            "{}/../../configs/robots/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        Robot::from_toml_path(path).unwrap()
+    }
+
+    /// Over a cable subset: the masked-out cable is not evaluated, and the case without a
+    /// corrupted cable recovers the true pose, so its residual is minus the corruption (the
+    /// oracle is the corruption itself). Closed form (dof + 1 active point-mass cables) and
+    /// LM (rigid body) paths.
+    #[test]
+    fn evaluate_over_excludes_masked_cables_and_names_the_corrupted_one() {
+        for (name, delta) in [("planar_square_4", 0.03), ("ipanema_8", 0.02)] {
+            let r = robot(name);
+            let (n, m) = (r.dof(), r.n_cables());
+            let mut x = [0.0; MAX_DOF];
+            x[..n].copy_from_slice(r.home_pose());
+            x[0] += 0.05;
+            let mut ik = Kinematics::new(&r);
+            ik.update(&x[..n]).unwrap();
+            let mut l = [0.0; MAX_CABLES];
+            l[..m].copy_from_slice(ik.lengths_m());
+            let all = ((1u32 << m) - 1) as u16;
+            let mut solver = LeaveOneOutSolver::new(&r);
+            // all cables: the same answer as `evaluate`
+            let a = solver.evaluate_over(&l[..m], all, &x[..n]).unwrap();
+            let b = solver.evaluate(&l[..m], &x[..n]).unwrap();
+            // (NaN entries: compare the printed values)
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name}");
+            let bad = 1;
+            l[bad] += delta;
+            let active = all & !(1 << (m - 1));
+            let r_over = solver.evaluate_over(&l[..m], active, &x[..n]).unwrap();
+            assert_eq!(r_over.status[m - 1], FkStatus::Degenerate, "{name}");
+            assert!(r_over.residual_m[m - 1].is_nan(), "{name}");
+            assert!(
+                (r_over.residual_m[bad] + delta).abs() < 1e-6,
+                "{name}: {}",
+                r_over.residual_m[bad]
+            );
+            for k in 0..n {
+                assert!((r_over.pose[bad][k] - x[k]).abs() < 1e-6, "{name} pose {k}");
+            }
+        }
     }
 }

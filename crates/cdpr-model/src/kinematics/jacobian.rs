@@ -11,6 +11,7 @@
 
 use super::ik::{Kinematics, MIN_LENGTH_M};
 use crate::error::{ModelError, check_slice};
+use crate::linalg::solve_in_place;
 use crate::robot::{MotionType, Robot};
 use crate::{MAX_CABLES, MAX_DOF};
 use nalgebra::{DMatrixView, Vector3};
@@ -209,4 +210,133 @@ pub fn length_rates(ik: &Kinematics, xi: &[f64], out: &mut [f64]) -> Result<(), 
             .sum::<f64>();
     }
     Ok(())
+}
+
+/// Twist `xi` (length dof) that best explains the cable length rates `length_rates_m_s`
+/// (m/s, length m) over the cables whose bit is set in `active` (bit i = cable i), at the
+/// pose of an up-to-date `ik`: the least-squares inverse of [`length_rates`],
+/// `min_xi sum_{i in active} (L_dot_i + S_i^T xi)^2`, i.e. `(S_a S_a^T) xi = -S_a L_dot`.
+///
+/// Returns `Ok(true)` with the twist in `xi_out`, or `Ok(false)` (leaving `xi_out`
+/// unchanged) when the active columns of S do not span the twist space (fewer active
+/// cables than dof, or singular normal equations) or the result is not finite.
+/// Real-time safe (no allocation).
+///
+/// # Errors
+/// [`ModelError`] when `length_rates_m_s` (length m, finite) or `xi_out` (length dof) is
+/// malformed.
+pub fn twist_from_length_rates(
+    ik: &Kinematics,
+    length_rates_m_s: &[f64],
+    active: u16,
+    xi_out: &mut [f64],
+) -> Result<bool, ModelError> {
+    let n = ik.dof();
+    let m = ik.n_cables();
+    check_slice("length_rates_m_s", length_rates_m_s, m)?;
+    check_out("xi_out", xi_out, n)?;
+    let mut a = [[0.0; MAX_DOF]; MAX_DOF];
+    let mut g = [0.0; MAX_DOF];
+    let mut count = 0usize;
+    for i in 0..m.min(MAX_CABLES) {
+        if active & (1u16 << i) == 0 {
+            continue;
+        }
+        count += 1;
+        let s = ik.structure_column(i);
+        let ld = length_rates_m_s[i];
+        for p in 0..n {
+            g[p] -= s[p] * ld;
+            for q in 0..n {
+                a[p][q] += s[p] * s[q];
+            }
+        }
+    }
+    if count < n || !solve_in_place(&mut a, &mut g, n) || g[..n].iter().any(|v| !v.is_finite()) {
+        return Ok(false);
+    }
+    xi_out.copy_from_slice(&g[..n]);
+    Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotation::apply_twist;
+
+    fn robot(name: &str) -> Robot {
+        let path = format!(
+            "{}/../../configs/robots/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        Robot::from_toml_path(path).unwrap()
+    }
+
+    /// Oracle: central differences of the IK lengths along the pose curve `x (+) xi t`.
+    fn fd_length_rates(robot: &Robot, x: &[f64], xi: &[f64]) -> [f64; MAX_CABLES] {
+        let n = robot.dof();
+        let h = 1e-6;
+        let (mut xp, mut xm) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+        let (mut dp, mut dm) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+        for k in 0..n {
+            dp[k] = xi[k] * h;
+            dm[k] = -xi[k] * h;
+        }
+        apply_twist(robot.motion(), x, &dp[..n], &mut xp[..n]);
+        apply_twist(robot.motion(), x, &dm[..n], &mut xm[..n]);
+        let (mut kp, mut km) = (Kinematics::new(robot), Kinematics::new(robot));
+        kp.update(&xp[..n]).unwrap();
+        km.update(&xm[..n]).unwrap();
+        let mut out = [0.0; MAX_CABLES];
+        for i in 0..robot.n_cables() {
+            out[i] = (kp.lengths_m()[i] - km.lengths_m()[i]) / (2.0 * h);
+        }
+        out
+    }
+
+    #[test]
+    fn twist_from_length_rates_inverts_finite_difference_rates() {
+        for name in [
+            "prototype_2dof",
+            "planar_square_4",
+            "stadium_camera",
+            "planar_rigid_4",
+            "ipanema_8",
+        ] {
+            let robot = robot(name);
+            let (n, m) = (robot.dof(), robot.n_cables());
+            let mut x = [0.0; MAX_DOF];
+            x[..n].copy_from_slice(robot.home_pose());
+            // off the home pose, and a twist with every component set
+            for k in 0..n {
+                x[k] += 0.01 * (k as f64 + 1.0);
+            }
+            let xi: Vec<f64> = (0..n).map(|k| 0.3 - 0.11 * k as f64).collect();
+            let ld = fd_length_rates(&robot, &x[..n], &xi);
+            let mut ik = Kinematics::new(&robot);
+            ik.update(&x[..n]).unwrap();
+            let all = ((1u32 << m) - 1) as u16;
+            let mut est = vec![0.0; n];
+            assert!(twist_from_length_rates(&ik, &ld[..m], all, &mut est).unwrap());
+            for k in 0..n {
+                assert!(
+                    (est[k] - xi[k]).abs() < 1e-6,
+                    "{name} k={k}: {est:?} vs {xi:?}"
+                );
+            }
+            // a redundant robot explains the rates without any one cable as well
+            if m > n {
+                let mut wo = vec![0.0; n];
+                assert!(twist_from_length_rates(&ik, &ld[..m], all & !1, &mut wo).unwrap());
+                for k in 0..n {
+                    assert!((wo[k] - xi[k]).abs() < 1e-6, "{name} without cable 0");
+                }
+            }
+            // fewer active cables than dof: no twist, output untouched
+            let mut keep = vec![7.0; n];
+            let few = ((1u32 << (n - 1)) - 1) as u16;
+            assert!(!twist_from_length_rates(&ik, &ld[..m], few, &mut keep).unwrap());
+            assert!(keep.iter().all(|v| v.to_bits() == 7.0f64.to_bits()));
+        }
+    }
 }
