@@ -1,7 +1,8 @@
 //! Direct WEC along one direction without the H-representation: a facet walk (the dual simplex
 //! of (3.2), each step a hyperplane shift to the adjacent zonotope facet, see `facet_walk`),
-//! with the crate's exact two-phase bounded simplex as the fallback for the cases the walk does
-//! not decide (rank-deficient `[S d]`, an iteration cap, a weak infeasibility certificate).
+//! with the workspace's exact two-phase bounded simplex (`cdpr_model::lp`) as the fallback for
+//! the cases the walk does not decide (rank-deficient `[S d]`, an iteration cap, a weak
+//! infeasibility certificate).
 //! Same answers as the hyperplane method and Clarabel (tested on 10,125 robots),
 //! allocation-free, and the fastest option when only one direction is needed per pose.
 
