@@ -117,8 +117,10 @@ impl Command {
     };
 }
 
-/// Counters kept by the core (monotonic over a daemon run).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Counters kept by the core (monotonic over a daemon run). The one counters type of the
+/// flight log (`/counters`), the run summary and the tool reports (serde, field names as
+/// below).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     /// Cycles stepped.
     pub cycles: u64,

@@ -124,7 +124,11 @@ impl RobotParams {
 
 /// Tuning of the supervisor core. Defaults are the values calibrated by the nominal-run
 /// tests (see `docs/safety.md`); every field is a tuning knob, never geometry.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Serialized (serde, field names as below) into the flight log's run metadata, from which
+/// replay rebuilds the core: every field is required and unknown fields are rejected.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SupervisorConfig {
     /// Nominal cycle period, ns (1 kHz default).
     pub cycle_ns: u64,
