@@ -95,9 +95,16 @@ fn table_2_planar_connecting_path_and_offline_law() {
     println!(
         "connecting-path cycles with each cable at tau_max (7.5 N): {at_max:?}; at tau_min: {at_min:?} (thesis: vertex A at max, C and D at min)"
     );
+    // d(t_f) = |p0 - SP| = 1.186 m is not asserted: p0 and SP are this test's inputs (the
+    // thesis's own numbers), so it would check the thesis's arithmetic, not this code. What the
+    // code produces is the state at t_c: the distance of the plant (the test's own simulator,
+    // not the planner) to SP when the connecting path ends, against the thesis's d(t_c) =
+    // 1.263 m (given to 3 decimals; 5 mm tolerance). Its x, y and v_r at t_c are not
+    // reproduced (printed above: the thesis does not give its integration or its t axis).
+    let d_c = (xc[0] - sp[0]).hypot(xc[1] - sp[1]);
     assert!(
-        (dist - 1.186).abs() < 1e-3,
-        "the failure point reproduces the thesis's d(t_f)"
+        (d_c - 1.263).abs() < 5e-3,
+        "d(t_c) = {d_c:.4} m, thesis 1.263 m"
     );
     assert!(
         saturated_pattern,
@@ -183,12 +190,41 @@ fn safe_points_planar_square_and_cube_height() {
         z += 0.001;
     }
     let (zs, ms) = best;
-    let above = a.margin(&[xs, ys, zs + 0.01]).unwrap();
-    let below = a.margin(&[xs, ys, zs - 0.01]).unwrap();
-    assert!(
-        ms >= above && ms >= below,
-        "z* is a local maximum of the capacity margin"
-    );
+    // The thesis's z_S = -1.169 m is not reproduced (z* above, printed below: about 0.13 m
+    // higher). What is checked is that the margin at z* means what it says, against an
+    // independent oracle: the capacity margin (`ScenarioAnalyzer::margin`) is the force the
+    // cables can add in every direction, i.e. the minimum over all directions d of the largest
+    // force along d, which the planner's line-WEC LP (`LinearRecovery::wec_along`, another code
+    // path) gives per direction. Over 4000 directions spread on the sphere that minimum is never
+    // below the margin and exceeds it by at most the sampling error (0.5 %).
+    let sphere: Vec<[f64; 3]> = (0..4000)
+        .map(|k| {
+            let z = 1.0 - 2.0 * (f64::from(k) + 0.5) / 4000.0;
+            let r = (1.0 - z * z).sqrt();
+            let phi = f64::from(k) * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            [r * phi.cos(), r * phi.sin(), z]
+        })
+        .collect();
+    let mut oracle = LinearRecovery::new(&cube, &[3], RecoverySettings::new([xs, ys, zs])).unwrap();
+    for z in [zs, -1.169] {
+        let m = a.margin(&[xs, ys, z]).unwrap();
+        let st = PlatformState::from_slices(&[xs, ys, z], &[0.0; 3]).unwrap();
+        let min_lambda = sphere
+            .iter()
+            .map(|d| {
+                oracle
+                    .wec_along(&st, d)
+                    .map_or(f64::NEG_INFINITY, |(_, hi)| hi)
+            })
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "  z = {z:.3} m: margin {m:.4} N, min over 4000 directions of lambda_max {min_lambda:.4} N"
+        );
+        assert!(
+            min_lambda >= m - 1e-6 && min_lambda <= m * 1.005 + 1e-3,
+            "z = {z}: margin {m} N, line-WEC minimum over directions {min_lambda} N"
+        );
+    }
     let full = a.safe_point(21).unwrap();
     let m_thesis = a.margin(&[xs, ys, -1.169]).unwrap();
     // variants of "minimum guaranteed force in every direction": min of lambda_max over sampled directions
