@@ -373,6 +373,7 @@ impl DriveSim {
             return;
         }
         self.truth.commands_valid += 1;
+        self.truth.first_valid_command_at_s.get_or_insert(t);
         self.truth.last_valid_command_at_s = Some(t);
         self.last_valid_cmd_s = t;
         let Ok(mode) = c.mode() else { return };

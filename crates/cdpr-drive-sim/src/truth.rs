@@ -50,6 +50,8 @@ pub struct GroundTruth {
     pub drive_state: &'static str,
     /// Time the drive first followed a guard command, s.
     pub following_since_s: Option<f64>,
+    /// Time the first valid, fresh command was taken, s.
+    pub first_valid_command_at_s: Option<f64>,
     /// Time the last valid, fresh command was taken, s.
     pub last_valid_command_at_s: Option<f64>,
     /// Time the drive-side watchdog tripped, s.
@@ -64,7 +66,10 @@ pub struct GroundTruth {
     pub samples_reordered: u64,
     /// In-place restarts completed (new session each).
     pub restarts: u64,
-    /// Valid commands applied or accepted.
+    /// Valid commands applied or accepted: received (the latest one of a drive cycle), passing
+    /// the frame checks (CRC, mode, finite values, config hash, cable count), newer than the
+    /// last one taken and answering one of the last `COMMAND_MAX_AGE_SAMPLES` samples. At most
+    /// one per drive cycle.
     pub commands_valid: u64,
     /// Commands rejected by validation (CRC, mode, non-finite, hash, cable count).
     pub commands_invalid: u64,
@@ -99,6 +104,7 @@ impl GroundTruth {
             tension_max_after_cut_n: [f64::NAN; MAX_CABLES],
             drive_state: "nominal",
             following_since_s: None,
+            first_valid_command_at_s: None,
             last_valid_command_at_s: None,
             watchdog_tripped_at_s: None,
             local_stop_at_s: None,
