@@ -89,6 +89,15 @@ fn recorded_inputs_replay_to_identical_commands() {
         }
         assert_eq!(rec.drops(), 0);
         rec.finish().unwrap();
+        // the drive (not the core's own counter) took a new, valid, fresh command on every
+        // cycle after the first
+        let t = sim.truth();
+        assert_eq!(
+            (t.commands_invalid, t.commands_stale, t.commands_repeated),
+            (0, 0, 0),
+            "{name}: commands the drive did not take"
+        );
+        assert_eq!(t.commands_valid, t.cycles - 1, "{name}: commands taken");
 
         let log = read_log(&path).unwrap();
         assert_eq!(log.cycles.len(), live.len(), "{name}: every cycle recorded");
@@ -125,7 +134,6 @@ fn recorded_inputs_replay_to_identical_commands() {
             assert_eq!(s.detected_cable, Some(1));
             assert_eq!(s.injected_cable, Some(1));
             assert!(s.detection_latency_cycles.unwrap() <= 5);
-            assert_eq!(s.counters.commands_sent, s.counters.cycles);
         } else {
             assert!(s.counters.invalid_samples >= 8);
             assert_eq!(s.detected_cable, None);
