@@ -34,7 +34,14 @@ struct Run {
     final_mode: Mode,
     plan: String,
     cycles: u64,
-    commands: u64,
+    /// drive cycles simulated (its ground truth)
+    drive_cycles: u64,
+    /// commands the drive took: new, passing its frame checks, answering a fresh sample
+    drive_took: u64,
+    /// commands the drive received that answered a sample older than its freshness window
+    drive_stale: u64,
+    /// commands the drive rejected (frame checks) or ignored as not newer than the last one
+    drive_rejected: u64,
     non_finite: u64,
     out_of_bounds: u64,
     invalid: u64,
@@ -87,7 +94,6 @@ fn run(sc: &Scenario, seed: u64) -> Run {
             let now = (rep.t_s * 1e9) as u64 + 200_000;
             let st = sup.step(&input, now, &mut out);
             r.cycles += 1;
-            r.commands += 1;
             if let Some(rj) = st.rejection {
                 r.rejections.push(rj);
             }
@@ -151,6 +157,10 @@ fn run(sc: &Scenario, seed: u64) -> Run {
         }
     }
     let t = sim.truth();
+    r.drive_cycles = t.cycles;
+    r.drive_took = t.commands_valid;
+    r.drive_stale = t.commands_stale;
+    r.drive_rejected = t.commands_invalid + t.commands_repeated;
     r.cut = t.cuts.first().map(|c| (c.cable, c.first_seq_after));
     r.cuts = t
         .cuts
@@ -177,6 +187,22 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     r
 }
 
+/// The drive took a new, valid, fresh command on every cycle after its first (counted by the
+/// drive: the core's own `commands_sent`, like a per-step counter here, equals its step count
+/// by construction).
+fn assert_commands_taken_every_cycle(name: &str, r: &Run) {
+    assert_eq!(
+        (r.drive_rejected, r.drive_stale),
+        (0, 0),
+        "{name}: commands rejected / stale at the drive"
+    );
+    assert_eq!(
+        r.drive_took,
+        r.drive_cycles - 1,
+        "{name}: the drive took a command on every cycle"
+    );
+}
+
 fn check_break_run(name: &str, r: &Run) -> u64 {
     let (cable, first_seq) = r.cut.unwrap_or_else(|| panic!("{name}: no cut happened"));
     let (found, seq) = r
@@ -193,7 +219,7 @@ fn check_break_run(name: &str, r: &Run) -> u64 {
     );
     assert_eq!(r.non_finite, 0, "{name}: non-finite command");
     assert_eq!(r.out_of_bounds, 0, "{name}: tension out of bounds");
-    assert_eq!(r.commands, r.cycles, "{name}: a command on every cycle");
+    assert_commands_taken_every_cycle(name, r);
     assert!(
         matches!(r.final_mode, Mode::Hold(c) if c == cable),
         "{name}: final mode {:?} (modes {:?})",
@@ -290,7 +316,7 @@ fn nan_inf_huge_and_step_samples_are_rejected_without_false_alarm() {
     let r = run(&scenario("fault_nan_sample"), 41);
     assert!(r.detected.is_none(), "false alarm: {:?}", r.detected);
     assert_eq!(r.non_finite, 0);
-    assert_eq!(r.commands, r.cycles);
+    assert_commands_taken_every_cycle("fault_nan_sample", &r);
     // 3 NaN + 1 Inf + 2 huge + 2 step samples rejected; the subnormal angle is a valid number
     assert!(r.invalid >= 8, "invalid counted: {}", r.invalid);
     assert!(
@@ -315,10 +341,9 @@ fn nan_inf_huge_and_step_samples_are_rejected_without_false_alarm() {
 fn stalls_below_threshold_are_tolerated_and_long_stalls_force_safe_stop() {
     let r = run(&scenario("fault_stall"), 42);
     assert!(r.detected.is_none());
-    assert_eq!(
-        r.commands, r.cycles,
-        "a command on every cycle, samples or not"
-    );
+    // a command on every cycle, samples or not (the drive withholds samples during a stall
+    // without advancing its sequence, so the guard's commands still answer a fresh one)
+    assert_commands_taken_every_cycle("fault_stall", &r);
     assert_eq!(r.non_finite, 0);
     // the 5 ms stall is tolerated (still Monitor afterwards), the 300 ms stall is not
     let first_safe = r
@@ -419,7 +444,7 @@ fn second_cut_during_recovery_is_named_and_latches_safe_stop() {
             r.modes
         );
         assert_eq!(r.non_finite, 0, "{name}: non-finite command");
-        assert_eq!(r.commands, r.cycles, "{name}: a command on every cycle");
+        assert_commands_taken_every_cycle(&name, &r);
         println!(
             "{name} ({} cycles after the first): named after {latency} cycles",
             s2 - s1
