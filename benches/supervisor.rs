@@ -3,7 +3,8 @@
 //! and the break cycle including recovery planning (ellipse for the stadium camera, the linear
 //! strategy of `recovery-linear` for the planar square: selection plus its first per-cycle
 //! step), on the shipped robot configs with seeded samples.
-//! Baseline in the same run: one bare FK least-squares solve.
+//! Baseline in the same run: one bare FK least-squares solve (cdpr-model's LM, warm-started
+//! as the core's per-cycle estimate).
 #![allow(
     clippy::needless_range_loop,
     clippy::unwrap_used,
@@ -14,12 +15,14 @@
 use std::hint::black_box;
 use std::time::Duration;
 
+use cdpr_model::fk::{LmOptions, LmSolver};
+use cdpr_model::kinematics::Kinematics;
+use cdpr_model::tension::distribute_tensions_over;
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use supervisor::exec::{Bounds, distribute};
-use supervisor::kin::{CableGeometry, fk_ls, full_mask, ik};
+use supervisor::kin::full_mask;
 use supervisor::{
     CycleInput, CycleOutput, Mode, OperatorRequest, PlanKind, RecoveryPlanners, RobotParams,
     Sample, Supervisor, SupervisorConfig,
@@ -27,6 +30,8 @@ use supervisor::{
 
 struct Gen {
     p: RobotParams,
+    model: cdpr_model::Robot,
+    kin: Kinematics,
     c: Vector3<f64>,
     d: Vector3<f64>,
     w: f64,
@@ -42,18 +47,19 @@ impl Gen {
         let (s, co) = (self.w * t).sin_cos();
         let p = self.c + self.d * s;
         let v = self.d * (self.w * co);
-        let mut g = CableGeometry::default();
-        ik(&self.p, &p, &mut g);
+        let dof = self.model.dof();
+        let m = self.p.n_cables;
+        self.kin.update(&p.as_slice()[..dof]).unwrap();
         let f = -Vector3::from(self.p.gravity_in_world_m_s2) * self.p.mass_kg;
         let mut tau = [0.0; 12];
-        distribute(
-            &self.p,
-            &g,
-            full_mask(self.p.n_cables),
-            &Bounds::from_robot(&self.p, 0.0),
-            &f,
-            &mut tau,
-        );
+        distribute_tensions_over(
+            &self.model,
+            &self.kin,
+            &f.as_slice()[..dof],
+            full_mask(m),
+            &mut tau[..m],
+        )
+        .unwrap();
         self.seq += 1;
         let mut out = Sample {
             session_id: 9,
@@ -65,9 +71,10 @@ impl Gen {
         };
         for i in 0..self.p.n_cables {
             let c = &self.p.cables[i];
-            out.angle_rad[i] = (c.length_at_zero_angle_m - g.length_m[i]) / c.drum_radius_m;
-            out.rate_rad_s[i] =
-                g.unit[i].dot(&v) / c.drum_radius_m + 1e-3 * (self.rng.random::<f64>() - 0.5);
+            out.angle_rad[i] =
+                (c.length_at_zero_angle_m - self.kin.lengths_m()[i]) / c.drum_radius_m;
+            out.rate_rad_s[i] = self.kin.unit_vectors()[i].dot(&v) / c.drum_radius_m
+                + 1e-3 * (self.rng.random::<f64>() - 0.5);
             let t_i = if slack == Some(i) { 0.0 } else { tau[i] };
             out.torque_nm[i] =
                 c.winch_damping_nm_s_per_rad * out.rate_rad_s[i] + c.drum_radius_m * t_i;
@@ -81,7 +88,7 @@ fn setup(name: &str) -> (Supervisor, Gen, u64) {
     let robot = cdpr_model::Robot::from_toml_path(path).unwrap();
     let (p, safe) = supervisor::model::params_from_robot(&robot).unwrap();
     let mut sup = Supervisor::new(
-        p,
+        &robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(&robot),
@@ -100,6 +107,8 @@ fn setup(name: &str) -> (Supervisor, Gen, u64) {
     let w = 1.0 / d.norm();
     let mut g = Gen {
         p,
+        kin: Kinematics::new(&robot),
+        model: robot.clone(),
         c,
         d,
         w,
@@ -135,15 +144,25 @@ fn bench(c: &mut Criterion) {
             let cp = &g.p.cables[i];
             lengths[i] = cp.length_at_zero_angle_m - cp.drum_radius_m * s.angle_rad[i];
         }
-        let p0 = g.c;
+        let dof = g.model.dof();
+        let m = g.p.n_cables;
+        let x0 = g.c;
+        let mut lm = LmSolver::with_options(
+            &g.model,
+            LmOptions {
+                max_iterations: 4,
+                step_tolerance: 1e-10,
+                ..LmOptions::default()
+            },
+        );
+        let mut x = [0.0; 6];
         group.bench_function(format!("{name}/baseline_fk_ls"), |b| {
             b.iter(|| {
-                black_box(fk_ls(
-                    &g.p,
-                    black_box(&lengths),
-                    full_mask(g.p.n_cables),
-                    &p0,
-                    4,
+                black_box(lm.solve(
+                    black_box(&lengths[..m]),
+                    full_mask(m),
+                    &x0.as_slice()[..dof],
+                    &mut x[..dof],
                 ))
             })
         });

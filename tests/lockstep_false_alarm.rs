@@ -48,7 +48,7 @@ fn root() -> std::path::PathBuf {
 fn core_for(robot: &cdpr_model::Robot) -> (RobotParams, Supervisor) {
     let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
     let sup = Supervisor::new(
-        params,
+        robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(robot),

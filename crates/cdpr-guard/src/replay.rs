@@ -443,8 +443,8 @@ fn replay_contents(
             });
         }
     }
-    let (params, safe) = supervisor::model::params_from_robot(robot)?;
-    let mut sup = Supervisor::new(params, cfg, &safe, RecoveryPlanners::from_robot(robot))?;
+    let (_, safe) = supervisor::model::params_from_robot(robot)?;
+    let mut sup = Supervisor::new(robot, cfg, &safe, RecoveryPlanners::from_robot(robot))?;
     let mut out = CycleOutput::default();
     let mut last_mode = Mode::Disarmed;
     let mut rep = ReplayReport {

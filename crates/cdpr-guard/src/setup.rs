@@ -39,9 +39,9 @@ pub fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), GuardError>
         path: robot.display().to_string(),
         message: e.to_string(),
     })?;
-    let (params, safe) = supervisor::model::params_from_robot(&model)?;
+    let (_, safe) = supervisor::model::params_from_robot(&model)?;
     let sup = Supervisor::new(
-        params,
+        &model,
         daemon_config(),
         &safe,
         RecoveryPlanners::from_robot(&model),

@@ -35,7 +35,7 @@ fn step_allocates_nothing_on_any_branch() {
         let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
         let mut sim = DriveSim::new(&robot, &sc, sc.seed).unwrap();
         let mut sup = Supervisor::new(
-            params,
+            &robot,
             SupervisorConfig::default(),
             &safe,
             RecoveryPlanners::from_robot(&robot),

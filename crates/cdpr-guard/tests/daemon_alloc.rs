@@ -28,9 +28,9 @@ fn tick_wait_allocates_nothing_and_the_cycle_only_iceoryx2s_loans() {
     cdpr_wire::quiet_iceoryx2_logs();
     let sc = Scenario::from_toml_path(harness::config("scenarios/rel_flight.toml")).unwrap();
     let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
-    let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
+    let (_, safe) = supervisor::model::params_from_robot(&robot).unwrap();
     let mut sup = Supervisor::new(
-        params,
+        &robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(&robot),

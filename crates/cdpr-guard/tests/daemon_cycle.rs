@@ -76,9 +76,9 @@ impl Rig {
         );
         let sc = Scenario::from_toml_path(p).unwrap();
         let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
-        let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
+        let (_, safe) = supervisor::model::params_from_robot(&robot).unwrap();
         let sup = Supervisor::new(
-            params,
+            &robot,
             SupervisorConfig::default(),
             &safe,
             RecoveryPlanners::from_robot(&robot),

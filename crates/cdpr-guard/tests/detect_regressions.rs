@@ -55,7 +55,7 @@ fn run_with(
     let mut sim = DriveSim::new(plant_robot, sc, seed).unwrap();
     let plant_hash = plant_robot.config_hash();
     let mut sup = Supervisor::new(
-        params,
+        guard_robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(guard_robot),

@@ -59,7 +59,7 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
     let mut sim = DriveSim::new(&robot, sc, seed).unwrap();
     let mut sup = Supervisor::new(
-        params,
+        &robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(&robot),
@@ -177,7 +177,9 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     r.final_v = Vector3::from(t.velocity_in_world_m_s).norm();
     if let Some((c, _)) = r.cut {
         let healthy = full_mask(n) & !(1 << c);
+        let mut kernel = supervisor::kin::Kernel::new(&robot).unwrap();
         r.margin = hold_margin(
+            &mut kernel,
             &params,
             healthy,
             &Bounds::from_robot(&params, 0.0),

@@ -191,7 +191,9 @@ fn demo_two_processes_per_shipped_scenario() {
             "{scenario}: truth speed {v:?}"
         );
         let healthy = full_mask(params.n_cables) & !(1 << cable);
+        let mut kernel = supervisor::kin::Kernel::new(&model).unwrap();
         let m = hold_margin(
+            &mut kernel,
             &params,
             healthy,
             &Bounds::from_robot(&params, 0.0),

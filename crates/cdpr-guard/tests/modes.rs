@@ -32,7 +32,7 @@ impl Rig {
         Self {
             sim: DriveSim::new(&robot, &sc, sc.seed).unwrap(),
             sup: Supervisor::new(
-                params,
+                &robot,
                 SupervisorConfig::default(),
                 &safe,
                 RecoveryPlanners::from_robot(&robot),

@@ -15,9 +15,9 @@ use supervisor::{
 };
 
 fn build(robot: &cdpr_model::Robot) -> Supervisor {
-    let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
+    let (_, safe) = supervisor::model::params_from_robot(robot).unwrap();
     Supervisor::new(
-        params,
+        robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(robot),

@@ -421,9 +421,9 @@ fn a_segment_that_cannot_be_created_loses_nothing_and_rotation_is_retried() {
 }
 
 fn build(robot: &cdpr_model::Robot) -> Supervisor {
-    let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
+    let (_, safe) = supervisor::model::params_from_robot(robot).unwrap();
     Supervisor::new(
-        params,
+        robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(robot),

@@ -113,9 +113,9 @@ fn frames(n: usize) -> (Vec<EncoderSample>, cdpr_model::Robot) {
 }
 
 fn run(ops: &[Op], all: &[EncoderSample], robot: &cdpr_model::Robot) -> Result<(), TestCaseError> {
-    let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
+    let (_, safe) = supervisor::model::params_from_robot(robot).unwrap();
     let mut sup = Supervisor::new(
-        params,
+        robot,
         SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(robot),

@@ -3,19 +3,20 @@
 //! No I/O, no wall clock (time is injected as `now_ns`), no locks, no allocation after
 //! construction, no panics; every cycle writes a finite command on every branch.
 
+use cdpr_model::kinematics::{lengths_from_pulley_angles, twist_from_length_rates};
+use cdpr_model::rotation::apply_twist;
+use cdpr_model::{MotionType, Robot};
 use nalgebra::Vector3;
 
 use crate::detect::{DetectInput, Detector};
 use crate::error::SupervisorError;
-use crate::exec::{Bounds, distribute, winch_torque};
+use crate::exec::{Bounds, distribute};
 use crate::frame::{CycleInput, OperatorRequest, Sample};
-use crate::kin::{
-    CableGeometry, CableMask, fk_ls, full_mask, ik, in_mask, length_accel, velocity_ls,
-};
+use crate::kin::{COLD_ITERATIONS, CableMask, Kernel, WARM_ITERATIONS, full_mask, in_mask};
 use crate::output::{
     Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind, Selection,
 };
-use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
+use crate::params::{MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 use crate::plan::{Plan, fallback_target, hold_margin};
 use crate::readiness;
 use crate::recovery::RecoveryPlanners;
@@ -44,6 +45,8 @@ pub struct StepStatus {
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     robot: RobotParams,
+    kernel: Kernel,
+    motion: MotionType,
     cfg: SupervisorConfig,
     bounds: Bounds,
     degraded: Bounds,
@@ -64,9 +67,14 @@ pub struct Supervisor {
     consecutive_invalid: u32,
     last_sample: Sample,
     has_estimate: bool,
+    /// Pose estimate (first dof entries, see `MotionType`).
+    pose: [f64; MAX_DOF],
+    /// Twist estimate (first dof entries).
+    twist: [f64; MAX_DOF],
+    /// Position of the platform (the point part of `pose`), m, for the point-mass planners.
     p: Vector3<f64>,
+    /// Velocity of the platform (the point part of `twist`), m/s.
     v: Vector3<f64>,
-    geom: CableGeometry,
     broken: CableMask,
     detected: Option<usize>,
     plan: Plan,
@@ -79,17 +87,23 @@ pub struct Supervisor {
 }
 
 impl Supervisor {
-    /// Builds the core for `robot`; all memory is allocated here.
+    /// Builds the core for the validated `model`: its limits copied into [`RobotParams`]
+    /// and the cdpr-model kernel workspaces (kinematics, FK, leave-one-out, tension
+    /// distribution, winches); all memory is allocated here.
     ///
     /// # Errors
-    /// [`SupervisorError::InvalidParameter`] when the robot parameters are unusable.
+    /// [`SupervisorError::UnsupportedMotion`] for rigid-body platforms (the recovery planners
+    /// are point-mass), [`SupervisorError::InvalidParameter`] when the robot parameters are
+    /// unusable, [`SupervisorError::Model`] when a kernel workspace cannot be built.
     pub fn new(
-        robot: RobotParams,
+        model: &Robot,
         cfg: SupervisorConfig,
         safe_points: &[[f64; 3]],
         planners: RecoveryPlanners,
     ) -> Result<Self, SupervisorError> {
+        let (robot, _) = crate::model::params_from_robot(model)?;
         robot.validate()?;
+        let kernel = Kernel::new(model)?;
         let mut sp = [Vector3::zeros(); MAX_SAFE_POINTS];
         let n_safe = safe_points.len().min(MAX_SAFE_POINTS);
         for (dst, src) in sp.iter_mut().zip(safe_points) {
@@ -99,6 +113,8 @@ impl Supervisor {
             bounds: Bounds::from_robot(&robot, 0.0),
             degraded: Bounds::from_robot(&robot, cfg.degraded_margin),
             robot,
+            kernel,
+            motion: model.motion(),
             cfg,
             safe_points: sp,
             n_safe,
@@ -114,9 +130,10 @@ impl Supervisor {
             consecutive_invalid: 0,
             last_sample: Sample::ZERO,
             has_estimate: false,
+            pose: [0.0; MAX_DOF],
+            twist: [0.0; MAX_DOF],
             p: Vector3::zeros(),
             v: Vector3::zeros(),
-            geom: CableGeometry::default(),
             broken: 0,
             detected: None,
             plan: Plan::hold(Vector3::zeros(), PlanKind::None),
@@ -137,6 +154,11 @@ impl Supervisor {
     /// Robot parameters in use.
     pub fn robot(&self) -> &RobotParams {
         &self.robot
+    }
+
+    /// The validated robot the kernel was built for.
+    pub fn model(&self) -> &Robot {
+        self.kernel.robot()
     }
 
     /// Counters so far.
@@ -271,7 +293,8 @@ impl Supervisor {
         Some(s)
     }
 
-    /// Estimation stage: lengths from angles, FK (LS), velocity via the Jacobian.
+    /// Estimation stage: lengths from angles (2.2a), FK (least squares warm-started from the
+    /// last pose), twist from the length rates (least squares over the trusted cables).
     fn estimate(
         &mut self,
         s: &Sample,
@@ -279,39 +302,72 @@ impl Supervisor {
         rates: &mut [f64; MAX_CABLES],
     ) -> f64 {
         let n = self.robot.n_cables;
+        let dof = self.kernel.dof();
+        if lengths_from_pulley_angles(
+            self.kernel.robot(),
+            &self.kernel.length_at_zero_angle_m[..n],
+            &s.angle_rad[..n],
+            &mut lengths[..n],
+        )
+        .is_err()
+        {
+            return f64::NAN;
+        }
         for i in 0..n {
-            let c = &self.robot.cables[i];
-            lengths[i] = c.length_at_zero_angle_m - c.drum_radius_m * s.angle_rad[i];
-            rates[i] = -c.drum_radius_m * s.rate_rad_s[i];
+            // L_dot = -r beta_dot (2.2b)
+            rates[i] = -self.kernel.winches[i].drum_radius_m * s.rate_rad_s[i];
         }
         let mut trusted = full_mask(n) & !self.broken;
-        if (trusted.count_ones() as usize) < self.robot.dof() {
+        if (trusted.count_ones() as usize) < dof {
             // fewer trusted cables than DOF (second break): use every cable rather than none
             trusted = full_mask(n);
         }
         let start = if self.has_estimate {
-            self.p
+            self.pose
         } else {
             self.initial_guess()
         };
-        let iters = if self.has_estimate { 4 } else { 40 };
-        let fk = fk_ls(&self.robot, lengths, trusted, &start, iters);
-        let jump_ok = !self.has_estimate
-            || (fk.position_m - self.p).norm() < 0.05 * crate::plan::box_scale(&self.robot);
-        if fk.ok && jump_ok {
-            self.p = fk.position_m;
-            ik(&self.robot, &self.p, &mut self.geom);
-            if let Some(v) = velocity_ls(&self.robot, &self.geom, rates, trusted) {
-                self.v = v;
+        let iters = if self.has_estimate {
+            WARM_ITERATIONS
+        } else {
+            COLD_ITERATIONS
+        };
+        let fk = self.kernel.estimate_pose(lengths, trusted, &start, iters);
+        let pd = self.motion.point_dim();
+        let jump_m = (0..pd)
+            .map(|k| (fk.pose[k] - self.pose[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let jump_ok = !self.has_estimate || jump_m < 0.05 * crate::plan::box_scale(&self.robot);
+        if fk.ok && jump_ok && self.kernel.kin.update(&fk.pose[..dof]).is_ok() {
+            self.pose = fk.pose;
+            let mut xi = [0.0; MAX_DOF];
+            if matches!(
+                twist_from_length_rates(&self.kernel.kin, &rates[..n], trusted, &mut xi[..dof]),
+                Ok(true)
+            ) {
+                self.twist = xi;
             }
+            self.sync_point();
             self.has_estimate = true;
         }
         fk.rms_residual_m
     }
 
-    fn initial_guess(&self) -> Vector3<f64> {
-        let mut c = Vector3::zeros();
-        for k in 0..self.robot.dof() {
+    /// Refreshes the point-mass view (`p`, `v`) from the pose and twist estimates.
+    fn sync_point(&mut self) {
+        let pd = self.motion.point_dim();
+        self.p = Vector3::zeros();
+        self.v = Vector3::zeros();
+        for k in 0..pd {
+            self.p[k] = self.pose[k];
+            self.v[k] = self.twist[k];
+        }
+    }
+
+    fn initial_guess(&self) -> [f64; MAX_DOF] {
+        let mut c = [0.0; MAX_DOF];
+        for k in 0..self.motion.point_dim() {
             c[k] = 0.5 * (self.robot.box_min_in_world_m[k] + self.robot.box_max_in_world_m[k]);
         }
         c
@@ -342,6 +398,7 @@ impl Supervisor {
         };
         let t_brake = self.cfg.brake_time_constant_s.max(2.0 * v_f.norm() / a_lim);
         let (target, _holdable) = fallback_target(
+            &mut self.kernel,
             &self.robot,
             healthy,
             &self.degraded,
@@ -401,7 +458,16 @@ impl Supervisor {
                 .max(u32::try_from(by_time).unwrap_or(u32::MAX));
             self.counters.missed_samples = self.counters.missed_samples.saturating_add(1);
             if self.has_estimate && dt_s > 0.0 && dt_s < 0.1 {
-                self.p += self.v * dt_s; // dead reckoning between samples
+                // dead reckoning between samples: the pose moved by the twist over dt
+                let dof = self.kernel.dof();
+                let mut d = [0.0; MAX_DOF];
+                for k in 0..dof {
+                    d[k] = self.twist[k] * dt_s;
+                }
+                let mut x = [0.0; MAX_DOF];
+                apply_twist(self.motion, &self.pose[..dof], &d[..dof], &mut x[..dof]);
+                self.pose = x;
+                self.sync_point();
             }
             if self.cycles_since_valid > self.cfg.stale_cycles {
                 self.detector.reset_history();
@@ -421,8 +487,7 @@ impl Supervisor {
                 sample: s,
                 lengths_m: &lengths,
                 length_rate_m_s: &rates,
-                geom: &self.geom,
-                position_m: &self.p,
+                pose: &self.pose,
                 broken: self.broken,
                 expected_n: matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_))
                     .then_some(&self.last_command.tension_n),
@@ -433,9 +498,13 @@ impl Supervisor {
                     self.cfg.debounce_cycles
                 },
             };
-            let found = self
-                .detector
-                .step(&self.robot, &self.cfg, &d, &mut out.residuals);
+            let found = self.detector.step(
+                &mut self.kernel,
+                &self.robot,
+                &self.cfg,
+                &d,
+                &mut out.residuals,
+            );
             // (4) mode machine on a break
             if let Some(i) = found {
                 match self.mode {
@@ -483,6 +552,7 @@ impl Supervisor {
             self.linear_capacity_n[j] = self.planners.linear_brake_capacity_n(j, &p, &v);
             let lin = self.linear_capacity_n;
             readiness::assess(
+                &mut self.kernel,
                 &self.robot,
                 &self.cfg,
                 &self.degraded,
@@ -533,9 +603,23 @@ impl Supervisor {
             return;
         }
         let healthy = full_mask(self.robot.n_cables) & !self.broken;
-        let hold_at = if hold_margin(&self.robot, healthy, &self.degraded, &self.p) >= 0.0 {
+        let hold_here = hold_margin(
+            &mut self.kernel,
+            &self.robot,
+            healthy,
+            &self.degraded,
+            &self.p,
+        );
+        let hold_at = if hold_here >= 0.0 {
             Some(self.p)
-        } else if hold_margin(&self.robot, healthy, &self.degraded, &self.plan.target_m) >= 0.0 {
+        } else if hold_margin(
+            &mut self.kernel,
+            &self.robot,
+            healthy,
+            &self.degraded,
+            &self.plan.target_m,
+        ) >= 0.0
+        {
             Some(self.plan.target_m)
         } else {
             None
@@ -608,10 +692,10 @@ impl Supervisor {
                 }
                 _ => false,
             };
+            let dof = self.kernel.dof();
             if linear {
                 // the linear planner's tensions are the command (clamped to the degraded
                 // bounds); the acceleration they produce gives the winch feed-forward
-                let mut f = Vector3::zeros();
                 for i in 0..n {
                     tau[i] = if in_mask(healthy, i) && tau[i].is_finite() {
                         tau[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
@@ -620,7 +704,18 @@ impl Supervisor {
                     } else {
                         0.0
                     };
-                    f += self.geom.unit[i] * tau[i];
+                }
+                let mut w = [0.0; MAX_DOF];
+                let mut f = Vector3::zeros();
+                if self
+                    .kernel
+                    .kin
+                    .wrench_from_tensions(&tau[..n], &mut w[..dof])
+                    .is_ok()
+                {
+                    for k in 0..self.motion.point_dim() {
+                        f[k] = w[k];
+                    }
                 }
                 a_cmd = f / self.robot.mass_kg + g;
                 if self.robot.planar {
@@ -629,20 +724,47 @@ impl Supervisor {
                 out.reference_m = self.plan.target_m.into();
             } else {
                 let f = (a_cmd - g) * self.robot.mass_kg;
-                distribute(&self.robot, &self.geom, healthy, &bounds, &f, &mut tau);
+                let mut w = [0.0; MAX_DOF];
+                for k in 0..self.motion.point_dim() {
+                    w[k] = f[k];
+                }
+                distribute(&mut self.kernel, healthy, &bounds, &w, &mut tau);
+            }
+            // drum accelerations of the commanded motion: beta_dd = J_dot xi + J xi_dot (6.14)
+            let mut xi_dot = [0.0; MAX_DOF];
+            for k in 0..self.motion.point_dim() {
+                xi_dot[k] = a_cmd[k];
+            }
+            let mut beta_dd = [0.0; MAX_CABLES];
+            let ok = self
+                .kernel
+                .jac
+                .update(&self.kernel.kin, &self.twist[..dof])
+                .and_then(|()| {
+                    self.kernel.jac.pulley_accelerations(
+                        &self.twist[..dof],
+                        &xi_dot[..dof],
+                        &mut beta_dd[..n],
+                    )
+                });
+            if ok.is_err() {
+                beta_dd = [0.0; MAX_CABLES];
             }
             for i in 0..n {
                 let beta_d = self.last_sample.rate_rad_s[i];
+                let winch = &self.kernel.winches[i];
                 if in_mask(healthy, i) {
-                    let ldd =
-                        length_accel(&self.geom.unit[i], self.geom.length_m[i], &self.v, &a_cmd);
                     cmd.tension_n[i] = tau[i];
-                    cmd.torque_nm[i] = winch_torque(&self.robot, i, tau[i], ldd, beta_d);
+                    let t = winch.motor_torque_nm(tau[i], beta_d, beta_dd[i]);
+                    cmd.torque_nm[i] = if t.is_finite() {
+                        t
+                    } else {
+                        winch.holding_torque_nm(tau[i])
+                    };
                 } else {
                     // broken cable: no tension; brake the free drum (decelerate in ~50 ms)
-                    let c = &self.robot.cables[i];
                     cmd.tension_n[i] = 0.0;
-                    cmd.torque_nm[i] = -(c.winch_inertia_kg_m2 / 0.05) * beta_d;
+                    cmd.torque_nm[i] = -(winch.inertia_kg_m2 / 0.05) * beta_d;
                 }
             }
         } else {
@@ -653,7 +775,7 @@ impl Supervisor {
                 } else {
                     0.0
                 };
-                cmd.torque_nm[i] = self.robot.cables[i].drum_radius_m * cmd.tension_n[i];
+                cmd.torque_nm[i] = self.kernel.winches[i].holding_torque_nm(cmd.tension_n[i]);
             }
         }
         if cmd_mode == CommandMode::Monitor && !self.has_estimate {

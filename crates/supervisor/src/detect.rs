@@ -34,12 +34,13 @@
 //! slack but intact cable pays out instead). Otherwise (e.g. a spatial point mass left with
 //! exactly `dof` cables) the vote uses `min(mean, commanded)` and `recovery_debounce_cycles`.
 
-use nalgebra::Vector3;
+use cdpr_model::kinematics::twist_from_length_rates;
+use cdpr_model::winch::Winch;
 
 use crate::frame::Sample;
-use crate::kin::{CableGeometry, CableMask, fk_ls, full_mask, in_mask, velocity_ls};
+use crate::kin::{CableMask, Kernel, full_mask, in_mask};
 use crate::output::Residuals;
-use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
+use crate::params::{MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
 pub(crate) const MAX_ACCEL_GAP: u64 = 4;
@@ -167,40 +168,37 @@ impl WinchWindow {
         }
     }
 
-    /// Reciprocal durations of each window of [`WINDOWS`], 1/s (0 where the buffer holds
-    /// fewer valid intervals). Every cable sees the same intervals, so one cable's buffer
-    /// gives them for all.
-    fn inverse_durations(&self, out: &mut [f64; WINDOWS.len()]) {
+    /// Durations of each window of [`WINDOWS`], s (0 where the buffer holds fewer valid
+    /// intervals). Every cable sees the same intervals, so one cable's buffer gives them for
+    /// all.
+    fn durations(&self, out: &mut [f64; WINDOWS.len()]) {
         let h = self.head;
         for (o, m) in out.iter_mut().zip(WINDOWS) {
             let j = h.wrapping_sub(m) & RING_MASK;
             let d = self.cum_dt[h] - self.cum_dt[j];
-            *o = if m <= self.fill && d > 0.0 {
-                1.0 / d
-            } else {
-                0.0
-            };
+            *o = if m <= self.fill && d > 0.0 { d } else { 0.0 };
         }
     }
 
     /// Mean winch-model tension over each window of [`WINDOWS`] (NaN where the buffer holds
-    /// fewer valid intervals), N; `inv_dur_s` from [`WinchWindow::inverse_durations`].
+    /// fewer valid intervals), N, by [`Winch::mean_tension_n`]; `dur_s` from
+    /// [`WinchWindow::durations`].
     fn estimates(
         &self,
-        c: &crate::params::CableParams,
-        inv_dur_s: &[f64; WINDOWS.len()],
+        winch: &Winch,
+        dur_s: &[f64; WINDOWS.len()],
         out: &mut [f64; WINDOWS.len()],
     ) {
         let h = self.head;
-        let inv_r = 1.0 / c.drum_radius_m;
-        for ((o, m), inv) in out.iter_mut().zip(WINDOWS).zip(inv_dur_s) {
-            *o = if m <= self.fill && *inv > 0.0 {
+        for ((o, m), dur) in out.iter_mut().zip(WINDOWS).zip(dur_s) {
+            *o = if m <= self.fill && *dur > 0.0 {
                 let j = h.wrapping_sub(m) & RING_MASK;
-                let mean = (self.cum_torque_dt[h]
-                    - self.cum_torque_dt[j]
-                    - c.winch_inertia_kg_m2 * (self.rate[h] - self.rate[j])
-                    - c.winch_damping_nm_s_per_rad * (self.cum_rate_dt[h] - self.cum_rate_dt[j]))
-                    * (inv * inv_r);
+                let mean = winch.mean_tension_n(
+                    self.cum_torque_dt[h] - self.cum_torque_dt[j],
+                    self.rate[h] - self.rate[j],
+                    self.cum_rate_dt[h] - self.cum_rate_dt[j],
+                    *dur,
+                );
                 if mean.is_finite() { mean } else { f64::NAN }
             } else {
                 f64::NAN
@@ -255,22 +253,21 @@ pub(crate) const REEL_IN_GROWTH_M: f64 = 0.002;
 /// Length that the geometry of the other trusted cables gives cable `i`, minus its measured
 /// length, m (`None` when the others do not fix the position, or their fit fails).
 fn reel_in_deficit_m(
-    robot: &RobotParams,
+    kernel: &mut Kernel,
     cfg: &SupervisorConfig,
     d: &DetectInput<'_>,
     active: CableMask,
     i: usize,
 ) -> Option<f64> {
     let others = active & !(1u16 << i);
-    if !in_mask(active, i) || (others.count_ones() as usize) < robot.dof() {
+    if !in_mask(active, i) || (others.count_ones() as usize) < kernel.dof() {
         return None;
     }
-    let fit = fk_ls(robot, d.lengths_m, others, d.position_m, 3);
-    if !fit.ok || fit.rms_residual_m > 0.25 * cfg.loo_residual_m {
+    let (rms, predicted_m, ok) = kernel.check_fit(d.lengths_m, others, d.pose, i);
+    if !ok || rms > 0.25 * cfg.loo_residual_m {
         return None;
     }
-    let a = Vector3::from(robot.cables[i].anchor_eff_in_world_m);
-    Some((a - fit.position_m).norm() - d.lengths_m[i])
+    Some(predicted_m - d.lengths_m[i])
 }
 
 /// Detector state (debounce counters, previous rates).
@@ -313,10 +310,8 @@ pub(crate) struct DetectInput<'a> {
     pub lengths_m: &'a [f64; MAX_CABLES],
     /// Measured length rates, m/s.
     pub length_rate_m_s: &'a [f64; MAX_CABLES],
-    /// Geometry at the current estimate.
-    pub geom: &'a CableGeometry,
-    /// Current position estimate, m.
-    pub position_m: &'a Vector3<f64>,
+    /// Current pose estimate (first dof entries; the kernel's estimate kinematics is at it).
+    pub pose: &'a [f64; MAX_DOF],
     /// Cables already known broken (excluded from voting).
     pub broken: CableMask,
     /// Tensions the drive was commanded to apply (recovery / hold), used as the expected
@@ -369,6 +364,7 @@ impl Detector {
     /// Runs one detection step, fills `res` and returns the cable declared broken this cycle.
     pub fn step(
         &mut self,
+        kernel: &mut Kernel,
         robot: &RobotParams,
         cfg: &SupervisorConfig,
         d: &DetectInput<'_>,
@@ -397,37 +393,50 @@ impl Detector {
         for i in 0..n {
             self.windows[i].push(s.torque_nm[i], s.rate_rad_s[i], interval);
         }
-        let mut inv_dur = [0.0; WINDOWS.len()];
-        self.windows[0].inverse_durations(&mut inv_dur);
+        let mut dur = [0.0; WINDOWS.len()];
+        self.windows[0].durations(&mut dur);
         for i in 0..n {
-            self.windows[i].estimates(&robot.cables[i], &inv_dur, &mut win_est[i]);
+            self.windows[i].estimates(&kernel.winches[i], &dur, &mut win_est[i]);
         }
         let all = full_mask(n);
         let active = all & !d.broken;
         // full fit over the still-trusted cables
-        let full = fk_ls(robot, d.lengths_m, active, d.position_m, 3);
-        let redundancy = (active.count_ones() as usize).saturating_sub(robot.dof());
+        let (full_rms_m, _, _) = kernel.check_fit(d.lengths_m, active, d.pose, 0);
+        let dof = kernel.dof();
+        let redundancy = (active.count_ones() as usize).saturating_sub(dof);
+        let mut loo_fit_m = [f64::NAN; MAX_CABLES];
+        if redundancy >= 2 {
+            kernel.leave_one_out(d.lengths_m, active, d.pose, &mut loo_fit_m);
+        }
         let mut best_loo = (usize::MAX, f64::INFINITY, 0usize);
         for i in 0..n {
-            let c = &robot.cables[i];
             let beta_dd = if accel_ok {
                 (s.rate_rad_s[i] - self.prev_rate_rad_s[i]) / dt
             } else {
                 0.0
             };
-            let tau_hat = (s.torque_nm[i]
-                - c.winch_inertia_kg_m2 * beta_dd
-                - c.winch_damping_nm_s_per_rad * s.rate_rad_s[i])
-                / c.drum_radius_m;
+            let tau_hat = kernel.winches[i].tension_n(s.torque_nm[i], s.rate_rad_s[i], beta_dd);
             res.tension_est_n[i] = tau_hat;
             let mask_wo = active & !(1u16 << i);
-            res.rate_residual_m_s[i] = match velocity_ls(robot, d.geom, d.length_rate_m_s, mask_wo)
-            {
-                Some(v) if in_mask(active, i) => d.length_rate_m_s[i] + d.geom.unit[i].dot(&v),
-                _ => f64::NAN,
+            let mut xi = [0.0; MAX_DOF];
+            let spans = in_mask(active, i)
+                && matches!(
+                    twist_from_length_rates(
+                        &kernel.kin,
+                        &d.length_rate_m_s[..n],
+                        mask_wo,
+                        &mut xi[..dof]
+                    ),
+                    Ok(true)
+                );
+            res.rate_residual_m_s[i] = if spans {
+                let col = kernel.kin.structure_column(i);
+                d.length_rate_m_s[i] + (0..dof).map(|k| col[k] * xi[k]).sum::<f64>()
+            } else {
+                f64::NAN
             };
             res.loo_residual_m[i] = if redundancy >= 2 && in_mask(active, i) {
-                let r = fk_ls(robot, d.lengths_m, mask_wo, d.position_m, 3).rms_residual_m;
+                let r = loo_fit_m[i];
                 if r < best_loo.1 {
                     best_loo = (i, r, best_loo.2);
                 }
@@ -440,12 +449,11 @@ impl Detector {
             };
         }
         // unique consistent exclusion while the full fit is inconsistent
-        let loo_vote =
-            if redundancy >= 2 && full.rms_residual_m > cfg.loo_residual_m && best_loo.2 == 1 {
-                Some(best_loo.0)
-            } else {
-                None
-            };
+        let loo_vote = if redundancy >= 2 && full_rms_m > cfg.loo_residual_m && best_loo.2 == 1 {
+            Some(best_loo.0)
+        } else {
+            None
+        };
         // (cable, consecutive votes, tension drop below its level in N)
         let mut declared: Option<(usize, u32, f64)> = None;
         for i in 0..n {
@@ -468,7 +476,7 @@ impl Detector {
                 .map(|e| e[i])
                 .filter(|t| t.is_finite() && *t > 0.0);
             let deficit = match commanded {
-                Some(_) => reel_in_deficit_m(robot, cfg, d, active, i),
+                Some(_) => reel_in_deficit_m(kernel, cfg, d, active, i),
                 None => None,
             };
             let level = match (commanded, deficit, d.expected_n) {
@@ -558,14 +566,13 @@ impl Detector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::CableParams;
 
     /// A drum under piecewise-constant motor torque `T` and constant cable tension `tau`,
     /// integrated exactly over each period: `I w' + C w = T - r tau` gives
     /// `w1 = w_ss + (w0 - w_ss) exp(-C dt / I)`, `w_ss = (T - r tau) / C`.
-    fn drum_step(c: &CableParams, w0: f64, torque: f64, tau: f64, dt: f64) -> f64 {
-        let w_ss = (torque - c.drum_radius_m * tau) / c.winch_damping_nm_s_per_rad;
-        w_ss + (w0 - w_ss) * (-c.winch_damping_nm_s_per_rad * dt / c.winch_inertia_kg_m2).exp()
+    fn drum_step(c: &Winch, w0: f64, torque: f64, tau: f64, dt: f64) -> f64 {
+        let w_ss = (torque - c.drum_radius_m * tau) / c.damping_nm_s_per_rad;
+        w_ss + (w0 - w_ss) * (-c.damping_nm_s_per_rad * dt / c.inertia_kg_m2).exp()
     }
 
     /// The windowed estimates recover the mean cable tension over each window from torque and
@@ -573,12 +580,7 @@ mod tests {
     /// a step), and keep their precision after the running sums were rebased (> 100 s).
     #[test]
     fn windowed_estimates_are_window_means_of_the_tension() {
-        let c = CableParams {
-            drum_radius_m: 0.15,
-            winch_inertia_kg_m2: 2.0,
-            winch_damping_nm_s_per_rad: 0.5,
-            ..CableParams::ZERO
-        };
+        let c = Winch::new(0.15, 2.0, 0.5);
         let dt = 1e-3;
         let mut win = WinchWindow::default();
         let mut w = 0.0;
@@ -593,7 +595,7 @@ mod tests {
             w = drum_step(&c, w, t, 150.0, dt);
             win.push(t, w, Some(dt));
             if k == 50 || k == n - 1 {
-                win.inverse_durations(&mut inv);
+                win.durations(&mut inv);
                 win.estimates(&c, &inv, &mut est);
                 for (m, e) in WINDOWS.iter().zip(est) {
                     // the trapezoid of the damping integral is the only approximation
@@ -607,7 +609,7 @@ mod tests {
             let t = torque(n + k);
             w = drum_step(&c, w, t, 0.0, dt);
             win.push(t, w, Some(dt));
-            win.inverse_durations(&mut inv);
+            win.durations(&mut inv);
             win.estimates(&c, &inv, &mut est);
             for (m, e) in WINDOWS.iter().zip(est) {
                 let expect = 150.0 * (m.saturating_sub(k)) as f64 / *m as f64;
@@ -619,7 +621,7 @@ mod tests {
         }
         // an untrusted interval restarts the windows
         win.push(torque(0), w, None);
-        win.inverse_durations(&mut inv);
+        win.durations(&mut inv);
         win.estimates(&c, &inv, &mut est);
         assert!(est.iter().all(|e| e.is_nan()));
     }

@@ -23,4 +23,7 @@ pub enum SupervisorError {
         /// Motion type.
         motion: String,
     },
+    /// A cdpr-model kernel workspace could not be built for the robot.
+    #[error("cdpr-model kernel: {0}")]
+    Model(#[from] cdpr_model::ModelError),
 }

@@ -1,13 +1,23 @@
-//! Stage 2 helpers: point-mass kinematics in fixed capacity (no allocation).
-//!
-//! Inverse kinematics `L_i = |a_i - p|`, unit vectors `u_i = (a_i - p) / L_i` (platform towards
-//! anchor, world frame; the structure matrix S has columns u_i), forward kinematics by
-//! Gauss-Newton least squares over a cable mask (all cables, or all but one: leave-one-out),
-//! and velocity from length rates through the Jacobian `dL/dp = -u_i^T`.
+//! Stage 2 and 6 helpers: the core's workspaces of the cdpr-model kernel (no kinematics of its
+//! own). Forward kinematics by [`cdpr_model::fk::LmSolver`] warm-started from the last pose
+//! (the closed form [`cdpr_model::fk::closed_form_fk`] when exactly dof point-mass cables are
+//! trusted), the twist from the cable length rates by
+//! [`cdpr_model::kinematics::twist_from_length_rates`], leave-one-out residuals by
+//! [`cdpr_model::fk::LeaveOneOutSolver`], inverse kinematics and the structure matrix by
+//! [`cdpr_model::kinematics::Kinematics`], pulley accelerations by
+//! [`cdpr_model::kinematics::Jacobian`], tension distribution by
+//! [`cdpr_model::tension::TensionDistributor`] and the winch equation by
+//! [`cdpr_model::winch::Winch`]. Everything is allocated in [`Kernel::new`]; the per-cycle
+//! calls do not allocate.
 
-use nalgebra::{Matrix3, Vector3};
+use cdpr_model::fk::{FkStatus, LeaveOneOutSolver, LmOptions, LmSolver, closed_form_fk};
+use cdpr_model::kinematics::{Jacobian, Kinematics};
+use cdpr_model::tension::TensionDistributor;
+use cdpr_model::winch::{Winch, winches};
+use cdpr_model::{MAX_CABLES, MAX_DOF, Robot};
+use nalgebra::Vector3;
 
-use crate::params::{MAX_CABLES, RobotParams};
+use crate::error::SupervisorError;
 
 /// Bit mask selecting cables (bit i = cable i).
 pub type CableMask = u16;
@@ -22,218 +32,214 @@ pub(crate) fn in_mask(mask: CableMask, i: usize) -> bool {
     mask & (1u16 << i) != 0
 }
 
-/// Cable lengths and unit vectors at one position.
-#[derive(Debug, Clone, Copy)]
-pub struct CableGeometry {
-    /// Lengths L_i, m.
-    pub length_m: [f64; MAX_CABLES],
-    /// Unit vectors u_i (platform -> anchor, world frame).
-    pub unit: [Vector3<f64>; MAX_CABLES],
-}
+/// Iterations of the per-cycle least-squares solves warm-started from the last estimate
+/// (converged in 2-3 from there; the step tolerance ends them earlier).
+pub(crate) const WARM_ITERATIONS: usize = 4;
+/// Iterations of the cold-start solve (no estimate yet, from the collision-box centre).
+pub(crate) const COLD_ITERATIONS: usize = 40;
+/// Iterations of the detector's fits (full set, leave-one-out, reel-in deficit), warm-started
+/// from the current estimate.
+pub(crate) const CHECK_ITERATIONS: usize = 3;
 
-impl Default for CableGeometry {
-    fn default() -> Self {
-        Self {
-            length_m: [0.0; MAX_CABLES],
-            unit: [Vector3::zeros(); MAX_CABLES],
-        }
+fn lm_options(max_iterations: usize) -> LmOptions {
+    LmOptions {
+        max_iterations,
+        step_tolerance: 1e-10,
+        ..LmOptions::default()
     }
 }
 
-/// Inverse kinematics of a point mass at `p` (world, m) into `out`.
-/// Returns `false` when the platform sits on an anchor (degenerate direction).
-pub fn ik(robot: &RobotParams, p: &Vector3<f64>, out: &mut CableGeometry) -> bool {
-    let mut ok = true;
-    for i in 0..robot.n_cables {
-        let a = Vector3::from(robot.cables[i].anchor_eff_in_world_m);
-        let d = a - p;
-        let l = d.norm();
-        out.length_m[i] = l;
-        if l > 1e-9 && l.is_finite() {
-            out.unit[i] = d / l;
-        } else {
-            out.unit[i] = Vector3::zeros();
-            ok = false;
-        }
-    }
-    ok
-}
-
-/// Result of a least-squares FK solve.
+/// Result of one forward-kinematics solve.
 #[derive(Debug, Clone, Copy)]
 pub struct FkResult {
-    /// Position estimate, m.
-    pub position_m: Vector3<f64>,
+    /// Pose (first dof entries), see `cdpr_model::MotionType`.
+    pub pose: [f64; MAX_DOF],
     /// RMS length residual over the masked cables, m.
     pub rms_residual_m: f64,
-    /// `false` when the normal equations were singular or the result not finite.
+    /// `false` when the solve was degenerate or the result not finite.
     pub ok: bool,
 }
 
-fn regularise_planar(robot: &RobotParams, h: &mut Matrix3<f64>) {
-    if robot.planar {
-        h[(2, 2)] += 1.0;
-        h[(0, 2)] = 0.0;
-        h[(2, 0)] = 0.0;
-        h[(1, 2)] = 0.0;
-        h[(2, 1)] = 0.0;
+/// The cdpr-model workspaces of one robot.
+#[derive(Debug, Clone)]
+pub struct Kernel {
+    robot: Robot,
+    dof: usize,
+    n_cables: usize,
+    /// Kinematics at the current estimate (lengths, unit vectors, structure matrix).
+    pub(crate) kin: Kinematics,
+    /// Kinematics for planning queries (hold checks), so the estimate's is kept.
+    pub(crate) kin_plan: Kinematics,
+    /// Jacobian and its derivative at the current estimate.
+    pub(crate) jac: Jacobian,
+    lm: LmSolver,
+    lm_check: LmSolver,
+    loo: LeaveOneOutSolver,
+    /// Tension distribution workspace (dof x m).
+    pub(crate) dist: TensionDistributor,
+    /// The winches in cable order.
+    pub(crate) winches: [Winch; MAX_CABLES],
+    /// Cable lengths at pulley angle zero (the home pose), m: `L = L0 - r beta` (2.2a).
+    pub(crate) length_at_zero_angle_m: [f64; MAX_CABLES],
+}
+
+impl Kernel {
+    /// Builds every workspace for `robot` (allocates here only).
+    ///
+    /// # Errors
+    /// [`SupervisorError::Model`] when the robot's size does not fit the distributor.
+    pub fn new(robot: &Robot) -> Result<Self, SupervisorError> {
+        let dof = robot.dof();
+        let n_cables = robot.n_cables();
+        let mut home = Kinematics::new(robot);
+        home.update(robot.home_pose())?;
+        let mut l0 = [0.0; MAX_CABLES];
+        l0[..n_cables].copy_from_slice(home.lengths_m());
+        Ok(Self {
+            robot: robot.clone(),
+            dof,
+            n_cables,
+            kin: home.clone(),
+            kin_plan: home,
+            jac: Jacobian::new(robot),
+            lm: LmSolver::with_options(robot, lm_options(WARM_ITERATIONS)),
+            lm_check: LmSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
+            loo: LeaveOneOutSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
+            dist: TensionDistributor::new(dof, n_cables)?,
+            winches: winches(robot),
+            length_at_zero_angle_m: l0,
+        })
+    }
+
+    /// The validated robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// Degrees of freedom.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// Forward kinematics from `lengths_m` over the cables in `mask`, from `x0` (first dof
+    /// entries) with at most `max_iterations` LM iterations; the closed form when exactly dof
+    /// point-mass cables are in the mask (branch nearest `x0`). Leaves the estimate's
+    /// kinematics ([`Kernel::kin`]) alone: the caller moves it when it accepts the pose.
+    pub(crate) fn estimate_pose(
+        &mut self,
+        lengths_m: &[f64; MAX_CABLES],
+        mask: CableMask,
+        x0: &[f64; MAX_DOF],
+        max_iterations: usize,
+    ) -> FkResult {
+        let (n, m) = (self.dof, self.n_cables);
+        let mask = mask & full_mask(m);
+        let mut out = FkResult {
+            pose: *x0,
+            rms_residual_m: f64::NAN,
+            ok: false,
+        };
+        if mask.count_ones() as usize == n && !self.robot.motion().is_rigid() {
+            let mut idx = [0usize; MAX_DOF];
+            for (c, i) in (0..m).filter(|&i| in_mask(mask, i)).enumerate() {
+                idx[c] = i;
+            }
+            let hint = Vector3::new(x0[0], x0[1], if n == 3 { x0[2] } else { 0.0 });
+            let r = closed_form_fk(&self.robot, &idx[..n], &lengths_m[..m], Some(&hint));
+            if matches!(
+                r.status,
+                FkStatus::Solved | FkStatus::Ambiguous | FkStatus::OutsideBox
+            ) {
+                out.pose[..n].copy_from_slice(&r.position_in_world.as_slice()[..n]);
+                if self.kin_plan.update(&out.pose[..n]).is_ok() {
+                    out.rms_residual_m = rms(&self.kin_plan, lengths_m, mask);
+                    out.ok = out.pose[..n].iter().all(|v| v.is_finite());
+                }
+                return out;
+            }
+        }
+        let mut opts = self.lm.options();
+        if opts.max_iterations != max_iterations {
+            opts.max_iterations = max_iterations;
+            self.lm.set_options(opts);
+        }
+        if let Ok(rep) = self
+            .lm
+            .solve(&lengths_m[..m], mask, &x0[..n], &mut out.pose[..n])
+        {
+            out.rms_residual_m = rep.residual_rms_m;
+            out.ok =
+                rep.status != FkStatus::Degenerate && out.pose[..n].iter().all(|v| v.is_finite());
+        }
+        out
+    }
+
+    /// The detector's least-squares fit over `mask` from the pose `x0` (the current
+    /// estimate), [`CHECK_ITERATIONS`] iterations. Returns the RMS residual, m, and the length
+    /// the fitted pose gives cable `predict` (m; NaN when the fit fails).
+    pub(crate) fn check_fit(
+        &mut self,
+        lengths_m: &[f64; MAX_CABLES],
+        mask: CableMask,
+        x0: &[f64; MAX_DOF],
+        predict: usize,
+    ) -> (f64, f64, bool) {
+        let (n, m) = (self.dof, self.n_cables);
+        let mut x = [0.0; MAX_DOF];
+        match self
+            .lm_check
+            .solve(&lengths_m[..m], mask, &x0[..n], &mut x[..n])
+        {
+            Ok(rep) => {
+                let ok = rep.status != FkStatus::Degenerate && x[..n].iter().all(|v| v.is_finite());
+                let l = self
+                    .lm_check
+                    .kinematics()
+                    .lengths_m()
+                    .get(predict)
+                    .copied()
+                    .unwrap_or(f64::NAN);
+                (rep.residual_rms_m, l, ok)
+            }
+            Err(_) => (f64::NAN, f64::NAN, false),
+        }
+    }
+
+    /// Leave-one-out fits over `active` from `x0`: the RMS residual of the fit without each
+    /// active cable into `fit_rms_m` (NaN for the others), m.
+    pub(crate) fn leave_one_out(
+        &mut self,
+        lengths_m: &[f64; MAX_CABLES],
+        active: CableMask,
+        x0: &[f64; MAX_DOF],
+        fit_rms_m: &mut [f64; MAX_CABLES],
+    ) {
+        let (n, m) = (self.dof, self.n_cables);
+        *fit_rms_m = [f64::NAN; MAX_CABLES];
+        if let Ok(r) = self.loo.evaluate_over(&lengths_m[..m], active, &x0[..n]) {
+            for k in 0..m {
+                if in_mask(active, k) && r.status[k] != FkStatus::Degenerate {
+                    fit_rms_m[k] = r.fit_rms_m[k];
+                }
+            }
+        }
     }
 }
 
-/// Forward kinematics by Gauss-Newton on `sum_i (|a_i - p| - L_i)^2` over the cables in `mask`,
-/// starting from `p0` (closed form is not needed: from the previous estimate it converges in
-/// 2-3 iterations). Allocation-free.
-pub fn fk_ls(
-    robot: &RobotParams,
-    lengths_m: &[f64; MAX_CABLES],
-    mask: CableMask,
-    p0: &Vector3<f64>,
-    max_iter: usize,
-) -> FkResult {
-    let mut p = *p0;
-    if robot.planar {
-        p.z = 0.0;
-    }
-    let mut ok = true;
-    for _ in 0..max_iter {
-        let mut h = Matrix3::<f64>::zeros();
-        let mut g = Vector3::<f64>::zeros();
-        for i in 0..robot.n_cables {
-            if !in_mask(mask, i) {
-                continue;
-            }
-            let a = Vector3::from(robot.cables[i].anchor_eff_in_world_m);
-            let d = a - p;
-            let l = d.norm();
-            if l < 1e-9 {
-                continue;
-            }
-            let j = -d / l; // dL/dp
-            let r = lengths_m[i] - l;
-            h += j * j.transpose();
-            g += j * r;
-        }
-        regularise_planar(robot, &mut h);
-        let Some(hinv) = h.try_inverse() else {
-            ok = false;
-            break;
-        };
-        let step = hinv * g;
-        p += step;
-        if robot.planar {
-            p.z = 0.0;
-        }
-        if step.norm() < 1e-10 {
-            break;
-        }
-    }
+/// RMS length residual of `kin` against `lengths_m` over `mask`, m.
+fn rms(kin: &Kinematics, lengths_m: &[f64; MAX_CABLES], mask: CableMask) -> f64 {
     let mut ss = 0.0;
     let mut count = 0usize;
-    for i in 0..robot.n_cables {
+    for (i, l) in kin.lengths_m().iter().enumerate() {
         if in_mask(mask, i) {
-            let a = Vector3::from(robot.cables[i].anchor_eff_in_world_m);
-            let r = lengths_m[i] - (a - p).norm();
+            let r = l - lengths_m[i];
             ss += r * r;
             count += 1;
         }
     }
-    let rms = if count > 0 {
+    if count > 0 {
         (ss / count as f64).sqrt()
     } else {
         f64::NAN
-    };
-    ok &= p.iter().all(|v| v.is_finite());
-    FkResult {
-        position_m: p,
-        rms_residual_m: rms,
-        ok,
-    }
-}
-
-/// Velocity by least squares from length rates: minimises `sum_i (-u_i . v - Ldot_i)^2` over `mask`.
-/// Returns `None` when the masked directions do not span the motion space.
-pub(crate) fn velocity_ls(
-    robot: &RobotParams,
-    geom: &CableGeometry,
-    length_rate_m_s: &[f64; MAX_CABLES],
-    mask: CableMask,
-) -> Option<Vector3<f64>> {
-    let mut h = Matrix3::<f64>::zeros();
-    let mut g = Vector3::<f64>::zeros();
-    for i in 0..robot.n_cables {
-        if in_mask(mask, i) {
-            let u = geom.unit[i];
-            h += u * u.transpose();
-            g -= u * length_rate_m_s[i];
-        }
-    }
-    regularise_planar(robot, &mut h);
-    let v = h.try_inverse()? * g;
-    v.iter().all(|x| x.is_finite()).then_some(v)
-}
-
-/// Second derivative of the cable length for a point mass:
-/// `Ldd = -u . a + (|v|^2 - (u . v)^2) / L`.
-pub fn length_accel(u: &Vector3<f64>, l: f64, v: &Vector3<f64>, a: &Vector3<f64>) -> f64 {
-    let uv = u.dot(v);
-    -u.dot(a) + (v.norm_squared() - uv * uv) / l.max(1e-9)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::testutil::square_planar;
-
-    #[test]
-    fn fk_inverts_ik_and_velocity_matches_finite_differences() {
-        let robot = square_planar();
-        let p = Vector3::new(0.3, -0.2, 0.0);
-        let v = Vector3::new(0.5, 0.25, 0.0);
-        let mut g = CableGeometry::default();
-        assert!(ik(&robot, &p, &mut g));
-        let fk = fk_ls(&robot, &g.length_m, full_mask(4), &Vector3::zeros(), 20);
-        assert!(fk.ok);
-        assert!((fk.position_m - p).norm() < 1e-9);
-        // length rates by central differences of IK
-        let h = 1e-6;
-        let (mut gp, mut gm) = (CableGeometry::default(), CableGeometry::default());
-        ik(&robot, &(p + v * h), &mut gp);
-        ik(&robot, &(p - v * h), &mut gm);
-        let mut ldot = [0.0; MAX_CABLES];
-        for i in 0..4 {
-            ldot[i] = (gp.length_m[i] - gm.length_m[i]) / (2.0 * h);
-        }
-        let vest = velocity_ls(&robot, &g, &ldot, full_mask(4)).unwrap();
-        assert!((vest - v).norm() < 1e-6);
-        // length acceleration against second differences along p(t) = p + v t + a t^2 / 2
-        let a = Vector3::new(-1.0, 2.0, 0.0);
-        let len = |t: f64| {
-            let mut gg = CableGeometry::default();
-            ik(&robot, &(p + v * t + a * (0.5 * t * t)), &mut gg);
-            gg.length_m[1]
-        };
-        let hh = 1e-4;
-        let fd = (len(hh) - 2.0 * len(0.0) + len(-hh)) / (hh * hh);
-        let an = length_accel(&g.unit[1], g.length_m[1], &v, &a);
-        assert!((fd - an).abs() < 1e-4, "{fd} vs {an}");
-    }
-
-    #[test]
-    fn leave_one_out_isolates_a_wrong_length_with_two_redundant_cables() {
-        let robot = square_planar();
-        let p = Vector3::new(0.1, 0.2, 0.0);
-        let mut g = CableGeometry::default();
-        ik(&robot, &p, &mut g);
-        let mut l = g.length_m;
-        l[2] -= 0.05; // cable 2 reeled in: inconsistent
-        let mut best = (usize::MAX, f64::INFINITY);
-        for k in 0..4 {
-            let r = fk_ls(&robot, &l, full_mask(4) & !(1 << k), &p, 20);
-            if r.rms_residual_m < best.1 {
-                best = (k, r.rms_residual_m);
-            }
-        }
-        assert_eq!(best.0, 2);
-        assert!(best.1 < 1e-9);
     }
 }

@@ -10,8 +10,9 @@
 //!
 //! ```
 //! use supervisor::{CycleInput, CycleOutput, Supervisor, SupervisorConfig, RecoveryPlanners};
-//! # let robot = supervisor::params_example();
-//! let mut sup = Supervisor::new(robot, SupervisorConfig::default(), &[], RecoveryPlanners::none()).unwrap();
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/prototype_2dof.toml");
+//! let robot = cdpr_model::Robot::from_toml_path(path).unwrap();
+//! let mut sup = Supervisor::new(&robot, SupervisorConfig::default(), &[], RecoveryPlanners::none()).unwrap();
 //! let mut out = CycleOutput::default();
 //! let status = sup.step(&CycleInput::EMPTY, 1_000_000, &mut out);
 //! assert_eq!(status.mode, supervisor::Mode::Disarmed);
@@ -37,42 +38,9 @@ pub(crate) mod readiness;
 pub mod recovery;
 pub mod validate;
 
-#[cfg(test)]
-mod testutil;
-
 pub use crate::core::{StepStatus, Supervisor};
 pub use error::SupervisorError;
 pub use frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 pub use output::{Command, CommandMode, Counters, CycleOutput, Mode, PlanKind, Readiness, Status};
-pub use params::{CableParams, MAX_CABLES, RobotParams, SupervisorConfig};
+pub use params::{CableParams, MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 pub use recovery::RecoveryPlanners;
-
-/// A small planar 3-cable robot for documentation examples.
-#[doc(hidden)]
-pub fn params_example() -> RobotParams {
-    let mut cables = [CableParams::ZERO; MAX_CABLES];
-    for (i, a) in [[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, -1.0, 0.0]]
-        .iter()
-        .enumerate()
-    {
-        cables[i] = CableParams {
-            anchor_eff_in_world_m: *a,
-            tension_min_n: 1.0,
-            tension_max_n: 100.0,
-            drum_radius_m: 0.02,
-            winch_inertia_kg_m2: 1e-4,
-            winch_damping_nm_s_per_rad: 1e-4,
-            length_at_zero_angle_m: 1.0,
-        };
-    }
-    RobotParams {
-        planar: true,
-        n_cables: 3,
-        cables,
-        mass_kg: 1.0,
-        gravity_in_world_m_s2: [0.0, -9.81, 0.0],
-        box_min_in_world_m: [-1.0, -1.0, 0.0],
-        box_max_in_world_m: [1.0, 1.0, 0.0],
-        config_hash: 1,
-    }
-}

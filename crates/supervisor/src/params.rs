@@ -1,13 +1,14 @@
 //! Fixed-capacity robot parameters and supervisor tuning used by the real-time core.
 //!
-//! The core never touches a `cdpr_model::Robot` on the hot path: at construction the
-//! validated robot is copied into [`RobotParams`] (plain arrays, `Copy`), so every cycle
-//! reads stack data only.
+//! [`RobotParams`] is the core's plain copy (arrays, `Copy`) of the validated robot's limits
+//! and point-mass geometry, read by the validation stage and the point-mass recovery
+//! planners (hold checks, fallback target, readiness). It has no physics: estimation,
+//! detection residuals, the winch model and the tension distribution are the cdpr-model
+//! kernel's (`crate::kin::Kernel`); the winch fields are copies for the adapters.
 
 use crate::error::SupervisorError;
 
-/// Maximum number of cables (same as `cdpr_model::MAX_CABLES`).
-pub const MAX_CABLES: usize = 12;
+pub use cdpr_model::{MAX_CABLES, MAX_DOF};
 
 /// Per-cable parameters copied from the validated robot description.
 #[derive(Debug, Clone, Copy, PartialEq)]

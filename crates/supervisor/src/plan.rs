@@ -7,10 +7,12 @@
 
 use nalgebra::Vector3;
 
-use crate::exec::{Bounds, distribute};
-use crate::kin::{CableGeometry, CableMask, ik};
+use cdpr_model::kinematics::IkStatus;
+
+use crate::exec::{Bounds, distribute_at};
+use crate::kin::{CableMask, Kernel};
 use crate::output::PlanKind;
-use crate::params::{MAX_CABLES, RobotParams};
+use crate::params::{MAX_CABLES, MAX_DOF, RobotParams};
 
 /// A task-space reference sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -127,29 +129,43 @@ impl Plan {
 
 /// Static hold check: can the remaining cables hold the platform still at `p` within `bounds`?
 /// Returns the tension margin (min over cables of the distance to a bound over the range;
-/// negative when the force balance is not met).
+/// negative when the force balance is not met: minus the wrench residual of cdpr-model's best
+/// effort over `1 + |m g|`). Uses the kernel's planning kinematics (the estimate's is kept).
 pub fn hold_margin(
+    kernel: &mut Kernel,
     robot: &RobotParams,
     healthy: CableMask,
     bounds: &Bounds,
     p: &Vector3<f64>,
 ) -> f64 {
-    let mut g = CableGeometry::default();
-    if !ik(robot, p, &mut g) {
+    let n = kernel.dof();
+    let m = robot.n_cables;
+    if !matches!(
+        kernel.kin_plan.update(&p.as_slice()[..n]),
+        Ok(IkStatus::Regular)
+    ) {
         return -1.0;
     }
     let f = -Vector3::from(robot.gravity_in_world_m_s2) * robot.mass_kg;
+    let mut w = [0.0; MAX_DOF];
+    w[..n].copy_from_slice(&f.as_slice()[..n]);
     let mut tau = [0.0; MAX_CABLES];
-    let res = distribute(robot, &g, healthy, bounds, &f, &mut tau);
-    if res > 1e-6 * (1.0 + f.norm()) {
-        return -res / (1.0 + f.norm());
+    let Kernel { kin_plan, dist, .. } = kernel;
+    let feasible = distribute_at(dist, kin_plan, healthy, bounds, &w[..n], &mut tau[..m]);
+    if !feasible {
+        let mut sw = [0.0; MAX_DOF];
+        let res = match kin_plan.wrench_from_tensions(&tau[..m], &mut sw[..n]) {
+            Ok(()) => (0..n).map(|k| (sw[k] - w[k]).powi(2)).sum::<f64>().sqrt(),
+            Err(_) => f64::INFINITY,
+        };
+        return -res.clamp(1e-9, 1e12) / (1.0 + f.norm());
     }
     let mut margin = f64::INFINITY;
-    for i in 0..robot.n_cables {
+    for i in 0..m {
         if healthy & (1u16 << i) != 0 {
             let span = (bounds.hi_n[i] - bounds.lo_n[i]).max(1e-9);
-            let m = ((tau[i] - bounds.lo_n[i]) / span).min((bounds.hi_n[i] - tau[i]) / span);
-            margin = margin.min(m);
+            let mg = ((tau[i] - bounds.lo_n[i]) / span).min((bounds.hi_n[i] - tau[i]) / span);
+            margin = margin.min(mg);
         }
     }
     margin
@@ -174,7 +190,9 @@ pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) ->
 /// Chooses the fallback hold point: the braking stop point if holdable, else the holdable
 /// candidate closest to it (safe points, then points on the segment towards the centroid of
 /// the remaining anchors). Returns the target and whether it is holdable.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn fallback_target(
+    kernel: &mut Kernel,
     robot: &RobotParams,
     healthy: CableMask,
     bounds: &Bounds,
@@ -185,12 +203,12 @@ pub(crate) fn fallback_target(
 ) -> (Vector3<f64>, bool) {
     let inset = 0.05 * box_scale(robot);
     let stop = clamp_to_box(robot, &(p_f + v_f * brake_t_s), inset);
-    if hold_margin(robot, healthy, bounds, &stop) >= 0.0 {
+    if hold_margin(kernel, robot, healthy, bounds, &stop) >= 0.0 {
         return (stop, true);
     }
     let mut best: Option<(f64, Vector3<f64>)> = None;
     for sp in safe_points {
-        if hold_margin(robot, healthy, bounds, sp) >= 0.0 {
+        if hold_margin(kernel, robot, healthy, bounds, sp) >= 0.0 {
             let d = (sp - stop).norm();
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, *sp));
@@ -220,7 +238,7 @@ pub(crate) fn fallback_target(
         for step in 1..=20 {
             let s = f64::from(step) / 20.0;
             let q = clamp_to_box(robot, &(stop + (c - stop) * s), inset);
-            if hold_margin(robot, healthy, bounds, &q) >= 0.0 {
+            if hold_margin(kernel, robot, healthy, bounds, &q) >= 0.0 {
                 return (q, true);
             }
         }

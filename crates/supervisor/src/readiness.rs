@@ -8,7 +8,7 @@
 use nalgebra::Vector3;
 
 use crate::exec::Bounds;
-use crate::kin::full_mask;
+use crate::kin::{Kernel, full_mask};
 use crate::output::{PlanKind, Readiness};
 use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
 use crate::plan::{box_scale, clamp_to_box, hold_margin};
@@ -25,6 +25,7 @@ use crate::plan::{box_scale, clamp_to_box, hold_margin};
 /// statically holdable; else `Fallback` (warning raised).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn assess(
+    kernel: &mut Kernel,
     robot: &RobotParams,
     cfg: &SupervisorConfig,
     bounds: &Bounds,
@@ -44,8 +45,8 @@ pub(crate) fn assess(
     );
     for j in 0..n {
         let healthy = full_mask(n) & !(1u16 << j);
-        let here = hold_margin(robot, healthy, bounds, p);
-        let there = hold_margin(robot, healthy, bounds, &stop);
+        let here = hold_margin(kernel, robot, healthy, bounds, p);
+        let there = hold_margin(kernel, robot, healthy, bounds, &stop);
         let margin = here.max(there);
         out.hold_margin[j] = margin;
         let vmax = vf_max[j];

@@ -31,9 +31,9 @@ fn template(i: usize) -> &'static Supervisor {
     static CORES: [OnceLock<Supervisor>; 2] = [OnceLock::new(), OnceLock::new()];
     CORES[i].get_or_init(|| {
         let robot = cdpr_model::Robot::from_toml_str(ROBOTS[i], "fuzz").expect("shipped robot");
-        let (params, safe) = supervisor::model::params_from_robot(&robot).expect("params");
+        let (_, safe) = supervisor::model::params_from_robot(&robot).expect("params");
         Supervisor::new(
-            params,
+            &robot,
             SupervisorConfig::default(),
             &safe,
             RecoveryPlanners::from_robot(&robot),
