@@ -197,10 +197,16 @@ fn bench(c: &mut Criterion) {
                 0,
                 "{name}: nominal samples taken as duplicates"
             );
+            assert_eq!(
+                after.late_samples - before.late_samples,
+                0,
+                "{name}: nominal samples rejected as late"
+            );
             println!(
-                "{name}: nominal stream accepted: {} samples, gaps {}",
+                "{name}: nominal stream accepted: {} samples, gaps {}, missed {}",
                 samples.len(),
-                after.gaps - before.gaps
+                after.gaps - before.gaps,
+                after.missed_samples - before.missed_samples
             );
         }
         let mut s_nom = sup.clone();

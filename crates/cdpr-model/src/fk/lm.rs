@@ -51,8 +51,10 @@ pub struct LmReport {
 /// Preallocated Levenberg-Marquardt forward-kinematics solver.
 #[derive(Debug, Clone)]
 pub struct LmSolver {
-    ik: Kinematics,
-    trial: Kinematics,
+    /// The current iterate's and the trial's kinematics; `cur` indexes the current one (an
+    /// accepted trial flips the index instead of moving the buffers).
+    ik: [Kinematics; 2],
+    cur: usize,
     options: LmOptions,
 }
 
@@ -63,16 +65,17 @@ impl LmSolver {
     }
     /// Allocate with explicit options.
     pub fn with_options(robot: &Robot, options: LmOptions) -> Self {
+        let k = Kinematics::new(robot);
         Self {
-            ik: Kinematics::new(robot),
-            trial: Kinematics::new(robot),
+            ik: [k.clone(), k],
+            cur: 0,
             options,
         }
     }
 
     /// Kinematics at the last solution (lengths, S).
     pub fn kinematics(&self) -> &Kinematics {
-        &self.ik
+        &self.ik[self.cur]
     }
 
     /// Options in use.
@@ -96,8 +99,8 @@ impl LmSolver {
         x0: &[f64],
         x_out: &mut [f64],
     ) -> Result<LmReport, ModelError> {
-        let n = self.ik.dof();
-        let m = self.ik.n_cables();
+        let n = self.ik[self.cur].dof();
+        let m = self.ik[self.cur].n_cables();
         check_slice("lengths_m", lengths_m, m)?;
         check_slice("x0", x0, n)?;
         if x_out.len() != n {
@@ -110,8 +113,8 @@ impl LmSolver {
         let active = active & ((1u16 << m) - 1);
         let n_active = active.count_ones() as usize;
         x_out.copy_from_slice(x0);
-        self.ik.update(x0)?;
-        let mut cost = cost_of(&self.ik, lengths_m, active);
+        self.ik[self.cur].update(x0)?;
+        let mut cost = cost_of(&self.ik[self.cur], lengths_m, active);
         let rms = |c: f64| (c / n_active.max(1) as f64).sqrt();
         if n_active < n {
             return Ok(LmReport {
@@ -134,8 +137,9 @@ impl LmSolver {
                 if active & (1 << i) == 0 {
                     continue;
                 }
-                let s = self.ik.structure_column(i);
-                let r = self.ik.lengths_m()[i] - lengths_m[i];
+                let ik = &self.ik[self.cur];
+                let s = ik.structure_column(i);
+                let r = ik.lengths_m()[i] - lengths_m[i];
                 for p in 0..n {
                     g[p] += s[p] * r;
                     for q in 0..n {
@@ -160,15 +164,16 @@ impl LmSolver {
                     // evaluations a rounding-level cost change would reject)
                     return Ok(report(FkStatus::Solved, it, rms(cost)));
                 }
-                apply_twist(self.ik.motion(), x_out, &d[..n], &mut cand[..n]);
-                if self.trial.update(&cand[..n]).is_err() {
+                let trial = 1 - self.cur;
+                apply_twist(self.ik[trial].motion(), x_out, &d[..n], &mut cand[..n]);
+                if self.ik[trial].update(&cand[..n]).is_err() {
                     lambda *= 10.0;
                     continue;
                 }
-                let c_new = cost_of(&self.trial, lengths_m, active);
+                let c_new = cost_of(&self.ik[trial], lengths_m, active);
                 if c_new < cost {
                     x_out.copy_from_slice(&cand[..n]);
-                    std::mem::swap(&mut self.ik, &mut self.trial);
+                    self.cur = trial;
                     cost = c_new;
                     lambda = (lambda * 0.3).max(1e-12);
                     improved = true;

@@ -107,7 +107,12 @@ impl Jacobian {
             } else {
                 Vector3::zeros()
             };
-            let mdot = w.cross(&rho).cross(&u) + rho.cross(&udot);
+            // moment rows: rigid bodies only (point masses skip the cross products)
+            let mdot = if self.motion.is_rigid() {
+                w.cross(&rho).cross(&u) + rho.cross(&udot)
+            } else {
+                Vector3::zeros()
+            };
             let s = ik.structure_column(i);
             let sd: [f64; MAX_DOF] = match self.motion {
                 MotionType::PlanarPointMass => [udot.x, udot.y, 0.0, 0.0, 0.0, 0.0],
