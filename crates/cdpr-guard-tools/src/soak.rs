@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use cdpr_guard::GuardError;
 use cdpr_guard::daemon::histogram::Percentiles;
 use cdpr_guard::daemon::{self, CycleTiming, DaemonOptions, StopPolicy};
+use cdpr_guard::record::Counters;
 use cdpr_guard::recorder::segments::run_segments;
 use cdpr_guard::recorder::verify::check_log;
 use serde::Serialize;
@@ -95,22 +96,16 @@ pub struct SoakReport {
     pub realtime: std::collections::BTreeMap<String, String>,
     /// Core steps.
     pub steps: u64,
-    /// Core cycles (counter).
-    pub cycles: u64,
-    /// Commands sent (must equal cycles).
-    pub commands_sent: u64,
-    /// Cycles without a fresh valid sample.
-    pub missed_samples: u64,
-    /// Invalid samples.
-    pub invalid_samples: u64,
-    /// Late samples (older than `max_sample_age_ns` on arrival: the daemon was descheduled).
-    pub late_samples: u64,
+    /// The core's counters at the end (flattened into the report under their own names:
+    /// `cycles`, `commands_sent` (must equal cycles), `missed_samples`, `invalid_samples`,
+    /// `late_samples` (older than `max_sample_age_ns` on arrival: the daemon was
+    /// descheduled), `gaps`, `duplicates`, `session_changes`, `deadline_misses` (loop ticks
+    /// that started more than one period late, reported into the core by the daemon),
+    /// `publish_failures`).
+    #[serde(flatten)]
+    pub counters: Counters,
     /// Rejected samples per logged reason (from the flight log; empty when not recording).
     pub rejections: std::collections::BTreeMap<String, u64>,
-    /// Sequence gaps.
-    pub gaps: u64,
-    /// Loop ticks that started more than one period late.
-    pub deadline_misses: u64,
     /// Recorder drops.
     pub recorder_drops: u64,
     /// Final supervisor mode.
@@ -298,14 +293,8 @@ pub fn run(args: &SoakArgs) -> Result<SoakReport, GuardError> {
         duration_s: wall,
         realtime,
         steps: rep.steps,
-        cycles: c.cycles,
-        commands_sent: c.commands_sent,
-        missed_samples: c.missed_samples,
-        invalid_samples: c.invalid_samples,
-        late_samples: c.late_samples,
+        counters: c,
         rejections,
-        gaps: c.gaps,
-        deadline_misses: rep.deadline_misses,
         recorder_drops: rep.recorder_drops,
         final_mode: rep.final_mode.name().to_string(),
         interval_us: timing.interval.percentiles(),
@@ -334,7 +323,7 @@ pub fn table(r: &SoakReport) -> String {
     let mut s = String::new();
     s += &format!(
         "soak: {} for {:.1} s, {} cycles, {} commands, final mode {}\n",
-        r.robot, r.duration_s, r.cycles, r.commands_sent, r.final_mode
+        r.robot, r.duration_s, r.counters.cycles, r.counters.commands_sent, r.final_mode
     );
     s += &format!(
         "{}\n",
@@ -347,11 +336,15 @@ pub fn table(r: &SoakReport) -> String {
     s += &format!("work        {}\n", p(&r.work_us));
     s += &format!(
         "deadline misses {}, intervals > 2 ms {}, missed samples {}, gaps {}, recorder drops {}\n",
-        r.deadline_misses, r.intervals_over_2ms, r.missed_samples, r.gaps, r.recorder_drops
+        r.counters.deadline_misses,
+        r.intervals_over_2ms,
+        r.counters.missed_samples,
+        r.counters.gaps,
+        r.recorder_drops
     );
     s += &format!(
         "samples: {} invalid, {} late (older than max_sample_age on arrival), rejections {:?}\n",
-        r.invalid_samples, r.late_samples, r.rejections
+        r.counters.invalid_samples, r.counters.late_samples, r.rejections
     );
     s += &format!(
         "drive: {} samples, {} valid / {} invalid / {} stale commands, watchdog {:?}\n",

@@ -47,6 +47,15 @@ pub enum GuardError {
         /// What was wrong.
         message: String,
     },
+    /// A flight log in a format this reader does not read (e.g. a log written before the
+    /// JSON schema, whose tuning is Rust `Debug` text), or whose schema entries are malformed.
+    #[error("flight log {what}: {message}")]
+    LogFormat {
+        /// The metadata entry or channel concerned.
+        what: &'static str,
+        /// What was wrong.
+        message: String,
+    },
     /// A child process or IPC service failed.
     #[error("{context}: {message}")]
     Runtime {

@@ -15,6 +15,7 @@
 pub mod daemon;
 pub mod drive;
 pub mod error;
+pub mod log;
 pub mod record;
 pub mod recorder;
 pub mod replay;

@@ -8,6 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use supervisor::frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 use supervisor::output::{CommandMode, CycleOutput, Mode, PlanKind};
+
+/// The core's counters: the one counters type of the log, the summary and the tool reports.
+pub use supervisor::output::Counters;
 use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
 
@@ -298,38 +301,119 @@ pub struct ReadinessMsg {
     pub warn_unrecoverable: bool,
 }
 
-/// `/counters` message.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+/// `/counters` message: the core's counters (every field of [`Counters`], flattened into the
+/// message under their own names) and the recorder's. Dereferences to the core's counters.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 pub struct CountersMsg {
     /// Injected clock, ns.
     pub now_ns: u64,
-    /// Cycles.
-    pub cycles: u64,
-    /// Invalid samples.
-    pub invalid_samples: u64,
-    /// Late samples (older than `max_sample_age_ns` on arrival; not invalid).
-    #[serde(default)]
-    pub late_samples: u64,
-    /// Gaps.
-    pub gaps: u64,
-    /// Duplicates.
-    pub duplicates: u64,
-    /// Deadline misses.
-    pub deadline_misses: u64,
-    /// Commands sent.
-    pub commands_sent: u64,
-    /// Command / status frames the daemon failed to publish.
-    #[serde(default)]
-    pub publish_failures: u64,
-    /// Session changes.
-    pub session_changes: u64,
+    /// The core's counters of the cycle (`deadline_misses`, `publish_failures`: reported
+    /// into the core by the daemon).
+    #[serde(flatten)]
+    pub core: Counters,
     /// Records dropped by the recorder queue before this one was queued (exact: counted by
     /// the single producer at push time).
     pub recorder_drops: u64,
     /// Index of this record among all pushed (dropped ones included): consecutive logged
     /// records differ by 1 + the drops between them.
-    #[serde(default)]
     pub record_index: u64,
+}
+
+impl std::ops::Deref for CountersMsg {
+    type Target = Counters;
+
+    fn deref(&self) -> &Counters {
+        &self.core
+    }
+}
+
+impl CountersMsg {
+    /// Encodes the counters of a cycle: record `index`, `drops` counted before it.
+    pub fn from_output(now_ns: u64, o: &CycleOutput, drops: u64, index: u64) -> Self {
+        Self {
+            now_ns,
+            core: o.counters,
+            recorder_drops: drops,
+            record_index: index,
+        }
+    }
+}
+
+impl EstimateMsg {
+    /// Encodes the estimate of a cycle whose sample (if any) was taken at `sample_t_ns`.
+    pub fn from_output(now_ns: u64, sample_t_ns: u64, o: &CycleOutput) -> Self {
+        Self {
+            now_ns,
+            sample_t_ns,
+            fresh: o.estimate.fresh,
+            position_m: o.estimate.position_m,
+            velocity_m_s: o.estimate.velocity_m_s,
+            reference_m: o.reference_m.map(opt),
+            fk_residual_m: opt(o.estimate.fk_residual_m),
+        }
+    }
+}
+
+impl ResidualsMsg {
+    /// Encodes the detector evidence of a cycle.
+    pub fn from_output(now_ns: u64, o: &CycleOutput) -> Self {
+        let r = &o.residuals;
+        let rn = r.n_cables.min(MAX_CABLES);
+        Self {
+            now_ns,
+            tension_est_n: r.tension_est_n[..rn].iter().map(|v| opt(*v)).collect(),
+            rate_residual_m_s: r.rate_residual_m_s[..rn].iter().map(|v| opt(*v)).collect(),
+            loo_residual_m: r.loo_residual_m[..rn].iter().map(|v| opt(*v)).collect(),
+            votes: r.votes[..rn].to_vec(),
+        }
+    }
+}
+
+impl ModeMsg {
+    /// The mode change of a cycle, if any, after `last_mode` (updated).
+    pub fn from_output(now_ns: u64, o: &CycleOutput, last_mode: &mut Mode) -> Option<Self> {
+        if !(o.events.mode_changed || o.status.mode != *last_mode) {
+            return None;
+        }
+        let m = Self {
+            now_ns,
+            from: mode_name(*last_mode),
+            to: mode_name(o.status.mode),
+            cable: o.status.mode.cable(),
+            break_detected: o.events.break_detected,
+        };
+        *last_mode = o.status.mode;
+        Some(m)
+    }
+}
+
+impl PlanMsg {
+    /// The plan selection of a cycle, if any.
+    pub fn from_output(now_ns: u64, o: &CycleOutput) -> Option<Self> {
+        o.events.plan_selected.then(|| Self {
+            now_ns,
+            kind: plan_name(o.status.plan_kind),
+            cable: o.status.detected_cable,
+            failure_position_m: o.estimate.position_m,
+            failure_velocity_m_s: o.estimate.velocity_m_s,
+        })
+    }
+}
+
+impl ReadinessMsg {
+    /// Encodes the readiness of a cycle.
+    pub fn from_output(now_ns: u64, o: &CycleOutput) -> Self {
+        let n = o.command.n_cables.min(MAX_CABLES);
+        let rd = &o.status.readiness;
+        let m = rd.n_cables.min(n.max(rd.n_cables)).min(MAX_CABLES);
+        Self {
+            now_ns,
+            branch: rd.branch[..m].iter().map(|b| plan_name(*b)).collect(),
+            hold_margin: rd.hold_margin[..m].iter().map(|v| opt(*v)).collect(),
+            vf_max_m_s: rd.vf_max_m_s[..m].iter().map(|v| opt(*v)).collect(),
+            warn_unrecoverable: rd.warn_unrecoverable,
+        }
+    }
 }
 
 /// Converts a float to a JSON-safe option (NaN/Inf -> null).

@@ -15,6 +15,10 @@
 //! ([`verify::check_log`]). The sparse `/mode` and `/plan` channels number their own messages
 //! 1, 2, 3, ...
 //!
+//! The channels, their message fields and JSON schemas and the run-metadata keys are defined
+//! once in [`crate::log`] (the writer registers [`crate::log::Channel::ALL`] and writes
+//! through the enum; the per-message encoders are in [`crate::record`], shared with replay).
+//!
 //! Log rotation ([`RecorderOptions::with_segment_s`], [`segments`]): the writer thread
 //! finishes the current file and continues in the next one between two cycles; indices and
 //! event counts continue, so a rotated run reads, checks and replays like one file.
@@ -32,12 +36,12 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::error::GuardError;
+use crate::log::{Channel, N_CHANNELS};
 use crate::record::{
     CommandMsg, CountersMsg, CycleRecord, EstimateMsg, InputMsg, ModeMsg, PlanMsg, ReadinessMsg,
-    ResidualsMsg, mode_name, opt, plan_name,
+    ResidualsMsg,
 };
 use supervisor::output::Mode;
-use supervisor::params::MAX_CABLES;
 
 pub mod archive;
 pub mod binary;
@@ -73,18 +77,6 @@ pub const META_RECORDER_THREAD: &str = "cdpr_guard.recorder_thread";
 /// Metadata key (in [`META_RUN`]) with the `CLOCK_MONOTONIC` time the recorder started, ns.
 pub const META_START_NS: &str = "recorder_start_mono_ns";
 
-/// Topics written by the recorder.
-pub const TOPICS: [&str; 8] = [
-    "/input",
-    "/command",
-    "/estimate",
-    "/residuals",
-    "/mode",
-    "/plan",
-    "/readiness",
-    "/counters",
-];
-
 /// Static metadata written into the file (`/meta` metadata record).
 #[derive(Debug, Clone, Default)]
 pub struct RunMeta {
@@ -92,7 +84,8 @@ pub struct RunMeta {
     pub entries: BTreeMap<String, String>,
 }
 
-/// The run metadata as a recorder writes it: `meta` plus [`META_START_NS`] (now), and the run
+/// The run metadata as a recorder writes it: `meta` plus [`META_START_NS`] (now) and
+/// [`crate::log::META_LOG_FORMAT`] ([`crate::log::LOG_FORMAT`]), and the run
 /// id of the segment records (`<pid>-<start_ns>`). The in-process recorder stamps at its
 /// start; the daemon's record publisher stamps once and sends both to the recorder process.
 pub(crate) fn stamp_run_meta(meta: &RunMeta) -> (RunMeta, String) {
@@ -100,6 +93,10 @@ pub(crate) fn stamp_run_meta(meta: &RunMeta) -> (RunMeta, String) {
     let start_ns = cdpr_wire::monotonic_ns();
     meta.entries
         .insert(META_START_NS.into(), start_ns.to_string());
+    meta.entries.insert(
+        crate::log::META_LOG_FORMAT.into(),
+        crate::log::LOG_FORMAT.to_string(),
+    );
     (meta, format!("{}-{start_ns}", std::process::id()))
 }
 
@@ -355,8 +352,10 @@ impl RecorderHandle {
 
 struct Writer<W: Write + Seek> {
     w: mcap::Writer<W>,
-    channels: [u16; 8],
-    event_seq: [u32; 8],
+    /// MCAP channel id per [`Channel`] (index order).
+    channels: [u16; N_CHANNELS],
+    /// Messages each event channel numbered so far.
+    event_seq: [u32; N_CHANNELS],
     last_mode: Mode,
     written: u64,
     /// Metadata records written so far (repeated at the start of every segment).
@@ -368,16 +367,6 @@ struct Writer<W: Write + Seek> {
     /// Label (path) of the current segment.
     label: String,
     rotation: Option<Rotation<W>>,
-}
-
-/// Channels written once per cycle (index into [`TOPICS`]); the others are events.
-pub const PER_CYCLE: [bool; 8] = [true, true, true, true, false, false, true, true];
-
-fn schema_for(topic: &str) -> String {
-    let title = topic.trim_start_matches('/');
-    format!(
-        r#"{{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"cdpr_guard.{title}","type":"object","additionalProperties":true}}"#
-    )
 }
 
 fn mcap_err(action: &'static str) -> impl Fn(mcap::McapError) -> GuardError {
@@ -402,7 +391,7 @@ impl<W: Write + Seek> Writer<W> {
         Ok(Self {
             w,
             channels,
-            event_seq: [0; 8],
+            event_seq: [0; N_CHANNELS],
             last_mode: Mode::Disarmed,
             written: 0,
             meta_log,
@@ -427,11 +416,11 @@ impl<W: Write + Seek> Writer<W> {
         Ok(())
     }
 
-    /// Writes one message on channel `k`: per-cycle channels carry the record index (low 32
+    /// Writes one message on channel `ch`: per-cycle channels carry the record index (low 32
     /// bits), event channels their own 1-based count.
     fn put<T: Serialize>(
         &mut self,
-        k: usize,
+        ch: Channel,
         index: u64,
         t_ns: u64,
         msg: &T,
@@ -440,7 +429,8 @@ impl<W: Write + Seek> Writer<W> {
             context: "encode record",
             source,
         })?;
-        let sequence = if PER_CYCLE[k] {
+        let k = ch.index();
+        let sequence = if ch.per_cycle() {
             // MCAP sequences are u32: the index wraps, readers compare with wrapping arithmetic
             (index & u64::from(u32::MAX)) as u32
         } else {
@@ -461,111 +451,21 @@ impl<W: Write + Seek> Writer<W> {
     fn cycle(&mut self, r: &CycleRecord, ix: u64, drops: u64) -> Result<(), GuardError> {
         let t = r.now_ns;
         let o = &r.output;
-        let n = o.command.n_cables.min(MAX_CABLES);
-        self.put(0, ix, t, &InputMsg::from_input(t, &r.input))?;
-        self.put(1, ix, t, &CommandMsg::from_output(t, o))?;
         let sample_t = r.input.sample.map_or(0, |(s, _)| s.t_mono_ns);
-        self.put(
-            2,
-            ix,
-            t,
-            &EstimateMsg {
-                now_ns: t,
-                sample_t_ns: sample_t,
-                fresh: o.estimate.fresh,
-                position_m: o.estimate.position_m,
-                velocity_m_s: o.estimate.velocity_m_s,
-                reference_m: o.reference_m.map(opt),
-                fk_residual_m: opt(o.estimate.fk_residual_m),
-            },
-        )?;
-        let rn = o.residuals.n_cables.min(MAX_CABLES);
-        self.put(
-            3,
-            ix,
-            t,
-            &ResidualsMsg {
-                now_ns: t,
-                tension_est_n: o.residuals.tension_est_n[..rn]
-                    .iter()
-                    .map(|v| opt(*v))
-                    .collect(),
-                rate_residual_m_s: o.residuals.rate_residual_m_s[..rn]
-                    .iter()
-                    .map(|v| opt(*v))
-                    .collect(),
-                loo_residual_m: o.residuals.loo_residual_m[..rn]
-                    .iter()
-                    .map(|v| opt(*v))
-                    .collect(),
-                votes: o.residuals.votes[..rn].to_vec(),
-            },
-        )?;
-        if o.events.mode_changed || o.status.mode != self.last_mode {
-            self.put(
-                4,
-                ix,
-                t,
-                &ModeMsg {
-                    now_ns: t,
-                    from: mode_name(self.last_mode),
-                    to: mode_name(o.status.mode),
-                    cable: o.status.mode.cable(),
-                    break_detected: o.events.break_detected,
-                },
-            )?;
-            self.last_mode = o.status.mode;
+        self.put(Channel::Input, ix, t, &InputMsg::from_input(t, &r.input))?;
+        self.put(Channel::Command, ix, t, &CommandMsg::from_output(t, o))?;
+        let est = EstimateMsg::from_output(t, sample_t, o);
+        self.put(Channel::Estimate, ix, t, &est)?;
+        self.put(Channel::Residuals, ix, t, &ResidualsMsg::from_output(t, o))?;
+        if let Some(m) = ModeMsg::from_output(t, o, &mut self.last_mode) {
+            self.put(Channel::Mode, ix, t, &m)?;
         }
-        if o.events.plan_selected {
-            self.put(
-                5,
-                ix,
-                t,
-                &PlanMsg {
-                    now_ns: t,
-                    kind: plan_name(o.status.plan_kind),
-                    cable: o.status.detected_cable,
-                    failure_position_m: o.estimate.position_m,
-                    failure_velocity_m_s: o.estimate.velocity_m_s,
-                },
-            )?;
+        if let Some(p) = PlanMsg::from_output(t, o) {
+            self.put(Channel::Plan, ix, t, &p)?;
         }
-        let rd = &o.status.readiness;
-        let m = rd.n_cables.min(n.max(rd.n_cables)).min(MAX_CABLES);
-        self.put(
-            6,
-            ix,
-            t,
-            &ReadinessMsg {
-                now_ns: t,
-                branch: rd.branch[..m].iter().map(|b| plan_name(*b)).collect(),
-                hold_margin: rd.hold_margin[..m].iter().map(|v| opt(*v)).collect(),
-                vf_max_m_s: rd.vf_max_m_s[..m].iter().map(|v| opt(*v)).collect(),
-                warn_unrecoverable: rd.warn_unrecoverable,
-            },
-        )?;
-        {
-            let c = &o.counters;
-            self.put(
-                7,
-                ix,
-                t,
-                &CountersMsg {
-                    now_ns: t,
-                    cycles: c.cycles,
-                    invalid_samples: c.invalid_samples,
-                    late_samples: c.late_samples,
-                    gaps: c.gaps,
-                    duplicates: c.duplicates,
-                    deadline_misses: c.deadline_misses,
-                    commands_sent: c.commands_sent,
-                    publish_failures: c.publish_failures,
-                    session_changes: c.session_changes,
-                    recorder_drops: drops,
-                    record_index: ix,
-                },
-            )?;
-        }
+        self.put(Channel::Readiness, ix, t, &ReadinessMsg::from_output(t, o))?;
+        let c = CountersMsg::from_output(t, o, drops, ix);
+        self.put(Channel::Counters, ix, t, &c)?;
         self.written += 1;
         self.seg_cycles += 1;
         Ok(())

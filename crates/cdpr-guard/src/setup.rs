@@ -77,9 +77,10 @@ pub fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
         ),
     );
     e.insert(
-        "supervisor_config".into(),
-        // the tuning this daemon builds its core with (replay rebuilds the core from it)
-        format!("{:?}", daemon_config()),
+        crate::log::META_SUPERVISOR_CONFIG.into(),
+        // the tuning this daemon builds its core with, as JSON (replay rebuilds the core from
+        // it: `replay::recorded_config`)
+        crate::log::config_json(&daemon_config()),
     );
     e.insert(
         "replay".into(),

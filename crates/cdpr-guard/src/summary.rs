@@ -8,33 +8,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::GuardError;
+use crate::log::Channel;
+use crate::log::reader::read_run;
 use crate::record::{CommandMsg, CountersMsg, EstimateMsg, InputMsg, ModeMsg, PlanMsg};
-use crate::recorder::segments::{META_SEGMENT, for_each_segment};
-
-/// Counters block of the summary.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
-pub struct SummaryCounters {
-    /// Samples rejected as invalid.
-    pub invalid_samples: u64,
-    /// Samples rejected as late (older than `max_sample_age_ns` on arrival).
-    #[serde(default)]
-    pub late_samples: u64,
-    /// Missing sequence numbers.
-    pub gaps: u64,
-    /// Duplicate/old frames.
-    pub duplicates: u64,
-    /// Deadline misses of the daemon loop.
-    pub deadline_misses: u64,
-    /// Commands sent.
-    pub commands_sent: u64,
-    /// Cycles.
-    pub cycles: u64,
-    /// Records dropped by the recorder.
-    pub recorder_drops: u64,
-    /// Command / status frames the daemon failed to publish.
-    #[serde(default)]
-    pub publish_failures: u64,
-}
+use supervisor::output::Counters;
 
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
@@ -69,8 +46,11 @@ pub struct Summary {
     pub final_speed_m_s: f64,
     /// Final supervisor mode.
     pub final_mode: String,
-    /// Counters.
-    pub counters: SummaryCounters,
+    /// The core's counters at the end of the run (the last `/counters`).
+    pub counters: Counters,
+    /// Records dropped by the recorder (the last `/counters`).
+    #[serde(default)]
+    pub recorder_drops: u64,
     /// Rejected samples per logged reason (`/command` `rejection.reason`).
     #[serde(default)]
     pub rejections: BTreeMap<String, u64>,
@@ -201,17 +181,8 @@ impl SummaryBuilder {
 
     /// Feeds the latest counters.
     pub fn counters(&mut self, c: &CountersMsg) {
-        self.s.counters = SummaryCounters {
-            invalid_samples: c.invalid_samples,
-            late_samples: c.late_samples,
-            gaps: c.gaps,
-            duplicates: c.duplicates,
-            deadline_misses: c.deadline_misses,
-            commands_sent: c.commands_sent,
-            cycles: c.cycles,
-            recorder_drops: c.recorder_drops,
-            publish_failures: c.publish_failures,
-        };
+        self.s.counters = c.core;
+        self.s.recorder_drops = c.recorder_drops;
     }
 
     /// The finished summary.
@@ -232,99 +203,55 @@ pub type LoggedCycle = (
     Option<PlanMsg>,
 );
 
-type PendingCycle = (
-    InputMsg,
-    Option<CommandMsg>,
-    Option<EstimateMsg>,
-    Option<ModeMsg>,
-    Option<PlanMsg>,
-);
-
 /// Everything read back from a log: metadata, per-cycle messages in order.
 #[derive(Debug, Default)]
 pub struct LogContents {
     /// Run metadata.
     pub meta: BTreeMap<String, String>,
-    /// `(input, command, estimate, mode, plan)` per cycle, in log order.
+    /// `(input, command, estimate, mode, plan)` per cycle with at least input, command and
+    /// estimate, in log order.
     pub cycles: Vec<LoggedCycle>,
     /// Last counters.
     pub counters: Option<CountersMsg>,
-}
-
-fn json<T: for<'de> Deserialize<'de>>(data: &[u8]) -> Result<T, GuardError> {
-    serde_json::from_slice(data).map_err(|source| GuardError::Json {
-        context: "decode log message",
-        source,
-    })
+    /// The run was cut short ([`crate::log::reader::Run::truncated`]).
+    pub truncated: bool,
 }
 
 /// Reads a cdpr-guard MCAP log (finished or a crash-truncated prefix); `path` is the first
 /// segment of a rotated run, whose following segments are read in order and concatenated
-/// ([`crate::recorder::segments::for_each_segment`]).
+/// ([`crate::log::reader::read_run`]).
 ///
 /// # Errors
-/// I/O, MCAP or JSON errors.
+/// I/O, MCAP or JSON errors; [`GuardError::LogFormat`] for a log of another format
+/// ([`crate::log::check_format`]).
 pub fn read_log(path: &Path) -> Result<LogContents, GuardError> {
-    let mut out = LogContents::default();
-    for_each_segment(path, |_, bytes, _| read_segment(bytes, &mut out))?;
+    let run = read_run(path)?;
+    crate::log::check_format(&run.meta)?;
+    let mut out = LogContents {
+        truncated: run.truncated(),
+        ..LogContents::default()
+    };
+    for c in &run.cycles {
+        if let Some(k) = c.decode(Channel::Counters)? {
+            out.counters = Some(k);
+        }
+        let (Some(i), Some(cmd), Some(e)) = (
+            c.decode(Channel::Input)?,
+            c.decode(Channel::Command)?,
+            c.decode(Channel::Estimate)?,
+        ) else {
+            continue;
+        };
+        out.cycles.push((
+            i,
+            cmd,
+            e,
+            c.decode(Channel::Mode)?,
+            c.decode(Channel::Plan)?,
+        ));
+    }
+    out.meta = run.meta;
     Ok(out)
-}
-
-/// Appends one segment (or a whole one-file log) to `out`: a cycle never spans two files.
-fn read_segment(bytes: &[u8], out: &mut LogContents) -> Result<(), GuardError> {
-    let mcap_err = |source| GuardError::Mcap {
-        action: "open",
-        source,
-    };
-    // metadata records (the segment record describes the file, not the run)
-    for rec in mcap::read::LinearReader::new(bytes).map_err(mcap_err)? {
-        match rec {
-            Ok(mcap::records::Record::Metadata(m)) if m.name != META_SEGMENT => {
-                out.meta.extend(m.metadata);
-            }
-            Ok(_) => {}
-            Err(_) => break, // truncated tail of a crashed recording
-        }
-    }
-    let mut pending: Option<PendingCycle> = None;
-    let flush = |p: &mut Option<PendingCycle>, out: &mut LogContents| {
-        if let Some((i, Some(c), Some(e), m, pl)) = p.take() {
-            out.cycles.push((i, c, e, m, pl));
-        }
-    };
-    for msg in mcap::MessageStream::new(bytes).map_err(mcap_err)? {
-        let Ok(msg) = msg else { break };
-        match msg.channel.topic.as_str() {
-            "/input" => {
-                flush(&mut pending, out);
-                pending = Some((json(&msg.data)?, None, None, None, None));
-            }
-            "/command" => {
-                if let Some(p) = pending.as_mut() {
-                    p.1 = Some(json(&msg.data)?);
-                }
-            }
-            "/estimate" => {
-                if let Some(p) = pending.as_mut() {
-                    p.2 = Some(json(&msg.data)?);
-                }
-            }
-            "/mode" => {
-                if let Some(p) = pending.as_mut() {
-                    p.3 = Some(json(&msg.data)?);
-                }
-            }
-            "/plan" => {
-                if let Some(p) = pending.as_mut() {
-                    p.4 = Some(json(&msg.data)?);
-                }
-            }
-            "/counters" => out.counters = Some(json(&msg.data)?),
-            _ => {}
-        }
-    }
-    flush(&mut pending, out);
-    Ok(())
 }
 
 /// Builds the summary of a log (what `cdpr-guard inspect` prints).

@@ -141,3 +141,103 @@ fn recorded_inputs_replay_to_identical_commands() {
         std::fs::remove_dir_all(&dir).ok();
     }
 }
+
+/// The tuning is recorded as JSON and read back exactly; a log of format 1 (the tuning as the
+/// Rust `Debug` text the recorder wrote before the JSON schema) is a typed error that says
+/// so, as are a JSON tuning with a missing or an unknown field.
+#[test]
+fn recorded_tuning_is_json_and_debug_text_is_refused() {
+    use cdpr_guard::GuardError;
+    use cdpr_guard::replay::recorded_config;
+    use std::collections::BTreeMap;
+    let cfg = SupervisorConfig {
+        stale_cycles: 100,
+        max_sample_age_ns: 200_000_000,
+        slack_fraction: 1.0 / 3.0,
+        ..SupervisorConfig::default()
+    };
+    let meta = |cfg_text: String, format: Option<&str>| {
+        let mut m = BTreeMap::from([("supervisor_config".to_string(), cfg_text)]);
+        if let Some(f) = format {
+            m.insert("log_format".into(), f.into());
+        }
+        m
+    };
+    let json = cdpr_guard::log::config_json(&cfg);
+    assert!(
+        json.starts_with('{') && json.contains("\"stale_cycles\":100"),
+        "{json}"
+    );
+    assert_eq!(
+        recorded_config(&meta(json.clone(), Some("2"))).unwrap(),
+        cfg
+    );
+    // format 1: what the recorder wrote before (`format!("{:?}", daemon_config())`)
+    for format in [None, Some("1"), Some("2")] {
+        let e = recorded_config(&meta(format!("{cfg:?}"), format)).unwrap_err();
+        assert!(
+            matches!(e, GuardError::LogFormat { .. }) && e.to_string().contains("Debug text"),
+            "{e}"
+        );
+    }
+    let e = recorded_config(&meta(json.clone(), Some("3"))).unwrap_err();
+    assert!(e.to_string().contains("newer"), "{e}");
+    let unknown = json.replacen('{', "{\"new_knob\":1,", 1);
+    let e = recorded_config(&meta(unknown, Some("2"))).unwrap_err();
+    assert!(e.to_string().contains("new_knob"), "{e}");
+    let missing = json.replacen("\"stale_cycles\":100,", "", 1);
+    let e = recorded_config(&meta(missing, Some("2"))).unwrap_err();
+    assert!(e.to_string().contains("stale_cycles"), "{e}");
+    assert!(matches!(
+        recorded_config(&BTreeMap::new()).unwrap_err(),
+        GuardError::LogFormat { .. }
+    ));
+}
+
+/// A log whose run metadata holds the tuning as `Debug` text (format 1) is refused by
+/// `replay_log` with the typed error (not a panic, not a default tuning).
+#[test]
+fn replaying_a_format_1_log_is_a_typed_error() {
+    let robot = cdpr_model::Robot::from_toml_path(format!(
+        "{}/../../configs/robots/planar_square_4.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("cdpr-guard-replay-fmt1-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut meta = RunMeta::default();
+    meta.entries.insert(
+        "supervisor_config".into(),
+        format!("{:?}", SupervisorConfig::default()),
+    );
+    let mut rec = RecorderHandle::start(&path, 16, &meta).unwrap();
+    let mut sup = build(&robot);
+    let mut out = CycleOutput::default();
+    let input = CycleInput {
+        sample: None,
+        request: OperatorRequest::None,
+        drive_alive: true,
+    };
+    for k in 0..5u64 {
+        let now_ns = (k + 1) * 1_000_000;
+        sup.step(&input, now_ns, &mut out);
+        assert!(rec.push(&CycleRecord {
+            now_ns,
+            input,
+            output: out,
+        }));
+    }
+    rec.finish().unwrap();
+    let e = cdpr_guard::replay::replay_log(&path, &robot).unwrap_err();
+    assert!(
+        matches!(e, cdpr_guard::GuardError::LogFormat { .. }) && e.to_string().contains("Debug"),
+        "{e}"
+    );
+    // with the tuning given explicitly the same log replays bit for bit
+    let rep =
+        cdpr_guard::replay::replay_log_with_config(&path, &robot, SupervisorConfig::default())
+            .unwrap();
+    assert!(rep.is_exact() && rep.cycles == 5, "{rep:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

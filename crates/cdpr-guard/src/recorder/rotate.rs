@@ -9,8 +9,9 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use super::segments::{META_SEGMENT, SegmentInfo, file_name};
-use super::{Shared, TOPICS, Writer, mcap_err, schema_for};
+use super::{Shared, Writer, mcap_err};
 use crate::error::GuardError;
+use crate::log::{Channel, N_CHANNELS};
 
 /// Opens segment `k` (>= 1): the sink and its label (path) for errors.
 pub(super) type OpenSegment<W> = Box<dyn FnMut(u32) -> Result<(W, String), GuardError> + Send>;
@@ -22,10 +23,10 @@ pub(super) struct Rotation<W> {
     pub(super) open: OpenSegment<W>,
 }
 
-/// A new MCAP on `out` with the schemas and channels of [`TOPICS`] (nothing flushed yet).
+/// A new MCAP on `out` with the schemas and channels of [`Channel::ALL`] (nothing flushed yet).
 pub(super) fn open_mcap<W: Write + Seek>(
     out: W,
-) -> Result<(mcap::Writer<W>, [u16; 8]), GuardError> {
+) -> Result<(mcap::Writer<W>, [u16; N_CHANNELS]), GuardError> {
     // single-threaded zstd: the recorder is one thread, not a pool competing with the cycle.
     // No seeking: each chunk is compressed into a preallocated buffer and reaches the file in
     // one piece at its flush, so a kill never leaves a chunk whose header is still the
@@ -37,18 +38,13 @@ pub(super) fn open_mcap<W: Write + Seek>(
         .chunk_size(Some(256 * 1024))
         .disable_seeking(true);
     let mut w = opts.create(out).map_err(mcap_err("create"))?;
-    let mut channels = [0u16; 8];
-    for (k, topic) in TOPICS.iter().enumerate() {
-        let schema = schema_for(topic);
+    let mut channels = [0u16; N_CHANNELS];
+    for ch in Channel::ALL {
         let sid = w
-            .add_schema(
-                &format!("cdpr_guard{}", topic.replace('/', ".")),
-                "jsonschema",
-                schema.as_bytes(),
-            )
+            .add_schema(&ch.schema_name(), "jsonschema", ch.json_schema().as_bytes())
             .map_err(mcap_err("add_schema"))?;
-        channels[k] = w
-            .add_channel(sid, topic, "json", &BTreeMap::new())
+        channels[ch.index()] = w
+            .add_channel(sid, ch.topic(), "json", &BTreeMap::new())
             .map_err(mcap_err("add_channel"))?;
     }
     Ok((w, channels))

@@ -22,6 +22,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::GuardError;
+use crate::log::N_CHANNELS;
 
 /// Metadata record name of the segment description ([`SegmentInfo`]).
 pub const META_SEGMENT: &str = "cdpr_guard.segment";
@@ -40,9 +41,9 @@ pub struct SegmentInfo {
     pub previous: String,
     /// Identifies the run (process id and recorder start time): equal in all its segments.
     pub run_id: String,
-    /// Messages each channel (in [`super::TOPICS`] order) numbered before this segment: the
+    /// Messages each channel (in [`crate::log::Channel::ALL`] order) numbered before this segment: the
     /// event channels' next sequence is this plus one.
-    pub event_seq_before: [u32; 8],
+    pub event_seq_before: [u32; N_CHANNELS],
 }
 
 const K_SEGMENT: &str = "segment";
@@ -68,14 +69,14 @@ impl SegmentInfo {
 
     /// Parses the metadata record; `None` when a key is missing or unparsable.
     pub fn from_meta(m: &BTreeMap<String, String>) -> Option<Self> {
-        let mut event_seq_before = [0u32; 8];
+        let mut event_seq_before = [0u32; N_CHANNELS];
         let events = m.get(K_EVENTS)?;
         let mut n = 0;
         for (dst, v) in event_seq_before.iter_mut().zip(events.split(',')) {
             *dst = v.parse().ok()?;
             n += 1;
         }
-        if n != 8 {
+        if n != N_CHANNELS {
             return None;
         }
         Some(Self {

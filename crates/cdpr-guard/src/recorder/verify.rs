@@ -21,11 +21,11 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::GuardError;
+use crate::log::reader::{Message, Segment, SegmentEnd, Visitor, visit_bytes, visit_run};
+use crate::log::{Channel, N_CHANNELS};
 use crate::record::CountersMsg;
-use crate::recorder::segments::{
-    META_SEGMENT, SegmentInfo, file_name, for_each_segment, segment_info, segment_path,
-};
-use crate::recorder::{META_RUN, META_START_NS, PER_CYCLE, TOPICS};
+use crate::recorder::segments::{META_SEGMENT, SegmentInfo, file_name, segment_info, segment_path};
+use crate::recorder::{META_RUN, META_START_NS};
 
 /// Per-channel result.
 #[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
@@ -83,7 +83,7 @@ pub struct Integrity {
     pub meta: BTreeMap<String, String>,
     /// Names of the metadata records recovered.
     pub meta_records: Vec<String>,
-    /// Per-channel sequence checks, in [`TOPICS`] order.
+    /// Per-channel sequence checks, in [`Channel::ALL`] order.
     pub channels: Vec<ChannelCheck>,
     /// Segment files read (1 for a run without rotation).
     #[serde(default)]
@@ -107,8 +107,8 @@ impl Integrity {
             && self
                 .channels
                 .iter()
-                .zip(PER_CYCLE)
-                .all(|(c, per_cycle)| per_cycle || c.missing == 0)
+                .zip(Channel::ALL)
+                .all(|(c, ch)| ch.per_cycle() || c.missing == 0)
             && self.meta_records.iter().any(|n| n == META_RUN)
     }
 
@@ -127,11 +127,8 @@ impl Integrity {
 /// A file cannot be read, or the first does not even start with the MCAP magic and header.
 pub fn check_log(path: &Path) -> Result<Integrity, GuardError> {
     let mut scan = Scan::default();
-    let mut chained = false;
-    let n = for_each_segment(path, |p, bytes, info| {
-        chained |= info.is_some();
-        scan.segment(bytes, info, &file_name(p))
-    })?;
+    let n = visit_run(path, &mut scan)?;
+    let chained = scan.chained;
     let mut out = scan.finish();
     // the writer creates the next segment's file before it finishes the current one: a next
     // file without any segment record means it was stopped between the two, not a clean stop
@@ -157,15 +154,15 @@ pub fn check_log(path: &Path) -> Result<Integrity, GuardError> {
 /// The bytes do not start with the MCAP magic.
 pub fn check_bytes(bytes: &[u8]) -> Result<Integrity, GuardError> {
     let mut scan = Scan::default();
-    scan.segment(bytes, segment_info(bytes).as_ref(), "")?;
+    visit_bytes(bytes, &mut scan)?;
     Ok(scan.finish())
 }
 
-/// Accumulated records of the segments read so far.
+/// Accumulated records of the segments read so far (a [`Visitor`] of the log reader).
 #[derive(Default)]
 struct Scan {
     out: Integrity,
-    seqs: Vec<Vec<u32>>,
+    seqs: [Vec<u32>; N_CHANNELS],
     counters: Vec<CountersMsg>,
     last_t: Option<u64>,
     last_cycle_t: Option<u64>,
@@ -174,28 +171,24 @@ struct Scan {
     /// Previous segment: file name, finished and whole.
     previous: Option<(String, bool)>,
     summary_messages: Option<u64>,
+    /// Some segment read had a segment record.
+    chained: bool,
+    /// The current segment: its record and file name, and the count of `/counters` before it.
+    info: Option<SegmentInfo>,
+    name: String,
+    first_counter: usize,
 }
 
-impl Scan {
-    fn segment(
-        &mut self,
-        bytes: &[u8],
-        info: Option<&SegmentInfo>,
-        name: &str,
-    ) -> Result<(), GuardError> {
-        let opts = mcap::read::Options::IgnoreEndMagic.into();
-        let mcap_err = |source| GuardError::Mcap {
-            action: "open",
-            source,
-        };
-        let reader = mcap::read::LinearReader::new_with_options(bytes, opts).map_err(mcap_err)?;
-        if self.seqs.is_empty() {
-            self.seqs = vec![Vec::new(); TOPICS.len()];
+impl Visitor for Scan {
+    fn segment(&mut self, seg: &Segment<'_>) -> Result<(), GuardError> {
+        let info = seg.info;
+        self.chained |= info.is_some();
+        if self.out.segments == 0 {
             self.base = info.cloned().unwrap_or_default();
         }
         let out = &mut self.out;
         out.segments += 1;
-        out.bytes += bytes.len() as u64;
+        out.bytes += seg.bytes;
         if let Some((prev, whole)) = &self.previous {
             let chained = info.is_some_and(|i| {
                 u64::from(i.segment) + 1 == out.segments + u64::from(self.base.segment)
@@ -203,82 +196,82 @@ impl Scan {
             });
             out.segment_errors += u64::from(!whole) + u64::from(!chained);
         }
-        for rec in reader {
-            match rec {
-                Ok(mcap::records::Record::Metadata(m)) => {
-                    out.meta_records.push(m.name.clone());
-                    if m.name != META_SEGMENT {
-                        out.meta.extend(m.metadata);
-                    }
-                }
-                Ok(_) => {}
-                Err(_) => break,
+        for m in seg.metadata {
+            out.meta_records.push(m.name.clone());
+            if m.name != META_SEGMENT {
+                out.meta
+                    .extend(m.metadata.iter().map(|(k, v)| (k.clone(), v.clone())));
             }
         }
         if out.recorder_start_ns.is_none() {
             out.recorder_start_ns = out.meta.get(META_START_NS).and_then(|v| v.parse().ok());
         }
-        out.finished = false;
-        if let Ok(Some(s)) = mcap::read::Summary::read(bytes) {
-            out.finished = mcap::read::footer(bytes).is_ok();
-            let n = s.stats.map(|st| st.message_count);
-            self.summary_messages = match (self.previous.is_none(), self.summary_messages, n) {
-                (true, _, n) => n,
-                (false, Some(a), Some(b)) => Some(a + b),
-                _ => None,
-            };
-        } else {
-            self.summary_messages = None;
-        }
+        out.finished = seg.finished;
+        self.summary_messages = match (self.previous.is_none(), self.summary_messages) {
+            (true, _) => seg.summary_messages,
+            (false, Some(a)) => seg.summary_messages.map(|b| a + b),
+            (false, None) => None,
+        };
         out.torn_tail = false;
         out.stop_reason = None;
-        let first_counter = self.counters.len();
-        for msg in mcap::MessageStream::new_with_options(bytes, opts).map_err(mcap_err)? {
-            let msg = match msg {
-                Ok(m) => m,
-                Err(e) => {
-                    out.torn_tail = true;
-                    out.stop_reason = Some(e.to_string());
-                    break;
-                }
-            };
-            out.messages += 1;
-            if self.last_t.is_some_and(|t| msg.log_time < t) {
-                out.time_reversals += 1;
+        self.first_counter = self.counters.len();
+        self.info = info.cloned();
+        seg.name.clone_into(&mut self.name);
+        Ok(())
+    }
+
+    fn message(&mut self, msg: &Message<'_>) -> Result<(), GuardError> {
+        let out = &mut self.out;
+        out.messages += 1;
+        if self.last_t.is_some_and(|t| msg.log_time_ns < t) {
+            out.time_reversals += 1;
+        }
+        self.last_t = Some(msg.log_time_ns);
+        out.first_log_time_ns.get_or_insert(msg.log_time_ns);
+        out.last_log_time_ns = Some(msg.log_time_ns);
+        let Some(ch) = msg.channel else {
+            return Ok(());
+        };
+        self.seqs[ch.index()].push(msg.sequence);
+        if ch == Channel::Counters {
+            if let Some(p) = self.last_cycle_t {
+                out.max_cycle_step_ns =
+                    out.max_cycle_step_ns.max(msg.log_time_ns.saturating_sub(p));
             }
-            self.last_t = Some(msg.log_time);
-            out.first_log_time_ns.get_or_insert(msg.log_time);
-            out.last_log_time_ns = Some(msg.log_time);
-            let Some(k) = TOPICS.iter().position(|t| *t == msg.channel.topic) else {
-                continue;
-            };
-            self.seqs[k].push(msg.sequence);
-            if TOPICS[k] == "/counters" {
-                if let Some(p) = self.last_cycle_t {
-                    out.max_cycle_step_ns =
-                        out.max_cycle_step_ns.max(msg.log_time.saturating_sub(p));
-                }
-                self.last_cycle_t = Some(msg.log_time);
-                match serde_json::from_slice::<CountersMsg>(&msg.data) {
-                    Ok(c) => self.counters.push(c),
-                    Err(e) => {
-                        out.stop_reason = Some(format!("undecodable /counters: {e}"));
-                        out.mismatched_channels += 1;
-                    }
+            self.last_cycle_t = Some(msg.log_time_ns);
+            match serde_json::from_slice::<CountersMsg>(msg.data) {
+                Ok(c) => self.counters.push(c),
+                Err(e) => {
+                    out.stop_reason = Some(format!("undecodable /counters: {e}"));
+                    out.mismatched_channels += 1;
                 }
             }
         }
+        Ok(())
+    }
+
+    fn segment_end(&mut self, end: &SegmentEnd) -> Result<(), GuardError> {
+        let out = &mut self.out;
+        if end.torn_tail {
+            out.torn_tail = true;
+            out.stop_reason.clone_from(&end.stop_reason);
+        }
         // the segment record names its first cycle exactly
-        if let (Some(i), Some(c)) = (info, self.counters.get(first_counter))
+        if let (Some(i), Some(c)) = (&self.info, self.counters.get(self.first_counter))
             && i.segment > 0
             && (c.record_index != i.first_record_index || c.recorder_drops != i.drops_before)
         {
             out.segment_errors += 1;
         }
-        self.previous = Some((name.to_string(), out.finished && !out.torn_tail));
+        self.previous = Some((
+            std::mem::take(&mut self.name),
+            out.finished && !out.torn_tail,
+        ));
         Ok(())
     }
+}
 
+impl Scan {
     fn finish(mut self) -> Integrity {
         self.out.summary_messages = if self.out.finished {
             self.summary_messages
@@ -296,14 +289,14 @@ fn check_sequences(
     counters: &[CountersMsg],
     base: &SegmentInfo,
 ) {
-    for (k, s) in seqs.iter().enumerate() {
+    for (ch, s) in Channel::ALL.iter().zip(seqs) {
         let mut c = ChannelCheck {
-            topic: TOPICS[k].to_string(),
+            topic: ch.topic().to_string(),
             messages: s.len() as u64,
             ..ChannelCheck::default()
         };
-        let first_event = base.event_seq_before[k].wrapping_add(1);
-        if !PER_CYCLE[k] && s.first().is_some_and(|f| *f != first_event) {
+        let first_event = base.event_seq_before[ch.index()].wrapping_add(1);
+        if !ch.per_cycle() && s.first().is_some_and(|f| *f != first_event) {
             c.gaps += 1;
             c.missing += u64::from(s[0].wrapping_sub(first_event));
         }
@@ -348,8 +341,8 @@ fn check_sequences(
         .iter()
         .map(|c| (c.record_index & u64::from(u32::MAX)) as u32)
         .collect();
-    for (k, s) in seqs.iter().enumerate() {
-        if !PER_CYCLE[k] || TOPICS[k] == "/counters" {
+    for (ch, s) in Channel::ALL.iter().zip(seqs) {
+        if !ch.per_cycle() || *ch == Channel::Counters {
             continue;
         }
         let same = s.as_slice() == reference.as_slice()

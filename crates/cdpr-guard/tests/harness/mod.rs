@@ -520,7 +520,7 @@ pub fn daemon_tuning() -> supervisor::SupervisorConfig {
 /// The tuning recorded in a log's metadata (`supervisor_config`).
 pub fn recorded_tuning(path: &Path) -> Option<supervisor::SupervisorConfig> {
     let log = read_log(path).ok()?;
-    cdpr_guard::replay::config_from_debug(log.meta.get("supervisor_config")?).ok()
+    cdpr_guard::replay::recorded_config(&log.meta).ok()
 }
 
 /// Asserts the log replays bit for bit (SUP-REQ-013) through a fresh core with the daemon's

@@ -7,7 +7,6 @@
 use super::closed::FkStatus;
 use crate::error::{ModelError, check_slice};
 use crate::kinematics::Kinematics;
-use crate::linalg::solve_in_place;
 use crate::robot::Robot;
 use crate::rotation::apply_twist;
 use crate::{MAX_CABLES, MAX_DOF};
@@ -149,12 +148,8 @@ impl LmSolver {
             }
             let mut improved = false;
             for _ in 0..12 {
-                let mut aa = a;
-                for (p, row) in aa.iter_mut().enumerate().take(n) {
-                    row[p] += lambda * (a[p][p] + 1e-12);
-                }
                 let mut d = g;
-                if !solve_in_place(&mut aa, &mut d, n) {
+                if !damped_solve(&a, lambda, &mut d, n) {
                     lambda *= 10.0;
                     continue;
                 }
@@ -200,6 +195,62 @@ impl LmSolver {
             rms(cost),
         ))
     }
+}
+
+/// Solves the damped normal equations `(A + lambda (diag A + 1e-12)) d = g` in place (`g`
+/// becomes `d`) by Cholesky: the matrix is symmetric positive definite whenever the active
+/// structure columns span the twist space. Returns `false` when it is not (numerically) or
+/// the result is not finite. Only the lower triangle of `a` is read.
+fn damped_solve(
+    a: &[[f64; MAX_DOF]; MAX_DOF],
+    lambda: f64,
+    g: &mut [f64; MAX_DOF],
+    n: usize,
+) -> bool {
+    let mut l = [[0.0; MAX_DOF]; MAX_DOF];
+    let mut scale = 0.0f64;
+    for p in 0..n {
+        scale = scale.max(a[p][p].abs());
+    }
+    if !(scale > 0.0 && scale.is_finite()) {
+        return false;
+    }
+    let tol = scale * 1e-13;
+    for p in 0..n {
+        for q in 0..=p {
+            let mut v = a[p][q];
+            if p == q {
+                v += lambda * (a[p][p] + 1e-12);
+            }
+            for k in 0..q {
+                v -= l[p][k] * l[q][k];
+            }
+            if p == q {
+                if v.is_nan() || v <= tol {
+                    return false;
+                }
+                l[p][p] = v.sqrt();
+            } else {
+                l[p][q] = v / l[q][q];
+            }
+        }
+    }
+    // forward (L y = g) and back (L^T d = y) substitution
+    for p in 0..n {
+        let mut v = g[p];
+        for k in 0..p {
+            v -= l[p][k] * g[k];
+        }
+        g[p] = v / l[p][p];
+    }
+    for p in (0..n).rev() {
+        let mut v = g[p];
+        for k in p + 1..n {
+            v -= l[k][p] * g[k];
+        }
+        g[p] = v / l[p][p];
+    }
+    g[..n].iter().all(|v| v.is_finite())
 }
 
 fn report(status: FkStatus, iterations: usize, residual_rms_m: f64) -> LmReport {

@@ -91,8 +91,14 @@ impl Kinematics {
         let mut status = IkStatus::Regular;
         let rot = self.rot;
         let motion = self.motion;
+        let rigid = motion.is_rigid();
         for i in 0..self.m {
-            let rho = rot * self.attach_p[i];
+            // point masses: the rotation is the identity (the product would be exact anyway)
+            let rho = if rigid {
+                rot * self.attach_p[i]
+            } else {
+                self.attach_p[i]
+            };
             let s = self.anchors[i] - p - rho; // (2.1): s_i = a_i - x_G - r_i
             let l = s.norm();
             let u = if l > MIN_LENGTH_M {
