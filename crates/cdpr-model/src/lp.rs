@@ -31,6 +31,22 @@
 //! relative: feasibility `1e-10` times the largest of `|b|` and `|A_ij| max(|lo_j|, |hi_j|)`,
 //! reduced costs `1e-11 |c|_inf`, pivots `1e-11` times the column's largest entry.
 //!
+//! Two faster paths give the same status and objective (the returned point may be another
+//! optimal one when the optimum is not unique; [`LpSolution::method`] tells which path ran):
+//!
+//! - **One equality row** (`p = 1`): the closed form of the fractional knapsack, no tableau.
+//!   With `u_j = a_j x_j` the problem is `min sum (c_j / a_j) u_j` s.t. `sum u_j = b`: every
+//!   `u_j` starts at the low end of its interval and they are raised in increasing order of
+//!   `c_j / a_j` (insertion sort, `O(q^2)` worst case for `q <= 13`, no allocation) until the
+//!   row holds; infeasible when `b` is outside `[sum u_lo, sum u_hi]` by more than the
+//!   simplex's feasibility tolerance. With a range row, the closed form solves the relaxation
+//!   without it: an infeasible relaxation means an infeasible problem, a relaxed optimum that
+//!   satisfies the range row is optimal; otherwise the simplex solves.
+//! - **Warm start** (opt-in, [`BoundedSimplex::set_warm_start`]): the optimal basis of the
+//!   previous simplex solve of the same size is factored into the tableau; when it is
+//!   non-singular and its basic values are within their bounds for the new data, phase 2
+//!   starts from it (phase 1 skipped), else the solve starts cold.
+//!
 //! Outcomes (optimal, infeasible, iteration limit) are [`LpStatus`] values; only malformed
 //! input (sizes beyond the capacities, mismatched lengths, non-finite data, `lo > hi`) is a
 //! [`ModelError`]. Everything lives in fixed-size arrays inside [`BoundedSimplex`]: a solve
@@ -222,6 +238,20 @@ pub struct LpProblem<'a> {
     pub range: Option<RangeRow<'a>>,
 }
 
+/// Which path of [`BoundedSimplex::solve`] produced an [`LpSolution`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LpMethod {
+    /// The closed form of one equality row (fractional knapsack), possibly with the range row
+    /// satisfied by the relaxed optimum or ruled out by its infeasibility; no simplex pivot.
+    OneRow,
+    /// The two-phase simplex from the artificial basis.
+    Cold,
+    /// Phase 2 of the simplex from the previous solve's basis (see
+    /// [`BoundedSimplex::set_warm_start`]).
+    Warm,
+}
+
 /// Result of [`BoundedSimplex::solve`]; the variables are written to the caller's buffer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LpSolution {
@@ -233,6 +263,8 @@ pub struct LpSolution {
     pub range_value: f64,
     /// Simplex iterations of both phases.
     pub iterations: usize,
+    /// The path that solved the problem.
+    pub method: LpMethod,
 }
 
 /// Preallocated simplex workspace (fixed-size arrays, about 2.5 kB). Create once, solve many
@@ -252,6 +284,16 @@ pub struct BoundedSimplex {
     basis: [usize; T_ROWS],
     basic: [bool; T_COLS],
     iterations: usize,
+    /// Path of the current solve.
+    method: LpMethod,
+    /// Whether a solve may start phase 2 from the stored basis.
+    warm: bool,
+    /// Tableau size `(rows, columns without artificials)` of the stored basis, if any.
+    warm_shape: Option<(usize, usize)>,
+    /// Stored basis: one structural (or range slack) column per tableau row.
+    warm_basis: [usize; T_ROWS],
+    /// Stored non-basic positions: `true` at the upper bound.
+    warm_at_hi: [bool; MAX_VARS + 1],
 }
 
 impl Default for BoundedSimplex {
@@ -277,7 +319,35 @@ impl BoundedSimplex {
             basis: [0; T_ROWS],
             basic: [false; T_COLS],
             iterations: 0,
+            method: LpMethod::Cold,
+            warm: false,
+            warm_shape: None,
+            warm_basis: [0; T_ROWS],
+            warm_at_hi: [false; MAX_VARS + 1],
         }
+    }
+
+    /// Enables (or disables) the warm start: each simplex solve first tries the optimal basis
+    /// of the previous simplex solve of the same size (rows, variables, range row present or
+    /// not), and starts phase 2 from it when it is non-singular and primal feasible for the
+    /// new data; otherwise it starts cold. Results (status, objective) are those of a cold
+    /// solve; among several optimal points another one may be returned. Off by default. Use
+    /// one workspace per recurring problem (e.g. per LP of a control cycle) for the hint to
+    /// fit.
+    pub fn set_warm_start(&mut self, on: bool) {
+        self.warm = on;
+        self.warm_shape = None;
+    }
+
+    /// Whether the warm start is enabled.
+    #[must_use]
+    pub fn warm_start(&self) -> bool {
+        self.warm
+    }
+
+    /// Forgets the stored basis (the next solve starts cold).
+    pub fn clear_basis(&mut self) {
+        self.warm_shape = None;
     }
 
     /// Solves `problem`, writing the q variables into `x_out`. When the status is not
@@ -313,6 +383,41 @@ impl BoundedSimplex {
         let (mut lo, mut hi) = ([0.0; MAX_VARS + 1], [0.0; MAX_VARS + 1]);
         lo[..q].copy_from_slice(problem.lo);
         hi[..q].copy_from_slice(problem.hi);
+        let mut c = [0.0; MAX_VARS + 1];
+        if let Some((cv, sign)) = cost {
+            for j in 0..q {
+                c[j] = sign * cv[j];
+            }
+        }
+        if p == 1 {
+            // One equality row: the closed form, exact without a range row. With one, the
+            // relaxed optimum solves the problem when it satisfies the range row, and the
+            // relaxation's infeasibility is the problem's; otherwise the simplex solves.
+            self.iterations = 0;
+            let status = self.one_row(q, &lo[..q], &hi[..q], cost.map(|_| &c[..q]));
+            match &problem.range {
+                None => {
+                    self.method = LpMethod::OneRow;
+                    return Ok(self.finish(problem, status, x_out));
+                }
+                Some(r) => {
+                    if status != LpStatus::Optimal {
+                        self.method = LpMethod::OneRow;
+                        return Ok(self.finish(problem, status, x_out));
+                    }
+                    let (mut gx, mut gs) = (0.0, 0.0_f64);
+                    for j in 0..q {
+                        gx += r.g[j] * self.x[j];
+                        gs = gs.max((r.g[j] * self.x[j]).abs());
+                    }
+                    let tol = 1e-12 * gs.max(1.0);
+                    if gx >= r.lo - tol && gx <= r.hi + tol {
+                        self.method = LpMethod::OneRow;
+                        return Ok(self.finish(problem, status, x_out));
+                    }
+                }
+            }
+        }
         if let Some(r) = &problem.range {
             let (mut gmin, mut gmax) = (0.0, 0.0);
             for j in 0..q {
@@ -330,6 +435,7 @@ impl BoundedSimplex {
             let (slo, shi) = (r.lo.max(gmin), r.hi.min(gmax));
             if slo > shi + tol {
                 self.iterations = 0;
+                self.method = LpMethod::OneRow;
                 self.x[..q].copy_from_slice(problem.lo);
                 return Ok(self.finish(problem, LpStatus::Infeasible, x_out));
             }
@@ -343,12 +449,6 @@ impl BoundedSimplex {
             hi[q] = shi;
             qa = q + 1;
             pa = p + 1;
-        }
-        let mut c = [0.0; MAX_VARS + 1];
-        if let Some((cv, sign)) = cost {
-            for j in 0..q {
-                c[j] = sign * cv[j];
-            }
         }
         let status = self.run(pa, qa, &lo[..qa], &hi[..qa], cost.map(|_| &c[..qa]));
         Ok(self.finish(problem, status, x_out))
@@ -379,6 +479,7 @@ impl BoundedSimplex {
             objective,
             range_value,
             iterations: self.iterations,
+            method: self.method,
         }
     }
 
@@ -393,7 +494,6 @@ impl BoundedSimplex {
         cost: Option<&[f64]>,
     ) -> LpStatus {
         self.iterations = 0;
-        let ncol = q + p;
         let mut scale = 1.0_f64;
         for i in 0..p {
             scale = scale.max(self.rhs[i].abs());
@@ -405,6 +505,124 @@ impl BoundedSimplex {
             }
         }
         let feas_tol = 1e-10 * scale;
+        if self.warm && self.warm_shape == Some((p, q)) {
+            if let Some(status) = self.run_warm(p, q, lo, hi, cost) {
+                self.method = LpMethod::Warm;
+                self.save_basis(p, q, status);
+                return status;
+            }
+            self.iterations = 0;
+        }
+        self.method = LpMethod::Cold;
+        let status = self.run_cold(p, q, lo, hi, cost, feas_tol);
+        self.save_basis(p, q, status);
+        status
+    }
+
+    /// Stores the optimal basis for the next warm start (none when an artificial column is
+    /// still basic, i.e. a redundant row, or the solve did not end optimal).
+    fn save_basis(&mut self, p: usize, q: usize, status: LpStatus) {
+        self.warm_shape = None;
+        if !self.warm || status != LpStatus::Optimal || self.basis[..p].iter().any(|&b| b >= q) {
+            return;
+        }
+        self.warm_basis[..p].copy_from_slice(&self.basis[..p]);
+        for j in 0..q {
+            self.warm_at_hi[j] =
+                !self.basic[j] && self.x[j] >= self.hi[j] && self.hi[j] > self.lo[j];
+        }
+        self.warm_shape = Some((p, q));
+    }
+
+    /// Phase 2 from the stored basis: the basis matrix is factored into the tableau
+    /// (Gauss-Jordan, largest pivot), the non-basic variables are put at their stored bounds
+    /// and the basic values computed; `None` (start cold) when the basis is singular for the
+    /// new data or its basic values leave their bounds.
+    fn run_warm(
+        &mut self,
+        p: usize,
+        q: usize,
+        lo: &[f64],
+        hi: &[f64],
+        cost: Option<&[f64]>,
+    ) -> Option<LpStatus> {
+        let ncol = q + p;
+        for j in 0..q {
+            self.lo[j] = lo[j];
+            self.hi[j] = hi[j];
+            self.x[j] = if self.warm_at_hi[j] { hi[j] } else { lo[j] };
+            self.basic[j] = false;
+        }
+        for i in 0..p {
+            self.sgn[i] = 1.0;
+            for j in 0..q {
+                self.t[i][j] = self.a[i][j];
+            }
+            for k in 0..p {
+                self.t[i][q + k] = if i == k { 1.0 } else { 0.0 };
+            }
+            let art = q + i;
+            self.lo[art] = 0.0;
+            self.hi[art] = 0.0;
+            self.x[art] = 0.0;
+            self.basic[art] = false;
+        }
+        // factor: row i of the tableau gets the basic column warm_basis[k] of the largest pivot
+        let mut assigned = [false; T_ROWS];
+        for k in 0..p {
+            let j = self.warm_basis[k];
+            let mut colmax = 0.0_f64;
+            for i in 0..p {
+                colmax = colmax.max(self.a[i][j].abs());
+            }
+            let mut best: Option<(usize, f64)> = None;
+            for (i, done) in assigned.iter().enumerate().take(p) {
+                let v = self.t[i][j].abs();
+                if !*done && best.is_none_or(|(_, m)| v > m) {
+                    best = Some((i, v));
+                }
+            }
+            let (r, v) = best?;
+            if v <= 1e-9 * colmax.max(1e-300) {
+                return None;
+            }
+            assigned[r] = true;
+            self.basis[r] = j;
+            self.basic[j] = true;
+            self.pivot(p, ncol, r, j);
+        }
+        self.refresh(p, q);
+        for i in 0..p {
+            let b = self.basis[i];
+            let tol = 1e-9 * (1.0 + self.lo[b].abs().max(self.hi[b].abs()));
+            if !(self.x[b] >= self.lo[b] - tol && self.x[b] <= self.hi[b] + tol) {
+                return None;
+            }
+        }
+        if let Some(cost) = cost {
+            for j in 0..ncol {
+                self.c[j] = if j < q { cost[j] } else { 0.0 };
+            }
+            if self.iterate(p, ncol, q) == LpStatus::IterationLimit {
+                return Some(LpStatus::IterationLimit);
+            }
+            self.refresh(p, q);
+        }
+        Some(LpStatus::Optimal)
+    }
+
+    /// The two-phase simplex from the artificial basis (every structural variable at its
+    /// lower bound).
+    fn run_cold(
+        &mut self,
+        p: usize,
+        q: usize,
+        lo: &[f64],
+        hi: &[f64],
+        cost: Option<&[f64]>,
+        feas_tol: f64,
+    ) -> LpStatus {
+        let ncol = q + p;
         for j in 0..q {
             self.lo[j] = lo[j];
             self.hi[j] = hi[j];
@@ -453,6 +671,67 @@ impl BoundedSimplex {
                 return LpStatus::IterationLimit;
             }
             self.refresh(p, q);
+        }
+        LpStatus::Optimal
+    }
+
+    /// The closed form of one equality row `a^T x = b` (`self.a[0]`, `self.rhs[0]`) on the
+    /// box, minimising `cost` (any feasible point when `None`): with `u_j = a_j x_j` the
+    /// problem is `min sum (c_j / a_j) u_j` s.t. `sum u_j = b`, `u_j` in its interval, solved
+    /// by starting every `u_j` at its lower end and raising them in increasing order of the
+    /// ratio `c_j / a_j` (fractional knapsack; insertion sort, ties by index). Variables with
+    /// `a_j = 0` sit at the bound their cost selects (the lower one for a zero cost). The
+    /// feasibility tolerance is the simplex's. Writes `self.x[..q]`.
+    fn one_row(&mut self, q: usize, lo: &[f64], hi: &[f64], cost: Option<&[f64]>) -> LpStatus {
+        let mut scale = self.rhs[0].abs().max(1.0);
+        for j in 0..q {
+            scale = scale.max(self.a[0][j].abs() * lo[j].abs().max(hi[j].abs()));
+        }
+        let feas_tol = 1e-10 * scale;
+        let mut order = [0_usize; MAX_VARS + 1];
+        let mut ratio = [0.0_f64; MAX_VARS + 1];
+        let mut n = 0;
+        let (mut u_lo, mut u_hi) = (0.0, 0.0);
+        for j in 0..q {
+            let a = self.a[0][j];
+            let cj = cost.map_or(0.0, |c| c[j]);
+            if a == 0.0 {
+                self.x[j] = if cj < 0.0 { hi[j] } else { lo[j] };
+                continue;
+            }
+            // start at the end of the interval of u_j = a x_j that is lowest
+            self.x[j] = if a > 0.0 { lo[j] } else { hi[j] };
+            u_lo += a * self.x[j];
+            u_hi += a * if a > 0.0 { hi[j] } else { lo[j] };
+            let k = cj / a;
+            // insertion sort by ratio, ties by index (stable)
+            let mut pos = n;
+            while pos > 0 && ratio[pos - 1] > k {
+                ratio[pos] = ratio[pos - 1];
+                order[pos] = order[pos - 1];
+                pos -= 1;
+            }
+            ratio[pos] = k;
+            order[pos] = j;
+            n += 1;
+        }
+        let mut need = self.rhs[0] - u_lo;
+        if need < -feas_tol || self.rhs[0] - u_hi > feas_tol {
+            return LpStatus::Infeasible;
+        }
+        for &j in &order[..n] {
+            if need <= 0.0 {
+                break;
+            }
+            let a = self.a[0][j];
+            let width = a.abs() * (hi[j] - lo[j]);
+            if width <= need {
+                self.x[j] = if a > 0.0 { hi[j] } else { lo[j] };
+                need -= width;
+            } else {
+                self.x[j] = (self.x[j] + need / a).clamp(lo[j], hi[j]);
+                need = 0.0;
+            }
         }
         LpStatus::Optimal
     }

@@ -190,7 +190,9 @@ fn simulator_step_does_not_allocate() {
 
 #[test]
 fn lp_engine_and_matrix_distribution_do_not_allocate() {
-    use cdpr_model::lp::{BoundedSimplex, LpMatrix, LpProblem, LpStatus, Objective, RangeRow};
+    use cdpr_model::lp::{
+        BoundedSimplex, LpMatrix, LpMethod, LpProblem, LpStatus, Objective, RangeRow,
+    };
     use cdpr_model::tension::{DistributionMethod, DistributionStatus, TensionDistributor};
     // LP: 6 rows, 13 variables, a range row; optimal, feasibility-only and infeasible solves
     let (p, q) = (6, 13);
@@ -230,6 +232,39 @@ fn lp_engine_and_matrix_distribution_do_not_allocate() {
         seen[usize::from(s.status == LpStatus::Infeasible)] = true;
     });
     assert!(seen[0] && seen[1], "both outcomes exercised");
+    // the one-row closed form (with a range row the relaxed optimum meets or not) and the
+    // warm start (one workspace, the data drifting between solves)
+    let mut warm = BoundedSimplex::new();
+    warm.set_warm_start(true);
+    let mut paths = [false; 3];
+    let mut bw = b.clone();
+    assert_no_alloc("lp one-row and warm solves", |k| {
+        let one_row = k % 2 == 0;
+        let rows = if one_row { 1 } else { p };
+        for (i, v) in bw.iter_mut().enumerate() {
+            *v = b[i] * (1.0 + 1e-3 * (k % 7) as f64);
+        }
+        let problem = LpProblem {
+            a: LpMatrix::column_major(&a[..rows * q], rows, q).unwrap(),
+            b: &bw[..rows],
+            lo: &lo,
+            hi: &hi,
+            objective: Objective::Maximize(&c),
+            range: (k % 4 == 2).then_some(RangeRow {
+                g: &g,
+                lo: 200.0 + 100.0 * (k % 3) as f64,
+                hi: f64::INFINITY,
+            }),
+        };
+        let s = warm.solve(&problem, &mut x).unwrap();
+        let slot = match s.method {
+            LpMethod::OneRow => 0,
+            LpMethod::Cold => 1,
+            _ => 2,
+        };
+        paths[slot] = true;
+    });
+    assert!(paths.iter().all(|p| *p), "every path exercised: {paths:?}");
     // matrix-level distribution: closed form, improved closed form, exact fallback, infeasible
     let r = robot("ipanema_8");
     let (n, m) = (r.dof(), r.n_cables());

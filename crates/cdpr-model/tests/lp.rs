@@ -300,3 +300,285 @@ fn degenerate_problems_are_solved() {
         "{x:?}"
     );
 }
+
+/// Solves `case` with `lp`; the point is written to `x`.
+fn solve_case(lp: &mut BoundedSimplex, case: &Case, x: &mut [f64]) -> cdpr_model::lp::LpSolution {
+    let objective = match case.sense {
+        s if s > 0.0 => Objective::Minimize(&case.c),
+        s if s < 0.0 => Objective::Maximize(&case.c),
+        _ => Objective::Feasibility,
+    };
+    let problem = LpProblem {
+        a: LpMatrix::row_major(&case.a, case.p, case.q, case.q).unwrap(),
+        b: &case.b,
+        lo: &case.lo,
+        hi: &case.hi,
+        objective,
+        range: case.range.as_ref().map(|(g, lo, hi)| RangeRow {
+            g,
+            lo: *lo,
+            hi: *hi,
+        }),
+    };
+    lp.solve(&problem, x).unwrap()
+}
+
+/// `case` with a zero equality row `0 = 0` appended: the same problem, but two rows, so the
+/// engine's simplex solves it (the reference for the one-row closed form).
+fn with_zero_row(case: &Case) -> Case {
+    let mut a = case.a.clone();
+    a.extend(std::iter::repeat_n(0.0, case.q));
+    let mut b = case.b.clone();
+    b.push(0.0);
+    Case {
+        p: case.p + 1,
+        q: case.q,
+        a,
+        b,
+        lo: case.lo.clone(),
+        hi: case.hi.clone(),
+        c: case.c.clone(),
+        sense: case.sense,
+        range: case.range.clone(),
+    }
+}
+
+/// Checks that `x` satisfies the constraints of `case` (relative 1e-8).
+fn assert_feasible(case: &Case, x: &[f64], what: &str) {
+    let (p, q) = (case.p, case.q);
+    let scale = 1.0
+        + case.b.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+        + (0..q).fold(0.0_f64, |m, j| {
+            m.max(case.lo[j].abs().max(case.hi[j].abs()))
+        });
+    for i in 0..p {
+        let ax: f64 = (0..q).map(|j| case.a[i * q + j] * x[j]).sum();
+        assert!(
+            (ax - case.b[i]).abs() < 1e-8 * scale,
+            "{what} row {i}: {ax} vs {}",
+            case.b[i]
+        );
+    }
+    for j in 0..q {
+        assert!(x[j] >= case.lo[j] && x[j] <= case.hi[j], "{what} bound {j}");
+    }
+    if let Some((g, hlo, hhi)) = &case.range {
+        let gx: f64 = (0..q).map(|j| g[j] * x[j]).sum();
+        assert!(
+            gx >= hlo - 1e-8 * scale && gx <= hhi + 1e-8 * scale,
+            "{what} range"
+        );
+    }
+}
+
+/// One equality row (the closed-form path), with degenerate data: zero coefficients, tied
+/// ratios (repeated columns and costs), fixed variables, zero costs, right-hand sides at, inside
+/// and beyond the reachable interval; with and without a range row. Status and objective must
+/// equal the simplex's on the same problem (forced by an extra zero row) and Clarabel's.
+#[test]
+fn one_row_closed_form_matches_simplex_and_clarabel() {
+    use cdpr_model::lp::LpMethod;
+    let mut r = ChaCha8Rng::seed_from_u64(11);
+    let mut fast = BoundedSimplex::new();
+    let mut simplex = BoundedSimplex::new();
+    let (mut n_inf, mut n_opt, mut n_fast_range, mut n_clarabel) = (0, 0, 0, 0);
+    for k in 0..3000 {
+        let q = r.random_range(1..=MAX_VARS);
+        // small integer data make ties and zeros frequent
+        let mut a: Vec<f64> = (0..q)
+            .map(|_| f64::from(r.random_range(-2_i32..=2)))
+            .collect();
+        let mut c: Vec<f64> = (0..q)
+            .map(|_| f64::from(r.random_range(-2_i32..=2)))
+            .collect();
+        if k % 7 == 0 && q > 1 {
+            a[q - 1] = a[0];
+            c[q - 1] = c[0];
+        }
+        let lo: Vec<f64> = (0..q)
+            .map(|_| f64::from(r.random_range(-3_i32..=3)))
+            .collect();
+        let hi: Vec<f64> = lo
+            .iter()
+            .map(|l| l + f64::from(r.random_range(0_i32..=4)))
+            .collect();
+        let (mut umin, mut umax) = (0.0, 0.0);
+        for j in 0..q {
+            umin += (a[j] * lo[j]).min(a[j] * hi[j]);
+            umax += (a[j] * lo[j]).max(a[j] * hi[j]);
+        }
+        let b = match k % 5 {
+            0 => umin,
+            1 => umax,
+            2 => umax + 1.0,
+            3 => umin - 0.5,
+            _ => umin + r.random_range(0.0..=1.0) * (umax - umin),
+        };
+        let range = (k % 3 == 0).then(|| {
+            let g: Vec<f64> = (0..q)
+                .map(|_| f64::from(r.random_range(-2_i32..=2)))
+                .collect();
+            let (mut gmin, mut gmax) = (0.0, 0.0);
+            for j in 0..q {
+                gmin += (g[j] * lo[j]).min(g[j] * hi[j]);
+                gmax += (g[j] * lo[j]).max(g[j] * hi[j]);
+            }
+            let mid = gmin + r.random_range(0.0..=1.0) * (gmax - gmin);
+            match k % 4 {
+                0 => (g, mid, mid),
+                1 => (g, mid, f64::INFINITY),
+                2 => (g, f64::NEG_INFINITY, mid),
+                _ => (g, mid - 1.0, mid + 1.0),
+            }
+        });
+        let case = Case {
+            p: 1,
+            q,
+            a,
+            b: vec![b],
+            lo,
+            hi,
+            c,
+            sense: [1.0, -1.0, 0.0][k % 3],
+            range,
+        };
+        let mut x = vec![0.0; q];
+        let sol = solve_case(&mut fast, &case, &mut x);
+        let reference = with_zero_row(&case);
+        let mut y = vec![0.0; q];
+        let sref = solve_case(&mut simplex, &reference, &mut y);
+        assert_ne!(sref.method, LpMethod::OneRow);
+        if case.range.is_none() {
+            assert_eq!(sol.method, LpMethod::OneRow, "case {k}");
+        } else if sol.method == LpMethod::OneRow {
+            n_fast_range += 1;
+        }
+        assert_eq!(sol.status, sref.status, "case {k}: {x:?} vs {y:?}");
+        if sol.status == LpStatus::Optimal {
+            n_opt += 1;
+            assert_feasible(&case, &x, &format!("case {k}"));
+            let scale = 1.0 + sref.objective.abs();
+            assert!(
+                (sol.objective - sref.objective).abs() < 1e-9 * scale,
+                "case {k}: {} vs simplex {}",
+                sol.objective,
+                sref.objective
+            );
+        } else {
+            n_inf += 1;
+        }
+        match clarabel(&case) {
+            Oracle::Optimal(obj) => {
+                n_clarabel += 1;
+                assert_eq!(sol.status, LpStatus::Optimal, "case {k}");
+                if case.sense != 0.0 {
+                    assert!(
+                        (sol.objective - obj).abs() < 1e-6 * (1.0 + obj.abs()),
+                        "case {k}"
+                    );
+                }
+            }
+            Oracle::Infeasible => {
+                n_clarabel += 1;
+                assert_eq!(sol.status, LpStatus::Infeasible, "case {k}");
+            }
+            Oracle::Unclear => {}
+        }
+    }
+    println!(
+        "optimal {n_opt}, infeasible {n_inf}, range by closed form {n_fast_range}, clarabel decided {n_clarabel}"
+    );
+    assert!(
+        n_opt > 1000 && n_inf > 500 && n_fast_range > 100,
+        "{n_opt} {n_inf} {n_fast_range}"
+    );
+    assert!(n_clarabel > 2500, "{n_clarabel}");
+}
+
+/// Warm start: sequences of slowly varying LPs (2..=6 rows, feasible at the start, with and without a range row, the
+/// data varying by up to 2 % around a random LP, by 30 % on every 17th step) solved by a warm-started
+/// workspace and a cold one: the same status and objective at every step, a feasible point,
+/// and most steps actually warm.
+#[test]
+fn warm_start_matches_cold_on_slowly_varying_lps() {
+    use cdpr_model::lp::LpMethod;
+    let mut r = ChaCha8Rng::seed_from_u64(23);
+    let mut warm = BoundedSimplex::new();
+    warm.set_warm_start(true);
+    assert!(warm.warm_start());
+    let mut cold = BoundedSimplex::new();
+    let (mut steps, mut n_warm, mut n_opt, mut n_inf) = (0, 0, 0, 0);
+    for seq in 0..150 {
+        let mut case = loop {
+            // a feasible start (the sequence may leave the feasible set on the way)
+            let c = random_case(&mut r, seq);
+            let mut x = vec![0.0; c.q];
+            if c.p >= 2 && solve_case(&mut cold, &c, &mut x).status == LpStatus::Optimal {
+                break c;
+            }
+        };
+        warm.clear_basis();
+        let base = (
+            case.a.clone(),
+            case.b.clone(),
+            case.c.clone(),
+            case.lo.clone(),
+            case.hi.clone(),
+        );
+        // one slowly varying offset per datum, in [-1, 1], scaled by 2 % (30 % on a jump step)
+        let n_data = base.0.len() + base.1.len() + base.2.len() + 2 * case.q;
+        let mut offset = vec![0.0_f64; n_data];
+        for step in 0..40 {
+            let amplitude = if step % 17 == 16 { 0.3 } else { 0.02 };
+            for o in offset.iter_mut() {
+                *o = (*o + r.random_range(-0.1..0.1)).clamp(-1.0, 1.0);
+            }
+            let mut k = 0;
+            let mut vary = |dst: &mut [f64], src: &[f64]| {
+                for (d, s) in dst.iter_mut().zip(src) {
+                    *d = s * (1.0 + amplitude * offset[k]);
+                    k += 1;
+                }
+            };
+            vary(&mut case.a, &base.0);
+            vary(&mut case.b, &base.1);
+            vary(&mut case.c, &base.2);
+            vary(&mut case.lo, &base.3);
+            vary(&mut case.hi, &base.4);
+            for j in 0..case.q {
+                if case.lo[j] > case.hi[j] {
+                    case.hi[j] = case.lo[j];
+                }
+            }
+            let q = case.q;
+            let (mut x, mut y) = (vec![0.0; q], vec![0.0; q]);
+            let sw = solve_case(&mut warm, &case, &mut x);
+            let sc = solve_case(&mut cold, &case, &mut y);
+            steps += 1;
+            assert_eq!(sw.status, sc.status, "seq {seq} step {step}");
+            assert_ne!(sc.method, LpMethod::Warm);
+            if sw.method == LpMethod::Warm {
+                n_warm += 1;
+            }
+            if sw.status == LpStatus::Optimal {
+                n_opt += 1;
+                assert_feasible(&case, &x, &format!("seq {seq} step {step}"));
+                let scale = 1.0 + sc.objective.abs();
+                assert!(
+                    (sw.objective - sc.objective).abs() < 1e-9 * scale,
+                    "seq {seq} step {step}: warm {} vs cold {}",
+                    sw.objective,
+                    sc.objective
+                );
+            } else {
+                n_inf += 1;
+            }
+        }
+    }
+    println!("{steps} steps: {n_warm} warm, {n_opt} optimal, {n_inf} infeasible");
+    assert!(n_opt > 4000 && n_inf > 100, "{n_opt} {n_inf}");
+    assert!(
+        n_warm * 2 > n_opt,
+        "warm on {n_warm} of {n_opt} optimal steps"
+    );
+}
