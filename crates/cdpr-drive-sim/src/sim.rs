@@ -207,6 +207,15 @@ impl DriveSim {
         self.session_id
     }
 
+    /// Counts one command frame received from the guard when it passes its own frame checks
+    /// (`Frame::validate`) into [`GroundTruth::commands_received`]; the receiving loop calls
+    /// it for every frame, [`Self::step`] then takes the latest one.
+    pub fn count_received(&mut self, c: &TensionCommand) {
+        if c.validate().is_ok() {
+            self.truth.commands_received += 1;
+        }
+    }
+
     /// Ground truth so far.
     pub fn truth(&self) -> &GroundTruth {
         &self.truth

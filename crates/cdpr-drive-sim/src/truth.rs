@@ -73,6 +73,10 @@ pub struct GroundTruth {
     pub commands_valid: u64,
     /// Commands rejected by validation (CRC, mode, non-finite, hash, cable count).
     pub commands_invalid: u64,
+    /// Command frames received that pass their own frame checks (`Frame::validate`: CRC,
+    /// kind, version, codes, finite values), every one of them, also those a later frame of the same cycle replaced before the drive took the
+    /// latest (counted by the process that receives them: [`crate::DriveSim::count_received`]).
+    pub commands_received: u64,
     /// Valid commands answering a sample older than the freshness window.
     pub commands_stale: u64,
     /// Commands not newer than the last accepted one of the same session (ignored: they do
@@ -114,6 +118,7 @@ impl GroundTruth {
             restarts: 0,
             commands_valid: 0,
             commands_invalid: 0,
+            commands_received: 0,
             commands_stale: 0,
             commands_repeated: 0,
         }

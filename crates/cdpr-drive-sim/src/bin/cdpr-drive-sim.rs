@@ -90,6 +90,7 @@ fn run(args: &Args) -> Result<i32, Box<dyn std::error::Error>> {
     let code = loop {
         let mut have = false;
         while ep.receive_command(&mut rx)? {
+            sim.count_received(&rx);
             latest = rx;
             have = true;
         }
