@@ -35,7 +35,7 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 fn sample_stall_trips_the_stale_watchdog_after_its_time() {
     let _serial = serial();
     let demo = harness::Demo::run(&harness::config("scenarios/fault_stall.toml"));
-    let (out, s) = (demo.out, demo.summary);
+    let (out, s) = (demo.out.clone(), demo.summary.clone());
     let bytes = std::fs::read(out.join("run.mcap")).unwrap();
     let mut inputs = Vec::new();
     let mut modes = Vec::new();
@@ -103,7 +103,16 @@ fn sample_stall_trips_the_stale_watchdog_after_its_time() {
     assert_eq!(to, ["Monitor", "SafeStop"], "mode changes {to:?}");
     assert_eq!(s.final_mode, "SafeStop");
     assert_eq!(s.detected_cable, None);
-    assert_eq!(s.counters.commands_sent, s.counters.cycles);
+    // a command on (nearly) every cycle, samples or not, counted by the drive (it withholds
+    // samples during a stall without advancing its sequence, so the guard's commands still
+    // answer a fresh one); the guard's own `commands_sent == cycles` holds by construction
+    harness::assert_drive_received_commands(
+        &demo.truth,
+        demo.scenario.period_s,
+        0.95,
+        s.counters.commands_sent,
+        "fault_stall",
+    );
     std::fs::remove_dir_all(&out).ok();
 }
 

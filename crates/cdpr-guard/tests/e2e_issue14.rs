@@ -51,7 +51,15 @@ fn check_cut_named(d: &Demo, max_cycles: i64, rests: bool) {
         (0..=max_cycles).contains(&lat),
         "{name}: latency {lat} cycles"
     );
-    assert_eq!(s.counters.commands_sent, s.counters.cycles, "{name}");
+    // commands counted by the drive (the guard's `commands_sent == cycles` holds by
+    // construction)
+    harness::assert_drive_received_commands(
+        &d.truth,
+        d.scenario.period_s,
+        0.95,
+        s.counters.commands_sent,
+        name,
+    );
     if !rests {
         return;
     }

@@ -539,3 +539,55 @@ pub fn assert_replays(path: &Path, robot: &cdpr_model::Robot, what: &str) -> usi
     println!("{what}: replayed {} cycles bit for bit", rep.cycles);
     rep.cycles
 }
+
+/// Commands the drive itself counted (its `truth.json`), as opposed to the guard's own
+/// `commands_sent` (which the core increments on every step, so `commands_sent == cycles`
+/// holds by construction): `(received, span)`. `received` = command frames the drive process
+/// received that pass their frame checks (`commands_received`: every frame, also one that a
+/// later frame of the same drive cycle replaced); `span` = the drive cycles from the first to
+/// the last valid, fresh command it took.
+pub fn drive_commands(truth: &serde_json::Value, period_s: f64) -> (u64, u64) {
+    let received = truth["commands_received"]
+        .as_u64()
+        .expect("truth.json: commands_received");
+    let first = truth["first_valid_command_at_s"]
+        .as_f64()
+        .expect("the drive took a valid command");
+    let last = truth["last_valid_command_at_s"].as_f64().unwrap();
+    let span = ((last - first) / period_s).round() as u64 + 1;
+    (received, span)
+}
+
+/// Asserts from the drive's ground truth that it received command frames from the guard
+/// numbering at least `min_fraction` of its cycles between the first and the last valid
+/// command (the guard sends one per 1 ms of wall time; the drive's cycles are simulated and
+/// fall behind the wall clock on a loaded host, never ahead, so fewer frames than cycles
+/// means the guard did not send: 20 missing in a row trip the drive's watchdog), no more
+/// than the guard says it sent (`guard_sent`, its `commands_sent`), and that no command it
+/// took failed its checks (CRC, mode, config hash, cable count).
+pub fn assert_drive_received_commands(
+    truth: &serde_json::Value,
+    period_s: f64,
+    min_fraction: f64,
+    guard_sent: u64,
+    what: &str,
+) {
+    let invalid = truth["commands_invalid"].as_u64().unwrap();
+    assert_eq!(invalid, 0, "{what}: the drive rejected {invalid} commands");
+    let (received, span) = drive_commands(truth, period_s);
+    println!(
+        "{what}: the drive received {received} commands in {span} cycles ({:.2} %), took {} \
+         ({} stale)",
+        100.0 * received as f64 / span as f64,
+        truth["commands_valid"],
+        truth["commands_stale"]
+    );
+    assert!(
+        received as f64 >= min_fraction * span as f64,
+        "{what}: the drive received {received} commands in {span} cycles"
+    );
+    assert!(
+        received <= guard_sent,
+        "{what}: the drive received {received} commands, the guard sent {guard_sent}"
+    );
+}
