@@ -147,9 +147,9 @@ impl TensionDistributor {
             }
         }
         let mut sc = [0.0; MAX_DOF * MAX_CABLES];
-        for c in 0..m {
-            for r in 0..n {
-                sc[c * n + r] = s[(r, c)];
+        for (c, dst) in sc[..n * m].chunks_exact_mut(n).enumerate() {
+            for (r, d) in dst.iter_mut().enumerate() {
+                *d = s[(r, c)];
             }
         }
         let all = crate::dynamics::all_cables(m);
@@ -188,11 +188,13 @@ impl TensionDistributor {
         let active = active & crate::dynamics::all_cables(m);
         let (mut lo, mut hi) = ([0.0; MAX_CABLES], [0.0; MAX_CABLES]);
         let mut free = [false; MAX_CABLES];
+        let mut n_free = 0;
         for i in 0..m {
             if active & (1 << i) != 0 {
                 free[i] = true;
                 lo[i] = tau_min[i];
                 hi[i] = tau_max[i];
+                n_free += 1;
             }
         }
         let mut b = [0.0; MAX_DOF];
@@ -200,14 +202,14 @@ impl TensionDistributor {
         let mut tau = [0.0; MAX_CABLES];
         let mut iterations = 0;
         let mut have_eq = false;
-        let mut tau_eq = [0.0; MAX_CABLES];
+        // The cable fixed last and its closed-form value before clamping: with it `tau` is
+        // the last closed-form solution again (a failed closed form leaves `tau` untouched).
+        let mut last_fixed: Option<(usize, f64)> = None;
         loop {
-            let n_free = free[..m].iter().filter(|a| **a).count();
             if n_free < n || !closed_form(s, n, m, &free, &lo, &hi, &b, &mut tau) {
                 break;
             }
             have_eq = true;
-            tau_eq = tau;
             // most violating free cable
             let mut worst = None;
             let mut worst_v = 0.0;
@@ -234,9 +236,16 @@ impl TensionDistributor {
                     iterations,
                 });
             };
+            last_fixed = Some((i, tau[i]));
             tau[i] = tau[i].clamp(lo[i], hi[i]);
             free[i] = false;
+            n_free -= 1;
             iterations += 1;
+        }
+        // the last closed-form solution (meaningful when `have_eq`)
+        let mut tau_eq = tau;
+        if let Some((i, v)) = last_fixed {
+            tau_eq[i] = v;
         }
         // Exact fallback: phase-1 bounded simplex (inactive cables boxed at 0).
         let mut x = [0.0; MAX_CABLES];
@@ -294,7 +303,7 @@ impl TensionDistributor {
 /// Closed form on the free cables: `tau_A = tau_m + S_A^T (S_A S_A^T)^-1 (w' - S_A tau_m)`,
 /// with the other cables at their current (bound, or 0 for inactive) values in `tau`; `s`
 /// column-major n x m. False if `S_A S_A^T` is numerically singular (Cholesky pivot below
-/// `1e-13` times its trace).
+/// `1e-13` times its trace). Dispatches to a fixed-size kernel per n (1..=MAX_DOF).
 #[allow(clippy::too_many_arguments)]
 fn closed_form(
     s: &[f64],
@@ -306,20 +315,50 @@ fn closed_form(
     b: &[f64; MAX_DOF],
     tau: &mut [f64; MAX_CABLES],
 ) -> bool {
-    let mut r = *b;
-    let mut g = [[0.0; MAX_DOF]; MAX_DOF];
-    for i in 0..m {
-        let col = &s[i * n..(i + 1) * n];
+    match n {
+        1 => closed_form_n::<1>(s, m, free, lo, hi, b, tau),
+        2 => closed_form_n::<2>(s, m, free, lo, hi, b, tau),
+        3 => closed_form_n::<3>(s, m, free, lo, hi, b, tau),
+        4 => closed_form_n::<4>(s, m, free, lo, hi, b, tau),
+        5 => closed_form_n::<5>(s, m, free, lo, hi, b, tau),
+        6 => closed_form_n::<6>(s, m, free, lo, hi, b, tau),
+        _ => false,
+    }
+}
+
+/// [`closed_form`] for `N` wrench components: the Gram matrix `S_A S_A^T` (N x N, lower
+/// triangle), its Cholesky factor and both triangular solves on fixed-size arrays, the same
+/// operations in the same order as a loop over a runtime n (identical results), unrolled by
+/// the compiler. False also when `s` is shorter than `N * m`.
+fn closed_form_n<const N: usize>(
+    s: &[f64],
+    m: usize,
+    free: &[bool; MAX_CABLES],
+    lo: &[f64; MAX_CABLES],
+    hi: &[f64; MAX_CABLES],
+    b: &[f64; MAX_DOF],
+    tau: &mut [f64; MAX_CABLES],
+) -> bool {
+    let (cols, _) = s.as_chunks::<N>();
+    let m = m.min(MAX_CABLES);
+    if cols.len() < m {
+        return false;
+    }
+    let cols = &cols[..m];
+    let mut r = [0.0; N];
+    r.copy_from_slice(&b[..N]);
+    let mut g = [[0.0; N]; N];
+    for (i, col) in cols.iter().enumerate() {
         let t = if free[i] {
             0.5 * (lo[i] + hi[i])
         } else {
             tau[i]
         };
-        for k in 0..n {
+        for k in 0..N {
             r[k] -= col[k] * t;
         }
         if free[i] {
-            for a in 0..n {
+            for a in 0..N {
                 for c in 0..=a {
                     g[a][c] += col[a] * col[c];
                 }
@@ -328,10 +367,10 @@ fn closed_form(
     }
     // Cholesky G = L L^T (lower triangle in place).
     let mut trace = 0.0;
-    for a in 0..n {
+    for a in 0..N {
         trace += g[a][a];
     }
-    for a in 0..n {
+    for a in 0..N {
         for c in 0..=a {
             let mut v = g[a][c];
             for k in 0..c {
@@ -348,26 +387,25 @@ fn closed_form(
         }
     }
     // y = G^-1 r
-    let mut y = [0.0; MAX_DOF];
-    for a in 0..n {
+    let mut y = [0.0; N];
+    for a in 0..N {
         let mut v = r[a];
         for k in 0..a {
             v -= g[a][k] * y[k];
         }
         y[a] = v / g[a][a];
     }
-    for a in (0..n).rev() {
+    for a in (0..N).rev() {
         let mut v = y[a];
-        for k in a + 1..n {
+        for k in a + 1..N {
             v -= g[k][a] * y[k];
         }
         y[a] = v / g[a][a];
     }
-    for i in 0..m {
+    for (i, col) in cols.iter().enumerate() {
         if free[i] {
-            let col = &s[i * n..(i + 1) * n];
             let mut v = 0.5 * (lo[i] + hi[i]);
-            for k in 0..n {
+            for k in 0..N {
                 v += col[k] * y[k];
             }
             tau[i] = v;
