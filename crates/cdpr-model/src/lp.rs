@@ -519,11 +519,15 @@ impl BoundedSimplex {
         status
     }
 
-    /// Stores the optimal basis for the next warm start (none when an artificial column is
-    /// still basic, i.e. a redundant row, or the solve did not end optimal).
+    /// Stores the optimal basis for the next warm start. A solve that did not end optimal
+    /// keeps the stored one (for the next, perhaps feasible, data); an optimal basis with an
+    /// artificial column (a redundant row) is not stored.
     fn save_basis(&mut self, p: usize, q: usize, status: LpStatus) {
+        if !self.warm || status != LpStatus::Optimal {
+            return;
+        }
         self.warm_shape = None;
-        if !self.warm || status != LpStatus::Optimal || self.basis[..p].iter().any(|&b| b >= q) {
+        if self.basis[..p].iter().any(|&b| b >= q) {
             return;
         }
         self.warm_basis[..p].copy_from_slice(&self.basis[..p]);

@@ -17,6 +17,12 @@
 //! allocation) and [`crate::reference::clarabel_solve`] to the interior-point
 //! oracle.
 //!
+//! The engine itself takes the closed form of one equality row (the planar line-WEC LP; the
+//! spatial point-mass connecting-path LP when its relaxed optimum meets the range row) and,
+//! when the workspace passed to [`BoxLp::solve_with`] has its warm start enabled (the
+//! planner's workspaces do, one per recurring LP of a cycle), starts phase 2 from the
+//! previous cycle's basis.
+//!
 //! One case is settled before the engine is called: without equality rows, the
 //! box optimum (every variable at the bound the sign of its cost selects) solves
 //! the problem whenever it satisfies the range row, as it is optimal for a

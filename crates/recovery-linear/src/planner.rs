@@ -117,8 +117,28 @@ pub struct LinearRecovery {
     speed_at_failure: f64,
     distributor: TensionDistributor,
     report: StepReport,
-    /// Workspace of the LP engine (reused by every solve of a cycle).
-    engine: BoundedSimplex,
+    /// Workspaces of the LP engine, one per recurring LP of a cycle (indexed by [`LpRole`]),
+    /// warm-started from that LP's previous basis.
+    engines: [BoundedSimplex; LpRole::COUNT],
+}
+
+/// The recurring LPs of a cycle, each with its own warm-started engine workspace.
+#[derive(Debug, Clone, Copy)]
+enum LpRole {
+    /// The WEC along a line, maximum.
+    LineMax = 0,
+    /// The WEC along a line, minimum.
+    LineMin = 1,
+    /// The connecting-path LP with the radial force cap.
+    ConnectingPathCapped = 2,
+    /// The connecting-path LP without the cap (or without the range row).
+    ConnectingPath = 3,
+    /// Static equilibrium and the braking fallback.
+    Other = 4,
+}
+
+impl LpRole {
+    const COUNT: usize = 5;
 }
 
 struct Line {
@@ -200,7 +220,11 @@ impl LinearRecovery {
             speed_at_failure: 0.0,
             distributor,
             report: StepReport::default(),
-            engine: BoundedSimplex::new(),
+            engines: std::array::from_fn(|_| {
+                let mut e = BoundedSimplex::new();
+                e.set_warm_start(true);
+                e
+            }),
         })
     }
 
@@ -522,7 +546,7 @@ impl LinearRecovery {
             lp.hi[k] = self.hi[i];
             lp.c[k] = row[k];
         }
-        let sol = self.solve(&lp);
+        let sol = self.solve(&lp, LpRole::Other);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
         } else {
@@ -612,21 +636,21 @@ impl LinearRecovery {
         let rw = self.force_row(&f.r).1;
         if let Some(cap) = self.settings.radial_force_max_n {
             lp.h_ineq_hi = cap - rw;
-            let sol = self.solve(&lp);
+            let sol = self.solve(&lp, LpRole::ConnectingPathCapped);
             if sol.status == LpStatus::Optimal {
                 self.scatter(&sol.x, out);
                 return (true, Phase::ConnectingPath);
             }
             lp.h_ineq_hi = f64::INFINITY;
         }
-        let sol = self.solve(&lp);
+        let sol = self.solve(&lp, LpRole::ConnectingPath);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
             return (true, Phase::ConnectingPath);
         }
         // fallback: maximal braking without the radial constraint, else lower bounds
         lp.has_ineq = false;
-        let sol = self.solve(&lp);
+        let sol = self.solve(&lp, LpRole::ConnectingPath);
         if sol.status == LpStatus::Optimal {
             self.scatter(&sol.x, out);
         } else {
@@ -639,14 +663,14 @@ impl LinearRecovery {
     fn line_wec(&mut self, d: &Vector3<f64>, moment: &[f64; 3]) -> Option<Line> {
         let (mut lp, dw) = self.build_line_lp(d, moment);
         let drow = lp.c;
-        let smax = self.solve(&lp);
+        let smax = self.solve(&lp, LpRole::LineMax);
         if smax.status != LpStatus::Optimal {
             return None;
         }
         for k in 0..self.n_active {
             lp.c[k] = -drow[k];
         }
-        let smin = self.solve(&lp);
+        let smin = self.solve(&lp, LpRole::LineMin);
         if smin.status != LpStatus::Optimal {
             return None;
         }
@@ -683,7 +707,7 @@ impl LinearRecovery {
     /// Static equilibrium feasible at the current pose (residual workspace membership).
     fn static_feasible(&mut self, moment: &[f64; 3]) -> bool {
         let lp = self.build_static_lp(moment);
-        self.solve(&lp).status == LpStatus::Optimal
+        self.solve(&lp, LpRole::Other).status == LpStatus::Optimal
     }
 
     /// The static tension distribution `S tau + w_ext = [0; moment]` in the box (zero objective).
@@ -726,16 +750,17 @@ impl LinearRecovery {
         Some(self.build_static_lp(&moment))
     }
 
-    /// Solves `lp` with the planner's engine workspace. The planner's LPs are built
-    /// from finite, validated data; should the engine still reject one, the
+    /// Solves `lp` with the planner's engine workspace for `role`. The planner's LPs are
+    /// built from finite, validated data; should the engine still reject one, the
     /// solution is reported not optimal and the caller falls back to safe tensions.
-    fn solve(&mut self, lp: &BoxLp) -> LpSolution {
-        lp.solve_with(&mut self.engine).unwrap_or(LpSolution {
-            status: LpStatus::Infeasible,
-            x: lp.lo,
-            objective: f64::NAN,
-            ineq_active: false,
-        })
+    fn solve(&mut self, lp: &BoxLp, role: LpRole) -> LpSolution {
+        lp.solve_with(&mut self.engines[role as usize])
+            .unwrap_or(LpSolution {
+                status: LpStatus::Infeasible,
+                x: lp.lo,
+                objective: f64::NAN,
+                ineq_active: false,
+            })
     }
 
     fn hold(
