@@ -144,6 +144,9 @@ impl Demo {
 
 /// Spawns `cdpr-guard run` (1 kHz daemon) on `instance`, recording to `mcap`.
 pub fn spawn_guard(robot: &Path, instance: &str, mcap: &Path, arm: bool, duration_s: f64) -> Child {
+    // the drive binary is built (on demand, possibly for minutes on a cold target) before any
+    // guard starts its run time, so a test's guard never spends it waiting for a build
+    drive_bin();
     let mut c = Command::new(guard_bin());
     c.env("CDPR_GUARD_NO_RT", "1")
         .arg("run")
