@@ -3,13 +3,12 @@
 //! sample-stream faults. Requirements: SUP-REQ-003..SUP-REQ-011 (see `docs/safety.md`).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod harness;
+
 use cdpr_drive_sim::{DriveSim, Fault, FaultKind, Publish, Scenario};
 use cdpr_guard::wire::{decode_sample, encode_command};
 use cdpr_wire::{EncoderSample, TensionCommand};
 use nalgebra::Vector3;
-use supervisor::exec::Bounds;
-use supervisor::kin::full_mask;
-use supervisor::plan::hold_margin;
 use supervisor::validate::Rejection;
 use supervisor::{
     CycleInput, CycleOutput, Mode, OperatorRequest, RecoveryPlanners, Supervisor, SupervisorConfig,
@@ -51,7 +50,12 @@ struct Run {
     modes: Vec<Mode>,
     final_p: Vector3<f64>,
     final_v: f64,
+    /// capacity margin of the rest point, N, by the independent oracle
+    /// (`harness::rest_point_check`: wrench zonotope of the cables the drive did not cut, at
+    /// the drive's true position)
     margin: f64,
+    /// the oracle's verdict: the remaining cables hold the platform at its true rest point
+    rest_held: bool,
 }
 
 fn run(sc: &Scenario, seed: u64) -> Run {
@@ -175,16 +179,12 @@ fn run(sc: &Scenario, seed: u64) -> Run {
     r.duplicates = ct.duplicates;
     r.final_p = Vector3::from(t.position_in_world_m);
     r.final_v = Vector3::from(t.velocity_in_world_m_s).norm();
-    if let Some((c, _)) = r.cut {
-        let healthy = full_mask(n) & !(1 << c);
-        let mut kernel = supervisor::kin::Kernel::new(&robot).unwrap();
-        r.margin = hold_margin(
-            &mut kernel,
-            &params,
-            healthy,
-            &Bounds::from_robot(&params, 0.0),
-            &r.final_p,
-        );
+    if r.cut.is_some() {
+        let detached: Vec<usize> = r.cuts.iter().map(|c| c.0).collect();
+        let (m, held) =
+            harness::rest_point_check(&robot, &t.position_in_world_m[..robot.dof()], &detached);
+        r.margin = m.margin;
+        r.rest_held = held;
     }
     r
 }
@@ -230,10 +230,10 @@ fn check_break_run(name: &str, r: &Run) -> u64 {
     );
     assert!(r.final_v < 0.05, "{name}: final speed {}", r.final_v);
     assert!(
-        r.margin >= -1e-6,
-        "{name}: rest point {:?} outside the residual workspace ({})",
-        r.final_p,
-        r.margin
+        r.rest_held,
+        "{name}: rest point {:?} outside the residual workspace of the cables not cut \
+         (capacity margin {} N)",
+        r.final_p, r.margin
     );
     latency
 }
@@ -253,8 +253,8 @@ fn shipped_break_scenarios_detect_name_recover_and_rest() {
         let r = run(&sc, sc.seed);
         let lat = check_break_run(name, &r);
         println!(
-            "{name}: latency {lat} cycles, plan {}, final {:?}",
-            r.plan, r.final_p
+            "{name}: latency {lat} cycles, plan {}, final {:?}, rest capacity margin {:.4} N",
+            r.plan, r.final_p, r.margin
         );
         if let Some(kind) = &sc.expected_recovery {
             assert_eq!(&r.plan, kind, "{name}: recovery branch");

@@ -14,9 +14,6 @@ use std::process::Command;
 mod harness;
 
 use cdpr_guard::summary::Summary;
-use supervisor::exec::Bounds;
-use supervisor::kin::full_mask;
-use supervisor::plan::hold_margin;
 
 /// Least fraction of its cycles on which the drive must receive a new command from the guard
 /// (the rest: the guard descheduled on the loaded 2-core host; 20 cycles in a row trip the
@@ -203,19 +200,19 @@ fn demo_two_processes_per_shipped_scenario() {
             v.iter().map(|x| x * x).sum::<f64>().sqrt() < 0.05,
             "{scenario}: truth speed {v:?}"
         );
-        let healthy = full_mask(params.n_cables) & !(1 << cable);
-        let mut kernel = supervisor::kin::Kernel::new(&model).unwrap();
-        let m = hold_margin(
-            &mut kernel,
-            &params,
-            healthy,
-            &Bounds::from_robot(&params, 0.0),
-            &nalgebra::Vector3::new(p[0], p[1], p[2]),
-        );
+        // independent oracle (not the core's hold check): the wrench zonotope of the cables
+        // the drive did not cut contains the origin at the true rest position
+        let detached: Vec<usize> = truth["cuts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["cable"].as_u64().unwrap() as usize)
+            .collect();
         assert!(
-            m >= -1e-6,
-            "{scenario}: truth rest point {p:?} outside the residual workspace"
+            detached.contains(&cable),
+            "{scenario}: truth cuts {detached:?}"
         );
+        harness::assert_rest_point_held(&model, &p, &detached, scenario);
         std::fs::remove_dir_all(&out).ok();
     }
 }

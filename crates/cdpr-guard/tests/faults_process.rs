@@ -2,8 +2,9 @@
 //! drive (`cdpr-drive-sim`) run as separate processes over iceoryx2 on a unique instance per
 //! test; the harness stops, kills and restarts them with signals, observes the wire from the
 //! test process and reads the daemon's MCAP back. Every test asserts and prints its figures:
-//! detection cycles, commands missed while alive (0), non-finite commands (0), commanded
-//! tensions outside bounds (0), time to safe state; and every daemon log replays bit for bit
+//! detection cycles, commands published while alive (counted by the test's wire observer or
+//! by the drive, never by the daemon itself: at least 95 % of the daemon's or the drive's
+//! cycles), non-finite commands (0), commanded tensions outside bounds (0), time to safe state; and every daemon log replays bit for bit
 //! (SUP-REQ-013). Requirements SUP-REQ-017..SUP-REQ-023 of `docs/safety.md`.
 //!
 //! Figures that depend on wall time (stall lengths, time to safe state) are printed, never
@@ -83,8 +84,32 @@ fn wait_armed(obs: &Observer, guard: &mut std::process::Child, drive: &mut std::
     }
 }
 
+/// Share of a daemon's logged cycles whose command the wire observer must see (it loses a
+/// frame only when descheduled for longer than its 8-frame queue lasts, 8 ms).
+const MIN_SEEN_FRACTION: f64 = 0.95;
+/// Share of the drive's cycles (first to last valid command) it must receive a command in
+/// (the same tolerance as `tests/e2e.rs`).
+const MIN_DRIVE_FRACTION: f64 = 0.95;
+
+/// Commands of the daemon of `log` seen by the wire observer (see
+/// [`harness::assert_commands_seen`]).
+fn commands_seen(what: &str, obs: &Observer, log: &LogContents) {
+    let seen = obs.commands.lock().unwrap().clone();
+    assert_commands_seen(&seen, obs.started_ns, log, MIN_SEEN_FRACTION, what);
+}
+
+/// Commands of a `cdpr-guard demo` run counted by its drive (truth.json).
+fn commands_received_by_drive(d: &Demo) {
+    assert_drive_received_commands(
+        &d.truth,
+        d.scenario.period_s,
+        MIN_DRIVE_FRACTION,
+        d.summary.counters.commands_sent,
+        &d.name,
+    );
+}
+
 fn common_figures(what: &str, f: &Figures) {
-    assert_eq!(f.commands_missed, 0, "{what}: commands missed");
     assert_eq!(f.non_finite, 0, "{what}: non-finite commands");
     assert_eq!(f.out_of_bounds, 0, "{what}: tensions outside bounds");
 }
@@ -145,6 +170,7 @@ fn drive_sigstop_stalls_short_tolerated_long_forces_latched_safe_stop() {
     let f = figures(&log, &bounds(&model));
     println!("stall figures: {f:?}");
     common_figures("stall", &f);
+    commands_seen("stall", &obs, &log);
     let mode_at = |k: usize| log.cycles[k].1.supervisor_mode.clone();
     for (i, (ms, t0, t1)) in windows.iter().enumerate() {
         let k0 = last_sample_before(&log, *t0);
@@ -295,6 +321,7 @@ fn drive_sigkill_and_restart_safe_stops_and_never_resumes() {
     let f = figures(&log, &bounds(&model));
     println!("drive kill figures: {f:?}");
     common_figures("drive kill", &f);
+    commands_seen("drive kill", &obs, &log);
     let k0 = last_sample_before(&log, t_kill);
     let s1 = log.cycles[k0].0.session_id;
     // first reaction: SafeStop (dead node polled, or 100 empty cycles) or, when the new
@@ -401,6 +428,7 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
     obs.finish();
     let samples = obs.samples.lock().unwrap().clone();
     let commands = obs.commands.lock().unwrap().clone();
+    let observer_started_ns = obs.started_ns;
     drop(obs);
     sleep_ms(200);
     let after = ipc_resources(&inst);
@@ -459,6 +487,13 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
     let f1 = figures(&l1, &bounds(&model));
     println!("killed daemon log figures: {f1:?}");
     common_figures("killed daemon", &f1);
+    assert_commands_seen(
+        &commands,
+        observer_started_ns,
+        &l1,
+        MIN_SEEN_FRACTION,
+        "killed daemon",
+    );
     let n1 = assert_replays(&m1, &model, "killed daemon");
     let lost_ms = (t_kill - l1.cycles.last().unwrap().0.now_ns) as f64 * 1e-6;
     println!(
@@ -471,6 +506,13 @@ fn daemon_sigkill_drive_watchdog_stops_restart_is_disarmed_shm_baseline() {
     let f2 = figures(&l2, &bounds(&model));
     println!("restarted daemon figures: {f2:?}");
     common_figures("restarted daemon", &f2);
+    assert_commands_seen(
+        &commands,
+        observer_started_ns,
+        &l2,
+        MIN_SEEN_FRACTION,
+        "restarted daemon",
+    );
     assert!(l2.cycles.len() > 500);
     for (k, (_, c, ..)) in l2.cycles.iter().enumerate() {
         assert_eq!(c.supervisor_mode, "Disarmed", "restarted daemon cycle {k}");
@@ -502,6 +544,7 @@ fn second_command_publisher_and_second_drive_are_refused() {
     let sc = config("scenarios/rel_flight.toml");
     let mut guard = spawn_guard(&rp, &inst, &mcap, true, 4.0);
     let mut drive = spawn_drive(&sc, &rp, &inst, &out.join("truth.json"), 12.0);
+    let mut obs = Observer::start(&inst, model.config_hash());
     sleep_ms(1500);
     let mut g2 = spawn_guard(&rp, &inst, &out.join("intruder.mcap"), true, 2.0);
     let code = wait_exit(&mut g2, 10.0);
@@ -530,6 +573,8 @@ fn second_command_publisher_and_second_drive_are_refused() {
     let f = figures(&log, &bounds(&model));
     println!("first daemon figures: {f:?}");
     common_figures("first daemon", &f);
+    obs.finish();
+    commands_seen("first daemon", &obs, &log);
     let sessions: std::collections::BTreeSet<u64> = log
         .cycles
         .iter()
@@ -593,6 +638,7 @@ fn wrong_config_hash_and_foreign_session_are_rejected() {
         d.summary.counters
     );
     common_figures("fault_duplicate_gap", &f);
+    commands_received_by_drive(&d);
     let c = &d.summary.counters;
     // 2 bit flips + 2 wrong hashes, at least (more when the host delays the drive)
     assert!(c.invalid_samples >= 4, "{c:?}");
@@ -706,8 +752,9 @@ fn second_cut_during_recovery_goes_to_safe_stop() {
         let f = figures(&log, &bounds(&d.robot));
         let cut2_s = d.truth["cuts"][1]["at_s"].as_f64().unwrap_or(f64::INFINITY);
         let tripped = d.truth["watchdog_tripped_at_s"].as_f64();
-        // a discarded attempt must still be safe: no missed, non-finite or out-of-bounds
-        // command (a rerun never hides a safety failure)
+        // a discarded attempt must still be safe: no non-finite or out-of-bounds command (a
+        // rerun never hides a safety failure); the commands the drive received are checked
+        // on the kept run (a tripped drive watchdog, the reason for a rerun, is 20 missing)
         common_figures(&format!("rel_second_cut attempt {attempt}"), &f);
         match tripped {
             Some(t) if attempt < 2 && f.breaks.len() < 2 && t < cut2_s + 0.5 => {
@@ -723,6 +770,7 @@ fn second_cut_during_recovery_goes_to_safe_stop() {
     };
     println!("rel_second_cut figures: {f:?}");
     common_figures("rel_second_cut", &f);
+    commands_received_by_drive(&d);
     let cuts = d.truth["cuts"].as_array().unwrap();
     if f.breaks.len() < 2 {
         // say what ended the run instead (the failure below is the detector's)
@@ -783,6 +831,7 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
     let f = figures(&log, &bounds(&d.robot));
     println!("prototype figures: {f:?}");
     common_figures("prototype", &f);
+    commands_received_by_drive(&d);
     let (kb, cable) = f.breaks[0];
     assert_eq!(cable, 1, "the cut cable is named first");
     let (kp, kind) = &f.plans[0];
@@ -866,6 +915,7 @@ fn slipping_cable_is_named_and_recovered() {
     let f = figures(&log, &bounds(&d.robot));
     println!("rel_slip_cable figures: {f:?}");
     common_figures("rel_slip_cable", &f);
+    commands_received_by_drive(&d);
     let (kb, cable) = f.breaks[0];
     let seq = log.cycles[..=kb]
         .iter()
@@ -900,6 +950,7 @@ fn in_place_drive_restart_disarms() {
     let f = figures(&log, &bounds(&d.robot));
     println!("rel_drive_restart figures: {f:?}");
     common_figures("rel_drive_restart", &f);
+    commands_received_by_drive(&d);
     let s0 = log
         .cycles
         .iter()
@@ -975,6 +1026,7 @@ fn daemon_sigstop_freeze_is_survived() {
     let f = figures(&log, &bounds(&model));
     println!("daemon freeze figures: {f:?}, counters {:?}", log.counters);
     common_figures("daemon freeze", &f);
+    commands_seen("daemon freeze", &obs, &log);
     let c = log.counters.as_ref().expect("counters logged");
     assert_eq!(
         c.invalid_samples, 0,

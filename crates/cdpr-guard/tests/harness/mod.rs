@@ -282,6 +282,10 @@ pub struct Observer {
     pub commands: Arc<Mutex<Vec<SeenCommand>>>,
     /// Statuses seen.
     pub statuses: Arc<Mutex<Vec<SeenStatus>>>,
+    /// Observer time at which its subscribers were up, ns (CLOCK_MONOTONIC, read by the
+    /// observer thread right after creating them): it can see only frames published after
+    /// this, and every frame published after it reaches its queues.
+    pub started_ns: u64,
 }
 
 impl Observer {
@@ -307,7 +311,8 @@ impl Observer {
                 let sub_c = cs.subscriber_builder().create().unwrap();
                 let ms = cdpr_wire::open_status_service(&node, &names, hash).unwrap();
                 let sub_m = ms.subscriber_builder().create().unwrap();
-                ready_tx.send(()).unwrap();
+                // every frame published from now on reaches the subscribers
+                ready_tx.send(cdpr_wire::monotonic_ns()).unwrap();
                 while !st2.load(Ordering::Relaxed) {
                     while let Ok(Some(s)) = sub_s.receive() {
                         let f: &EncoderSample = &s;
@@ -342,8 +347,9 @@ impl Observer {
                 }
             })
             .unwrap();
-        ready_rx.recv_timeout(Duration::from_secs(10)).unwrap();
+        let started_ns = ready_rx.recv_timeout(Duration::from_secs(10)).unwrap();
         Observer {
+            started_ns,
             stop,
             thread: Some(thread),
             samples,
@@ -427,8 +433,6 @@ pub fn ipc_resources(instance: &str) -> (usize, usize) {
 pub struct Figures {
     /// Cycles logged.
     pub cycles: usize,
-    /// Cycles without a command (core counters: cycles - commands_sent).
-    pub commands_missed: u64,
     /// Commands with a non-finite tension or torque.
     pub non_finite: usize,
     /// Non-Monitor commands with a healthy cable outside its bounds or a broken cable != 0.
@@ -478,9 +482,6 @@ pub fn figures(log: &LogContents, bounds: &[(f64, f64)]) -> Figures {
         if cmd.mode != "Monitor" && out_of_bounds(cmd, bounds, &broken) {
             f.out_of_bounds += 1;
         }
-    }
-    if let Some(c) = &log.counters {
-        f.commands_missed = c.cycles - c.commands_sent;
     }
     f
 }
@@ -593,4 +594,145 @@ pub fn assert_drive_received_commands(
         received <= guard_sent,
         "{what}: the drive received {received} commands, the guard sent {guard_sent}"
     );
+}
+
+/// Asserts that the daemon of `log` published a command on (nearly) every cycle, counted by
+/// the test's wire observer (`seen`: its commands; `observer_started_ns`: when it subscribed),
+/// not by the core (whose `commands_sent` is incremented on every step, so
+/// `cycles - commands_sent == 0` holds by construction). Window: from the later of the first
+/// logged cycle and the observer's start to the last logged cycle (daemon clock =
+/// CLOCK_MONOTONIC = observer clock). In the window the observer must have received at least
+/// `min_fraction` of the logged cycles (it drains its queue of
+/// `Qos::COMMANDS.subscriber_max_buffer_size` frames every 0.2 ms: a frame is lost only if
+/// the observer thread is descheduled for longer than that queue lasts, and the last
+/// commands of the window may arrive after its end) and at most the logged cycles plus one
+/// queue of frames published before the window plus the records the recorder dropped (a
+/// command nobody published cannot be seen). Returns `(seen, cycles)` in the window.
+pub fn assert_commands_seen(
+    seen: &[SeenCommand],
+    observer_started_ns: u64,
+    log: &LogContents,
+    min_fraction: f64,
+    what: &str,
+) -> (usize, usize) {
+    let first = log.cycles.first().expect("cycles logged").0.now_ns;
+    let end = log.cycles.last().unwrap().0.now_ns;
+    let start = first.max(observer_started_ns);
+    assert!(
+        start < end,
+        "{what}: the observer started after the daemon's last cycle"
+    );
+    let cycles = log
+        .cycles
+        .iter()
+        .filter(|c| (start..=end).contains(&c.0.now_ns))
+        .count();
+    let n_seen = seen
+        .iter()
+        .filter(|c| (start..=end).contains(&c.rx_ns))
+        .count();
+    let drops = log.counters.as_ref().map_or(0, |c| c.recorder_drops) as usize;
+    let queue = cdpr_wire::Qos::COMMANDS.subscriber_max_buffer_size;
+    println!(
+        "{what}: the observer saw {n_seen} commands in {cycles} logged daemon cycles \
+         ({:.2} %) over {:.3} s (recorder drops {drops})",
+        100.0 * n_seen as f64 / cycles.max(1) as f64,
+        (end - start) as f64 * 1e-9
+    );
+    assert!(cycles > 0, "{what}: no logged cycle while the observer ran");
+    assert!(
+        n_seen as f64 >= min_fraction * cycles as f64,
+        "{what}: the observer saw {n_seen} commands in {cycles} daemon cycles (< {min_fraction})"
+    );
+    assert!(
+        n_seen <= cycles + queue + drops,
+        "{what}: the observer saw {n_seen} commands, the daemon logged {cycles} cycles"
+    );
+    (n_seen, cycles)
+}
+
+/// Independent rest-point oracle (not the core's `supervisor::plan::hold_margin`, which runs
+/// the same tension distribution the core uses to decide Hold): the capacity margin, N, of
+/// the available wrench zonotope of the cables still attached (all but `detached`) at the
+/// true platform position `p_in_world_m` (the drive's ground truth), with gravity as the
+/// external wrench, by hyperplane shifting (`wec_zonotope`). The structure matrix is built
+/// here from the anchors (unit vectors from the point mass to each pulley exit point), not
+/// by the core's kinematics. `Inside` with margin >= 0: the remaining cables can hold the
+/// platform at rest within their tension bounds; `Outside`: margin < 0 is minus the largest
+/// half-space violation. Point-mass robots only (the truth gives no orientation).
+pub fn rest_capacity_margin(
+    robot: &cdpr_model::Robot,
+    p_in_world_m: &[f64],
+    detached: &[usize],
+) -> wec_zonotope::MarginResult {
+    use cdpr_model::MotionType;
+    assert!(
+        matches!(
+            robot.motion(),
+            MotionType::PlanarPointMass | MotionType::SpatialPointMass
+        ),
+        "{}: the rest-point oracle needs a point mass",
+        robot.name()
+    );
+    let n = robot.dof();
+    let attached: Vec<&cdpr_model::Cable> = robot
+        .cables()
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !detached.contains(i))
+        .map(|(_, c)| c)
+        .collect();
+    let m = attached.len();
+    let s = nalgebra::DMatrix::from_fn(n, m, |r, c| {
+        let d: Vec<f64> = (0..n)
+            .map(|k| attached[c].anchor_in_world[k] - p_in_world_m[k])
+            .collect();
+        d[r] / d.iter().map(|x| x * x).sum::<f64>().sqrt()
+    });
+    let lo: Vec<f64> = attached.iter().map(|c| c.tension_min_n).collect();
+    let hi: Vec<f64> = attached.iter().map(|c| c.tension_max_n).collect();
+    let g = robot.gravity_in_world_m_s2() * robot.mass_kg();
+    let w_ext: Vec<f64> = (0..n).map(|k| g[k]).collect();
+    let mut z = wec_zonotope::WrenchZonotope::new(n, m).unwrap();
+    z.compute(s.as_view(), &lo, &hi, Some(&w_ext)).unwrap();
+    z.capacity_margin(None).unwrap()
+}
+
+/// Whether the oracle [`rest_capacity_margin`] holds the rest point: inside the zonotope
+/// (margin >= -1e-6 (1 + |m g|) N, the relative tolerance of a solver round-off), or on a
+/// flat zonotope exertable. Returns the oracle's result and the verdict.
+pub fn rest_point_check(
+    robot: &cdpr_model::Robot,
+    p_in_world_m: &[f64],
+    detached: &[usize],
+) -> (wec_zonotope::MarginResult, bool) {
+    let r = rest_capacity_margin(robot, p_in_world_m, detached);
+    let weight_n = (robot.gravity_in_world_m_s2() * robot.mass_kg()).norm();
+    let held = match r.status {
+        wec_zonotope::MarginStatus::Degenerate { feasible } => feasible,
+        _ => r.margin >= -1e-6 * (1.0 + weight_n),
+    };
+    (r, held)
+}
+
+/// Asserts [`rest_point_check`] and prints the margin; returns it, N.
+pub fn assert_rest_point_held(
+    robot: &cdpr_model::Robot,
+    p_in_world_m: &[f64],
+    detached: &[usize],
+    what: &str,
+) -> f64 {
+    let (r, held) = rest_point_check(robot, p_in_world_m, detached);
+    println!(
+        "{what}: rest point {p_in_world_m:?} without cables {detached:?}: capacity margin {:.4} N \
+         ({:?}, face {:?})",
+        r.margin, r.status, r.face
+    );
+    assert!(
+        held,
+        "{what}: rest point {p_in_world_m:?} outside the residual workspace of the cables \
+         still attached: capacity margin {} N ({:?})",
+        r.margin, r.status
+    );
+    r.margin
 }
