@@ -302,8 +302,8 @@ impl TensionDistributor {
 
 /// Closed form on the free cables: `tau_A = tau_m + S_A^T (S_A S_A^T)^-1 (w' - S_A tau_m)`,
 /// with the other cables at their current (bound, or 0 for inactive) values in `tau`; `s`
-/// column-major n x m. False if `S_A S_A^T` is numerically singular (Cholesky pivot below
-/// `1e-13` times its trace). Dispatches to a fixed-size kernel per n (1..=MAX_DOF).
+/// column-major n x m. False if `S_A S_A^T` is numerically singular (an LDL^T pivot, i.e. a
+/// squared Cholesky pivot, at most `1e-13` times its trace). Dispatches to a fixed-size kernel per n (1..=MAX_DOF).
 #[allow(clippy::too_many_arguments)]
 fn closed_form(
     s: &[f64],
@@ -327,9 +327,8 @@ fn closed_form(
 }
 
 /// [`closed_form`] for `N` wrench components: the Gram matrix `S_A S_A^T` (N x N, lower
-/// triangle), its Cholesky factor and both triangular solves on fixed-size arrays, the same
-/// operations in the same order as a loop over a runtime n (identical results), unrolled by
-/// the compiler. False also when `s` is shorter than `N * m`.
+/// triangle), its LDL^T factors and the triangular solves on fixed-size arrays (unrolled by
+/// the compiler). False also when `s` is shorter than `N * m`.
 fn closed_form_n<const N: usize>(
     s: &[f64],
     m: usize,
@@ -365,42 +364,48 @@ fn closed_form_n<const N: usize>(
             }
         }
     }
-    // Cholesky G = L L^T (lower triangle in place).
+    // LDL^T: G = L D L^T with L unit lower triangular (below the diagonal of `g`, in place),
+    // `e[a][c] = L[a][c] D[c]`; one reciprocal per pivot, no square root. The pivot `d[a]` is
+    // the Schur complement a Cholesky factor would take the root of.
     let mut trace = 0.0;
     for a in 0..N {
         trace += g[a][a];
     }
+    let mut e = [[0.0; N]; N];
+    let mut inv_d = [0.0; N];
     for a in 0..N {
-        for c in 0..=a {
+        for c in 0..a {
             let mut v = g[a][c];
             for k in 0..c {
-                v -= g[a][k] * g[c][k];
+                v -= e[a][k] * g[c][k];
             }
-            if a == c {
-                if v.is_nan() || v <= 1e-13 * trace {
-                    return false;
-                }
-                g[a][a] = v.sqrt();
-            } else {
-                g[a][c] = v / g[c][c];
-            }
+            e[a][c] = v;
+            g[a][c] = v * inv_d[c];
         }
+        let mut d = g[a][a];
+        for k in 0..a {
+            d -= e[a][k] * g[a][k];
+        }
+        if d.is_nan() || d <= 1e-13 * trace {
+            return false;
+        }
+        inv_d[a] = 1.0 / d;
     }
-    // y = G^-1 r
+    // y = G^-1 r: L z = r, then L^T y = D^-1 z
     let mut y = [0.0; N];
     for a in 0..N {
         let mut v = r[a];
         for k in 0..a {
             v -= g[a][k] * y[k];
         }
-        y[a] = v / g[a][a];
+        y[a] = v;
     }
     for a in (0..N).rev() {
-        let mut v = y[a];
+        let mut v = y[a] * inv_d[a];
         for k in a + 1..N {
             v -= g[k][a] * y[k];
         }
-        y[a] = v / g[a][a];
+        y[a] = v;
     }
     for (i, col) in cols.iter().enumerate() {
         if free[i] {
