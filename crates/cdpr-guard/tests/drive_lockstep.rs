@@ -143,10 +143,11 @@ fn run(sc: &Scenario, seed: u64) -> Run {
                 r.breaks.push((i, s.seq, out.status.mode));
             }
             if matches!(out.status.mode, Mode::Recovery(_) | Mode::Hold(_)) {
-                for i in 0..n {
-                    let cp = &params.cables[i];
+                // bounds from the robot file, cables the drive cut (its ground truth, not the
+                // core's detected cable) exempt
+                for (i, cp) in robot.cables().iter().enumerate() {
                     let t = c.tension_n[i];
-                    if Some(i) != out.status.detected_cable
+                    if !sim.truth().cuts.iter().any(|cut| cut.cable == i)
                         && (t < cp.tension_min_n - 1e-9 || t > cp.tension_max_n + 1e-9)
                     {
                         r.out_of_bounds += 1;

@@ -95,7 +95,6 @@ fn demo_two_processes_per_shipped_scenario() {
         let model =
             cdpr_model::Robot::from_toml_path(r.join(format!("configs/robots/{robot}.toml")))
                 .unwrap();
-        let (params, _) = supervisor::model::params_from_robot(&model).unwrap();
         let cable = s.injected_cable.expect("scenario cuts a cable");
         let sc = cdpr_drive_sim::Scenario::from_toml_path(
             r.join(format!("configs/scenarios/{scenario}.toml")),
@@ -121,11 +120,11 @@ fn demo_two_processes_per_shipped_scenario() {
             s.counters.commands_sent,
             scenario,
         );
-        for i in 0..params.n_cables {
+        // bounds from the robot file (not the core's parameters)
+        for (i, c) in model.cables().iter().enumerate() {
             if i == cable {
                 continue;
             }
-            let c = &params.cables[i];
             assert!(
                 s.tension_min_n[i] >= c.tension_min_n - 1e-9
                     && s.tension_max_n[i] <= c.tension_max_n + 1e-9,
