@@ -208,3 +208,105 @@ fn robot_level_distribution_is_exact() {
     );
     assert!(feasible > 300 && infeasible > 100 && by_fallback >= 3 && masked > 100);
 }
+
+/// The closed form for every size the distributor takes (n = 1..=6 wrench components, each
+/// with its own fixed-size kernel, m from n to 12 cables) against an SVD pseudo-inverse of
+/// nalgebra: with bounds wide enough, `tau = tau_m + S^+ (w - S tau_m)` (the minimum-norm
+/// deviation from the mid tensions) is the answer, reported as `ClosedForm`; with bounds that
+/// cut into that solution the improved closed form or the fallback still meets `S tau = w`
+/// within the bounds whenever Clarabel finds a strictly feasible margin.
+#[test]
+fn closed_form_matches_the_pseudo_inverse_for_every_size() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let (mut closed, mut improved) = (0, 0);
+    for n in 1..=6 {
+        for m in [n, n + 1, n + 2, (n + 5).min(12), 12] {
+            let mut dist = TensionDistributor::new(n, m).unwrap();
+            for case in 0..20 {
+                let s: Vec<f64> = (0..n * m).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let sm = nalgebra::DMatrix::from_column_slice(n, m, &s);
+                let sv = sm.singular_values();
+                let (smax, smin) = (sv.max(), sv.min());
+                if smin < 0.05 * smax {
+                    continue; // ill-conditioned draw: the tolerance below would not hold
+                }
+                let lo: Vec<f64> = (0..m).map(|_| rng.random_range(10.0..50.0)).collect();
+                let hi: Vec<f64> = lo
+                    .iter()
+                    .map(|l| l + rng.random_range(50.0..500.0))
+                    .collect();
+                let mid = nalgebra::DVector::from_iterator(
+                    m,
+                    lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)),
+                );
+                // wrench of a tension vector near the middle of the box
+                let t0 = nalgebra::DVector::from_iterator(
+                    m,
+                    (0..m).map(|i| mid[i] + rng.random_range(-0.1..0.1) * (hi[i] - lo[i])),
+                );
+                let w = &sm * &t0;
+                let pinv = sm.clone().pseudo_inverse(1e-12).unwrap();
+                let oracle = &mid + &pinv * (&w - &sm * &mid);
+                let mut tau = vec![f64::NAN; m];
+                let r = dist
+                    .distribute_slice(&s, &lo, &hi, w.as_slice(), all_cables(m), &mut tau)
+                    .unwrap();
+                assert_eq!(
+                    r.status,
+                    DistributionStatus::Feasible,
+                    "n {n} m {m} case {case}"
+                );
+                let inside = (0..m).all(|i| oracle[i] >= lo[i] && oracle[i] <= hi[i]);
+                if inside {
+                    closed += 1;
+                    assert_eq!(r.method, DistributionMethod::ClosedForm, "n {n} m {m}");
+                    for i in 0..m {
+                        assert!(
+                            (tau[i] - oracle[i]).abs() < 1e-9 * hi[i],
+                            "n {n} m {m} case {case} cable {i}: {} vs {}",
+                            tau[i],
+                            oracle[i]
+                        );
+                    }
+                }
+                // narrower bounds around t0 (still feasible), one side of each cable 0.1 to 1 N
+                // from t0, the other 5 to 50 N: the mid tensions move away from t0 and the
+                // closed form is cut
+                let (mut lo2, mut hi2) = (vec![0.0; m], vec![0.0; m]);
+                for i in 0..m {
+                    let (near, far) = (rng.random_range(0.1..1.0), rng.random_range(5.0..50.0));
+                    if rng.random_bool(0.5) {
+                        (lo2[i], hi2[i]) = (t0[i] - near, t0[i] + far);
+                    } else {
+                        (lo2[i], hi2[i]) = (t0[i] - far, t0[i] + near);
+                    }
+                }
+                let r2 = dist
+                    .distribute_slice(&s, &lo2, &hi2, w.as_slice(), all_cables(m), &mut tau)
+                    .unwrap();
+                if r2.method == DistributionMethod::ImprovedClosedForm {
+                    improved += 1;
+                }
+                let t = margin(&s, n, m, &lo2, &hi2, w.as_slice(), all_cables(m)).unwrap();
+                if t > 1e-6 {
+                    assert_eq!(r2.status, DistributionStatus::Feasible, "n {n} m {m}");
+                }
+                if r2.status == DistributionStatus::Feasible {
+                    let wn = w.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+                    for q in 0..n {
+                        let sq: f64 = (0..m).map(|i| s[i * n + q] * tau[i]).sum();
+                        assert!((sq - w[q]).abs() < 1e-8 * wn, "n {n} m {m} row {q}");
+                    }
+                    for i in 0..m {
+                        assert!(
+                            tau[i] >= lo2[i] && tau[i] <= hi2[i],
+                            "n {n} m {m} cable {i}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!("closed form vs pseudo-inverse {closed}, improved closed form {improved}");
+    assert!(closed > 200 && improved > 20);
+}
