@@ -303,7 +303,8 @@ impl TensionDistributor {
 /// Closed form on the free cables: `tau_A = tau_m + S_A^T (S_A S_A^T)^-1 (w' - S_A tau_m)`,
 /// with the other cables at their current (bound, or 0 for inactive) values in `tau`; `s`
 /// column-major n x m. False if `S_A S_A^T` is numerically singular (an LDL^T pivot, i.e. a
-/// squared Cholesky pivot, at most `1e-13` times its trace). Dispatches to a fixed-size kernel per n (1..=MAX_DOF).
+/// squared Cholesky pivot, at most `1e-13` times its trace). Dispatches to a fixed-size
+/// kernel per n (1..=MAX_DOF).
 #[allow(clippy::too_many_arguments)]
 fn closed_form(
     s: &[f64],
