@@ -256,9 +256,12 @@ fn bench(c: &mut Criterion) {
         };
         assert_eq!(check.plan().kind, expected, "{name}: branch under test");
         group.bench_function(format!("{name}/break_cycle_with_planning"), |b| {
-            b.iter_batched(
+            // by reference: the cycle runs in place, as in the daemon; moving the (large,
+            // workspace-holding) supervisor into the routine or dropping it there is not part
+            // of a break cycle and used to dominate this measurement
+            b.iter_batched_ref(
                 || primed.clone(),
-                |mut s| {
+                |s| {
                     let st = s.step(
                         &CycleInput::with_sample(second),
                         second.t_mono_ns + 100_000,
