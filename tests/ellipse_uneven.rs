@@ -13,7 +13,8 @@ use supervisor::output::PlanKind;
 use supervisor::recovery::RecoveryPlanners;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    // the root package: its manifest directory is the repository root
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn robot() -> cdpr_model::Robot {
