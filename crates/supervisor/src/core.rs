@@ -365,6 +365,19 @@ impl Supervisor {
         }
     }
 
+    /// The rotational part of the pose and twist estimates as 3-vectors (world frame):
+    /// rotation vector, rad, and angular velocity, rad/s; zero for point masses.
+    fn orientation_and_rate(&self) -> ([f64; 3], [f64; 3]) {
+        match self.motion {
+            MotionType::PlanarRigidBody => ([0.0, 0.0, self.pose[2]], [0.0, 0.0, self.twist[2]]),
+            MotionType::SpatialRigidBody => (
+                [self.pose[3], self.pose[4], self.pose[5]],
+                [self.twist[3], self.twist[4], self.twist[5]],
+            ),
+            _ => ([0.0; 3], [0.0; 3]),
+        }
+    }
+
     fn initial_guess(&self) -> [f64; MAX_DOF] {
         let mut c = [0.0; MAX_DOF];
         for k in 0..self.motion.point_dim() {
@@ -575,6 +588,9 @@ impl Supervisor {
         out.estimate.fresh = accepted.is_some();
         out.estimate.position_m = self.p.into();
         out.estimate.velocity_m_s = self.v.into();
+        let (orientation, angular_rate) = self.orientation_and_rate();
+        out.estimate.orientation_rad = orientation;
+        out.estimate.angular_rate_rad_s = angular_rate;
         out.estimate.fk_residual_m = fk_res;
         out.events = ev;
         out.counters = self.counters;

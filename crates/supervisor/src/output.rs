@@ -193,6 +193,11 @@ pub struct Estimate {
     pub position_m: [f64; 3],
     /// Velocity in the world frame, m/s.
     pub velocity_m_s: [f64; 3],
+    /// Orientation of the platform frame in the world frame as a rotation vector
+    /// (axis x angle), rad: `[0, 0, theta]` for a planar rigid body, zero for point masses.
+    pub orientation_rad: [f64; 3],
+    /// Angular velocity of the platform in the world frame, rad/s (zero for point masses).
+    pub angular_rate_rad_s: [f64; 3],
     /// RMS length residual of the full FK fit, m.
     pub fk_residual_m: f64,
 }

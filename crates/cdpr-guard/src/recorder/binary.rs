@@ -21,7 +21,7 @@ use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
 
 /// Version of this encoding, the first two bytes of every encoded record.
-pub const ENCODING_VERSION: u16 = 1;
+pub const ENCODING_VERSION: u16 = 2;
 
 const SAMPLE_BYTES: usize = 5 * 8 + 4 * 8 * MAX_CABLES;
 const INPUT_BYTES: usize = 1 + SAMPLE_BYTES + 1 + 1 + 1;
@@ -30,7 +30,7 @@ const OPT_USIZE_BYTES: usize = 1 + 8;
 const COMMAND_BYTES: usize = 1 + 8 + 8 + 2 * 8 * MAX_CABLES;
 const READINESS_BYTES: usize = 8 + MAX_CABLES + 2 * 8 * MAX_CABLES + 1;
 const STATUS_BYTES: usize = MODE_BYTES + OPT_USIZE_BYTES + 1 + READINESS_BYTES + 1 + 1;
-const ESTIMATE_BYTES: usize = 1 + 3 * 8 + 3 * 8 + 8;
+const ESTIMATE_BYTES: usize = 1 + 4 * 3 * 8 + 8;
 const RESIDUALS_BYTES: usize = 8 + 3 * 8 * MAX_CABLES + 4 * MAX_CABLES;
 const REJECTION_BYTES: usize = 1 + 1 + 8;
 const EVENTS_BYTES: usize = 1 + MODE_BYTES + OPT_USIZE_BYTES + 1 + REJECTION_BYTES + 2 + 1;
@@ -279,11 +279,15 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
         fresh,
         position_m,
         velocity_m_s,
+        orientation_rad,
+        angular_rate_rad_s,
         fk_residual_m,
     } = estimate;
     w.b(*fresh);
     w.fs(position_m);
     w.fs(velocity_m_s);
+    w.fs(orientation_rad);
+    w.fs(angular_rate_rad_s);
     w.f(*fk_residual_m);
     let Residuals {
         n_cables,
@@ -556,6 +560,8 @@ fn decode_output(r: &mut In<'_>) -> R<CycleOutput> {
         fresh: r.b("estimate.fresh")?,
         position_m: r.fs(),
         velocity_m_s: r.fs(),
+        orientation_rad: r.fs(),
+        angular_rate_rad_s: r.fs(),
         fk_residual_m: r.f(),
     };
     let n_cables = r.us();
