@@ -273,13 +273,13 @@ fn encoded_size_is_the_field_sum() {
     let input = 1 + sample + 3;
     let command = 1 + 8 + 8 + 2 * 8 * m;
     let status = 9 + 9 + 1 + (8 + m + 2 * 8 * m + 1) + 1 + 1;
-    let estimate = 1 + 48 + 8;
+    let estimate = 1 + 4 * 3 * 8 + 8;
     let residuals = 8 + 3 * 8 * m + 4 * m;
     let events = 1 + 9 + 9 + 1 + 10 + 3;
     let counters = 10 * 8;
     let total = 2 + 8 + input + command + status + estimate + residuals + events + counters + 24;
     assert_eq!(CYCLE_RECORD_BYTES, total);
-    assert_eq!(total, 1419);
+    assert_eq!(total, 1467);
 }
 
 #[test]
@@ -316,7 +316,7 @@ fn an_undefined_code_names_its_field_and_offset() {
         decode(&bad[..n]),
         Err(DecodeError::Version {
             got: 9,
-            expected: 1
+            expected: 2
         })
     );
     assert_eq!(
