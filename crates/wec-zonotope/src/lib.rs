@@ -44,6 +44,7 @@ mod linalg;
 mod lp;
 mod map;
 mod margin;
+pub mod residual_table;
 mod validate;
 mod wec;
 mod zonotope;
