@@ -231,10 +231,15 @@ pub struct EstimateMsg {
     pub sample_t_ns: u64,
     /// Fresh this cycle.
     pub fresh: bool,
-    /// Position, m.
+    /// Position, world frame, m.
     pub position_m: [f64; 3],
-    /// Velocity, m/s.
+    /// Velocity, world frame, m/s.
     pub velocity_m_s: [f64; 3],
+    /// Orientation of the platform frame in the world frame as a rotation vector (axis x
+    /// angle), rad: `[0, 0, theta]` for a planar rigid body, zero for a point mass.
+    pub orientation_rad: [f64; 3],
+    /// Angular velocity of the platform, world frame, rad/s (zero for a point mass).
+    pub angular_rate_rad_s: [f64; 3],
     /// Plan reference position, m (null when none).
     pub reference_m: [Option<f64>; 3],
     /// FK residual, m (null when not computed).
@@ -280,10 +285,14 @@ pub struct PlanMsg {
     pub kind: String,
     /// Failed cable.
     pub cable: Option<usize>,
-    /// Failure position, m.
+    /// Failure position, world frame, m.
     pub failure_position_m: [f64; 3],
-    /// Failure velocity, m/s.
+    /// Failure velocity, world frame, m/s.
     pub failure_velocity_m_s: [f64; 3],
+    /// Failure orientation, rotation vector platform -> world, rad.
+    pub failure_orientation_rad: [f64; 3],
+    /// Failure angular velocity, world frame, rad/s.
+    pub failure_angular_rate_rad_s: [f64; 3],
 }
 
 /// `/readiness` message.
@@ -348,6 +357,8 @@ impl EstimateMsg {
             fresh: o.estimate.fresh,
             position_m: o.estimate.position_m,
             velocity_m_s: o.estimate.velocity_m_s,
+            orientation_rad: o.estimate.orientation_rad,
+            angular_rate_rad_s: o.estimate.angular_rate_rad_s,
             reference_m: o.reference_m.map(opt),
             fk_residual_m: opt(o.estimate.fk_residual_m),
         }
@@ -396,6 +407,8 @@ impl PlanMsg {
             cable: o.status.detected_cable,
             failure_position_m: o.estimate.position_m,
             failure_velocity_m_s: o.estimate.velocity_m_s,
+            failure_orientation_rad: o.estimate.orientation_rad,
+            failure_angular_rate_rad_s: o.estimate.angular_rate_rad_s,
         })
     }
 }

@@ -123,8 +123,8 @@ impl ReplayReport {
 /// # Errors
 /// [`GuardError::LogFormat`] when the entry is missing, when the log is of format 1 (the
 /// entry is the Rust `Debug` text of the tuning: written before the JSON schema, not
-/// readable by this replayer), of a newer format than [`LOG_FORMAT`], or not the JSON of a
-/// [`SupervisorConfig`].
+/// readable by this replayer), of an older format than [`LOG_FORMAT`] (format 2: no
+/// rigid-body pose and twist), of a newer one, or not the JSON of a [`SupervisorConfig`].
 pub fn recorded_config(meta: &BTreeMap<String, String>) -> Result<SupervisorConfig, GuardError> {
     let what = META_SUPERVISOR_CONFIG;
     let text = meta.get(what).ok_or_else(|| GuardError::LogFormat {
@@ -132,13 +132,22 @@ pub fn recorded_config(meta: &BTreeMap<String, String>) -> Result<SupervisorConf
         message: "entry missing from the run metadata".into(),
     })?;
     let format = log_format(meta)?;
-    if format < LOG_FORMAT || text.trim_start().starts_with("SupervisorConfig") {
+    if format < 2 || text.trim_start().starts_with("SupervisorConfig") {
         return Err(GuardError::LogFormat {
             what,
             message: format!(
                 "log format {format} stores the tuning as Rust Debug text, which this replayer \
                  (log format {LOG_FORMAT}, JSON) does not read: re-record the run, or replay it \
                  with replay_log_with_config and the tuning it was recorded with"
+            ),
+        });
+    }
+    if format < LOG_FORMAT {
+        return Err(GuardError::LogFormat {
+            what: META_LOG_FORMAT,
+            message: format!(
+                "log format {format} is older than this replayer's {LOG_FORMAT}{}",
+                crate::log::old_format_note(format)
             ),
         });
     }

@@ -44,6 +44,40 @@ pub struct Summary {
     pub final_position_m: [f64; 3],
     /// Final estimated speed, m/s.
     pub final_speed_m_s: f64,
+    /// Final estimated orientation, rotation vector platform -> world, rad (zero for a point
+    /// mass).
+    #[serde(default)]
+    pub final_orientation_rad: [f64; 3],
+    /// Final estimated angular velocity, world frame, rad/s.
+    #[serde(default)]
+    pub final_angular_rate_rad_s: [f64; 3],
+    /// Norm of [`Summary::final_angular_rate_rad_s`], rad/s.
+    #[serde(default)]
+    pub final_angular_speed_rad_s: f64,
+    /// Estimated position at the failure (the plan selection's `/plan`), m.
+    #[serde(default)]
+    pub failure_position_m: Option<[f64; 3]>,
+    /// Estimated velocity at the failure, m/s.
+    #[serde(default)]
+    pub failure_velocity_m_s: Option<[f64; 3]>,
+    /// Estimated orientation at the failure, rotation vector, rad.
+    #[serde(default)]
+    pub failure_orientation_rad: Option<[f64; 3]>,
+    /// Estimated angular velocity at the failure, world frame, rad/s.
+    #[serde(default)]
+    pub failure_angular_rate_rad_s: Option<[f64; 3]>,
+    /// The core's rest threshold on the speed, m/s (the recorded tuning's `rest_speed_m_s`).
+    #[serde(default)]
+    pub rest_speed_m_s: Option<f64>,
+    /// The core's rest threshold on the angular rate, rad/s (the recorded tuning's
+    /// `rest_angular_rate_rad_s`; absent for a tuning without one).
+    #[serde(default)]
+    pub rest_angular_rate_rad_s: Option<f64>,
+    /// The final estimate is at rest by the core's criterion: speed below `rest_speed_m_s`
+    /// and angular speed below `rest_angular_rate_rad_s` (when the tuning has one); `None`
+    /// when the log records no rest threshold.
+    #[serde(default)]
+    pub final_at_rest: Option<bool>,
     /// Final supervisor mode.
     pub final_mode: String,
     /// The core's counters at the end of the run (the last `/counters`).
@@ -154,6 +188,12 @@ impl SummaryBuilder {
         }
         if let Some(p) = plan {
             self.s.recovery = p.kind.clone();
+            if self.s.failure_position_m.is_none() {
+                self.s.failure_position_m = Some(p.failure_position_m);
+                self.s.failure_velocity_m_s = Some(p.failure_velocity_m_s);
+                self.s.failure_orientation_rad = Some(p.failure_orientation_rad);
+                self.s.failure_angular_rate_rad_s = Some(p.failure_angular_rate_rad_s);
+            }
         }
         if self.broken && (cmd.supervisor_mode == "Recovery" || cmd.supervisor_mode == "Hold") {
             let n = cmd.tension_n.len();
@@ -173,10 +213,19 @@ impl SummaryBuilder {
                 self.s.min_clearance_m = self.s.min_clearance_m.min(c);
             }
             self.s.final_position_m = est.position_m;
-            let v = est.velocity_m_s;
-            self.s.final_speed_m_s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            self.s.final_speed_m_s = norm3(est.velocity_m_s);
+            self.s.final_orientation_rad = est.orientation_rad;
+            self.s.final_angular_rate_rad_s = est.angular_rate_rad_s;
+            self.s.final_angular_speed_rad_s = norm3(est.angular_rate_rad_s);
         }
         self.s.final_mode.clone_from(&cmd.supervisor_mode);
+    }
+
+    /// Sets the core's rest thresholds (speed, m/s; angular rate, rad/s, when the tuning has
+    /// one) that [`Summary::final_at_rest`] is judged by.
+    pub fn rest_thresholds(&mut self, speed_m_s: f64, angular_rate_rad_s: Option<f64>) {
+        self.s.rest_speed_m_s = Some(speed_m_s);
+        self.s.rest_angular_rate_rad_s = angular_rate_rad_s;
     }
 
     /// Feeds the latest counters.
@@ -190,8 +239,33 @@ impl SummaryBuilder {
         if !self.s.min_clearance_m.is_finite() {
             self.s.min_clearance_m = 0.0;
         }
+        self.s.final_at_rest = self.s.rest_speed_m_s.map(|v| {
+            self.s.final_speed_m_s < v
+                && self
+                    .s
+                    .rest_angular_rate_rad_s
+                    .is_none_or(|w| self.s.final_angular_speed_rad_s < w)
+        });
         self.s
     }
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The rest thresholds of a recorded tuning (`supervisor_config` JSON): `rest_speed_m_s` and,
+/// when present, `rest_angular_rate_rad_s`. `None` when the entry is missing or has no
+/// `rest_speed_m_s`.
+fn recorded_rest_thresholds(meta: &BTreeMap<String, String>) -> Option<(f64, Option<f64>)> {
+    let cfg: serde_json::Value =
+        serde_json::from_str(meta.get(crate::log::META_SUPERVISOR_CONFIG)?).ok()?;
+    let speed = cfg.get("rest_speed_m_s")?.as_f64()?;
+    Some((
+        speed,
+        cfg.get("rest_angular_rate_rad_s")
+            .and_then(serde_json::Value::as_f64),
+    ))
 }
 
 /// One logged cycle: input, command, estimate, mode change, plan selection.
@@ -281,6 +355,9 @@ pub fn summarize_log(path: &Path) -> Result<Summary, GuardError> {
         get("injected_cable").parse().ok(),
         get("injected_at_s").parse().ok(),
     );
+    if let Some((v, w)) = recorded_rest_thresholds(&log.meta) {
+        b.rest_thresholds(v, w);
+    }
     for (i, c, e, m, p) in &log.cycles {
         b.cycle(i, c, e, m.as_ref(), p.as_ref());
     }

@@ -8,7 +8,7 @@ use cdpr_wire::{
 };
 
 use supervisor::frame::{FrameCheck, Sample};
-use supervisor::output::{Command, CommandMode, CycleOutput, Mode, PlanKind, Status};
+use supervisor::output::{Command, CommandMode, CycleOutput, Estimate, Mode, PlanKind, Status};
 use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
 
@@ -81,6 +81,9 @@ fn wire_plan(k: PlanKind) -> cdpr_wire::PlanKind {
         PlanKind::Ellipse => cdpr_wire::PlanKind::Ellipse,
         PlanKind::Linear => cdpr_wire::PlanKind::Linear,
         PlanKind::Fallback => cdpr_wire::PlanKind::Fallback,
+        // a planned, verified-feasible recovery like the linear one; cdpr-wire has no code of
+        // its own for it yet (supervisor issue 15)
+        PlanKind::RigidBrake => cdpr_wire::PlanKind::Linear,
     }
 }
 
@@ -159,9 +162,12 @@ pub struct StatusStamp {
 /// [`AlarmTracker::update`]), `ALARM_NO_RECOVERY` / `ALARM_FALLBACK` / `ALARM_STALE_SAMPLES`
 /// from `st`, `ALARM_DRIVE_DEAD` from `drive_dead`. `n_cables` is the robot's cable count in
 /// every mode; the per-cable readiness slots the core did not evaluate (e.g. while Disarmed)
-/// stay 0 ("not evaluated") with a zero margin.
+/// stay 0 ("not evaluated") with a zero margin. The pose and twist are the core's estimate
+/// (`est`: position, velocity, orientation as a rotation vector, angular rate, world frame);
+/// a non-finite component (never by construction) goes out as 0 so the frame stays valid.
 pub fn encode_status(
     st: &Status,
+    est: &Estimate,
     counters: &supervisor::output::Counters,
     extra_alarms: u32,
     drive_dead: bool,
@@ -216,8 +222,16 @@ pub fn encode_status(
     f.duplicates = counters.duplicates;
     f.deadline_misses = counters.deadline_misses;
     f.commands_sent = counters.commands_sent;
+    f.position_m = finite3(est.position_m);
+    f.velocity_m_s = finite3(est.velocity_m_s);
+    f.orientation_rad = finite3(est.orientation_rad);
+    f.angular_rate_rad_s = finite3(est.angular_rate_rad_s);
     f.seal();
     f
+}
+
+fn finite3(v: [f64; 3]) -> [f64; 3] {
+    v.map(|x| if x.is_finite() { x } else { 0.0 })
 }
 
 /// Decodes a command frame back (tests, replay tools).
@@ -262,7 +276,7 @@ mod tests {
             config_hash: 0xabc,
             n_cables: 8,
         };
-        let f = encode_status(&o.status, &o.counters, 0, false, &stamp);
+        let f = encode_status(&o.status, &o.estimate, &o.counters, 0, false, &stamp);
         assert_eq!(f.n_cables, 8);
         assert!(f.validate().is_ok());
         assert!(
@@ -273,6 +287,38 @@ mod tests {
         assert!(f.check_robot(0xabc, 1).is_err());
         assert_eq!(f.readiness_kind, [0; MAX_CABLES]);
         assert_eq!(f.ready_mask, 0);
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp)] // exact: the values travel as bit patterns
+    fn status_carries_the_pose_and_twist_estimate() {
+        let mut o = out(Mode::Monitor, None, 0);
+        o.estimate.position_m = [0.5, -1.25, 2.0];
+        o.estimate.velocity_m_s = [0.1, 0.2, -0.3];
+        o.estimate.orientation_rad = [0.05, -0.1, 0.7];
+        o.estimate.angular_rate_rad_s = [-0.4, 0.0, 1.5];
+        let stamp = StatusStamp {
+            session_id: 2,
+            seq: 3,
+            t_mono_ns: 4,
+            config_hash: 5,
+            n_cables: 8,
+        };
+        let f = encode_status(&o.status, &o.estimate, &o.counters, 0, false, &stamp);
+        assert!(f.validate().is_ok());
+        // decoded from the byte image, not the struct
+        let mut b = [0u8; SupervisorStatus::WIRE_SIZE];
+        f.to_bytes(&mut b).unwrap();
+        let back = SupervisorStatus::from_bytes(&b).unwrap();
+        assert_eq!(back.position_m, [0.5, -1.25, 2.0]);
+        assert_eq!(back.velocity_m_s, [0.1, 0.2, -0.3]);
+        assert_eq!(back.orientation_rad, [0.05, -0.1, 0.7]);
+        assert_eq!(back.angular_rate_rad_s, [-0.4, 0.0, 1.5]);
+        // a non-finite component never makes the frame invalid
+        o.estimate.angular_rate_rad_s[1] = f64::NAN;
+        let f = encode_status(&o.status, &o.estimate, &o.counters, 0, false, &stamp);
+        assert!(f.validate().is_ok());
+        assert_eq!(f.angular_rate_rad_s, [-0.4, 0.0, 1.5]);
     }
 
     fn out(mode: Mode, rejection: Option<Rejection>, session_changes: u64) -> CycleOutput {
@@ -337,10 +383,10 @@ mod tests {
             config_hash: 3,
             n_cables: 4,
         };
-        let f = encode_status(&o.status, &o.counters, a, false, &stamp);
+        let f = encode_status(&o.status, &o.estimate, &o.counters, a, false, &stamp);
         assert!(f.validate().is_ok());
         assert_eq!(f.alarm_flags, ALARM_FOREIGN_SESSION | ALARM_STALE_SAMPLES);
-        let plain = encode_status(&o.status, &o.counters, 0, true, &stamp);
+        let plain = encode_status(&o.status, &o.estimate, &o.counters, 0, true, &stamp);
         assert_eq!(plain.alarm_flags, ALARM_STALE_SAMPLES | ALARM_DRIVE_DEAD);
     }
 }

@@ -168,9 +168,16 @@ fn recorded_tuning_is_json_and_debug_text_is_refused() {
         json.starts_with('{') && json.contains("\"stale_cycles\":100"),
         "{json}"
     );
-    assert_eq!(
-        recorded_config(&meta(json.clone(), Some("2"))).unwrap(),
-        cfg
+    let current = cdpr_guard::log::LOG_FORMAT.to_string();
+    let cur = Some(current.as_str());
+    assert_eq!(recorded_config(&meta(json.clone(), cur)).unwrap(), cfg);
+    // format 2 (before the rigid-body pose and twist): refused, typed, named
+    let e = recorded_config(&meta(json.clone(), Some("2"))).unwrap_err();
+    assert!(
+        matches!(e, GuardError::LogFormat { .. })
+            && e.to_string().contains("log format 2")
+            && e.to_string().contains("older"),
+        "{e}"
     );
     // format 1: what the recorder wrote before (`format!("{:?}", daemon_config())`)
     for format in [None, Some("1"), Some("2")] {
@@ -180,13 +187,14 @@ fn recorded_tuning_is_json_and_debug_text_is_refused() {
             "{e}"
         );
     }
-    let e = recorded_config(&meta(json.clone(), Some("3"))).unwrap_err();
+    let newer = (cdpr_guard::log::LOG_FORMAT + 1).to_string();
+    let e = recorded_config(&meta(json.clone(), Some(newer.as_str()))).unwrap_err();
     assert!(e.to_string().contains("newer"), "{e}");
     let unknown = json.replacen('{', "{\"new_knob\":1,", 1);
-    let e = recorded_config(&meta(unknown, Some("2"))).unwrap_err();
+    let e = recorded_config(&meta(unknown, cur)).unwrap_err();
     assert!(e.to_string().contains("new_knob"), "{e}");
     let missing = json.replacen("\"stale_cycles\":100,", "", 1);
-    let e = recorded_config(&meta(missing, Some("2"))).unwrap_err();
+    let e = recorded_config(&meta(missing, cur)).unwrap_err();
     assert!(e.to_string().contains("stale_cycles"), "{e}");
     assert!(matches!(
         recorded_config(&BTreeMap::new()).unwrap_err(),

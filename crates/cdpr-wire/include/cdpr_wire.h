@@ -1,13 +1,13 @@
 /*
  * cdpr_wire.h - the cdpr-guard drive <-> guard frames in C (C11; also C++11), per docs/ipc.md.
  *
- * Wire version 1. Little-endian hosts only (x86-64, aarch64): the byte image of a frame is
+ * Wire version 2. Little-endian hosts only (x86-64, aarch64): the byte image of a frame is
  * the struct's memory. Every struct is 8-byte aligned and has no padding; the
  * _Static_asserts below pin every offset to the tables of docs/ipc.md, so a compiler that
  * lays a struct out differently fails to build instead of corrupting frames.
  *
  * iceoryx2 type details (compared on open): type names "cdpr_wire::EncoderSample.v1",
- * "cdpr_wire::TensionCommand.v1", "cdpr_wire::SupervisorStatus.v1", sizes 440 / 256 / 224,
+ * "cdpr_wire::TensionCommand.v1", "cdpr_wire::SupervisorStatus.v2", sizes 440 / 256 / 320,
  * alignment 8, no user header.
  *
  * CRC: CRC-32 (IEEE 802.3, reflected 0xEDB88320, as zlib's crc32()) over every byte of the
@@ -20,7 +20,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define CDPR_WIRE_VERSION 1u
+#define CDPR_WIRE_VERSION 2u
 #define CDPR_MAX_CABLES 12
 #define CDPR_CRC_OFFSET 40u
 
@@ -108,7 +108,7 @@ typedef struct cdpr_tension_command {
     double torque_nm[CDPR_MAX_CABLES]; /* I beta_dd + C beta_d + r tau, N m */
 } cdpr_tension_command;
 
-/* Guard -> observers, 224 bytes. */
+/* Guard -> observers, 320 bytes. */
 typedef struct cdpr_supervisor_status {
     cdpr_frame_header header;
     uint32_t mode;           /* enum cdpr_supervisor_mode */
@@ -125,6 +125,10 @@ typedef struct cdpr_supervisor_status {
     uint64_t duplicates;
     uint64_t deadline_misses;
     uint64_t commands_sent;
+    double position_m[3];         /* estimate, world frame, m */
+    double velocity_m_s[3];       /* world frame, m/s */
+    double orientation_rad[3];    /* rotation vector platform -> world, rad */
+    double angular_rate_rad_s[3]; /* world frame, rad/s */
 } cdpr_supervisor_status;
 
 /* ---- layout pinned to docs/ipc.md ---------------------------------------------------- */
@@ -170,7 +174,7 @@ CDPR_AT(cdpr_tension_command, answers_seq, 56, 8);
 CDPR_AT(cdpr_tension_command, tension_n, 64, 96);
 CDPR_AT(cdpr_tension_command, torque_nm, 160, 96);
 
-CDPR_STATIC_ASSERT(sizeof(cdpr_supervisor_status) == 224, "SupervisorStatus is 224 bytes");
+CDPR_STATIC_ASSERT(sizeof(cdpr_supervisor_status) == 320, "SupervisorStatus is 320 bytes");
 CDPR_STATIC_ASSERT(CDPR_ALIGNOF(cdpr_supervisor_status) == 8, "SupervisorStatus is 8-byte aligned");
 CDPR_AT(cdpr_supervisor_status, header, 0, 48);
 CDPR_AT(cdpr_supervisor_status, mode, 48, 4);
@@ -187,6 +191,10 @@ CDPR_AT(cdpr_supervisor_status, gaps, 192, 8);
 CDPR_AT(cdpr_supervisor_status, duplicates, 200, 8);
 CDPR_AT(cdpr_supervisor_status, deadline_misses, 208, 8);
 CDPR_AT(cdpr_supervisor_status, commands_sent, 216, 8);
+CDPR_AT(cdpr_supervisor_status, position_m, 224, 24);
+CDPR_AT(cdpr_supervisor_status, velocity_m_s, 248, 24);
+CDPR_AT(cdpr_supervisor_status, orientation_rad, 272, 24);
+CDPR_AT(cdpr_supervisor_status, angular_rate_rad_s, 296, 24);
 
 #undef CDPR_AT
 #undef CDPR_ALIGNOF

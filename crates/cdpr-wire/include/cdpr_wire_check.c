@@ -56,7 +56,7 @@ int main(void) {
         s.torque_nm[i] = 150.25 + i;
     }
     cdpr_wire_seal(&s, sizeof s);
-    fails += expect("EncoderSample", s.header.crc32, 0xc371dae8u);
+    fails += expect("EncoderSample", s.header.crc32, 0xc8a99460u);
     fails += !cdpr_wire_crc_ok(&s, sizeof s);
     s.angle_rad[11] = 1e-300; /* an unused slot is covered too */
     fails += cdpr_wire_crc_ok(&s, sizeof s);
@@ -72,7 +72,7 @@ int main(void) {
         c.torque_nm[i] = 75.5 + i;
     }
     cdpr_wire_seal(&c, sizeof c);
-    fails += expect("TensionCommand", c.header.crc32, 0xfd1c417bu);
+    fails += expect("TensionCommand", c.header.crc32, 0xf91649deu);
 
     cdpr_supervisor_status st;
     memset(&st, 0, sizeof st);
@@ -93,8 +93,16 @@ int main(void) {
     st.duplicates = 3;
     st.deadline_misses = 4;
     st.commands_sent = 5;
+    const double pose[4][3] = {
+        {0.25, -0.5, 1.75}, {0.125, 0.0, -0.0625}, {0.0, 0.0, 0.5}, {-0.25, 0.125, 1.0}};
+    for (int k = 0; k < 3; k++) {
+        st.position_m[k] = pose[0][k];
+        st.velocity_m_s[k] = pose[1][k];
+        st.orientation_rad[k] = pose[2][k];
+        st.angular_rate_rad_s[k] = pose[3][k];
+    }
     cdpr_wire_seal(&st, sizeof st);
-    fails += expect("SupervisorStatus", st.header.crc32, 0xa1102411u);
+    fails += expect("SupervisorStatus", st.header.crc32, 0xd246465eu);
 
     if (fails) {
         printf("%d check(s) failed\n", fails);

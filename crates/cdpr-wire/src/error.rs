@@ -2,7 +2,8 @@
 
 use crate::header::FrameKind;
 
-/// A per-cable array field of a frame (names the field a [`WireError::NonFinite`] refers to).
+/// An array field of a frame (names the field a [`WireError::NonFinite`] refers to): per
+/// cable, or a 3-vector of the status frame's pose and twist (the index is then the axis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Field {
@@ -16,6 +17,14 @@ pub enum Field {
     TorqueNm,
     /// `SupervisorStatus::margin`.
     Margin,
+    /// `SupervisorStatus::position_m` (index = axis x, y, z).
+    PositionM,
+    /// `SupervisorStatus::velocity_m_s` (index = axis).
+    VelocityMS,
+    /// `SupervisorStatus::orientation_rad` (index = rotation-vector component).
+    OrientationRad,
+    /// `SupervisorStatus::angular_rate_rad_s` (index = axis).
+    AngularRateRadS,
 }
 
 /// Why a frame was rejected. Every variant is `Copy` and allocation free, so the real-time
@@ -106,11 +115,11 @@ pub enum WireError {
         n_cables: u32,
     },
     /// A value that must be finite is NaN or infinite.
-    #[error("non-finite {field:?} of cable {cable}")]
+    #[error("non-finite {field:?} at index {cable} (the cable, or the axis of a pose field)")]
     NonFinite {
         /// Which array.
         field: Field,
-        /// Cable index (0-based, config order).
+        /// Cable index (0-based, config order), or the axis (0..3) of a pose / twist field.
         cable: usize,
     },
     /// The frame's robot config hash differs from ours.

@@ -5,7 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use crate::error::WireError;
 
 /// Wire format version carried in every header; bumped on any layout change.
-pub const WIRE_VERSION: u16 = 1;
+pub const WIRE_VERSION: u16 = 2;
 
 /// Byte offset of [`FrameHeader::crc32`] inside every frame (the header is always first).
 pub const CRC_OFFSET: usize = 40;

@@ -82,7 +82,7 @@ pub const ALARM_DRIVE_DEAD: u32 = 1 << 4;
 /// Status alarm bit: the fallback branch is engaged.
 pub const ALARM_FALLBACK: u32 = 1 << 5;
 
-/// Guard status (224 bytes, `#[repr(C)]`, no padding).
+/// Guard status (320 bytes, `#[repr(C)]`, no padding).
 ///
 /// | offset | size | field |
 /// |---|---|---|
@@ -101,10 +101,17 @@ pub const ALARM_FALLBACK: u32 = 1 << 5;
 /// | 200 | 8 | `duplicates` |
 /// | 208 | 8 | `deadline_misses` |
 /// | 216 | 8 | `commands_sent` |
+/// | 224 | 24 | `position_m[3]` (f64, world) |
+/// | 248 | 24 | `velocity_m_s[3]` (f64, world) |
+/// | 272 | 24 | `orientation_rad[3]` (f64, rotation vector platform -> world) |
+/// | 296 | 24 | `angular_rate_rad_s[3]` (f64, world) |
+///
+/// Layout version 2 (wire version 2): the pose and twist estimate were appended; version 1
+/// ended at `commands_sent` (224 bytes).
 #[allow(unsafe_code)] // the derive emits `unsafe impl ZeroCopySend`: sound, all fields are plain numbers
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("cdpr_wire::SupervisorStatus.v1")]
+#[type_name("cdpr_wire::SupervisorStatus.v2")]
 pub struct SupervisorStatus {
     /// Common header.
     pub header: FrameHeader,
@@ -137,6 +144,18 @@ pub struct SupervisorStatus {
     pub deadline_misses: u64,
     /// Commands published so far.
     pub commands_sent: u64,
+    /// Estimated platform position in the world frame, m (finite; zero before the first
+    /// estimate).
+    pub position_m: [f64; 3],
+    /// Estimated platform velocity in the world frame, m/s (finite).
+    pub velocity_m_s: [f64; 3],
+    /// Estimated orientation of the platform frame in the world frame as a rotation vector
+    /// (axis x angle), rad: `[0, 0, theta]` for a planar rigid body, zero for a point mass
+    /// (finite).
+    pub orientation_rad: [f64; 3],
+    /// Estimated angular velocity of the platform in the world frame, rad/s (zero for a point
+    /// mass; finite).
+    pub angular_rate_rad_s: [f64; 3],
 }
 
 impl SupervisorStatus {
@@ -157,6 +176,10 @@ impl SupervisorStatus {
         duplicates: 0,
         deadline_misses: 0,
         commands_sent: 0,
+        position_m: [0.0; 3],
+        velocity_m_s: [0.0; 3],
+        orientation_rad: [0.0; 3],
+        angular_rate_rad_s: [0.0; 3],
     };
 
     /// Number of meaningful slots, clamped to [`MAX_CABLES`].
@@ -172,7 +195,7 @@ impl SupervisorStatus {
 
 impl Frame for SupervisorStatus {
     const KIND: FrameKind = FrameKind::SupervisorStatus;
-    const WIRE_SIZE: usize = 224;
+    const WIRE_SIZE: usize = 320;
 
     fn header(&self) -> &FrameHeader {
         &self.header
@@ -199,6 +222,10 @@ impl Frame for SupervisorStatus {
         w.u64(self.duplicates);
         w.u64(self.deadline_misses);
         w.u64(self.commands_sent);
+        w.f64s(&self.position_m);
+        w.f64s(&self.velocity_m_s);
+        w.f64s(&self.orientation_rad);
+        w.f64s(&self.angular_rate_rad_s);
     }
     fn read_fields(bytes: &[u8]) -> Self {
         let mut r = Reader::new(bytes);
@@ -229,10 +256,14 @@ impl Frame for SupervisorStatus {
             duplicates: r.u64(),
             deadline_misses: r.u64(),
             commands_sent: r.u64(),
+            position_m: r.f64s(),
+            velocity_m_s: r.f64s(),
+            orientation_rad: r.f64s(),
+            angular_rate_rad_s: r.f64s(),
         }
     }
     /// Mode and plan codes, cable count, detected cable in range, readiness codes, finite
-    /// margins.
+    /// margins and a finite pose and twist.
     fn validate_body(&self) -> Result<(), WireError> {
         SupervisorMode::from_code(self.mode)?;
         PlanKind::from_code(self.plan_kind)?;
@@ -248,7 +279,11 @@ impl Frame for SupervisorStatus {
                 PlanKind::from_code(u32::from(k))?;
             }
         }
-        check_finite(&self.margin[..n], Field::Margin)
+        check_finite(&self.margin[..n], Field::Margin)?;
+        check_finite(&self.position_m, Field::PositionM)?;
+        check_finite(&self.velocity_m_s, Field::VelocityMS)?;
+        check_finite(&self.orientation_rad, Field::OrientationRad)?;
+        check_finite(&self.angular_rate_rad_s, Field::AngularRateRadS)
     }
     fn check_robot(&self, config_hash: u64, n_cables: usize) -> Result<(), WireError> {
         check_hash_count(&self.header, self.n_cables, config_hash, n_cables)

@@ -43,10 +43,12 @@ prop_compose! {
 prop_compose! {
     fn arb_status()(header in arb_header(FrameKind::SupervisorStatus), n in 1u32..=12, mode in 1u32..=6,
                     plan in 1u32..=4, det in -1i32..12, mask in any::<u32>(), kinds in prop::array::uniform12(0u8..=4),
-                    m in arb_f64s(), c in prop::array::uniform5(any::<u64>())) -> SupervisorStatus {
+                    m in arb_f64s(), c in prop::array::uniform5(any::<u64>()), pose in arb_f64s()) -> SupervisorStatus {
+        let v3 = |k: usize| [pose[k], pose[k + 1], pose[k + 2]];
         let mut s = SupervisorStatus { header, mode, detected_cable: det.min(n as i32 - 1), plan_kind: plan,
             n_cables: n, ready_mask: mask, alarm_flags: mask.rotate_left(7), readiness_kind: kinds, reserved: 0,
-            margin: m, invalid_samples: c[0], gaps: c[1], duplicates: c[2], deadline_misses: c[3], commands_sent: c[4] };
+            margin: m, invalid_samples: c[0], gaps: c[1], duplicates: c[2], deadline_misses: c[3], commands_sent: c[4],
+            position_m: v3(0), velocity_m_s: v3(3), orientation_rad: v3(6), angular_rate_rad_s: v3(9) };
         s.seal();
         s
     }
@@ -124,7 +126,7 @@ proptest! {
         // a random image passes only with a 2^-32 chance, plus version/kind/count checks
         prop_assert!(EncoderSample::from_bytes(&bytes).is_err());
         prop_assert!(TensionCommand::from_bytes(&bytes[..256]).is_err());
-        prop_assert!(SupervisorStatus::from_bytes(&bytes[..224]).is_err());
+        prop_assert!(SupervisorStatus::from_bytes(&bytes[..320]).is_err());
     }
 
     /// Sealed frames with arbitrary raw fields: `validate` agrees with a reference model of
@@ -269,6 +271,30 @@ fn status_codes_and_detected_cable() {
     s.seal();
     assert_eq!(s.validate(), Ok(()));
     assert_eq!(s.detected_cable(), Some(7));
+    // the pose and twist must be finite too, each named with its axis
+    let fields = [
+        Field::PositionM,
+        Field::VelocityMS,
+        Field::OrientationRad,
+        Field::AngularRateRadS,
+    ];
+    for (k, field) in fields.into_iter().enumerate() {
+        for axis in 0..3 {
+            let mut bad = s;
+            let v = match k {
+                0 => &mut bad.position_m,
+                1 => &mut bad.velocity_m_s,
+                2 => &mut bad.orientation_rad,
+                _ => &mut bad.angular_rate_rad_s,
+            };
+            v[axis] = f64::NAN;
+            bad.seal();
+            assert_eq!(
+                bad.validate(),
+                Err(WireError::NonFinite { field, cable: axis })
+            );
+        }
+    }
     assert_eq!(
         DriveState::from_code(0),
         Err(WireError::BadDriveState { code: 0 })

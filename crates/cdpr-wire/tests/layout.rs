@@ -60,6 +60,11 @@ fn status_offsets() {
     assert_eq!(offset_of!(SupervisorStatus, duplicates), 200);
     assert_eq!(offset_of!(SupervisorStatus, deadline_misses), 208);
     assert_eq!(offset_of!(SupervisorStatus, commands_sent), 216);
+    assert_eq!(offset_of!(SupervisorStatus, position_m), 224);
+    assert_eq!(offset_of!(SupervisorStatus, velocity_m_s), 248);
+    assert_eq!(offset_of!(SupervisorStatus, orientation_rad), 272);
+    assert_eq!(offset_of!(SupervisorStatus, angular_rate_rad_s), 296);
+    assert_eq!(SupervisorStatus::WIRE_SIZE, 320);
 }
 
 /// The codec puts each field at its struct offset: write distinct values and read them back

@@ -14,9 +14,9 @@ use cdpr_wire::{
 /// `config_hash` of `configs/robots/stadium_camera.toml`.
 const REF_CONFIG_HASH: u64 = 0x9530_5152_db29_d3c5;
 /// Documented CRCs (docs/ipc.md).
-const SAMPLE_CRC: u32 = 0xc371_dae8;
-const COMMAND_CRC: u32 = 0xfd1c_417b;
-const STATUS_CRC: u32 = 0xa110_2411;
+const SAMPLE_CRC: u32 = 0xc8a9_9460;
+const COMMAND_CRC: u32 = 0xf916_49de;
+const STATUS_CRC: u32 = 0xd246_465e;
 
 fn reference_sample() -> EncoderSample {
     let mut f = EncoderSample::ZERO;
@@ -85,6 +85,10 @@ fn reference_status() -> SupervisorStatus {
     f.duplicates = 3;
     f.deadline_misses = 4;
     f.commands_sent = 5;
+    f.position_m = [0.25, -0.5, 1.75];
+    f.velocity_m_s = [0.125, 0.0, -0.0625];
+    f.orientation_rad = [0.0, 0.0, 0.5];
+    f.angular_rate_rad_s = [-0.25, 0.125, 1.0];
     f.seal();
     f
 }

@@ -23,7 +23,7 @@ else:  # pragma: no cover - the contract's drive needs Python >= 3.11 for tomlli
     raise ImportError("cdpr_drive needs Python >= 3.11 (tomllib)")
 
 MAX_CABLES = 12
-WIRE_VERSION = 1
+WIRE_VERSION = 2
 KIND_SAMPLE = 1
 KIND_COMMAND = 2
 KIND_STATUS = 3
@@ -58,6 +58,7 @@ ALARM_DRIVE_DEAD = 1 << 4
 ALARM_FALLBACK = 1 << 5
 
 F64x12 = ctypes.c_double * MAX_CABLES
+F64x3 = ctypes.c_double * 3
 
 
 class WireError(ValueError):
@@ -120,7 +121,7 @@ class TensionCommand(ctypes.Structure):
 
 
 class SupervisorStatus(ctypes.Structure):
-    """Guard -> observers, 224 bytes; type name `cdpr_wire::SupervisorStatus.v1`."""
+    """Guard -> observers, 320 bytes; type name `cdpr_wire::SupervisorStatus.v2`."""
 
     _fields_ = [
         ("header", FrameHeader),
@@ -138,11 +139,15 @@ class SupervisorStatus(ctypes.Structure):
         ("duplicates", ctypes.c_uint64),
         ("deadline_misses", ctypes.c_uint64),
         ("commands_sent", ctypes.c_uint64),
+        ("position_m", F64x3),
+        ("velocity_m_s", F64x3),
+        ("orientation_rad", F64x3),
+        ("angular_rate_rad_s", F64x3),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "cdpr_wire::SupervisorStatus.v1"
+        return "cdpr_wire::SupervisorStatus.v2"
 
 
 Frame = EncoderSample | TensionCommand | SupervisorStatus
@@ -187,7 +192,7 @@ LAYOUT: dict[type, tuple[int, list[tuple[str, int, int]]]] = {
         ],
     ),
     SupervisorStatus: (
-        224,
+        320,
         [
             ("header", 0, 48),
             ("mode", 48, 4),
@@ -204,6 +209,10 @@ LAYOUT: dict[type, tuple[int, list[tuple[str, int, int]]]] = {
             ("duplicates", 200, 8),
             ("deadline_misses", 208, 8),
             ("commands_sent", 216, 8),
+            ("position_m", 224, 24),
+            ("velocity_m_s", 248, 24),
+            ("orientation_rad", 272, 24),
+            ("angular_rate_rad_s", 296, 24),
         ],
     ),
 }

@@ -93,6 +93,7 @@ impl CycleEmitter {
         };
         let st = encode_status(
             &out.status,
+            &out.estimate,
             &out.counters,
             self.alarms.update(out),
             !input.drive_alive,

@@ -16,10 +16,14 @@ use crate::error::GuardError;
 pub mod reader;
 
 /// Version of the flight-log format written into the run metadata ([`META_LOG_FORMAT`]):
-/// 2 = `supervisor_config` as JSON, `/counters` carrying every core counter, JSON schemas
-/// listing each channel's fields. Format 1 (no [`META_LOG_FORMAT`] entry) stored the tuning
-/// as Rust `Debug` text; it is not readable by replay ([`GuardError::LogFormat`]).
-pub const LOG_FORMAT: u32 = 2;
+/// 3 = format 2 plus the rigid-body pose and twist (`/estimate` `orientation_rad`,
+/// `angular_rate_rad_s`; `/plan` `failure_orientation_rad`, `failure_angular_rate_rad_s`) and
+/// the rigid-body core's counters and tuning. Format 2 = `supervisor_config` as JSON,
+/// `/counters` carrying every core counter, JSON schemas listing each channel's fields.
+/// Format 1 (no [`META_LOG_FORMAT`] entry) stored the tuning as Rust `Debug` text. Older
+/// formats are refused by the readers and replay ([`GuardError::LogFormat`], naming the
+/// format).
+pub const LOG_FORMAT: u32 = 3;
 
 /// Run-metadata key of the log format version ([`LOG_FORMAT`]).
 pub const META_LOG_FORMAT: &str = "log_format";
@@ -118,6 +122,8 @@ pub const CHANNELS: [ChannelSpec; N_CHANNELS] = [
             "fresh",
             "position_m",
             "velocity_m_s",
+            "orientation_rad",
+            "angular_rate_rad_s",
             "reference_m",
             "fk_residual_m",
         ],
@@ -153,6 +159,8 @@ pub const CHANNELS: [ChannelSpec; N_CHANNELS] = [
             "cable",
             "failure_position_m",
             "failure_velocity_m_s",
+            "failure_orientation_rad",
+            "failure_angular_rate_rad_s",
         ],
         optional: &[],
     },
@@ -341,14 +349,25 @@ pub fn check_format(meta: &BTreeMap<String, String>) -> Result<(), GuardError> {
         what: META_LOG_FORMAT,
         message: format!(
             "log format {found}, this reader reads format {LOG_FORMAT} only{}",
-            if found < LOG_FORMAT {
-                " (format 1: written before the JSON schema, tuning as Rust Debug text, \
-                 /counters without missed_samples; re-record the run)"
-            } else {
-                ""
-            }
+            old_format_note(found)
         ),
     })
+}
+
+/// What a log of an older `format` lacks (empty for this and newer formats).
+pub fn old_format_note(format: u32) -> &'static str {
+    match format {
+        0 | 1 => {
+            " (format 1: written before the JSON schema, tuning as Rust Debug text, \
+             /counters without missed_samples; re-record the run)"
+        }
+        2 => {
+            " (format 2: /estimate and /plan without the orientation and angular rate of \
+             rigid-body platforms, the tuning and /counters without the rigid-body core's \
+             fields; re-record the run)"
+        }
+        _ => "",
+    }
 }
 
 #[cfg(test)]
@@ -413,6 +432,8 @@ mod tests {
             fresh: true,
             position_m: [0.0; 3],
             velocity_m_s: [0.0; 3],
+            orientation_rad: [0.0; 3],
+            angular_rate_rad_s: [0.0; 3],
             reference_m: [None; 3],
             fk_residual_m: None,
         };
@@ -436,6 +457,8 @@ mod tests {
             cable: None,
             failure_position_m: [0.0; 3],
             failure_velocity_m_s: [0.0; 3],
+            failure_orientation_rad: [0.0; 3],
+            failure_angular_rate_rad_s: [0.0; 3],
         };
         let rd = ReadinessMsg {
             now_ns: 0,
@@ -515,6 +538,14 @@ mod tests {
         let old = check_format(&meta).unwrap_err();
         assert!(matches!(old, GuardError::LogFormat { .. }), "{old}");
         assert!(old.to_string().contains("log format 1"), "{old}");
+        // format 2: before the rigid-body pose and twist
+        meta.insert(META_LOG_FORMAT.to_string(), "2".to_string());
+        let two = check_format(&meta).unwrap_err();
+        assert!(matches!(two, GuardError::LogFormat { .. }), "{two}");
+        assert!(
+            two.to_string().contains("log format 2") && two.to_string().contains("orientation"),
+            "{two}"
+        );
         meta.insert(META_LOG_FORMAT.to_string(), LOG_FORMAT.to_string());
         assert!(check_format(&meta).is_ok());
         meta.insert(META_LOG_FORMAT.to_string(), "x".to_string());

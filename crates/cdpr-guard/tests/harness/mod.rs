@@ -269,6 +269,14 @@ pub struct SeenStatus {
     pub n_cables: u32,
     /// The frame passes its own checks (CRC, codes, counts).
     pub valid: bool,
+    /// Estimated position, world frame, m.
+    pub position_m: [f64; 3],
+    /// Estimated velocity, world frame, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// Estimated orientation, rotation vector platform -> world, rad.
+    pub orientation_rad: [f64; 3],
+    /// Estimated angular velocity, world frame, rad/s.
+    pub angular_rate_rad_s: [f64; 3],
 }
 
 /// A wire observer in the test process: a node subscribed to the sample, command and status
@@ -341,6 +349,10 @@ impl Observer {
                             alarm_flags: f.alarm_flags,
                             n_cables: f.n_cables,
                             valid: cdpr_wire::Frame::validate(f).is_ok(),
+                            position_m: f.position_m,
+                            velocity_m_s: f.velocity_m_s,
+                            orientation_rad: f.orientation_rad,
+                            angular_rate_rad_s: f.angular_rate_rad_s,
                         });
                     }
                     std::thread::sleep(Duration::from_micros(200));
