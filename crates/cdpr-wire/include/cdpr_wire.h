@@ -63,7 +63,8 @@ enum cdpr_plan_kind {
     CDPR_PLAN_NONE = 1,
     CDPR_PLAN_ELLIPSE = 2,
     CDPR_PLAN_LINEAR = 3,
-    CDPR_PLAN_FALLBACK = 4
+    CDPR_PLAN_FALLBACK = 4,
+    CDPR_PLAN_RIGID_BRAKE = 5
 };
 
 /* SupervisorStatus.alarm_flags */

@@ -54,6 +54,9 @@ pub enum PlanKind {
     Linear = 3,
     /// Precomputed fallback (best braking / hold).
     Fallback = 4,
+    /// Rigid-body platform still redundant after the failure: linear and angular velocity
+    /// braked with the remaining cables, then held at a statically feasible pose.
+    RigidBrake = 5,
 }
 
 impl PlanKind {
@@ -64,6 +67,7 @@ impl PlanKind {
             2 => Ok(Self::Ellipse),
             3 => Ok(Self::Linear),
             4 => Ok(Self::Fallback),
+            5 => Ok(Self::RigidBrake),
             _ => Err(WireError::BadPlanKind { code }),
         }
     }

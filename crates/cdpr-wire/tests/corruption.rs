@@ -42,7 +42,7 @@ prop_compose! {
 
 prop_compose! {
     fn arb_status()(header in arb_header(FrameKind::SupervisorStatus), n in 1u32..=12, mode in 1u32..=6,
-                    plan in 1u32..=4, det in -1i32..12, mask in any::<u32>(), kinds in prop::array::uniform12(0u8..=4),
+                    plan in 1u32..=5, det in -1i32..12, mask in any::<u32>(), kinds in prop::array::uniform12(0u8..=5),
                     m in arb_f64s(), c in prop::array::uniform5(any::<u64>()), pose in arb_f64s()) -> SupervisorStatus {
         let v3 = |k: usize| [pose[k], pose[k + 1], pose[k + 2]];
         let mut s = SupervisorStatus { header, mode, detected_cable: det.min(n as i32 - 1), plan_kind: plan,
@@ -257,6 +257,14 @@ fn status_codes_and_detected_cable() {
     s.readiness_kind[2] = 9;
     s.seal();
     assert_eq!(s.validate(), Err(WireError::BadPlanKind { code: 9 }));
+    s.readiness_kind[2] = 6;
+    s.seal();
+    assert_eq!(s.validate(), Err(WireError::BadPlanKind { code: 6 }));
+    s.readiness_kind[2] = PlanKind::RigidBrake as u8;
+    s.plan_kind = PlanKind::RigidBrake as u32;
+    s.seal();
+    assert_eq!(s.validate(), Ok(()));
+    s.plan_kind = PlanKind::Ellipse as u32;
     s.readiness_kind[2] = PlanKind::Linear as u8;
     s.margin[7] = f64::INFINITY;
     s.seal();
