@@ -162,6 +162,7 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
             LinearOutcome::Absent,
             LinearOutcome::Selected,
         ][rng.random_range(0..4)],
+        ..Selection::NOT_RECORDED
     };
     let c = &mut o.counters;
     (

@@ -4,22 +4,24 @@
 //! construction, no panics; every cycle writes a finite command on every branch.
 
 use cdpr_model::kinematics::{lengths_from_pulley_angles, twist_from_length_rates};
-use cdpr_model::rotation::apply_twist;
+use cdpr_model::rotation::{apply_twist, twist_between};
 use cdpr_model::{MotionType, Robot};
 use nalgebra::Vector3;
 
 use crate::detect::{DetectInput, Detector};
 use crate::error::SupervisorError;
-use crate::exec::{Bounds, distribute};
+use crate::exec::{Bounds, distribute, distribute_scaled};
 use crate::frame::{CycleInput, OperatorRequest, Sample};
 use crate::kin::{COLD_ITERATIONS, CableMask, Kernel, WARM_ITERATIONS, full_mask, in_mask};
 use crate::output::{
-    Command, CommandMode, Counters, CycleOutput, Events, Mode, PlanKind, Selection,
+    Command, CommandMode, Counters, CycleOutput, EllipseOutcome, Events, LinearOutcome, Mode,
+    PlanKind, RigidOutcome, Selection,
 };
 use crate::params::{MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
-use crate::plan::{Plan, fallback_target, hold_margin};
+use crate::plan::{Plan, Reference, fallback_target, hold_margin, hold_margin_pose, unpack};
 use crate::readiness;
 use crate::recovery::RecoveryPlanners;
+use crate::rigid;
 use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 
 /// Most nominal periods one core step may age the stale-sample watchdog by: covers a daemon
@@ -82,6 +84,12 @@ pub struct Supervisor {
     rest_count: u32,
     linear_phase: Option<recovery_linear::Phase>,
     linear_capacity_n: [f64; MAX_CABLES],
+    /// Rigid bodies: per cable, the static hold margin with the other cables at the current
+    /// pose (or the braking stop pose), refreshed for one cable per cycle (NaN: not yet).
+    rigid_ready_margin: [f64; MAX_CABLES],
+    /// Rigid bodies: length per radian weighing rotations against translations in pose
+    /// distances and braking limits (the platform's radius), m/rad.
+    rho_m: f64,
     last_now_ns: u64,
     last_command: Command,
 }
@@ -91,10 +99,13 @@ impl Supervisor {
     /// and the cdpr-model kernel workspaces (kinematics, FK, leave-one-out, tension
     /// distribution, winches); all memory is allocated here.
     ///
+    /// Point masses and rigid bodies (planar 3-DOF, spatial 6-DOF) are supported; the point-mass
+    /// planners (ellipse, linear) report not-applicable for rigid bodies, which use the rigid
+    /// branch (`crate::rigid`).
+    ///
     /// # Errors
-    /// [`SupervisorError::UnsupportedMotion`] for rigid-body platforms (the recovery planners
-    /// are point-mass), [`SupervisorError::InvalidParameter`] when the robot parameters are
-    /// unusable, [`SupervisorError::Model`] when a kernel workspace cannot be built.
+    /// [`SupervisorError::InvalidParameter`] when the robot parameters are unusable,
+    /// [`SupervisorError::Model`] when a kernel workspace cannot be built.
     pub fn new(
         model: &Robot,
         cfg: SupervisorConfig,
@@ -104,6 +115,11 @@ impl Supervisor {
         let (robot, _) = crate::model::params_from_robot(model)?;
         robot.validate()?;
         let kernel = Kernel::new(model)?;
+        let rho_m = model
+            .cables()
+            .iter()
+            .map(|c| c.attachment_in_platform.norm())
+            .fold(0.05_f64, f64::max);
         let mut sp = [Vector3::zeros(); MAX_SAFE_POINTS];
         let n_safe = safe_points.len().min(MAX_SAFE_POINTS);
         for (dst, src) in sp.iter_mut().zip(safe_points) {
@@ -141,6 +157,8 @@ impl Supervisor {
             rest_count: 0,
             linear_phase: None,
             linear_capacity_n: [f64::NAN; MAX_CABLES],
+            rigid_ready_margin: [f64::NAN; MAX_CABLES],
+            rho_m,
             last_now_ns: 0,
             last_command: Command::ZERO,
         })
@@ -203,7 +221,7 @@ impl Supervisor {
             (OperatorRequest::Rearm, Mode::Hold(_) | Mode::SafeStop) => {
                 // Latched: Disarmed keeps commanding Hold at the current point (no motion).
                 self.hold_latched = true;
-                self.plan = Plan::hold(self.p, self.plan.kind);
+                self.plan = self.hold_here(self.plan.kind);
                 self.set_mode(Mode::Disarmed, ev);
             }
             (OperatorRequest::Arm, Mode::Disarmed)
@@ -224,7 +242,7 @@ impl Supervisor {
     fn enter_safe_stop(&mut self, ev: &mut Events) {
         if !matches!(self.mode, Mode::Disarmed) || self.hold_latched {
             if self.mode != Mode::SafeStop {
-                self.plan = Plan::hold(self.p, self.plan.kind);
+                self.plan = self.hold_here(self.plan.kind);
             }
             self.set_mode(Mode::SafeStop, ev);
         }
@@ -383,7 +401,95 @@ impl Supervisor {
         for k in 0..self.motion.point_dim() {
             c[k] = 0.5 * (self.robot.box_min_in_world_m[k] + self.robot.box_max_in_world_m[k]);
         }
+        if self.motion.is_rigid() {
+            // the box centre at the home orientation
+            let (p, _) = unpack(self.motion, &c);
+            c = crate::plan::pack(
+                self.motion,
+                &p,
+                &Vector3::from(self.robot.home_rotation_rad),
+            );
+        }
         c
+    }
+
+    /// A plan holding the current pose estimate (the point for point masses).
+    fn hold_here(&self, kind: PlanKind) -> Plan {
+        if self.motion.is_rigid() {
+            Plan::hold_pose(self.motion, &self.pose, kind)
+        } else {
+            Plan::hold(self.p, kind)
+        }
+    }
+
+    /// Deceleration limit of the braking profiles, m/s^2: g / 2 for suspended robots, a tenth
+    /// of the remaining tension capacity over the mass without gravity.
+    fn brake_accel_limit(&self, healthy: CableMask) -> f64 {
+        let g = Vector3::from(self.robot.gravity_in_world_m_s2).norm();
+        if g > 1.0 {
+            0.5 * g
+        } else {
+            let span: f64 = (0..self.robot.n_cables)
+                .filter(|i| in_mask(healthy, *i))
+                .map(|i| self.degraded.hi_n[i] - self.degraded.lo_n[i])
+                .sum();
+            (0.1 * span / self.robot.mass_kg).max(0.1)
+        }
+    }
+
+    /// Rigid-body selection on the break cycle (`crate::rigid`): redundant robots brake and
+    /// hold at the nearest statically feasible pose ([`PlanKind::RigidBrake`]); with no such
+    /// pose, or with dof cables or fewer left, the best braking and the fallback (alarm).
+    fn select_rigid(&mut self, failed: usize, healthy: CableMask) -> Selection {
+        self.planners.last_ellipse_status = None;
+        let mut sel = Selection {
+            ellipse: EllipseOutcome::NotApplicable,
+            linear: LinearOutcome::NotApplicable,
+            rigid: RigidOutcome::NotRecorded,
+        };
+        let (x_f, xi_f) = (self.pose, self.twist);
+        let a_lim = self.brake_accel_limit(healthy);
+        let alpha_lim = a_lim / self.rho_m;
+        let (v_f, w_f) = unpack(self.motion, &xi_f);
+        let t_brake = self
+            .cfg
+            .brake_time_constant_s
+            .max(2.0 * v_f.norm() / a_lim)
+            .max(2.0 * w_f.norm() / alpha_lim);
+        let stop = rigid::stop_pose(&self.robot, &x_f, &xi_f, t_brake);
+        let (target, outcome) = if rigid::redundant(&self.robot, healthy) {
+            rigid::hold_target(
+                &mut self.kernel,
+                &self.robot,
+                healthy,
+                &self.degraded,
+                &x_f,
+                &stop,
+                self.planners.hold_candidates(failed),
+                &self.safe_points[..self.n_safe],
+                self.rho_m,
+            )
+        } else {
+            (stop, RigidOutcome::TooFewCables)
+        };
+        sel.rigid = outcome;
+        let kind = match outcome {
+            RigidOutcome::NoHoldPose | RigidOutcome::TooFewCables => PlanKind::Fallback,
+            _ => PlanKind::RigidBrake,
+        };
+        // a hold pose away from the stop pose is approached gently: the initial acceleration
+        // of the profile (|e0| / T^2) stays below half the limits
+        let (dp, dr) = {
+            let dof = self.motion.dof();
+            let mut d = [0.0; MAX_DOF];
+            twist_between(self.motion, &stop[..dof], &target[..dof], &mut d[..dof]);
+            unpack(self.motion, &d)
+        };
+        let t = t_brake
+            .max((2.0 * dp.norm() / a_lim).sqrt())
+            .max((2.0 * dr.norm() / alpha_lim).sqrt());
+        self.plan = Plan::approach_pose(self.motion, &x_f, &xi_f, &target, t, kind);
+        sel
     }
 
     /// Selects the recovery of cable `failed` along ellipse -> linear -> fallback and returns
@@ -392,6 +498,9 @@ impl Supervisor {
         let healthy = full_mask(self.robot.n_cables) & !self.broken;
         let (p_f, v_f) = (self.p, self.v);
         self.plan_start_ns = now_ns;
+        if self.motion.is_rigid() {
+            return self.select_rigid(failed, healthy);
+        }
         let (plan, selection) = self.planners.plan(&self.robot, failed, healthy, &p_f, &v_f);
         if let Some(plan) = plan {
             self.plan = plan;
@@ -554,7 +663,9 @@ impl Supervisor {
         self.execute(now_ns, out);
 
         // (7) readiness in nominal flight
-        if self.mode == Mode::Monitor && self.has_estimate {
+        if self.mode == Mode::Monitor && self.has_estimate && self.motion.is_rigid() {
+            self.assess_rigid(&mut out.status.readiness);
+        } else if self.mode == Mode::Monitor && self.has_estimate {
             let (p, v) = (self.p, self.v);
             let mut vf = [f64::NAN; MAX_CABLES];
             for j in 0..self.robot.n_cables {
@@ -614,11 +725,49 @@ impl Supervisor {
             self.rest_count = 0;
             return;
         }
+        if fresh
+            && self.motion.is_rigid()
+            && unpack(self.motion, &self.twist).1.norm() >= self.cfg.rest_angular_rate_rad_s
+        {
+            self.rest_count = 0;
+            return;
+        }
         self.rest_count = self.rest_count.saturating_add(1);
         if self.rest_count < self.cfg.rest_cycles {
             return;
         }
         let healthy = full_mask(self.robot.n_cables) & !self.broken;
+        if self.motion.is_rigid() {
+            let target = self.plan.target_pose(self.motion);
+            let hold_at = if hold_margin_pose(
+                &mut self.kernel,
+                &self.robot,
+                healthy,
+                &self.degraded,
+                &self.pose,
+            ) >= 0.0
+            {
+                Some(self.pose)
+            } else if hold_margin_pose(
+                &mut self.kernel,
+                &self.robot,
+                healthy,
+                &self.degraded,
+                &target,
+            ) >= 0.0
+            {
+                Some(target)
+            } else {
+                None
+            };
+            if let Some(x) = hold_at {
+                self.plan = Plan::hold_pose(self.motion, &x, self.plan.kind);
+                self.plan_start_ns = now_ns;
+                self.hold_latched = true;
+                self.set_mode(Mode::Hold(i), ev);
+            }
+            return;
+        }
         let hold_here = hold_margin(
             &mut self.kernel,
             &self.robot,
@@ -645,6 +794,143 @@ impl Supervisor {
             self.plan_start_ns = now_ns;
             self.hold_latched = true;
             self.set_mode(Mode::Hold(i), ev);
+        }
+    }
+
+    /// Readiness of a rigid-body robot (`crate::rigid`): per cable, the branch a cut now would
+    /// take and the static hold margin of the other cables at the current pose (at the braking
+    /// stop pose when the current pose is not holdable). One cable is refreshed per cycle (all
+    /// on the first cycle); the others keep their last value.
+    fn assess_rigid(&mut self, out: &mut crate::output::Readiness) {
+        let n = self.robot.n_cables;
+        out.n_cables = n;
+        out.warn_unrecoverable = false;
+        let first = self.rigid_ready_margin[..n].iter().any(|m| m.is_nan());
+        let j0 = (self.counters.cycles % n.max(1) as u64) as usize;
+        for j in 0..n {
+            let healthy = full_mask(n) & !(1u16 << j);
+            let redundant = rigid::redundant(&self.robot, healthy);
+            if redundant && (first || j == j0) {
+                let here = hold_margin_pose(
+                    &mut self.kernel,
+                    &self.robot,
+                    healthy,
+                    &self.degraded,
+                    &self.pose,
+                );
+                self.rigid_ready_margin[j] = if here >= 0.0 {
+                    here
+                } else {
+                    let stop = rigid::stop_pose(
+                        &self.robot,
+                        &self.pose,
+                        &self.twist,
+                        self.cfg.brake_time_constant_s,
+                    );
+                    here.max(hold_margin_pose(
+                        &mut self.kernel,
+                        &self.robot,
+                        healthy,
+                        &self.degraded,
+                        &stop,
+                    ))
+                };
+            } else if !redundant {
+                self.rigid_ready_margin[j] = f64::NEG_INFINITY;
+            }
+            let margin = self.rigid_ready_margin[j];
+            out.hold_margin[j] = if margin.is_finite() { margin } else { -1.0 };
+            out.vf_max_m_s[j] = f64::NAN;
+            let table = self
+                .planners
+                .hold_candidates(j)
+                .iter()
+                .any(|(_, m)| *m >= 0.0);
+            out.branch[j] = if redundant && (margin >= 0.0 || table) {
+                PlanKind::RigidBrake
+            } else {
+                PlanKind::Fallback
+            };
+            if out.branch[j] == PlanKind::Fallback {
+                out.warn_unrecoverable = true;
+            }
+        }
+    }
+
+    /// The rigid-body command: acceleration on every dof (PD on the position and on the
+    /// orientation error `twist_between(pose, reference)`, feed-forward from the reference),
+    /// the cable wrench `M xi_dot - (w_ext - c(xi))` of `cdpr_model::dynamics::Dynamics`
+    /// (gyroscopic term and weight included) distributed within `bounds`. With `scale`
+    /// (an applied command) an infeasible wrench has its dynamic part scaled back
+    /// ([`distribute_scaled`], counted in `wrench_clamps`) and `xi_dot` becomes the
+    /// acceleration the tensions produce. Writes the tensions and the twist derivative for the
+    /// winch feed-forward.
+    fn rigid_command(
+        &mut self,
+        r: &Reference,
+        scale: bool,
+        bounds: &Bounds,
+        healthy: CableMask,
+        tau: &mut [f64; MAX_CABLES],
+        xi_dot: &mut [f64; MAX_DOF],
+    ) {
+        let motion = self.motion;
+        let dof = motion.dof();
+        let n = self.robot.n_cables;
+        let x_ref = r.pose(motion);
+        let xi_ref = r.twist(motion);
+        let xid_ref = r.twist_dot(motion);
+        let mut e = [0.0; MAX_DOF];
+        twist_between(motion, &self.pose[..dof], &x_ref[..dof], &mut e[..dof]);
+        for k in 0..dof {
+            xi_dot[k] = xid_ref[k]
+                + e[k] * self.cfg.kp_per_s2
+                + (xi_ref[k] - self.twist[k]) * self.cfg.kd_per_s;
+        }
+        let g = Vector3::from(self.robot.gravity_in_world_m_s2) * self.robot.mass_kg;
+        let mut w_static = [0.0; MAX_DOF];
+        for k in 0..self.robot.point_dim().min(dof) {
+            w_static[k] = -g[k];
+        }
+        let dynamics = &mut self.kernel.dynamics;
+        let mut w = w_static;
+        if dynamics
+            .update(&self.pose[..dof], &self.twist[..dof])
+            .is_ok()
+        {
+            let mut mm = [[0.0; MAX_DOF]; MAX_DOF];
+            dynamics.mass_matrix(&mut mm);
+            let mut bias = [0.0; MAX_DOF];
+            dynamics.bias_wrench(&self.twist[..dof], &mut bias[..dof]);
+            for p in 0..dof {
+                let mut acc = -bias[p];
+                for q in 0..dof {
+                    acc += mm[p][q] * xi_dot[q];
+                }
+                w[p] = acc;
+            }
+        } else {
+            *xi_dot = [0.0; MAX_DOF];
+        }
+        if scale {
+            let (clamped, _) =
+                distribute_scaled(&mut self.kernel, healthy, bounds, &w, &w_static, tau);
+            if clamped {
+                self.counters.wrench_clamps = self.counters.wrench_clamps.saturating_add(1);
+                let mut acc = [0.0; MAX_DOF];
+                if matches!(
+                    self.kernel.dynamics.platform_acceleration(
+                        &self.twist[..dof],
+                        &tau[..n],
+                        &mut acc[..dof]
+                    ),
+                    Ok(true)
+                ) {
+                    *xi_dot = acc;
+                }
+            }
+        } else {
+            distribute(&mut self.kernel, healthy, bounds, &w, tau);
         }
     }
 
@@ -675,82 +961,105 @@ impl Supervisor {
                 out.reference_m = r.p.into();
                 r
             } else {
-                crate::plan::Reference {
+                let (rot_rad, omega_rad_s) = if self.motion.is_rigid() {
+                    (
+                        unpack(self.motion, &self.pose).1,
+                        unpack(self.motion, &self.twist).1,
+                    )
+                } else {
+                    (Vector3::zeros(), Vector3::zeros())
+                };
+                Reference {
                     p: self.p,
                     v: self.v,
                     a: Vector3::zeros(),
+                    rot_rad,
+                    omega_rad_s,
+                    alpha_rad_s2: Vector3::zeros(),
                 }
-            };
-            let g = Vector3::from(self.robot.gravity_in_world_m_s2);
-            let mut a_cmd = reference.a
-                + (reference.p - self.p) * self.cfg.kp_per_s2
-                + (reference.v - self.v) * self.cfg.kd_per_s;
-            if self.robot.planar {
-                a_cmd.z = 0.0;
-            }
-            let mut tau = [0.0; MAX_CABLES];
-            let linear = match self.mode {
-                Mode::Recovery(i) if self.plan.kind == PlanKind::Linear => {
-                    self.linear_phase = self.planners.linear_step(i, &self.p, &self.v, &mut tau);
-                    // `Infeasible`: the planner found no tensions for this cycle's problem and
-                    // fell back to its box-only braking LP, which ignores the weight (a
-                    // suspended robot would fall); the core then commands its own best
-                    // achievable force for the plan's reference instead (the safe point,
-                    // damped), gravity included. The planner retries next cycle.
-                    matches!(
-                        self.linear_phase,
-                        Some(
-                            recovery_linear::Phase::ConnectingPath
-                                | recovery_linear::Phase::StraightLine
-                                | recovery_linear::Phase::Hold
-                        )
-                    )
-                }
-                _ => false,
             };
             let dof = self.kernel.dof();
-            if linear {
-                // the linear planner's tensions are the command (clamped to the degraded
-                // bounds); the acceleration they produce gives the winch feed-forward
-                for i in 0..n {
-                    tau[i] = if in_mask(healthy, i) && tau[i].is_finite() {
-                        tau[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
-                    } else if in_mask(healthy, i) {
-                        bounds.lo_n[i]
-                    } else {
-                        0.0
-                    };
-                }
-                let mut w = [0.0; MAX_DOF];
-                let mut f = Vector3::zeros();
-                if self
-                    .kernel
-                    .kin
-                    .wrench_from_tensions(&tau[..n], &mut w[..dof])
-                    .is_ok()
-                {
-                    for k in 0..self.motion.point_dim() {
-                        f[k] = w[k];
-                    }
-                }
-                a_cmd = f / self.robot.mass_kg + g;
+            let mut tau = [0.0; MAX_CABLES];
+            let mut xi_dot = [0.0; MAX_DOF];
+            if self.motion.is_rigid() {
+                self.rigid_command(
+                    &reference,
+                    active_plan,
+                    &bounds,
+                    healthy,
+                    &mut tau,
+                    &mut xi_dot,
+                );
+            } else {
+                let g = Vector3::from(self.robot.gravity_in_world_m_s2);
+                let mut a_cmd = reference.a
+                    + (reference.p - self.p) * self.cfg.kp_per_s2
+                    + (reference.v - self.v) * self.cfg.kd_per_s;
                 if self.robot.planar {
                     a_cmd.z = 0.0;
                 }
-                out.reference_m = self.plan.target_m.into();
-            } else {
-                let f = (a_cmd - g) * self.robot.mass_kg;
-                let mut w = [0.0; MAX_DOF];
-                for k in 0..self.motion.point_dim() {
-                    w[k] = f[k];
+                let linear = match self.mode {
+                    Mode::Recovery(i) if self.plan.kind == PlanKind::Linear => {
+                        self.linear_phase =
+                            self.planners.linear_step(i, &self.p, &self.v, &mut tau);
+                        // `Infeasible`: the planner found no tensions for this cycle's problem and
+                        // fell back to its box-only braking LP, which ignores the weight (a
+                        // suspended robot would fall); the core then commands its own best
+                        // achievable force for the plan's reference instead (the safe point,
+                        // damped), gravity included. The planner retries next cycle.
+                        matches!(
+                            self.linear_phase,
+                            Some(
+                                recovery_linear::Phase::ConnectingPath
+                                    | recovery_linear::Phase::StraightLine
+                                    | recovery_linear::Phase::Hold
+                            )
+                        )
+                    }
+                    _ => false,
+                };
+                if linear {
+                    // the linear planner's tensions are the command (clamped to the degraded
+                    // bounds); the acceleration they produce gives the winch feed-forward
+                    for i in 0..n {
+                        tau[i] = if in_mask(healthy, i) && tau[i].is_finite() {
+                            tau[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
+                        } else if in_mask(healthy, i) {
+                            bounds.lo_n[i]
+                        } else {
+                            0.0
+                        };
+                    }
+                    let mut w = [0.0; MAX_DOF];
+                    let mut f = Vector3::zeros();
+                    if self
+                        .kernel
+                        .kin
+                        .wrench_from_tensions(&tau[..n], &mut w[..dof])
+                        .is_ok()
+                    {
+                        for k in 0..self.motion.point_dim() {
+                            f[k] = w[k];
+                        }
+                    }
+                    a_cmd = f / self.robot.mass_kg + g;
+                    if self.robot.planar {
+                        a_cmd.z = 0.0;
+                    }
+                    out.reference_m = self.plan.target_m.into();
+                } else {
+                    let f = (a_cmd - g) * self.robot.mass_kg;
+                    let mut w = [0.0; MAX_DOF];
+                    for k in 0..self.motion.point_dim() {
+                        w[k] = f[k];
+                    }
+                    distribute(&mut self.kernel, healthy, &bounds, &w, &mut tau);
                 }
-                distribute(&mut self.kernel, healthy, &bounds, &w, &mut tau);
+                for k in 0..self.motion.point_dim() {
+                    xi_dot[k] = a_cmd[k];
+                }
             }
             // drum accelerations of the commanded motion: beta_dd = J_dot xi + J xi_dot (6.14)
-            let mut xi_dot = [0.0; MAX_DOF];
-            for k in 0..self.motion.point_dim() {
-                xi_dot[k] = a_cmd[k];
-            }
             let mut beta_dd = [0.0; MAX_CABLES];
             let ok = self
                 .kernel

@@ -80,3 +80,45 @@ pub(crate) fn distribute_at(
     }
     feasible
 }
+
+/// Bisection steps on the scale of the dynamic part of an infeasible wrench
+/// ([`distribute_scaled`]): the scale is found to 2^-6 of its range.
+pub(crate) const SCALE_BISECTION_STEPS: usize = 6;
+
+/// Distributes `w` like [`distribute`]; when it is not feasible within `bounds`, scales back
+/// its dynamic part: the largest `s` in [0, 1] (bisection, [`SCALE_BISECTION_STEPS`] steps)
+/// with `w_static + s (w - w_static)` feasible, whose tensions go into `out`. When even
+/// `w_static` is not feasible, `out` holds cdpr-model's best effort for `w_static`.
+/// Returns `(clamped, s)`: `clamped` when `w` itself was not feasible. Allocation-free.
+pub(crate) fn distribute_scaled(
+    kernel: &mut Kernel,
+    healthy: CableMask,
+    bounds: &Bounds,
+    w: &[f64; MAX_DOF],
+    w_static: &[f64; MAX_DOF],
+    out: &mut [f64; MAX_CABLES],
+) -> (bool, f64) {
+    if distribute(kernel, healthy, bounds, w, out) {
+        return (false, 1.0);
+    }
+    if !distribute(kernel, healthy, bounds, w_static, out) {
+        return (true, 0.0);
+    }
+    let n = kernel.dof();
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    let mut trial = [0.0; MAX_CABLES];
+    let mut ws = [0.0; MAX_DOF];
+    for _ in 0..SCALE_BISECTION_STEPS {
+        let mid = 0.5 * (lo + hi);
+        for k in 0..n {
+            ws[k] = w_static[k] + mid * (w[k] - w_static[k]);
+        }
+        if distribute(kernel, healthy, bounds, &ws, &mut trial) {
+            lo = mid;
+            *out = trial;
+        } else {
+            hi = mid;
+        }
+    }
+    (true, lo)
+}

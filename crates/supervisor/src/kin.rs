@@ -6,10 +6,12 @@
 //! [`cdpr_model::fk::LeaveOneOutSolver`], inverse kinematics and the structure matrix by
 //! [`cdpr_model::kinematics::Kinematics`], pulley accelerations by
 //! [`cdpr_model::kinematics::Jacobian`], tension distribution by
-//! [`cdpr_model::tension::TensionDistributor`] and the winch equation by
+//! [`cdpr_model::tension::TensionDistributor`], the rigid-body platform dynamics by
+//! [`cdpr_model::dynamics::Dynamics`] and the winch equation by
 //! [`cdpr_model::winch::Winch`]. Everything is allocated in [`Kernel::new`]; the per-cycle
 //! calls do not allocate.
 
+use cdpr_model::dynamics::Dynamics;
 use cdpr_model::fk::{FkStatus, LeaveOneOutSolver, LmOptions, LmSolver, closed_form_fk};
 use cdpr_model::kinematics::{Jacobian, Kinematics};
 use cdpr_model::tension::TensionDistributor;
@@ -77,6 +79,8 @@ pub struct Kernel {
     loo: LeaveOneOutSolver,
     /// Tension distribution workspace (dof x m).
     pub(crate) dist: TensionDistributor,
+    /// Platform dynamics (mass matrix, bias wrench) of rigid bodies at the estimate.
+    pub(crate) dynamics: Dynamics,
     /// The winches in cable order.
     pub(crate) winches: [Winch; MAX_CABLES],
     /// Cable lengths at pulley angle zero (the home pose), m: `L = L0 - r beta` (2.2a).
@@ -106,6 +110,7 @@ impl Kernel {
             lm_check: LmSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
             loo: LeaveOneOutSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
             dist: TensionDistributor::new(dof, n_cables)?,
+            dynamics: Dynamics::new(robot),
             winches: winches(robot),
             length_at_zero_angle_m: l0,
         })

@@ -36,11 +36,14 @@ pub mod params;
 pub mod plan;
 pub(crate) mod readiness;
 pub mod recovery;
+pub(crate) mod rigid;
 pub mod validate;
 
 pub use crate::core::{StepStatus, Supervisor};
 pub use error::SupervisorError;
 pub use frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
-pub use output::{Command, CommandMode, Counters, CycleOutput, Mode, PlanKind, Readiness, Status};
+pub use output::{
+    Command, CommandMode, Counters, CycleOutput, Mode, PlanKind, Readiness, RigidOutcome, Status,
+};
 pub use params::{CableParams, MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 pub use recovery::RecoveryPlanners;

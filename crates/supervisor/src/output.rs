@@ -77,16 +77,22 @@ pub enum PlanKind {
     Linear,
     /// Best braking then hold with feasible tensions (alarm raised).
     Fallback,
+    /// Rigid-body platform still redundant after the failure (>= dof + 1 cables left): linear
+    /// and angular velocity braked with the remaining cables inside their wrench-feasible set,
+    /// then held at the nearest pose whose static wrench is feasible.
+    RigidBrake,
 }
 
 impl PlanKind {
-    /// Name as written in `summary.json` (`"ellipse"`, `"linear"`, `"fallback"`, `"none"`).
+    /// Name as written in `summary.json` (`"ellipse"`, `"linear"`, `"fallback"`,
+    /// `"rigid_brake"`, `"none"`).
     pub fn name(self) -> &'static str {
         match self {
             PlanKind::None => "none",
             PlanKind::Ellipse => "ellipse",
             PlanKind::Linear => "linear",
             PlanKind::Fallback => "fallback",
+            PlanKind::RigidBrake => "rigid_brake",
         }
     }
 }
@@ -148,6 +154,10 @@ pub struct Counters {
     /// Command or status frames the adapter failed to publish (reported by the adapter, like
     /// `deadline_misses`; the frame of that cycle is lost, the next cycle publishes anew).
     pub publish_failures: u64,
+    /// Cycles of a rigid-body platform's applied command (recovery, hold, safe stop) whose
+    /// required wrench was not feasible within the (degraded) tension bounds: its dynamic part
+    /// was scaled back (`w_static + s (w - w_static)`, largest feasible `s` in [0, 1]).
+    pub wrench_clamps: u64,
 }
 
 /// Per-cable readiness: if this cable broke now, would a recovery be feasible?
@@ -249,6 +259,8 @@ pub enum EllipseOutcome {
     Answered(recovery_ellipse::PlanStatus),
     /// The planner reported `Feasible` without a plan (a planner defect): not flown.
     FeasibleWithoutPlan,
+    /// The elliptic strategy is point-mass only: not applicable to a rigid-body platform.
+    NotApplicable,
 }
 
 impl EllipseOutcome {
@@ -259,6 +271,7 @@ impl EllipseOutcome {
             Self::Absent => "absent",
             Self::Answered(s) => s.name(),
             Self::FeasibleWithoutPlan => "feasible_without_plan",
+            Self::NotApplicable => "not_applicable",
         }
     }
 }
@@ -276,6 +289,8 @@ pub enum LinearOutcome {
     Absent,
     /// The linear branch was selected.
     Selected,
+    /// The linear strategy is point-mass only: not applicable to a rigid-body platform.
+    NotApplicable,
 }
 
 impl LinearOutcome {
@@ -286,6 +301,42 @@ impl LinearOutcome {
             Self::NotTried => "not_tried",
             Self::Absent => "absent",
             Self::Selected => "selected",
+            Self::NotApplicable => "not_applicable",
+        }
+    }
+}
+
+/// What the rigid-body branch answered at a plan selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RigidOutcome {
+    /// Not recorded by the core (also: a point-mass robot, where the branch does not exist).
+    #[default]
+    NotRecorded,
+    /// Braking, then hold at the braking stop pose (statically feasible there).
+    BrakeHoldAtStop,
+    /// Braking, then hold at a pose of the offline hold-candidate table of the cable.
+    BrakeHoldAtCandidate,
+    /// Braking, then hold at a pose found by the on-line search (failure pose, safe points
+    /// with the home orientation, poses around the failure pose).
+    BrakeHoldAtSearched,
+    /// Redundant after the failure, but no statically feasible hold pose was found: best
+    /// braking, then the fallback (alarm).
+    NoHoldPose,
+    /// `dof` cables or fewer left: no static hold exists in general; best braking, then the
+    /// fallback (alarm).
+    TooFewCables,
+}
+
+impl RigidOutcome {
+    /// Name as logged (snake case).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotRecorded => "not_recorded",
+            Self::BrakeHoldAtStop => "brake_hold_at_stop",
+            Self::BrakeHoldAtCandidate => "brake_hold_at_candidate",
+            Self::BrakeHoldAtSearched => "brake_hold_at_searched",
+            Self::NoHoldPose => "no_hold_pose",
+            Self::TooFewCables => "too_few_cables",
         }
     }
 }
@@ -297,6 +348,8 @@ pub struct Selection {
     pub ellipse: EllipseOutcome,
     /// Linear strategy.
     pub linear: LinearOutcome,
+    /// Rigid-body branch (rigid-body platforms only; `NotRecorded` for point masses).
+    pub rigid: RigidOutcome,
 }
 
 impl Selection {
@@ -304,6 +357,7 @@ impl Selection {
     pub const NOT_RECORDED: Selection = Selection {
         ellipse: EllipseOutcome::NotRecorded,
         linear: LinearOutcome::NotRecorded,
+        rigid: RigidOutcome::NotRecorded,
     };
 }
 

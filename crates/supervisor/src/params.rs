@@ -1,8 +1,8 @@
 //! Fixed-capacity robot parameters and supervisor tuning used by the real-time core.
 //!
 //! [`RobotParams`] is the core's plain copy (arrays, `Copy`) of the validated robot's limits
-//! and point-mass geometry, read by the validation stage and the point-mass recovery
-//! planners (hold checks, fallback target, readiness). It has no physics: estimation,
+//! and geometry, read by the validation stage and the recovery planners (hold checks,
+//! fallback target, readiness). It has no physics: estimation,
 //! detection residuals, the winch model and the tension distribution are the cdpr-model
 //! kernel's (`crate::kin::Kernel`); the winch fields are copies for the adapters.
 
@@ -14,8 +14,11 @@ pub use cdpr_model::{MAX_CABLES, MAX_DOF};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableParams {
     /// Effective anchor point in the world frame, m: `anchor_in_world - attachment_in_platform`
-    /// (a point-mass platform translates only, so the attachment offset folds into the anchor).
+    /// (a point-mass platform translates only, so the attachment offset folds into the anchor;
+    /// for rigid bodies it is the anchor at the home orientation only, see `anchor_in_world_m`).
     pub anchor_eff_in_world_m: [f64; 3],
+    /// Anchor (frame exit) point in the world frame, m.
+    pub anchor_in_world_m: [f64; 3],
     /// Lower tension bound, N.
     pub tension_min_n: f64,
     /// Upper tension bound, N.
@@ -34,6 +37,7 @@ impl CableParams {
     /// A zeroed placeholder used to fill unused slots of fixed arrays.
     pub const ZERO: CableParams = CableParams {
         anchor_eff_in_world_m: [0.0; 3],
+        anchor_in_world_m: [0.0; 3],
         tension_min_n: 0.0,
         tension_max_n: 0.0,
         drum_radius_m: 1.0,
@@ -43,11 +47,17 @@ impl CableParams {
     };
 }
 
-/// Robot parameters in fixed capacity (point-mass platforms: planar 2 DOF or spatial 3 DOF).
+/// Robot parameters in fixed capacity (point masses: planar 2 DOF, spatial 3 DOF; rigid
+/// bodies: planar 3 DOF, spatial 6 DOF).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotParams {
     /// `true` for a planar robot moving in the world x-y plane (z fixed at 0).
     pub planar: bool,
+    /// Motion type (pose and twist convention of `cdpr_model::MotionType`).
+    pub motion: cdpr_model::MotionType,
+    /// Home orientation of a rigid body: rotation vector platform -> world, rad (`[0, 0, phi]`
+    /// planar; zero for point masses).
+    pub home_rotation_rad: [f64; 3],
     /// Number of cables m.
     pub n_cables: usize,
     /// Cables in config order (first `n_cables` slots used).
@@ -65,9 +75,20 @@ pub struct RobotParams {
 }
 
 impl RobotParams {
-    /// Degrees of freedom of the point-mass platform (2 planar, 3 spatial).
-    pub fn dof(&self) -> usize {
+    /// Coordinates of the platform's position (2 planar, 3 spatial): the dimensions of the
+    /// collision box.
+    pub fn point_dim(&self) -> usize {
         if self.planar { 2 } else { 3 }
+    }
+
+    /// Degrees of freedom of the platform (2 / 3 point masses, 3 / 6 rigid bodies).
+    pub fn dof(&self) -> usize {
+        self.motion.dof()
+    }
+
+    /// `true` for rigid-body platforms (rotational degrees of freedom).
+    pub fn is_rigid(&self) -> bool {
+        self.motion.is_rigid()
     }
 
     /// Checks that the parameters are usable by the core (finite, positive radii, bounds ordered).
@@ -164,6 +185,9 @@ pub struct SupervisorConfig {
     pub kd_per_s: f64,
     /// Platform speed below which it counts as at rest, m/s.
     pub rest_speed_m_s: f64,
+    /// Angular rate of a rigid-body platform below which it counts as at rest, rad/s (the
+    /// rest criterion needs both; point masses have no angular rate).
+    pub rest_angular_rate_rad_s: f64,
     /// Consecutive at-rest cycles before `Recovery` -> `Hold`.
     pub rest_cycles: u32,
     /// Time constant of the fallback braking profile, s.
@@ -190,6 +214,7 @@ impl Default for SupervisorConfig {
             kp_per_s2: 9.0,
             kd_per_s: 5.0,
             rest_speed_m_s: 0.02,
+            rest_angular_rate_rad_s: 0.02,
             rest_cycles: 200,
             brake_time_constant_s: 0.4,
             degraded_margin: 0.02,

@@ -7,14 +7,16 @@
 
 use nalgebra::Vector3;
 
+use cdpr_model::MotionType;
 use cdpr_model::kinematics::IkStatus;
+use cdpr_model::rotation::{rotation_from_vector, twist_between, vector_from_rotation};
 
 use crate::exec::{Bounds, distribute_at};
 use crate::kin::{CableMask, Kernel};
 use crate::output::PlanKind;
 use crate::params::{MAX_CABLES, MAX_DOF, RobotParams};
 
-/// A task-space reference sample.
+/// A task-space reference sample. The rotational part is zero for point masses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reference {
     /// Position, m.
@@ -23,6 +25,68 @@ pub struct Reference {
     pub v: Vector3<f64>,
     /// Acceleration, m/s^2.
     pub a: Vector3<f64>,
+    /// Orientation, platform -> world: rotation vector (axis x angle), rad; `[0, 0, phi]` for a
+    /// planar rigid body (phi unwrapped), zero for point masses.
+    pub rot_rad: Vector3<f64>,
+    /// Angular velocity in the world frame, rad/s.
+    pub omega_rad_s: Vector3<f64>,
+    /// Angular acceleration in the world frame, rad/s^2.
+    pub alpha_rad_s2: Vector3<f64>,
+}
+
+impl Reference {
+    /// The reference pose in the convention of `motion` (first dof entries).
+    pub fn pose(&self, motion: MotionType) -> [f64; MAX_DOF] {
+        pack(motion, &self.p, &self.rot_rad)
+    }
+
+    /// The reference twist `[v; omega]` in the convention of `motion` (first dof entries).
+    pub fn twist(&self, motion: MotionType) -> [f64; MAX_DOF] {
+        pack(motion, &self.v, &self.omega_rad_s)
+    }
+
+    /// The reference twist derivative `[a; alpha]` (first dof entries).
+    pub fn twist_dot(&self, motion: MotionType) -> [f64; MAX_DOF] {
+        pack(motion, &self.a, &self.alpha_rad_s2)
+    }
+}
+
+/// Packs a linear and an angular 3-vector into the pose / twist convention of `motion`:
+/// `[x, y]`, `[x, y, z]`, `[x, y, phi]` (angular z), `[x, y, z, rx, ry, rz]`.
+pub fn pack(motion: MotionType, lin: &Vector3<f64>, ang: &Vector3<f64>) -> [f64; MAX_DOF] {
+    let mut x = [0.0; MAX_DOF];
+    match motion {
+        MotionType::PlanarPointMass => {
+            x[0] = lin.x;
+            x[1] = lin.y;
+        }
+        MotionType::PlanarRigidBody => {
+            x[0] = lin.x;
+            x[1] = lin.y;
+            x[2] = ang.z;
+        }
+        MotionType::SpatialRigidBody => {
+            x[..3].copy_from_slice(lin.as_slice());
+            x[3..6].copy_from_slice(ang.as_slice());
+        }
+        _ => x[..3].copy_from_slice(lin.as_slice()),
+    }
+    x
+}
+
+/// Inverse of [`pack`]: the linear and angular 3-vectors of a pose or twist of `motion`.
+pub fn unpack(motion: MotionType, x: &[f64; MAX_DOF]) -> (Vector3<f64>, Vector3<f64>) {
+    match motion {
+        MotionType::PlanarPointMass => (Vector3::new(x[0], x[1], 0.0), Vector3::zeros()),
+        MotionType::PlanarRigidBody => {
+            (Vector3::new(x[0], x[1], 0.0), Vector3::new(0.0, 0.0, x[2]))
+        }
+        MotionType::SpatialRigidBody => (
+            Vector3::new(x[0], x[1], x[2]),
+            Vector3::new(x[3], x[4], x[5]),
+        ),
+        _ => (Vector3::new(x[0], x[1], x[2]), Vector3::zeros()),
+    }
 }
 
 /// An executing plan (fixed size, `Copy`).
@@ -32,8 +96,18 @@ pub struct Plan {
     pub kind: PlanKind,
     /// Hold point the plan ends at, m.
     pub target_m: Vector3<f64>,
+    /// Orientation the plan ends at (rigid bodies; zero for point masses): rotation vector
+    /// platform -> world, rad (`[0, 0, phi]` planar).
+    pub target_rot_rad: Vector3<f64>,
     e0: Vector3<f64>,
     v0: Vector3<f64>,
+    /// Initial orientation error `R(0) = exp([e0_rot]x) R_target`, rad.
+    e0_rot: Vector3<f64>,
+    /// Initial angular velocity, world, rad/s.
+    w0_rot: Vector3<f64>,
+    /// `true`: the orientation composes as spatial rotations (spatial rigid body); else it adds
+    /// (planar angle, or zero).
+    spatial_rot: bool,
     w: f64,
     ellipse: Option<recovery_ellipse::EllipsePlan>,
 }
@@ -44,10 +118,24 @@ impl Plan {
         Self {
             kind,
             target_m: p,
+            target_rot_rad: Vector3::zeros(),
             e0: Vector3::zeros(),
             v0: Vector3::zeros(),
+            e0_rot: Vector3::zeros(),
+            w0_rot: Vector3::zeros(),
+            spatial_rot: false,
             w: 1.0,
             ellipse: None,
+        }
+    }
+
+    /// Holding still at the pose `x` of `motion` (first dof entries).
+    pub fn hold_pose(motion: MotionType, x: &[f64; MAX_DOF], kind: PlanKind) -> Self {
+        let (p, r) = unpack(motion, x);
+        Self {
+            target_rot_rad: r,
+            spatial_rot: motion == MotionType::SpatialRigidBody,
+            ..Self::hold(p, kind)
         }
     }
 
@@ -62,11 +150,48 @@ impl Plan {
         Self {
             kind,
             target_m: target,
+            target_rot_rad: Vector3::zeros(),
             e0: p_f - target,
             v0: v_f,
+            e0_rot: Vector3::zeros(),
+            w0_rot: Vector3::zeros(),
+            spatial_rot: false,
             w: 1.0 / t_s.max(1e-3),
             ellipse: None,
         }
+    }
+
+    /// Critically damped approach of the full pose of `motion`: from the failure pose `x_f`
+    /// with twist `xi_f` to the pose `target` (first dof entries), time constant `t_s`. The
+    /// orientation error `e(t)` (`R(t) = exp([e]x) R_target`) follows the same profile as the
+    /// position error, from `e(0)` (the rotation taking the target to `x_f`) and `omega_f`.
+    pub(crate) fn approach_pose(
+        motion: MotionType,
+        x_f: &[f64; MAX_DOF],
+        xi_f: &[f64; MAX_DOF],
+        target: &[f64; MAX_DOF],
+        t_s: f64,
+        kind: PlanKind,
+    ) -> Self {
+        let (p_f, _) = unpack(motion, x_f);
+        let (v_f, w_f) = unpack(motion, xi_f);
+        let (p_t, r_t) = unpack(motion, target);
+        let dof = motion.dof();
+        let mut d = [0.0; MAX_DOF];
+        twist_between(motion, &target[..dof], &x_f[..dof], &mut d[..dof]);
+        let (_, e0_rot) = unpack(motion, &d);
+        Self {
+            target_rot_rad: r_t,
+            e0_rot,
+            w0_rot: w_f,
+            spatial_rot: motion == MotionType::SpatialRigidBody,
+            ..Self::approach(p_f, v_f, p_t, t_s, kind)
+        }
+    }
+
+    /// The pose the plan ends at in the convention of `motion`.
+    pub fn target_pose(&self, motion: MotionType) -> [f64; MAX_DOF] {
+        pack(motion, &self.target_m, &self.target_rot_rad)
     }
 
     /// The linear recovery (thesis ch. 4) towards `safe_point`: the tensions come from the
@@ -79,12 +204,9 @@ impl Plan {
     /// A verified elliptical recovery (thesis chapter 5) from the ellipse planner.
     pub fn ellipse(plan: recovery_ellipse::EllipsePlan) -> Self {
         Self {
-            kind: PlanKind::Ellipse,
             target_m: Vector3::from(plan.landing_point_in_world()),
-            e0: Vector3::zeros(),
-            v0: Vector3::zeros(),
-            w: 1.0,
             ellipse: Some(plan),
+            ..Self::hold(Vector3::zeros(), PlanKind::Ellipse)
         }
     }
 
@@ -97,24 +219,42 @@ impl Plan {
                 p: Vector3::from(p),
                 v: Vector3::from(v),
                 a: Vector3::from(a),
+                rot_rad: Vector3::zeros(),
+                omega_rad_s: Vector3::zeros(),
+                alpha_rad_s2: Vector3::zeros(),
             };
         }
         let w = self.w;
         let k = self.v0 + self.e0 * w;
         let ex = (-w * t).exp();
+        let kr = self.w0_rot + self.e0_rot * w;
+        let er = (self.e0_rot + kr * t) * ex;
+        let rot_rad = if self.spatial_rot {
+            vector_from_rotation(
+                &(rotation_from_vector(&er) * rotation_from_vector(&self.target_rot_rad)),
+            )
+        } else {
+            self.target_rot_rad + er
+        };
         Reference {
             p: self.target_m + (self.e0 + k * t) * ex,
             v: (self.v0 - k * (w * t)) * ex,
             a: (self.v0 * (-2.0 * w) - self.e0 * (w * w) + k * (w * w * t)) * ex,
+            rot_rad,
+            omega_rad_s: (self.w0_rot - kr * (w * t)) * ex,
+            alpha_rad_s2: (self.w0_rot * (-2.0 * w) - self.e0_rot * (w * w) + kr * (w * w * t))
+                * ex,
         }
     }
 
-    /// Plan time after which the reference is within 1 mm and 1 mm/s of rest, s.
+    /// Plan time after which the reference is within 1 mm and 1 mm/s of rest (and 1 mrad,
+    /// 1 mrad/s for a rigid body), s.
     pub fn settle_time_s(&self) -> f64 {
         if let Some(e) = &self.ellipse {
             return e.duration_s();
         }
-        let mag = self.e0.norm() + self.v0.norm() / self.w;
+        let mag = (self.e0.norm() + self.v0.norm() / self.w)
+            .max(self.e0_rot.norm() + self.w0_rot.norm() / self.w);
         if mag < 1e-3 {
             return 0.0;
         }
@@ -131,6 +271,7 @@ impl Plan {
 /// Returns the tension margin (min over cables of the distance to a bound over the range;
 /// negative when the force balance is not met: minus the wrench residual of cdpr-model's best
 /// effort over `1 + |m g|`). Uses the kernel's planning kinematics (the estimate's is kept).
+/// Point masses (the position is the pose); rigid bodies use [`hold_margin_pose`].
 pub fn hold_margin(
     kernel: &mut Kernel,
     robot: &RobotParams,
@@ -139,16 +280,34 @@ pub fn hold_margin(
     p: &Vector3<f64>,
 ) -> f64 {
     let n = kernel.dof();
+    if n > 3 || robot.is_rigid() {
+        let x = pack(robot.motion, p, &Vector3::from(robot.home_rotation_rad));
+        return hold_margin_pose(kernel, robot, healthy, bounds, &x);
+    }
+    let mut x = [0.0; MAX_DOF];
+    x[..n].copy_from_slice(&p.as_slice()[..n]);
+    hold_margin_pose(kernel, robot, healthy, bounds, &x)
+}
+
+/// [`hold_margin`] at the full pose `x` (first dof entries, convention of `robot.motion`):
+/// the static wrench is the weight (force `-m g`, no moment about the platform origin, which
+/// is its centre of mass), for every motion type.
+pub fn hold_margin_pose(
+    kernel: &mut Kernel,
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+    x: &[f64; MAX_DOF],
+) -> f64 {
+    let n = kernel.dof();
     let m = robot.n_cables;
-    if !matches!(
-        kernel.kin_plan.update(&p.as_slice()[..n]),
-        Ok(IkStatus::Regular)
-    ) {
+    if !matches!(kernel.kin_plan.update(&x[..n]), Ok(IkStatus::Regular)) {
         return -1.0;
     }
     let f = -Vector3::from(robot.gravity_in_world_m_s2) * robot.mass_kg;
     let mut w = [0.0; MAX_DOF];
-    w[..n].copy_from_slice(&f.as_slice()[..n]);
+    let pd = robot.point_dim().min(n);
+    w[..pd].copy_from_slice(&f.as_slice()[..pd]);
     let mut tau = [0.0; MAX_CABLES];
     let Kernel { kin_plan, dist, .. } = kernel;
     let feasible = distribute_at(dist, kin_plan, healthy, bounds, &w[..n], &mut tau[..m]);
@@ -174,7 +333,7 @@ pub fn hold_margin(
 /// Clamps `p` into the collision box shrunk by `inset` (m) on every side of the motion space.
 pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) -> Vector3<f64> {
     let mut q = *p;
-    let dims = robot.dof();
+    let dims = robot.point_dim();
     for k in 0..dims {
         let lo = robot.box_min_in_world_m[k];
         let hi = robot.box_max_in_world_m[k];
@@ -229,7 +388,7 @@ pub(crate) fn fallback_target(
     }
     if k > 0.0 {
         c /= k;
-        let dims = robot.dof();
+        let dims = robot.point_dim();
         // keep the vertical coordinate of the stop point (gravity axis)
         let vertical = if robot.planar { 1 } else { 2 };
         if dims > vertical {
@@ -249,7 +408,7 @@ pub(crate) fn fallback_target(
 /// A length scale of the robot (largest box side), m.
 pub(crate) fn box_scale(robot: &RobotParams) -> f64 {
     let mut s: f64 = 0.0;
-    for k in 0..robot.dof() {
+    for k in 0..robot.point_dim() {
         s = s.max(robot.box_max_in_world_m[k] - robot.box_min_in_world_m[k]);
     }
     s.max(1e-3)

@@ -6,6 +6,9 @@
 //! else the linear strategy of `recovery-linear` ([`crate::linear`]: connecting path, straight
 //! line braking, hold inside the residual workspace) when the failure scenario has a residual
 //! workspace; else the fallback of [`crate::plan`] (best braking then hold, alarm raised).
+//! Both planners are point-mass only: rigid-body platforms use the core's rigid branch
+//! (`crate::rigid`, [`crate::PlanKind::RigidBrake`]), with the per-cable hold-pose tables set
+//! by [`RecoveryPlanners::set_hold_candidates`].
 
 use nalgebra::Vector3;
 use recovery_ellipse::{
@@ -15,7 +18,7 @@ use recovery_ellipse::{
 use crate::kin::CableMask;
 use crate::linear::LinearBranch;
 use crate::output::{EllipseOutcome, LinearOutcome, Selection};
-use crate::params::{MAX_CABLES, RobotParams, SupervisorConfig};
+use crate::params::{MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 use crate::plan::Plan;
 
 /// The planners available to the core (built at construction; `Copy` data, no allocation
@@ -24,6 +27,9 @@ use crate::plan::Plan;
 pub struct RecoveryPlanners {
     ellipse: [Option<EllipsePlanner>; MAX_CABLES],
     linear: [Option<LinearBranch>; MAX_CABLES],
+    /// Rigid bodies: per failed cable, statically feasible hold poses of the remaining cables
+    /// (pose, first dof entries, and its capacity margin, N), built offline.
+    hold_candidates: [Vec<([f64; MAX_DOF], f64)>; MAX_CABLES],
     /// Status of the last ellipse attempt (for the log).
     pub last_ellipse_status: Option<PlanStatus>,
 }
@@ -79,6 +85,23 @@ impl RecoveryPlanners {
             }
         }
         s
+    }
+
+    /// Sets the hold-pose candidates of a rigid-body robot for the break of `cable`: poses
+    /// (first dof entries, the convention of `cdpr_model::MotionType`) where the remaining
+    /// cables hold the platform statically, each with its capacity margin, N (offline tables;
+    /// start-up only). At a break the core verifies the nearest few to the braking stop pose
+    /// (see `crate::rigid`); without candidates it searches on-line. Entries with a
+    /// non-finite or negative margin are never used; an out-of-range `cable` is ignored.
+    pub fn set_hold_candidates(&mut self, cable: usize, poses: Vec<([f64; MAX_DOF], f64)>) {
+        if let Some(slot) = self.hold_candidates.get_mut(cable) {
+            *slot = poses;
+        }
+    }
+
+    /// The hold-pose candidates set for the break of `cable` (empty when none).
+    pub fn hold_candidates(&self, cable: usize) -> &[([f64; MAX_DOF], f64)] {
+        self.hold_candidates.get(cable).map_or(&[], Vec::as_slice)
     }
 
     /// `true` when an ellipse planner exists for cable `i`.
@@ -138,6 +161,7 @@ impl RecoveryPlanners {
         let mut sel = Selection {
             ellipse: EllipseOutcome::Absent,
             linear: LinearOutcome::Absent,
+            rigid: crate::output::RigidOutcome::NotRecorded,
         };
         if let Some(planner) = self.ellipse.get(failed).copied().flatten() {
             let s = FailureState {

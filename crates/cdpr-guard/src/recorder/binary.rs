@@ -136,6 +136,7 @@ impl Out<'_> {
             PlanKind::Ellipse => 1,
             PlanKind::Linear => 2,
             PlanKind::Fallback => 3,
+            PlanKind::RigidBrake => 4,
         });
     }
 }
@@ -315,6 +316,8 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
         commands_sent,
         deadline_misses,
         publish_failures,
+        // not in the binary record yet (supervisor issue 15): decoded as 0
+        wrench_clamps: _,
     } = counters;
     for c in [
         cycles,
@@ -361,12 +364,16 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
     w.u8(tag);
     w.u8(chk);
     w.us(cable);
-    let Selection { ellipse, linear } = selection;
+    // the rigid-body outcome is not in the binary record yet (supervisor issue 15)
+    let Selection {
+        ellipse, linear, ..
+    } = selection;
     let (tag, status) = match ellipse {
         EllipseOutcome::NotRecorded => (0, 0),
         EllipseOutcome::Absent => (1, 0),
         EllipseOutcome::Answered(s) => (2, plan_status_code(*s)),
         EllipseOutcome::FeasibleWithoutPlan => (3, 0),
+        EllipseOutcome::NotApplicable => (4, 0),
     };
     w.u8(tag);
     w.u8(status);
@@ -375,6 +382,7 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
         LinearOutcome::NotTried => 1,
         LinearOutcome::Absent => 2,
         LinearOutcome::Selected => 3,
+        LinearOutcome::NotApplicable => 4,
     });
 }
 
@@ -446,11 +454,12 @@ impl In<'_> {
         })
     }
     fn plan(&mut self, field: &'static str) -> R<PlanKind> {
-        Ok(match self.code(field, 3)? {
+        Ok(match self.code(field, 4)? {
             0 => PlanKind::None,
             1 => PlanKind::Ellipse,
             2 => PlanKind::Linear,
-            _ => PlanKind::Fallback,
+            3 => PlanKind::Fallback,
+            _ => PlanKind::RigidBrake,
         })
     }
     fn frame_check(&mut self, field: &'static str) -> R<FrameCheck> {
@@ -591,6 +600,7 @@ fn decode_output(r: &mut In<'_>) -> R<CycleOutput> {
         commands_sent: r.u64(),
         deadline_misses: r.u64(),
         publish_failures: r.u64(),
+        wrench_clamps: 0,
     };
     Ok(CycleOutput {
         command,
@@ -623,7 +633,7 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         8 => Some(Rejection::TimeBackwards),
         _ => Some(Rejection::AngleJump { cable }),
     };
-    let tag = r.code("events.selection.ellipse", 3)?;
+    let tag = r.code("events.selection.ellipse", 4)?;
     let status = r.code("events.selection.ellipse.status", 6)?;
     let ellipse = match tag {
         0 => EllipseOutcome::NotRecorded,
@@ -637,13 +647,15 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
             5 => PlanStatus::VerificationFailed,
             _ => PlanStatus::TransitionFailed,
         }),
-        _ => EllipseOutcome::FeasibleWithoutPlan,
+        3 => EllipseOutcome::FeasibleWithoutPlan,
+        _ => EllipseOutcome::NotApplicable,
     };
-    let linear = match r.code("events.selection.linear", 3)? {
+    let linear = match r.code("events.selection.linear", 4)? {
         0 => LinearOutcome::NotRecorded,
         1 => LinearOutcome::NotTried,
         2 => LinearOutcome::Absent,
-        _ => LinearOutcome::Selected,
+        3 => LinearOutcome::Selected,
+        _ => LinearOutcome::NotApplicable,
     };
     Ok(Events {
         mode_changed,
@@ -651,6 +663,10 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         break_detected,
         plan_selected,
         rejection,
-        selection: Selection { ellipse, linear },
+        selection: Selection {
+            ellipse,
+            linear,
+            ..Selection::NOT_RECORDED
+        },
     })
 }

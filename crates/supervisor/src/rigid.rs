@@ -1,0 +1,184 @@
+//! The rigid-body branch of the recovery (planar 3-DOF and spatial 6-DOF platforms): braking
+//! pose, hold-pose search and per-cable readiness. The point-mass planners (ellipse, linear)
+//! do not apply to rigid bodies.
+//!
+//! After the break of a cable, a robot still redundant (at least dof + 1 cables left) brakes
+//! its linear and angular velocity with the remaining cables (the executed wrench is kept
+//! inside their wrench-feasible set every cycle, `crate::exec::distribute_scaled`) and holds at
+//! the nearest pose whose static wrench (the weight) is feasible within the degraded bounds:
+//! the braking stop pose when it is, else a pose of the cable's offline candidate table
+//! ([`crate::RecoveryPlanners::set_hold_candidates`]), else a pose found by a bounded on-line
+//! search (the failure pose, the safe points at the home orientation, poses between the stop
+//! pose and the centroid of the remaining anchors). Robots left with dof cables or fewer get
+//! the best feasible braking and the fallback (alarm). Everything here is allocation-free.
+
+use cdpr_model::MotionType;
+use cdpr_model::rotation::{apply_twist, twist_between};
+use nalgebra::Vector3;
+
+use crate::exec::Bounds;
+use crate::kin::{CableMask, Kernel, in_mask};
+use crate::output::RigidOutcome;
+use crate::params::{MAX_DOF, RobotParams};
+use crate::plan::{box_scale, clamp_to_box, hold_margin_pose, pack, unpack};
+
+/// Largest rotation the braking stop pose turns on from the failure pose, rad (a fast spin is
+/// braked towards a nearby orientation, not one a full braking time ahead).
+pub(crate) const MAX_STOP_TURN_RAD: f64 = 0.3;
+
+/// Candidates of the offline table verified on-line at a break (nearest first).
+pub(crate) const MAX_VERIFIED_CANDIDATES: usize = 4;
+
+/// Points on the segment from the stop position to the centroid of the remaining anchors
+/// tried by the on-line search (each with the stop and the home orientation).
+pub(crate) const SEARCH_STEPS: usize = 8;
+
+/// Distance between two poses of `motion`: `|dp| + rho |dtheta|`, m (`rho` in m/rad, the
+/// platform's radius: a rotation by one radian moves the attachments by about `rho`).
+pub(crate) fn pose_distance(
+    motion: MotionType,
+    a: &[f64; MAX_DOF],
+    b: &[f64; MAX_DOF],
+    rho_m: f64,
+) -> f64 {
+    let dof = motion.dof();
+    let mut d = [0.0; MAX_DOF];
+    twist_between(motion, &a[..dof], &b[..dof], &mut d[..dof]);
+    let (dp, dr) = unpack(motion, &d);
+    dp.norm() + rho_m * dr.norm()
+}
+
+/// The braking stop pose from the failure pose `x_f` with twist `xi_f` after braking with time
+/// constant `t_s`: the pose reached by the twist over `t_s`, the turn capped at
+/// [`MAX_STOP_TURN_RAD`], the position clamped into the collision box (inset 5 % of its size).
+pub(crate) fn stop_pose(
+    robot: &RobotParams,
+    x_f: &[f64; MAX_DOF],
+    xi_f: &[f64; MAX_DOF],
+    t_s: f64,
+) -> [f64; MAX_DOF] {
+    let motion = robot.motion;
+    let dof = motion.dof();
+    let (v, w) = unpack(motion, xi_f);
+    let mut turn = w * t_s;
+    let a = turn.norm();
+    if a > MAX_STOP_TURN_RAD {
+        turn *= MAX_STOP_TURN_RAD / a;
+    }
+    let d = pack(motion, &(v * t_s), &turn);
+    let mut x = [0.0; MAX_DOF];
+    apply_twist(motion, &x_f[..dof], &d[..dof], &mut x[..dof]);
+    with_position(
+        robot,
+        &x,
+        &clamp_to_box(robot, &unpack(motion, &x).0, 0.05 * box_scale(robot)),
+    )
+}
+
+/// `x` with its position replaced by `p`.
+fn with_position(robot: &RobotParams, x: &[f64; MAX_DOF], p: &Vector3<f64>) -> [f64; MAX_DOF] {
+    let (_, r) = unpack(robot.motion, x);
+    pack(robot.motion, p, &r)
+}
+
+/// The hold pose after the break: the stop pose when statically feasible with the cables in
+/// `healthy` (hold margin >= 0 within `bounds`), else the nearest verified pose of
+/// `candidates` (pose, capacity margin N; at most [`MAX_VERIFIED_CANDIDATES`] verified, nearest
+/// to the stop pose first), else the on-line search (the failure pose, the safe points at the
+/// home orientation, nearest first, then [`SEARCH_STEPS`] points from the stop position towards
+/// the centroid of the remaining anchors at the stop height, with the stop and then the home
+/// orientation). Returns the pose and the outcome ([`RigidOutcome::NoHoldPose`] with the stop
+/// pose when nothing is feasible). Bounded work, allocation-free.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn hold_target(
+    kernel: &mut Kernel,
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+    x_f: &[f64; MAX_DOF],
+    stop: &[f64; MAX_DOF],
+    candidates: &[([f64; MAX_DOF], f64)],
+    safe_points: &[Vector3<f64>],
+    rho_m: f64,
+) -> ([f64; MAX_DOF], RigidOutcome) {
+    let motion = robot.motion;
+    if hold_margin_pose(kernel, robot, healthy, bounds, stop) >= 0.0 {
+        return (*stop, RigidOutcome::BrakeHoldAtStop);
+    }
+    // offline table: nearest first, each pass takes the nearest farther than the last one
+    let mut last = -1.0_f64;
+    for _ in 0..MAX_VERIFIED_CANDIDATES {
+        let mut best: Option<(f64, [f64; MAX_DOF])> = None;
+        for (x, margin) in candidates {
+            if !(margin.is_finite() && *margin >= 0.0) {
+                continue;
+            }
+            let d = pose_distance(motion, stop, x, rho_m);
+            if d > last && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, *x));
+            }
+        }
+        let Some((d, x)) = best else { break };
+        last = d;
+        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+            return (x, RigidOutcome::BrakeHoldAtCandidate);
+        }
+    }
+    // on-line search: the failure pose (position inside the box)
+    let inset = 0.05 * box_scale(robot);
+    let xf = with_position(
+        robot,
+        x_f,
+        &clamp_to_box(robot, &unpack(motion, x_f).0, inset),
+    );
+    if hold_margin_pose(kernel, robot, healthy, bounds, &xf) >= 0.0 {
+        return (xf, RigidOutcome::BrakeHoldAtSearched);
+    }
+    let home_rot = Vector3::from(robot.home_rotation_rad);
+    let mut best: Option<(f64, [f64; MAX_DOF])> = None;
+    for sp in safe_points {
+        let x = pack(motion, sp, &home_rot);
+        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+            let d = pose_distance(motion, stop, &x, rho_m);
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, x));
+            }
+        }
+    }
+    if let Some((_, x)) = best {
+        return (x, RigidOutcome::BrakeHoldAtSearched);
+    }
+    let (p_stop, r_stop) = unpack(motion, stop);
+    let mut c = Vector3::zeros();
+    let mut k = 0.0;
+    for i in 0..robot.n_cables {
+        if in_mask(healthy, i) {
+            c += Vector3::from(robot.cables[i].anchor_in_world_m);
+            k += 1.0;
+        }
+    }
+    if k > 0.0 {
+        c /= k;
+        let vertical = if robot.planar { 1 } else { 2 };
+        if robot.point_dim() > vertical && robot.gravity_in_world_m_s2[vertical] != 0.0 {
+            c[vertical] = p_stop[vertical];
+        }
+        for step in 1..=SEARCH_STEPS {
+            let s = step as f64 / SEARCH_STEPS as f64;
+            let q = clamp_to_box(robot, &(p_stop + (c - p_stop) * s), inset);
+            for r in [r_stop, home_rot] {
+                let x = pack(motion, &q, &r);
+                if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+                    return (x, RigidOutcome::BrakeHoldAtSearched);
+                }
+            }
+        }
+    }
+    (*stop, RigidOutcome::NoHoldPose)
+}
+
+/// `true` when a rigid-body robot with the cables in `healthy` left is still redundant
+/// (at least dof + 1 cables).
+pub(crate) fn redundant(robot: &RobotParams, healthy: CableMask) -> bool {
+    healthy.count_ones() as usize > robot.dof()
+}
