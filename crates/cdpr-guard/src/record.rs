@@ -197,12 +197,15 @@ pub struct RejectionMsg {
 /// The planners' answers at a plan selection as logged (SUP-REQ-008/023).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SelectionMsg {
-    /// Selected plan kind (`ellipse`, `linear`, `fallback`).
+    /// Selected plan kind (`ellipse`, `linear`, `fallback`, `rigid_brake`).
     pub kind: String,
     /// Ellipse planner answer ([`supervisor::output::EllipseOutcome::name`]).
     pub ellipse: String,
     /// Linear strategy answer ([`supervisor::output::LinearOutcome::name`]).
     pub linear: String,
+    /// Rigid-body branch answer ([`supervisor::output::RigidOutcome::name`];
+    /// `not_recorded` for point masses).
+    pub rigid: String,
 }
 
 /// Reason code and cable of a rejection (static names: nothing is built in the cycle).
@@ -467,6 +470,7 @@ impl CommandMsg {
                 kind: plan_name(o.status.plan_kind),
                 ellipse: o.events.selection.ellipse.name().to_string(),
                 linear: o.events.selection.linear.name().to_string(),
+                rigid: o.events.selection.rigid.name().to_string(),
             }),
         }
     }

@@ -81,9 +81,7 @@ fn wire_plan(k: PlanKind) -> cdpr_wire::PlanKind {
         PlanKind::Ellipse => cdpr_wire::PlanKind::Ellipse,
         PlanKind::Linear => cdpr_wire::PlanKind::Linear,
         PlanKind::Fallback => cdpr_wire::PlanKind::Fallback,
-        // a planned, verified-feasible recovery like the linear one; cdpr-wire has no code of
-        // its own for it yet (supervisor issue 15)
-        PlanKind::RigidBrake => cdpr_wire::PlanKind::Linear,
+        PlanKind::RigidBrake => cdpr_wire::PlanKind::RigidBrake,
     }
 }
 

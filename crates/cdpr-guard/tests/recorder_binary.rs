@@ -10,7 +10,9 @@ use cdpr_guard::recorder::binary::{CYCLE_RECORD_BYTES, DecodeError, decode, enco
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use recovery_ellipse::PlanStatus;
-use supervisor::output::{CommandMode, EllipseOutcome, LinearOutcome, Mode, PlanKind, Selection};
+use supervisor::output::{
+    CommandMode, EllipseOutcome, LinearOutcome, Mode, PlanKind, RigidOutcome, Selection,
+};
 use supervisor::validate::Rejection;
 use supervisor::{CycleInput, CycleOutput, FrameCheck, MAX_CABLES, OperatorRequest, Sample};
 
@@ -53,7 +55,8 @@ fn plan(rng: &mut ChaCha8Rng) -> PlanKind {
         PlanKind::Ellipse,
         PlanKind::Linear,
         PlanKind::Fallback,
-    ][rng.random_range(0..4)]
+        PlanKind::RigidBrake,
+    ][rng.random_range(0..5)]
 }
 
 fn check(rng: &mut ChaCha8Rng) -> FrameCheck {
@@ -126,6 +129,8 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
     o.estimate.fresh = rng.random();
     o.estimate.position_m = fs(rng);
     o.estimate.velocity_m_s = fs(rng);
+    o.estimate.orientation_rad = fs(rng);
+    o.estimate.angular_rate_rad_s = fs(rng);
     o.estimate.fk_residual_m = f(rng);
     o.residuals.n_cables = rng.random_range(0..=MAX_CABLES);
     o.residuals.tension_est_n = fs(rng);
@@ -150,19 +155,28 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
         _ => Some(Rejection::AngleJump { cable }),
     };
     o.events.selection = Selection {
-        ellipse: match rng.random_range(0..4) {
+        ellipse: match rng.random_range(0..5) {
             0 => EllipseOutcome::NotRecorded,
             1 => EllipseOutcome::Absent,
             2 => EllipseOutcome::Answered(STATUSES[rng.random_range(0..7)]),
-            _ => EllipseOutcome::FeasibleWithoutPlan,
+            3 => EllipseOutcome::FeasibleWithoutPlan,
+            _ => EllipseOutcome::NotApplicable,
         },
         linear: [
             LinearOutcome::NotRecorded,
             LinearOutcome::NotTried,
             LinearOutcome::Absent,
             LinearOutcome::Selected,
-        ][rng.random_range(0..4)],
-        ..Selection::NOT_RECORDED
+            LinearOutcome::NotApplicable,
+        ][rng.random_range(0..5)],
+        rigid: [
+            RigidOutcome::NotRecorded,
+            RigidOutcome::BrakeHoldAtStop,
+            RigidOutcome::BrakeHoldAtCandidate,
+            RigidOutcome::BrakeHoldAtSearched,
+            RigidOutcome::NoHoldPose,
+            RigidOutcome::TooFewCables,
+        ][rng.random_range(0..6)],
     };
     let c = &mut o.counters;
     (
@@ -179,6 +193,7 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
         c.deadline_misses,
     ) = (u(rng), u(rng), u(rng), u(rng));
     c.publish_failures = u(rng);
+    c.wrench_clamps = u(rng);
     o.reference_m = fs(rng);
     CycleRecord {
         now_ns: u(rng),
@@ -206,6 +221,8 @@ fn same_bits(a: &CycleRecord, b: &CycleRecord) -> bool {
         put(&o.status.readiness.vf_max_m_s);
         put(&o.estimate.position_m);
         put(&o.estimate.velocity_m_s);
+        put(&o.estimate.orientation_rad);
+        put(&o.estimate.angular_rate_rad_s);
         put(&[o.estimate.fk_residual_m]);
         put(&o.residuals.tension_est_n);
         put(&o.residuals.rate_residual_m_s);
@@ -229,6 +246,8 @@ fn same_bits(a: &CycleRecord, b: &CycleRecord) -> bool {
         o.status.readiness.vf_max_m_s = [0.0; MAX_CABLES];
         o.estimate.position_m = [0.0; 3];
         o.estimate.velocity_m_s = [0.0; 3];
+        o.estimate.orientation_rad = [0.0; 3];
+        o.estimate.angular_rate_rad_s = [0.0; 3];
         o.estimate.fk_residual_m = 0.0;
         o.residuals.tension_est_n = [0.0; MAX_CABLES];
         o.residuals.rate_residual_m_s = [0.0; MAX_CABLES];
@@ -276,11 +295,11 @@ fn encoded_size_is_the_field_sum() {
     let status = 9 + 9 + 1 + (8 + m + 2 * 8 * m + 1) + 1 + 1;
     let estimate = 1 + 4 * 3 * 8 + 8;
     let residuals = 8 + 3 * 8 * m + 4 * m;
-    let events = 1 + 9 + 9 + 1 + 10 + 3;
-    let counters = 10 * 8;
+    let events = 1 + 9 + 9 + 1 + 10 + 4;
+    let counters = 11 * 8;
     let total = 2 + 8 + input + command + status + estimate + residuals + events + counters + 24;
     assert_eq!(CYCLE_RECORD_BYTES, total);
-    assert_eq!(total, 1467);
+    assert_eq!(total, 1476);
 }
 
 #[test]
@@ -317,7 +336,7 @@ fn an_undefined_code_names_its_field_and_offset() {
         decode(&bad[..n]),
         Err(DecodeError::Version {
             got: 9,
-            expected: 2
+            expected: cdpr_guard::recorder::binary::ENCODING_VERSION
         })
     );
     assert_eq!(

@@ -193,6 +193,7 @@ pub const CHANNELS: [ChannelSpec; N_CHANNELS] = [
             "commands_sent",
             "deadline_misses",
             "publish_failures",
+            "wrench_clamps",
             "recorder_drops",
             "record_index",
         ],
@@ -416,6 +417,7 @@ mod tests {
                 kind: "ellipse".into(),
                 ellipse: "ok".into(),
                 linear: "ok".into(),
+                rigid: "ok".into(),
             }),
         };
         let input = InputMsg::from_input(
@@ -557,7 +559,7 @@ mod tests {
         let s: serde_json::Value = serde_json::from_str(&Channel::Counters.json_schema()).unwrap();
         assert_eq!(s["title"], "cdpr_guard.counters");
         assert!(s["properties"]["missed_samples"].is_object());
-        assert_eq!(s["required"].as_array().unwrap().len(), 13);
+        assert_eq!(s["required"].as_array().unwrap().len(), 14);
         assert_eq!(s["x-cdpr-guard"]["per_cycle"], true);
     }
 }

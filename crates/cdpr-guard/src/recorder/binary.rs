@@ -15,13 +15,13 @@ use crate::record::CycleRecord;
 use supervisor::frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 use supervisor::output::{
     Command, CommandMode, Counters, CycleOutput, EllipseOutcome, Estimate, Events, LinearOutcome,
-    Mode, PlanKind, Readiness, Residuals, Selection, Status,
+    Mode, PlanKind, Readiness, Residuals, RigidOutcome, Selection, Status,
 };
 use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
 
 /// Version of this encoding, the first two bytes of every encoded record.
-pub const ENCODING_VERSION: u16 = 2;
+pub const ENCODING_VERSION: u16 = 3;
 
 const SAMPLE_BYTES: usize = 5 * 8 + 4 * 8 * MAX_CABLES;
 const INPUT_BYTES: usize = 1 + SAMPLE_BYTES + 1 + 1 + 1;
@@ -33,8 +33,8 @@ const STATUS_BYTES: usize = MODE_BYTES + OPT_USIZE_BYTES + 1 + READINESS_BYTES +
 const ESTIMATE_BYTES: usize = 1 + 4 * 3 * 8 + 8;
 const RESIDUALS_BYTES: usize = 8 + 3 * 8 * MAX_CABLES + 4 * MAX_CABLES;
 const REJECTION_BYTES: usize = 1 + 1 + 8;
-const EVENTS_BYTES: usize = 1 + MODE_BYTES + OPT_USIZE_BYTES + 1 + REJECTION_BYTES + 2 + 1;
-const COUNTERS_BYTES: usize = 10 * 8;
+const EVENTS_BYTES: usize = 1 + MODE_BYTES + OPT_USIZE_BYTES + 1 + REJECTION_BYTES + 2 + 1 + 1;
+const COUNTERS_BYTES: usize = 11 * 8;
 const OUTPUT_BYTES: usize = COMMAND_BYTES
     + STATUS_BYTES
     + ESTIMATE_BYTES
@@ -316,8 +316,7 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
         commands_sent,
         deadline_misses,
         publish_failures,
-        // not in the binary record yet (supervisor issue 15): decoded as 0
-        wrench_clamps: _,
+        wrench_clamps,
     } = counters;
     for c in [
         cycles,
@@ -330,6 +329,7 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
         commands_sent,
         deadline_misses,
         publish_failures,
+        wrench_clamps,
     ] {
         w.u64(*c);
     }
@@ -364,9 +364,10 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
     w.u8(tag);
     w.u8(chk);
     w.us(cable);
-    // the rigid-body outcome is not in the binary record yet (supervisor issue 15)
     let Selection {
-        ellipse, linear, ..
+        ellipse,
+        linear,
+        rigid,
     } = selection;
     let (tag, status) = match ellipse {
         EllipseOutcome::NotRecorded => (0, 0),
@@ -383,6 +384,14 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
         LinearOutcome::Absent => 2,
         LinearOutcome::Selected => 3,
         LinearOutcome::NotApplicable => 4,
+    });
+    w.u8(match rigid {
+        RigidOutcome::NotRecorded => 0,
+        RigidOutcome::BrakeHoldAtStop => 1,
+        RigidOutcome::BrakeHoldAtCandidate => 2,
+        RigidOutcome::BrakeHoldAtSearched => 3,
+        RigidOutcome::NoHoldPose => 4,
+        RigidOutcome::TooFewCables => 5,
     });
 }
 
@@ -600,7 +609,7 @@ fn decode_output(r: &mut In<'_>) -> R<CycleOutput> {
         commands_sent: r.u64(),
         deadline_misses: r.u64(),
         publish_failures: r.u64(),
-        wrench_clamps: 0,
+        wrench_clamps: r.u64(),
     };
     Ok(CycleOutput {
         command,
@@ -657,6 +666,14 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         3 => LinearOutcome::Selected,
         _ => LinearOutcome::NotApplicable,
     };
+    let rigid = match r.code("events.selection.rigid", 5)? {
+        0 => RigidOutcome::NotRecorded,
+        1 => RigidOutcome::BrakeHoldAtStop,
+        2 => RigidOutcome::BrakeHoldAtCandidate,
+        3 => RigidOutcome::BrakeHoldAtSearched,
+        4 => RigidOutcome::NoHoldPose,
+        _ => RigidOutcome::TooFewCables,
+    };
     Ok(Events {
         mode_changed,
         previous_mode,
@@ -666,7 +683,7 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         selection: Selection {
             ellipse,
             linear,
-            ..Selection::NOT_RECORDED
+            rigid,
         },
     })
 }

@@ -254,6 +254,12 @@ pub struct SeenCommand {
     pub answers_seq: u64,
     /// Wire mode code.
     pub mode: u32,
+    /// Commanded tensions, N (the frame's slots; `n_cables` of them meaningful).
+    pub tension_n: [f64; cdpr_wire::MAX_CABLES],
+    /// Cable count of the frame.
+    pub n_cables: u32,
+    /// The frame passes its own checks (CRC, codes, finite values).
+    pub valid: bool,
 }
 
 /// One supervisor status seen on the wire by the observer.
@@ -339,6 +345,9 @@ impl Observer {
                             session: f.header.session_id,
                             answers_seq: f.answers_seq,
                             mode: f.mode,
+                            tension_n: f.tension_n,
+                            n_cables: f.n_cables,
+                            valid: cdpr_wire::Frame::validate(f).is_ok(),
                         });
                     }
                     while let Ok(Some(m)) = sub_m.receive() {
