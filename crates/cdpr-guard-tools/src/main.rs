@@ -3,11 +3,14 @@
 //! - `kill-campaign`: SIGKILLs the daemon (`cdpr-guard run`, found next to this binary) at
 //!   random moments while it logs and checks every recovered flight log (issue 8);
 //! - `soak`: the daemon beside the drive for minutes, with cycle-time histograms and resource
-//!   growth.
+//!   growth;
+//! - `residual-table`: per failed cable, the offline table of poses where the remaining cables
+//!   hold the platform statically (`cdpr-guard run --hold-tables`).
 #![forbid(unsafe_code)]
 
 mod campaign;
 mod procinfo;
+mod residual;
 mod soak;
 mod watch;
 
@@ -97,6 +100,38 @@ enum Cmd {
         /// rotation, one `soak.mcap`.
         #[arg(long, value_name = "SECONDS")]
         mcap_segment_s: Option<f64>,
+    },
+    /// Per failed cable, the poses (collision-box grid x home and tilted orientations) where
+    /// the remaining cables hold the platform statically, with their force capacity margin;
+    /// one stamped JSON file per cable, `<out>/residual-table-cable<i>.json`.
+    ResidualTable {
+        /// Robot description.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Output folder (give it to `cdpr-guard run --hold-tables`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Grid step on every translational axis, m; default: the longest collision-box edge
+        /// / 20.
+        #[arg(long)]
+        step_m: Option<f64>,
+        /// Tension margin kept from both bounds of every remaining cable, N; default: 2 % of
+        /// the smallest tension range (the core's default degraded margin).
+        #[arg(long)]
+        margin: Option<f64>,
+        /// Tilts, deg, comma separated (each gives +-tilt about world x and y, or +-phi for
+        /// planar rigid bodies); default 10 for rigid bodies, none for point masses.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        tilt_deg: Option<Vec<f64>>,
+        /// Only the home orientation (no tilts).
+        #[arg(long, conflicts_with = "tilt_deg")]
+        no_tilts: bool,
+        /// Only these cables, comma separated (default: every cable).
+        #[arg(long, value_delimiter = ',')]
+        cable: Option<Vec<usize>>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
     },
 }
 
@@ -214,6 +249,25 @@ fn main() -> ExitCode {
                 mcap_segment_s,
             })
         }),
+        Cmd::ResidualTable {
+            robot,
+            out,
+            step_m,
+            margin,
+            tilt_deg,
+            no_tilts,
+            cable,
+            quiet,
+        } => residual::run(&residual::ResidualArgs {
+            robot,
+            out,
+            step_m,
+            margin_n: margin,
+            tilt_deg: if no_tilts { Some(Vec::new()) } else { tilt_deg },
+            cables: cable,
+            quiet,
+        })
+        .map(|_| ()),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
