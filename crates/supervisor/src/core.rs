@@ -5,6 +5,7 @@
 
 use cdpr_model::kinematics::{lengths_from_pulley_angles, twist_from_length_rates};
 use cdpr_model::rotation::{apply_twist, twist_between};
+use cdpr_model::sim::static_drum_force_n;
 use cdpr_model::{MotionType, Robot};
 use nalgebra::Vector3;
 
@@ -28,6 +29,11 @@ use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 /// step up to 32 ms late (its loop descheduled by the host), not a host pause of the guard
 /// itself.
 pub const MAX_AGING_PERIODS: u64 = 32;
+
+/// Rigid bodies: the orientation loop's proportional gain is `kp_per_s2` times this.
+pub const ROT_KP_SCALE: f64 = 16.0;
+/// Rigid bodies: the orientation loop's derivative gain is `kd_per_s` times this.
+pub const ROT_KD_SCALE: f64 = 4.0;
 
 /// Maximum number of safe points kept by the core.
 pub(crate) const MAX_SAFE_POINTS: usize = 16;
@@ -90,6 +96,11 @@ pub struct Supervisor {
     /// Rigid bodies: length per radian weighing rotations against translations in pose
     /// distances and braking limits (the platform's radius), m/rad.
     rho_m: f64,
+    /// Rigid bodies: cable axial stiffness EA, N (the drum-side force of the elastic cable).
+    axial_stiffness_n: [f64; MAX_CABLES],
+    /// Rigid bodies: winch velocity gain damping the cable-drum mode, N m s/rad
+    /// (`1.4 sqrt(k_drum I)`, `k_drum = EA / L_home r^2`; 0 for point masses).
+    drum_damping_nm_s: [f64; MAX_CABLES],
     last_now_ns: u64,
     last_command: Command,
 }
@@ -120,14 +131,25 @@ impl Supervisor {
             .iter()
             .map(|c| c.attachment_in_platform.norm())
             .fold(0.05_f64, f64::max);
+        let mut axial_stiffness_n = [f64::INFINITY; MAX_CABLES];
+        let mut drum_damping_nm_s = [0.0; MAX_CABLES];
+        if model.motion().is_rigid() {
+            for (i, c) in model.cables().iter().take(MAX_CABLES).enumerate() {
+                axial_stiffness_n[i] = c.axial_stiffness_n;
+                let l = kernel.length_at_zero_angle_m[i].max(1e-3);
+                let k_drum = c.axial_stiffness_n / l * c.drum_radius_m * c.drum_radius_m;
+                drum_damping_nm_s[i] = 1.4 * (k_drum * c.winch_inertia_kg_m2).sqrt();
+            }
+        }
         let mut sp = [Vector3::zeros(); MAX_SAFE_POINTS];
         let n_safe = safe_points.len().min(MAX_SAFE_POINTS);
         for (dst, src) in sp.iter_mut().zip(safe_points) {
             *dst = Vector3::from(*src);
         }
+        let degraded = Bounds::from_robot(&robot, cfg.degraded_margin);
         Ok(Self {
             bounds: Bounds::from_robot(&robot, 0.0),
-            degraded: Bounds::from_robot(&robot, cfg.degraded_margin),
+            degraded,
             robot,
             kernel,
             motion: model.motion(),
@@ -159,6 +181,8 @@ impl Supervisor {
             linear_capacity_n: [f64::NAN; MAX_CABLES],
             rigid_ready_margin: [f64::NAN; MAX_CABLES],
             rho_m,
+            axial_stiffness_n,
+            drum_damping_nm_s,
             last_now_ns: 0,
             last_command: Command::ZERO,
         })
@@ -451,16 +475,14 @@ impl Supervisor {
         let a_lim = self.brake_accel_limit(healthy);
         let alpha_lim = a_lim / self.rho_m;
         let (v_f, w_f) = unpack(self.motion, &xi_f);
-        let t_brake = self
-            .cfg
-            .brake_time_constant_s
-            .max(2.0 * v_f.norm() / a_lim)
-            .max(2.0 * w_f.norm() / alpha_lim);
-        let stop = rigid::stop_pose(&self.robot, &x_f, &xi_f, t_brake);
+        let t_brake = self.cfg.brake_time_constant_s.max(2.0 * v_f.norm() / a_lim);
+        let t_turn = rigid::turn_time_s(w_f.norm(), t_brake);
+        let stop = rigid::stop_pose(&self.robot, &x_f, &xi_f, t_brake, t_turn);
         let (target, outcome) = if rigid::redundant(&self.robot, healthy) {
             rigid::hold_target(
                 &mut self.kernel,
                 &self.robot,
+                failed,
                 healthy,
                 &self.degraded,
                 &x_f,
@@ -485,10 +507,9 @@ impl Supervisor {
             twist_between(self.motion, &stop[..dof], &target[..dof], &mut d[..dof]);
             unpack(self.motion, &d)
         };
-        let t = t_brake
-            .max((2.0 * dp.norm() / a_lim).sqrt())
-            .max((2.0 * dr.norm() / alpha_lim).sqrt());
-        self.plan = Plan::approach_pose(self.motion, &x_f, &xi_f, &target, t, kind);
+        let t = t_brake.max((2.0 * dp.norm() / a_lim).sqrt());
+        let t_rot = t_turn.max((2.0 * dr.norm() / alpha_lim).sqrt());
+        self.plan = Plan::approach_pose(self.motion, &x_f, &xi_f, &target, t, t_rot, kind);
         sel
     }
 
@@ -821,12 +842,9 @@ impl Supervisor {
                 self.rigid_ready_margin[j] = if here >= 0.0 {
                     here
                 } else {
-                    let stop = rigid::stop_pose(
-                        &self.robot,
-                        &self.pose,
-                        &self.twist,
-                        self.cfg.brake_time_constant_s,
-                    );
+                    let t = self.cfg.brake_time_constant_s;
+                    let t_rot = rigid::turn_time_s(unpack(self.motion, &self.twist).1.norm(), t);
+                    let stop = rigid::stop_pose(&self.robot, &self.pose, &self.twist, t, t_rot);
                     here.max(hold_margin_pose(
                         &mut self.kernel,
                         &self.robot,
@@ -882,10 +900,19 @@ impl Supervisor {
         let xid_ref = r.twist_dot(motion);
         let mut e = [0.0; MAX_DOF];
         twist_between(motion, &self.pose[..dof], &x_ref[..dof], &mut e[..dof]);
+        let pd = self.robot.point_dim();
         for k in 0..dof {
-            xi_dot[k] = xid_ref[k]
-                + e[k] * self.cfg.kp_per_s2
-                + (xi_ref[k] - self.twist[k]) * self.cfg.kd_per_s;
+            // the orientation loop is stiffer than the position loop: it has to dominate the
+            // cables' geometric (tension times lever arm) stiffness about the platform
+            let (kp, kd) = if k < pd {
+                (self.cfg.kp_per_s2, self.cfg.kd_per_s)
+            } else {
+                (
+                    self.cfg.kp_per_s2 * ROT_KP_SCALE,
+                    self.cfg.kd_per_s * ROT_KD_SCALE,
+                )
+            };
+            xi_dot[k] = xid_ref[k] + e[k] * kp + (xi_ref[k] - self.twist[k]) * kd;
         }
         let g = Vector3::from(self.robot.gravity_in_world_m_s2) * self.robot.mass_kg;
         let mut w_static = [0.0; MAX_DOF];
@@ -913,8 +940,21 @@ impl Supervisor {
             *xi_dot = [0.0; MAX_DOF];
         }
         if scale {
-            let (clamped, _) =
-                distribute_scaled(&mut self.kernel, healthy, bounds, &w, &w_static, tau);
+            // wrench norm of the least-squares fallback: moments over the platform radius
+            let mut weight = [1.0; MAX_DOF];
+            let pd = self.robot.point_dim();
+            for k in pd..dof {
+                weight[k] = 1.0 / (self.rho_m * self.rho_m);
+            }
+            let (clamped, _) = distribute_scaled(
+                &mut self.kernel,
+                healthy,
+                bounds,
+                &w,
+                &w_static,
+                &weight,
+                tau,
+            );
             if clamped {
                 self.counters.wrench_clamps = self.counters.wrench_clamps.saturating_add(1);
                 let mut acc = [0.0; MAX_DOF];
@@ -1075,12 +1115,34 @@ impl Supervisor {
             if ok.is_err() {
                 beta_dd = [0.0; MAX_CABLES];
             }
+            // rigid bodies: the drum rates of the reference twist for the winch velocity damping
+            let mut beta_d_ref = [0.0; MAX_CABLES];
+            let rigid = self.motion.is_rigid();
+            if rigid {
+                let xi_ref = reference.twist(self.motion);
+                if self
+                    .kernel
+                    .jac
+                    .pulley_rates(&xi_ref[..dof], &mut beta_d_ref[..n])
+                    .is_err()
+                {
+                    beta_d_ref[..n].copy_from_slice(&self.last_sample.rate_rad_s[..n]);
+                }
+            }
             for i in 0..n {
                 let beta_d = self.last_sample.rate_rad_s[i];
                 let winch = &self.kernel.winches[i];
                 if in_mask(healthy, i) {
                     cmd.tension_n[i] = tau[i];
-                    let t = winch.motor_torque_nm(tau[i], beta_d, beta_dd[i]);
+                    let t = if rigid {
+                        // the elastic cable's drum-side force, and damping of the cable-drum
+                        // mode by the drum rate error (the drive's own controller does the same)
+                        let f = static_drum_force_n(tau[i], self.axial_stiffness_n[i]);
+                        winch.motor_torque_nm(f, beta_d, beta_dd[i])
+                            + self.drum_damping_nm_s[i] * (beta_d_ref[i] - beta_d)
+                    } else {
+                        winch.motor_torque_nm(tau[i], beta_d, beta_dd[i])
+                    };
                     cmd.torque_nm[i] = if t.is_finite() {
                         t
                     } else {

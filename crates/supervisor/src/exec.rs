@@ -96,12 +96,16 @@ pub(crate) fn distribute_scaled(
     bounds: &Bounds,
     w: &[f64; MAX_DOF],
     w_static: &[f64; MAX_DOF],
+    weight: &[f64; MAX_DOF],
     out: &mut [f64; MAX_CABLES],
 ) -> (bool, f64) {
     if distribute(kernel, healthy, bounds, w, out) {
         return (false, 1.0);
     }
     if !distribute(kernel, healthy, bounds, w_static, out) {
+        // not even the weight can be held here: the tensions within the bounds whose wrench
+        // is nearest to `w` (weighted least squares, from the best effort for the weight)
+        closest_wrench(kernel, healthy, bounds, w, weight, out);
         return (true, 0.0);
     }
     let n = kernel.dof();
@@ -121,4 +125,67 @@ pub(crate) fn distribute_scaled(
         }
     }
     (true, lo)
+}
+
+/// Sweeps of the projected coordinate descent of [`closest_wrench`].
+pub(crate) const CLOSEST_WRENCH_SWEEPS: usize = 40;
+
+/// Tensions within `bounds` (cables in `healthy`; 0 for the others) whose wrench is nearest to
+/// `w` in the weighted norm `sum_k weight_k (S tau - w)_k^2`: projected (cyclic) coordinate
+/// descent on the convex box-constrained least squares from the tensions in `out` (clamped
+/// into the bounds first), [`CLOSEST_WRENCH_SWEEPS`] sweeps; never worse than the start.
+/// Uses the structure matrix of the estimate's kinematics. Allocation-free.
+pub(crate) fn closest_wrench(
+    kernel: &Kernel,
+    healthy: CableMask,
+    bounds: &Bounds,
+    w: &[f64; MAX_DOF],
+    weight: &[f64; MAX_DOF],
+    out: &mut [f64; MAX_CABLES],
+) {
+    let n = kernel.dof();
+    let m = kernel.kin.n_cables();
+    let s = kernel.kin.structure_slice();
+    let mut r = [0.0; MAX_DOF];
+    for k in 0..n {
+        r[k] = -w[k];
+    }
+    for i in 0..m {
+        let t = if healthy & (1u16 << i) != 0 && out[i].is_finite() {
+            out[i].clamp(bounds.lo_n[i], bounds.hi_n[i])
+        } else if healthy & (1u16 << i) != 0 {
+            bounds.lo_n[i]
+        } else {
+            0.0
+        };
+        out[i] = t;
+        for k in 0..n {
+            r[k] += s[i * n + k] * t;
+        }
+    }
+    for _ in 0..CLOSEST_WRENCH_SWEEPS {
+        for i in 0..m {
+            if healthy & (1u16 << i) == 0 {
+                continue;
+            }
+            let col = &s[i * n..(i + 1) * n];
+            let mut a = 0.0;
+            let mut g = 0.0;
+            for k in 0..n {
+                a += weight[k] * col[k] * col[k];
+                g += weight[k] * col[k] * r[k];
+            }
+            if a <= 1e-300 {
+                continue;
+            }
+            let t = (out[i] - g / a).clamp(bounds.lo_n[i], bounds.hi_n[i]);
+            let d = t - out[i];
+            if d != 0.0 {
+                out[i] = t;
+                for k in 0..n {
+                    r[k] += col[k] * d;
+                }
+            }
+        }
+    }
 }

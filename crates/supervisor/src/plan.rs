@@ -109,6 +109,8 @@ pub struct Plan {
     /// (planar angle, or zero).
     spatial_rot: bool,
     w: f64,
+    /// Rate of the orientation profile, 1/s (the inverse of its time constant).
+    w_rot: f64,
     ellipse: Option<recovery_ellipse::EllipsePlan>,
 }
 
@@ -125,6 +127,7 @@ impl Plan {
             w0_rot: Vector3::zeros(),
             spatial_rot: false,
             w: 1.0,
+            w_rot: 1.0,
             ellipse: None,
         }
     }
@@ -157,20 +160,23 @@ impl Plan {
             w0_rot: Vector3::zeros(),
             spatial_rot: false,
             w: 1.0 / t_s.max(1e-3),
+            w_rot: 1.0 / t_s.max(1e-3),
             ellipse: None,
         }
     }
 
     /// Critically damped approach of the full pose of `motion`: from the failure pose `x_f`
-    /// with twist `xi_f` to the pose `target` (first dof entries), time constant `t_s`. The
-    /// orientation error `e(t)` (`R(t) = exp([e]x) R_target`) follows the same profile as the
-    /// position error, from `e(0)` (the rotation taking the target to `x_f`) and `omega_f`.
+    /// with twist `xi_f` to the pose `target` (first dof entries), time constant `t_s` for the
+    /// position and `t_rot_s` for the orientation. The orientation error `e(t)`
+    /// (`R(t) = exp([e]x) R_target`) follows the profile of the position error, from `e(0)`
+    /// (the rotation taking the target to `x_f`) and `omega_f`.
     pub(crate) fn approach_pose(
         motion: MotionType,
         x_f: &[f64; MAX_DOF],
         xi_f: &[f64; MAX_DOF],
         target: &[f64; MAX_DOF],
         t_s: f64,
+        t_rot_s: f64,
         kind: PlanKind,
     ) -> Self {
         let (p_f, _) = unpack(motion, x_f);
@@ -185,6 +191,7 @@ impl Plan {
             e0_rot,
             w0_rot: w_f,
             spatial_rot: motion == MotionType::SpatialRigidBody,
+            w_rot: 1.0 / t_rot_s.max(1e-3),
             ..Self::approach(p_f, v_f, p_t, t_s, kind)
         }
     }
@@ -227,8 +234,10 @@ impl Plan {
         let w = self.w;
         let k = self.v0 + self.e0 * w;
         let ex = (-w * t).exp();
-        let kr = self.w0_rot + self.e0_rot * w;
-        let er = (self.e0_rot + kr * t) * ex;
+        let wr = self.w_rot;
+        let kr = self.w0_rot + self.e0_rot * wr;
+        let exr = (-wr * t).exp();
+        let er = (self.e0_rot + kr * t) * exr;
         let rot_rad = if self.spatial_rot {
             vector_from_rotation(
                 &(rotation_from_vector(&er) * rotation_from_vector(&self.target_rot_rad)),
@@ -241,9 +250,10 @@ impl Plan {
             v: (self.v0 - k * (w * t)) * ex,
             a: (self.v0 * (-2.0 * w) - self.e0 * (w * w) + k * (w * w * t)) * ex,
             rot_rad,
-            omega_rad_s: (self.w0_rot - kr * (w * t)) * ex,
-            alpha_rad_s2: (self.w0_rot * (-2.0 * w) - self.e0_rot * (w * w) + kr * (w * w * t))
-                * ex,
+            omega_rad_s: (self.w0_rot - kr * (wr * t)) * exr,
+            alpha_rad_s2: (self.w0_rot * (-2.0 * wr) - self.e0_rot * (wr * wr)
+                + kr * (wr * wr * t))
+                * exr,
         }
     }
 
@@ -254,7 +264,7 @@ impl Plan {
             return e.duration_s();
         }
         let mag = (self.e0.norm() + self.v0.norm() / self.w)
-            .max(self.e0_rot.norm() + self.w0_rot.norm() / self.w);
+            .max(self.e0_rot.norm() + self.w0_rot.norm() / self.w_rot);
         if mag < 1e-3 {
             return 0.0;
         }

@@ -22,9 +22,23 @@ use crate::output::RigidOutcome;
 use crate::params::{MAX_DOF, RobotParams};
 use crate::plan::{box_scale, clamp_to_box, hold_margin_pose, pack, unpack};
 
-/// Largest rotation the braking stop pose turns on from the failure pose, rad (a fast spin is
-/// braked towards a nearby orientation, not one a full braking time ahead).
-pub(crate) const MAX_STOP_TURN_RAD: f64 = 0.3;
+/// Rotation the braking of a spin aims to stop within, rad: the orientation profile's time
+/// constant is this over the angular speed (within [`MIN_TURN_TIME_S`] and the translation's),
+/// so a fast spin is braked towards a nearby orientation.
+pub(crate) const STOP_TURN_RAD: f64 = 0.3;
+
+/// Shortest time constant of the orientation's braking profile, s (a few drive lags).
+pub(crate) const MIN_TURN_TIME_S: f64 = 0.03;
+
+/// Time constant of the orientation's braking profile for the angular velocity `omega_rad_s`
+/// and the translation's time constant `t_s`, s.
+pub(crate) fn turn_time_s(omega_rad_s: f64, t_s: f64) -> f64 {
+    if omega_rad_s * t_s <= STOP_TURN_RAD {
+        t_s
+    } else {
+        (STOP_TURN_RAD / omega_rad_s).clamp(MIN_TURN_TIME_S.min(t_s), t_s)
+    }
+}
 
 /// Candidates of the offline table verified on-line at a break (nearest first).
 pub(crate) const MAX_VERIFIED_CANDIDATES: usize = 4;
@@ -49,23 +63,20 @@ pub(crate) fn pose_distance(
 }
 
 /// The braking stop pose from the failure pose `x_f` with twist `xi_f` after braking with time
-/// constant `t_s`: the pose reached by the twist over `t_s`, the turn capped at
-/// [`MAX_STOP_TURN_RAD`], the position clamped into the collision box (inset 5 % of its size).
+/// constants `t_s` (translation) and `t_rot_s` (orientation): the pose reached by the twist
+/// over them (where the critically damped braking profile comes to rest without overshoot),
+/// the position clamped into the collision box (inset 5 % of its size).
 pub(crate) fn stop_pose(
     robot: &RobotParams,
     x_f: &[f64; MAX_DOF],
     xi_f: &[f64; MAX_DOF],
     t_s: f64,
+    t_rot_s: f64,
 ) -> [f64; MAX_DOF] {
     let motion = robot.motion;
     let dof = motion.dof();
     let (v, w) = unpack(motion, xi_f);
-    let mut turn = w * t_s;
-    let a = turn.norm();
-    if a > MAX_STOP_TURN_RAD {
-        turn *= MAX_STOP_TURN_RAD / a;
-    }
-    let d = pack(motion, &(v * t_s), &turn);
+    let d = pack(motion, &(v * t_s), &(w * t_rot_s));
     let mut x = [0.0; MAX_DOF];
     apply_twist(motion, &x_f[..dof], &d[..dof], &mut x[..dof]);
     with_position(
@@ -85,14 +96,16 @@ fn with_position(robot: &RobotParams, x: &[f64; MAX_DOF], p: &Vector3<f64>) -> [
 /// `healthy` (hold margin >= 0 within `bounds`), else the nearest verified pose of
 /// `candidates` (pose, capacity margin N; at most [`MAX_VERIFIED_CANDIDATES`] verified, nearest
 /// to the stop pose first), else the on-line search (the failure pose, the safe points at the
-/// home orientation, nearest first, then [`SEARCH_STEPS`] points from the stop position towards
-/// the centroid of the remaining anchors at the stop height, with the stop and then the home
-/// orientation). Returns the pose and the outcome ([`RigidOutcome::NoHoldPose`] with the stop
+/// home orientation, nearest first, then [`SEARCH_STEPS`] points from the stop position away
+/// from the failed cable's anchor, up to half the box size, then [`SEARCH_STEPS`] points
+/// towards the centroid of the remaining anchors at the stop height, each with the stop and
+/// then the home orientation). Returns the pose and the outcome ([`RigidOutcome::NoHoldPose`] with the stop
 /// pose when nothing is feasible). Bounded work, allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn hold_target(
     kernel: &mut Kernel,
     robot: &RobotParams,
+    failed: usize,
     healthy: CableMask,
     bounds: &Bounds,
     x_f: &[f64; MAX_DOF],
@@ -149,6 +162,27 @@ pub(crate) fn hold_target(
         return (x, RigidOutcome::BrakeHoldAtSearched);
     }
     let (p_stop, r_stop) = unpack(motion, stop);
+    // away from the failed cable's anchor (the cut removed its pull): up to half the box size
+    if let Some(cable) = robot.cables.get(failed) {
+        let mut d = p_stop - Vector3::from(cable.anchor_in_world_m);
+        if robot.planar {
+            d.z = 0.0;
+        }
+        let len = d.norm();
+        if len > 1e-9 {
+            let reach = 0.5 * box_scale(robot);
+            for step in 1..=SEARCH_STEPS {
+                let s = reach * step as f64 / SEARCH_STEPS as f64;
+                let q = clamp_to_box(robot, &(p_stop + d * (s / len)), inset);
+                for r in [r_stop, home_rot] {
+                    let x = pack(motion, &q, &r);
+                    if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+                        return (x, RigidOutcome::BrakeHoldAtSearched);
+                    }
+                }
+            }
+        }
+    }
     let mut c = Vector3::zeros();
     let mut k = 0.0;
     for i in 0..robot.n_cables {
