@@ -56,6 +56,10 @@ pub enum GuardError {
         /// What was wrong.
         message: String,
     },
+    /// An offline hold-pose table (`--hold-tables`) was rejected: unreadable, not a table, or
+    /// stale (another format, cable count, robot configuration or cable); names the file.
+    #[error("hold table: {0}")]
+    HoldTable(#[from] wec_zonotope::residual_table::ResidualTableError),
     /// A child process or IPC service failed.
     #[error("{context}: {message}")]
     Runtime {

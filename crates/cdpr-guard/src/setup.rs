@@ -1,11 +1,13 @@
 //! What the `cdpr-guard` commands and the `cdpr-guard-tools` campaigns share: the daemon's
 //! tuning ([`daemon_config`]), loading a robot into a [`Supervisor`] built with it ([`load`]),
-//! the run metadata written into every flight log ([`meta_for`]), and the runtime error of a
-//! command ([`err`]). Start-up only (allocates).
+//! the run metadata written into every flight log ([`meta_for`]), the offline hold-pose tables
+//! of rigid-body robots ([`load_with_hold_tables`], [`load_hold_tables`]), and the runtime error
+//! of a command ([`err`]). Start-up only (allocates).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use supervisor::{RecoveryPlanners, Supervisor, SupervisorConfig};
+use wec_zonotope::residual_table::{ResidualTable, residual_table_file_name};
 
 use crate::error::GuardError;
 use crate::recorder::RunMeta;
@@ -35,18 +37,129 @@ pub fn daemon_config() -> SupervisorConfig {
 /// [`GuardError::Config`] for an unreadable or invalid robot file; the core's construction
 /// errors as [`GuardError::Supervisor`].
 pub fn load(robot: &Path) -> Result<(cdpr_model::Robot, Supervisor), GuardError> {
+    load_with_hold_tables(robot, None).map(|(model, sup, _)| (model, sup))
+}
+
+/// What [`load_hold_tables`] found in a table folder.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HoldTablesReport {
+    /// The folder (`None`: no folder given).
+    pub dir: Option<PathBuf>,
+    /// Per loaded table: failed cable, number of hold poses, best capacity margin (N).
+    pub loaded: Vec<(usize, usize, Option<f64>)>,
+    /// Cables without a table file (the core searches a hold pose on-line for them).
+    pub missing: Vec<usize>,
+}
+
+impl HoldTablesReport {
+    /// The start-up lines: one per loaded table and a warning for a rigid-body robot with
+    /// missing tables (the documented fallback: the core's on-line hold search). Empty for a
+    /// point mass without tables.
+    pub fn lines(&self, model: &cdpr_model::Robot) -> Vec<String> {
+        let mut out = Vec::new();
+        let dir = self
+            .dir
+            .as_ref()
+            .map_or_else(|| "(none)".to_string(), |d| d.display().to_string());
+        for (cable, n, best) in &self.loaded {
+            out.push(format!(
+                "hold table of cable {cable}: {n} poses, best margin {}",
+                best.map_or_else(|| "none".to_string(), |m| format!("{m:.2} N"))
+            ));
+        }
+        if model.motion().is_rigid() && !self.missing.is_empty() {
+            let names: Vec<String> = self.missing.iter().map(|c| c.to_string()).collect();
+            out.push(format!(
+                "warning: no hold table for cable(s) {} of rigid-body robot {} (--hold-tables \
+                 {dir}): after a cut of those the core searches a hold pose on-line; build the \
+                 tables with `cdpr-guard-tools residual-table`",
+                names.join(", "),
+                model.name()
+            ));
+        }
+        out
+    }
+}
+
+/// Loads and verifies the hold-pose tables in `dir` (`residual-table-cable<i>.json`, written
+/// by `cdpr-guard-tools residual-table`) for every cable of `model` and hands each to
+/// `planners` (`RecoveryPlanners::set_hold_candidates`). A missing file is reported (see
+/// [`HoldTablesReport::lines`]); a file that is present but stale or foreign is an error.
+///
+/// # Errors
+/// [`GuardError::HoldTable`] naming the file and why (unreadable, not a table, another format,
+/// another cable count, another robot configuration hash, another cable).
+pub fn load_hold_tables(
+    model: &cdpr_model::Robot,
+    dir: &Path,
+    planners: &mut RecoveryPlanners,
+) -> Result<HoldTablesReport, GuardError> {
+    let mut rep = HoldTablesReport {
+        dir: Some(dir.to_path_buf()),
+        ..HoldTablesReport::default()
+    };
+    for cable in 0..model.n_cables() {
+        let path = dir.join(residual_table_file_name(cable));
+        if !path.exists() {
+            rep.missing.push(cable);
+            continue;
+        }
+        let table = ResidualTable::load(&path, model, cable)?;
+        rep.loaded
+            .push((cable, table.entries.len(), table.best().map(|e| e.margin_n)));
+        planners.set_hold_candidates(cable, table.hold_candidates());
+    }
+    Ok(rep)
+}
+
+/// [`load`] with the hold-pose tables of `hold_tables` (see [`load_hold_tables`]); without a
+/// folder every cable is reported missing. The caller prints [`HoldTablesReport::lines`].
+///
+/// # Errors
+/// Those of [`load`] and [`load_hold_tables`].
+pub fn load_with_hold_tables(
+    robot: &Path,
+    hold_tables: Option<&Path>,
+) -> Result<(cdpr_model::Robot, Supervisor, HoldTablesReport), GuardError> {
     let model = cdpr_model::Robot::from_toml_path(robot).map_err(|e| GuardError::Config {
         path: robot.display().to_string(),
         message: e.to_string(),
     })?;
+    let mut planners = RecoveryPlanners::from_robot(&model);
+    // the tables first: a stale one is named before anything else can fail
+    let rep = match hold_tables {
+        Some(dir) => load_hold_tables(&model, dir, &mut planners)?,
+        None => HoldTablesReport {
+            missing: (0..model.n_cables()).collect(),
+            ..HoldTablesReport::default()
+        },
+    };
     let (_, safe) = supervisor::model::params_from_robot(&model)?;
-    let sup = Supervisor::new(
-        &model,
-        daemon_config(),
-        &safe,
-        RecoveryPlanners::from_robot(&model),
-    )?;
-    Ok((model, sup))
+    let sup = Supervisor::new(&model, daemon_config(), &safe, planners)?;
+    Ok((model, sup, rep))
+}
+
+/// Records the hold tables a daemon was built with in its run metadata (`hold_tables`: the
+/// folder and, per loaded cable, the number of poses), so a log says which tables the core
+/// had; `none` without a folder.
+pub fn note_hold_tables(meta: &mut RunMeta, rep: &HoldTablesReport) {
+    let text = match &rep.dir {
+        None => "none".to_string(),
+        Some(dir) => {
+            let loaded: Vec<String> = rep
+                .loaded
+                .iter()
+                .map(|(c, n, _)| format!("cable {c}: {n} poses"))
+                .collect();
+            format!(
+                "{} ({}; missing: {:?})",
+                dir.display(),
+                loaded.join(", "),
+                rep.missing
+            )
+        }
+    };
+    meta.entries.insert("hold_tables".into(), text);
 }
 
 /// The run metadata of a daemon flying `model` (loaded from `robot_path`): robot, config hash,
@@ -89,4 +202,112 @@ pub fn meta_for(model: &cdpr_model::Robot, robot_path: &Path) -> RunMeta {
             .into(),
     );
     m
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+    use super::*;
+    use wec_zonotope::residual_table::{ResidualTableError, ResidualTableSettings};
+
+    fn robot_path(name: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../configs/robots")
+            .join(name)
+    }
+
+    fn table_dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("cdpr-guard-hold-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn build(robot: &cdpr_model::Robot, cable: usize, dir: &Path) -> ResidualTable {
+        let s = ResidualTableSettings {
+            step_m: 0.6,
+            tilts_rad: vec![],
+            tension_margin_n: 20.0,
+        };
+        let t = ResidualTable::build(robot, cable, &s, &|_, _| {}).unwrap();
+        t.save(dir.join(residual_table_file_name(cable))).unwrap();
+        t
+    }
+
+    /// The core and its planners are large values: a test thread's default 2 MiB stack is
+    /// too small for them (the daemon builds them on the main thread).
+    fn on_big_stack(f: impl FnOnce() + Send + 'static) {
+        std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(f)
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    #[test]
+    fn tables_reach_the_planners_and_missing_ones_are_warned() {
+        on_big_stack(tables_reach_the_planners);
+    }
+
+    fn tables_reach_the_planners() {
+        let path = robot_path("ipanema_8.toml");
+        let model = cdpr_model::Robot::from_toml_path(&path).unwrap();
+        let dir = table_dir("ok");
+        let t0 = build(&model, 0, &dir);
+        let t5 = build(&model, 5, &dir);
+        assert!(!t0.entries.is_empty() && !t5.entries.is_empty());
+        let mut planners = RecoveryPlanners::none();
+        let rep = load_hold_tables(&model, &dir, &mut planners).unwrap();
+        assert_eq!(rep.missing, vec![1, 2, 3, 4, 6, 7]);
+        assert_eq!(rep.loaded.len(), 2);
+        assert_eq!(planners.hold_candidates(0), t0.hold_candidates().as_slice());
+        assert_eq!(planners.hold_candidates(5), t5.hold_candidates().as_slice());
+        assert!(planners.hold_candidates(1).is_empty());
+        let lines = rep.lines(&model);
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with("warning:") && l.contains("1, 2, 3, 4, 6, 7")),
+            "{lines:?}"
+        );
+        // without a folder: every cable missing, warned for a rigid body
+        let (_, _, none) = load_with_hold_tables(&path, None).unwrap();
+        assert_eq!(none.missing, (0..8).collect::<Vec<_>>());
+        assert!(none.lines(&model).iter().any(|l| l.starts_with("warning:")));
+        // the core is built with the tables
+        assert!(load_with_hold_tables(&path, Some(&dir)).is_ok());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_stale_table_fails_the_start_up_naming_the_file() {
+        on_big_stack(stale_table);
+    }
+
+    fn stale_table() {
+        let path = robot_path("ipanema_8.toml");
+        let model = cdpr_model::Robot::from_toml_path(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let heavier = text.replacen("mass_kg = 8.0", "mass_kg = 9.0", 1);
+        assert_ne!(heavier, text);
+        let other = cdpr_model::Robot::from_toml_str(&heavier, "heavier").unwrap();
+        let dir = table_dir("stale");
+        build(&other, 2, &dir);
+        let mut planners = RecoveryPlanners::none();
+        match load_hold_tables(&model, &dir, &mut planners) {
+            Err(GuardError::HoldTable(ResidualTableError::StaleHash { path: p, .. })) => {
+                assert_eq!(p, dir.join(residual_table_file_name(2)));
+            }
+            other => panic!("stale table accepted or wrong error: {other:?}"),
+        }
+        let msg = load_with_hold_tables(&path, Some(&dir))
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            msg.contains("residual-table-cable2.json") && msg.contains("stale"),
+            "{msg}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use cdpr_guard::GuardError;
 use cdpr_guard::daemon::{self, DaemonOptions, StopPolicy};
-use cdpr_guard::setup::{err, load, meta_for};
+use cdpr_guard::setup::{err, load_with_hold_tables, meta_for, note_hold_tables};
 use cdpr_guard::summary::{read_log, summarize_log};
 use cdpr_guard::{drive, rt};
 use clap::{Parser, Subcommand};
@@ -67,6 +67,12 @@ enum Cmd {
         duration_s: Option<f64>,
         #[command(flatten)]
         recorder: record::RecorderArg,
+        /// Folder of offline hold-pose tables (`cdpr-guard-tools residual-table --out`), one
+        /// per cable, each verified against the robot at start-up (a stale one fails the
+        /// start-up); without it, or for a missing file, a rigid-body robot's core searches its
+        /// hold pose on-line after a cut (a warning says so).
+        #[arg(long, value_name = "DIR")]
+        hold_tables: Option<PathBuf>,
     },
     /// The flight recorder as a separate process: subscribe to a daemon's records (`run
     /// --recorder process`), write its MCAP, finish it when the daemon stops or dies.
@@ -84,6 +90,12 @@ enum Cmd {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
+        /// Folder of offline hold-pose tables (`cdpr-guard-tools residual-table --out`), one
+        /// per cable, each verified against the robot at start-up (a stale one fails the
+        /// start-up); without it, or for a missing file, a rigid-body robot's core searches its
+        /// hold pose on-line after a cut (a warning says so).
+        #[arg(long, value_name = "DIR")]
+        hold_tables: Option<PathBuf>,
     },
     /// Print the summary of a cdpr-guard MCAP log.
     Inspect {
@@ -107,6 +119,7 @@ fn pose(robot: &Path, pose: &str) -> Result<(), GuardError> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run(
     robot: &Path,
     instance: &str,
@@ -115,13 +128,18 @@ fn run(
     arm: bool,
     duration_s: Option<f64>,
     recorder: cdpr_guard::recorder::RecorderMode,
+    hold_tables: Option<&Path>,
 ) -> Result<(), GuardError> {
     if let Some(s) = mcap_segment_s {
         // reject a bad value before anything starts
         cdpr_guard::recorder::RecorderOptions::new(1).with_segment_s(s)?;
     }
-    let (model, mut sup) = load(robot)?;
-    let meta = meta_for(&model, robot);
+    let (model, mut sup, tables) = load_with_hold_tables(robot, hold_tables)?;
+    for line in tables.lines(&model) {
+        eprintln!("cdpr-guard: {line}");
+    }
+    let mut meta = meta_for(&model, robot);
+    note_hold_tables(&mut meta, &tables);
     if let Some(path) = &mcap
         && let Some(dir) = cdpr_guard::recorder::archive::archive_previous_run(path)?
     {
@@ -188,10 +206,18 @@ fn scripted_exit_codes(sc: &cdpr_drive_sim::Scenario) -> Vec<i32> {
         .collect()
 }
 
-fn demo(robot: Option<&Path>, scenario: &Path, out: &Path) -> Result<(), GuardError> {
+fn demo(
+    robot: Option<&Path>,
+    scenario: &Path,
+    out: &Path,
+    hold_tables: Option<&Path>,
+) -> Result<(), GuardError> {
     let robot = drive::resolve_robot(robot, scenario)?;
     let robot = robot.as_path();
-    let (model, mut sup) = load(robot)?;
+    let (model, mut sup, tables) = load_with_hold_tables(robot, hold_tables)?;
+    for line in tables.lines(&model) {
+        eprintln!("cdpr-guard: {line}");
+    }
     let sc =
         cdpr_drive_sim::Scenario::from_toml_path(scenario).map_err(|e| GuardError::Config {
             path: scenario.display().to_string(),
@@ -216,6 +242,7 @@ fn demo(robot: Option<&Path>, scenario: &Path, out: &Path) -> Result<(), GuardEr
     }
     let instance = format!("demo{}", std::process::id());
     let mut meta = meta_for(&model, robot);
+    note_hold_tables(&mut meta, &tables);
     meta.entries.insert("scenario".into(), sc.name.clone());
     if let Some((c, t)) = sc.first_cut() {
         meta.entries.insert("injected_cable".into(), c.to_string());
@@ -335,6 +362,7 @@ fn main() -> ExitCode {
             arm,
             duration_s,
             recorder,
+            hold_tables,
         } => run(
             &robot,
             &instance,
@@ -343,13 +371,15 @@ fn main() -> ExitCode {
             arm,
             duration_s,
             recorder.mode(),
+            hold_tables.as_deref(),
         ),
         Cmd::Record(a) => record::run(&a),
         Cmd::Demo {
             robot,
             scenario,
             out,
-        } => demo(robot.as_deref(), &scenario, &out),
+            hold_tables,
+        } => demo(robot.as_deref(), &scenario, &out, hold_tables.as_deref()),
         Cmd::Inspect { file } => summary_json(&file).map(|js| println!("{js}")),
     };
     match r {
