@@ -57,10 +57,10 @@ impl HoldTablesReport {
     /// point mass without tables.
     pub fn lines(&self, model: &cdpr_model::Robot) -> Vec<String> {
         let mut out = Vec::new();
-        let dir = self
-            .dir
-            .as_ref()
-            .map_or_else(|| "(none)".to_string(), |d| d.display().to_string());
+        let source = self.dir.as_ref().map_or_else(
+            || "no --hold-tables folder given".to_string(),
+            |d| format!("none in --hold-tables {}", d.display()),
+        );
         for (cable, n, best) in &self.loaded {
             out.push(format!(
                 "hold table of cable {cable}: {n} poses, best margin {}",
@@ -70,8 +70,7 @@ impl HoldTablesReport {
         if model.motion().is_rigid() && !self.missing.is_empty() {
             let names: Vec<String> = self.missing.iter().map(|c| c.to_string()).collect();
             out.push(format!(
-                "warning: no hold table for cable(s) {} of rigid-body robot {} (--hold-tables \
-                 {dir}): after a cut of those the core searches a hold pose on-line; build the \
+                "warning: no hold table for cable(s) {} of rigid-body robot {} ({source}): after a cut of those the core searches a hold pose on-line; build the \
                  tables with `cdpr-guard-tools residual-table`",
                 names.join(", "),
                 model.name()
