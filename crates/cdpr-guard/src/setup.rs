@@ -138,9 +138,11 @@ pub fn load_with_hold_tables(
     Ok((model, sup, rep))
 }
 
-/// Records the hold tables a daemon was built with in its run metadata (`hold_tables`: the
-/// folder and, per loaded cable, the number of poses), so a log says which tables the core
-/// had; `none` without a folder.
+/// Records the hold tables a daemon was built with in its run metadata: `hold_tables` (the
+/// folder and, per loaded cable, the number of poses; `none` without a folder) and the folder
+/// alone (`hold_tables_dir`). A replay of a
+/// rigid-body run must rebuild its core with the same tables (`load_hold_tables`) to repeat
+/// the hold-pose choice.
 pub fn note_hold_tables(meta: &mut RunMeta, rep: &HoldTablesReport) {
     let text = match &rep.dir {
         None => "none".to_string(),
@@ -159,6 +161,11 @@ pub fn note_hold_tables(meta: &mut RunMeta, rep: &HoldTablesReport) {
         }
     };
     meta.entries.insert("hold_tables".into(), text);
+    if let Some(dir) = &rep.dir {
+        // machine-readable, for a replay that rebuilds the core with the same tables
+        meta.entries
+            .insert("hold_tables_dir".into(), dir.display().to_string());
+    }
 }
 
 /// The run metadata of a daemon flying `model` (loaded from `robot_path`): robot, config hash,
