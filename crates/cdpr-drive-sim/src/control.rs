@@ -4,13 +4,23 @@
 //! limit) and the model's winch equation (thesis 2.10, `cdpr_model::winch`) to turn tensions
 //! into motor torques.
 //!
+//! Rigid bodies ([`NominalController::compute_rigid`]): the same structure in the generalised
+//! coordinates of `cdpr_model::rotation`: the pose error `e = twist_between(x, x_d)`
+//! (position difference and the rotation vector of `R_d R^T`, world), the task-space
+//! acceleration `a_d + Kp e + Kd (xi_d - xi)`, the cable wrench of the inverse dynamics
+//! `M(x) xi_dot - (w_ext - c(xi))` (`cdpr_model::dynamics::Dynamics`: mass matrix, gyroscopic
+//! bias and gravity), the model's tension distribution at the measured pose and the winch
+//! equation with the drum rates and accelerations of the model's Jacobian.
+//!
 //! Allocation free: fixed-size types and the model's preallocated kinematics only.
 
+use cdpr_model::dynamics::Dynamics;
 use cdpr_model::kinematics::Kinematics;
+use cdpr_model::rotation::twist_between;
 use cdpr_model::sim::static_drum_force_n;
 use cdpr_model::tension::{DistributionStatus, distribute_tensions_over};
 use cdpr_model::winch::Winch;
-use cdpr_model::{MAX_CABLES, Robot};
+use cdpr_model::{MAX_CABLES, MAX_DOF, MotionType, Robot};
 use nalgebra::Vector3;
 
 use crate::trajectory::Reference;
@@ -34,6 +44,8 @@ struct CableCtl {
 pub struct NominalController {
     robot: Robot,
     ik: Kinematics,
+    dynamics: Dynamics,
+    motion: MotionType,
     n: usize,
     planar: bool,
     mass_kg: f64,
@@ -65,7 +77,8 @@ impl NominalController {
             kw: 0.0,
         }; MAX_CABLES];
         let mut home = Vector3::zeros();
-        for (k, v) in robot.home_pose().iter().take(3).enumerate() {
+        let d = robot.motion().point_dim();
+        for (k, v) in robot.home_pose().iter().take(d).enumerate() {
             home[k] = *v;
         }
         for (i, c) in robot.cables().iter().take(n).enumerate() {
@@ -83,6 +96,8 @@ impl NominalController {
         Self {
             robot: robot.clone(),
             ik: Kinematics::new(robot),
+            dynamics: Dynamics::new(robot),
+            motion: robot.motion(),
             n,
             planar: robot.motion().is_planar(),
             mass_kg: robot.mass_kg(),
@@ -158,6 +173,87 @@ impl NominalController {
             let f = static_drum_force_n(tau[i], w.ea);
             torque[i] = w.winch.motor_torque_nm(f, beta_rate[i], beta_dd_d)
                 + w.kw * (beta_dot_d - beta_rate[i]);
+        }
+        ControlOutput {
+            tension_n: tau,
+            torque_nm: torque,
+        }
+    }
+
+    /// One evaluation for a rigid body (see the module docs): reference `r`, measured pose
+    /// and twist (generalised coordinates of `cdpr_model::rotation`, first `dof` entries:
+    /// orientation as the rotation vector, angular velocity in world), winch rates. Cables
+    /// in `skip` get zero tension and torque. On a degenerate pose (IK fails) every cable
+    /// gets its lower limit and its holding torque. Works for point masses too (without the
+    /// point-mass path's simplifications), but [`Self::compute`] is the point-mass
+    /// controller. Allocation free.
+    pub fn compute_rigid(
+        &mut self,
+        r: &Reference,
+        pose: &[f64; MAX_DOF],
+        twist: &[f64; MAX_DOF],
+        beta_rate: &[f64; MAX_CABLES],
+        skip: &[bool; MAX_CABLES],
+    ) -> ControlOutput {
+        let motion = self.motion;
+        let nd = motion.dof();
+        let (xd, xid, ad) = (r.pose(motion), r.twist(motion), r.twist_rate(motion));
+        let mut e = [0.0; MAX_DOF];
+        twist_between(motion, &pose[..nd], &xd[..nd], &mut e[..nd]);
+        let mut acc = [0.0; MAX_DOF];
+        for k in 0..nd {
+            acc[k] = ad[k] + self.kp * e[k] + self.kd * (xid[k] - twist[k]);
+        }
+        let mut tau = [0.0; MAX_CABLES];
+        let mut bd_d = [0.0; MAX_CABLES];
+        let mut bdd_d = [0.0; MAX_CABLES];
+        let n = self.n;
+        let mut active: u16 = 0;
+        for (i, s) in skip.iter().enumerate().take(n) {
+            if !s {
+                active |= 1 << i;
+            }
+        }
+        let ok = self.dynamics.update(&pose[..nd], &twist[..nd]).is_ok() && {
+            let mut mm = [[0.0; MAX_DOF]; MAX_DOF];
+            self.dynamics.mass_matrix(&mut mm);
+            let mut bias = [0.0; MAX_DOF];
+            self.dynamics.bias_wrench(&twist[..nd], &mut bias[..nd]);
+            let mut w = [0.0; MAX_DOF];
+            for p in 0..nd {
+                w[p] = (0..nd).map(|q| mm[p][q] * acc[q]).sum::<f64>() - bias[p];
+            }
+            let jac = self.dynamics.jacobian();
+            distribute_tensions_over(
+                &self.robot,
+                self.dynamics.kinematics(),
+                &w[..nd],
+                active,
+                &mut tau[..n],
+            )
+            .is_ok()
+                && jac.pulley_rates(&xid[..nd], &mut bd_d[..n]).is_ok()
+                && jac
+                    .pulley_accelerations(&twist[..nd], &acc[..nd], &mut bdd_d[..n])
+                    .is_ok()
+                && tau[..n].iter().all(|t| t.is_finite())
+        };
+        let mut torque = [0.0; MAX_CABLES];
+        for i in 0..n {
+            if skip[i] {
+                tau[i] = 0.0;
+                continue;
+            }
+            let w = &self.w[i];
+            if !ok {
+                tau[i] = w.tmin;
+                torque[i] = w.winch.holding_torque_nm(static_drum_force_n(w.tmin, w.ea));
+                continue;
+            }
+            // thesis 2.10 with the elastic cable's drum-side force, plus winch velocity damping
+            let f = static_drum_force_n(tau[i], w.ea);
+            torque[i] = w.winch.motor_torque_nm(f, beta_rate[i], bdd_d[i])
+                + w.kw * (bd_d[i] - beta_rate[i]);
         }
         ControlOutput {
             tension_n: tau,

@@ -37,29 +37,8 @@ pub enum SimError {
     /// The drive would start the platform out of static equilibrium: at its start pose the
     /// model's tension distribution finds no tensions within the limits that hold it, or one
     /// cable would start slack. A configuration error of the robot file or the scenario.
-    #[error(
-        "robot `{robot}`: no static equilibrium at the start pose {pose_m:?} m within the tension limits: cable {cable:?} (range [{tension_min_n}, {tension_max_n}] N) {reason}"
-    )]
-    NoStaticEquilibrium {
-        /// Robot name.
-        robot: String,
-        /// Start pose (first waypoint), world, m.
-        pose_m: [f64; 3],
-        /// The cable that blocks the equilibrium (`None`: the cables do not span the wrench).
-        cable: Option<usize>,
-        /// That cable's lower tension limit, N (NaN without a cable).
-        tension_min_n: f64,
-        /// That cable's upper tension limit, N (NaN without a cable).
-        tension_max_n: f64,
-        /// What the cable would have to do.
-        reason: &'static str,
-    },
-    /// This plant supports point-mass platforms only.
-    #[error("motion type {motion} is not supported by the simulated plant (point masses only)")]
-    UnsupportedMotion {
-        /// Motion type name.
-        motion: &'static str,
-    },
+    #[error("{0}")]
+    NoStaticEquilibrium(Box<NoStaticEquilibrium>),
 }
 
 pub(crate) fn invalid(field: impl Into<String>, reason: impl Into<String>) -> SimError {
@@ -67,4 +46,30 @@ pub(crate) fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Si
         field: field.into(),
         reason: reason.into(),
     }
+}
+
+/// Details of [`SimError::NoStaticEquilibrium`]: which robot, pose, cable and tension.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "robot `{robot}`: no static equilibrium at the start pose {pose_m:?} m, orientation {orientation_rad:?} rad within the tension limits: cable {cable:?} (range [{tension_min_n}, {tension_max_n}] N, distribution tension clamped to {tension_n} N) {reason}"
+)]
+pub struct NoStaticEquilibrium {
+    /// Robot name.
+    pub robot: String,
+    /// Start position (first waypoint), world, m.
+    pub pose_m: [f64; 3],
+    /// Start orientation, rotation vector platform -> world, rad (planar: `[0, 0, phi]`;
+    /// point masses: 0).
+    pub orientation_rad: [f64; 3],
+    /// The cable that blocks the equilibrium (`None`: the cables do not span the wrench).
+    pub cable: Option<usize>,
+    /// That cable's lower tension limit, N (NaN without a cable).
+    pub tension_min_n: f64,
+    /// That cable's upper tension limit, N (NaN without a cable).
+    pub tension_max_n: f64,
+    /// The tension the distribution gives that cable, clamped to its limits, N (NaN without
+    /// a cable).
+    pub tension_n: f64,
+    /// What the cable would have to do.
+    pub reason: &'static str,
 }

@@ -36,7 +36,7 @@ pub mod trajectory;
 mod truth;
 
 pub use control::NominalController;
-pub use error::SimError;
+pub use error::{NoStaticEquilibrium, SimError};
 pub use plant::{Plant, PlantState};
 pub use scenario::{
     BadValue, DriveSettings, EncoderModel, Fault, FaultKind, SampleField, Scenario, Waypoint,

@@ -14,13 +14,20 @@
 //!   mode, critically damped, plus the cable's holding torque `r f_i`) holding the angle at
 //!   which the brake engaged. The motor is off then: the reported motor torque is 0.
 //!
+//! * Rigid bodies (`planar_rigid_body`, `spatial_rigid_body`): the pose and twist are the
+//!   model's generalised coordinates (`cdpr_model::rotation`: orientation as the rotation
+//!   vector platform -> world, planar `[x, y, phi]`; twist `[v; omega]` with `omega` in
+//!   world), reported in [`PlantState::pose`] / [`PlantState::twist`] and split into
+//!   position / orientation and velocity / angular rate.
+//!
 //! [`Plant::step`] is allocation free (fixed-size arrays only).
 
 #![allow(clippy::needless_range_loop)] // per-cable loops index several parallel arrays
 
+use cdpr_model::kinematics::Kinematics;
 use cdpr_model::sim::{SimParams, Simulator, static_drum_force_n};
 use cdpr_model::winch::Winch;
-use cdpr_model::{MAX_CABLES, MotionType, Robot};
+use cdpr_model::{MAX_CABLES, MAX_DOF, MotionType, Robot};
 use nalgebra::Vector3;
 
 use crate::error::SimError;
@@ -37,6 +44,18 @@ pub struct PlantState {
     pub position_in_world_m: [f64; 3],
     /// Platform velocity in world, m/s.
     pub velocity_in_world_m_s: [f64; 3],
+    /// Platform orientation, rotation vector platform -> world, rad (planar rigid bodies:
+    /// `[0, 0, phi]`; point masses: 0).
+    pub orientation_rad: [f64; 3],
+    /// Platform angular velocity in world, rad/s (planar rigid bodies: `[0, 0, phi_dot]`;
+    /// point masses: 0).
+    pub angular_rate_rad_s: [f64; 3],
+    /// Pose in the robot's generalised coordinates (first `dof` entries, see
+    /// `cdpr_model::rotation`), m and rad.
+    pub pose: [f64; MAX_DOF],
+    /// Twist in the robot's generalised coordinates (first `dof` entries: `[v; omega]`,
+    /// world), m/s and rad/s.
+    pub twist: [f64; MAX_DOF],
     /// Pulley angles beta_i, rad (wire convention: 0 at the home pose for an unstretched cable).
     pub beta_rad: [f64; MAX_CABLES],
     /// Pulley rates, rad/s.
@@ -53,11 +72,11 @@ pub struct PlantState {
     pub braked: bool,
 }
 
-/// `cdpr-model`'s simulator as the drive's plant (point-mass platforms: the drive's nominal
-/// controller is a point-mass controller).
+/// `cdpr-model`'s simulator as the drive's plant, for every motion type.
 #[derive(Debug, Clone)]
 pub struct Plant {
     sim: Simulator,
+    motion: MotionType,
     n: usize,
     dim: usize,
     offset_rad: [f64; MAX_CABLES],
@@ -72,14 +91,20 @@ pub struct Plant {
 
 /// RK4 sub-steps per drive period: at least `period / MAX_SUBSTEP_S`, and enough for the
 /// stiffest cable-winch mode (cable shortened to 5 % of its home length, platform mass and
-/// the drum's reflected mass in series): `omega h <= 0.2`, `gamma h <= 0.5`.
+/// the drum's reflected mass in series; for rigid bodies also the rotational inverse mass
+/// `(r x u)^T I_w^-1 (r x u)` of the attachment at the home pose): `omega h <= 0.2`,
+/// `gamma h <= 0.5`.
 pub fn substeps_per_period(robot: &Robot, period_s: f64) -> usize {
     let home = home(robot);
+    let rot = rotational_inverse_mass(robot);
     let mut rate: f64 = 1.0 / MAX_SUBSTEP_S;
-    for c in robot.cables() {
+    for (i, c) in robot.cables().iter().enumerate() {
         let a = c.anchor_in_world - c.attachment_in_platform;
         let l_min = (0.05 * (a - home).norm()).max(0.02);
-        let inv_m = 1.0 / robot.mass_kg() + c.drum_radius_m.powi(2) / c.winch_inertia_kg_m2;
+        let mut inv_m = 1.0 / robot.mass_kg() + c.drum_radius_m.powi(2) / c.winch_inertia_kg_m2;
+        if let Some(r) = rot.get(i) {
+            inv_m += r;
+        }
         let omega = (c.axial_stiffness_n / l_min * inv_m).sqrt();
         let gamma = c.axial_damping_n_s / l_min * inv_m;
         rate = rate.max(omega / 0.2).max(gamma / 0.5);
@@ -87,20 +112,83 @@ pub fn substeps_per_period(robot: &Robot, period_s: f64) -> usize {
     ((period_s * rate).ceil() as usize).clamp(1, 10_000)
 }
 
+/// Per cable, `(r x u)^T I_w^-1 (r x u)` at the home pose, 1/kg (rigid bodies only; empty
+/// for point masses and when the inertia is singular).
+fn rotational_inverse_mass(robot: &Robot) -> Vec<f64> {
+    let motion = robot.motion();
+    if !motion.is_rigid() {
+        return Vec::new();
+    }
+    let mut ik = Kinematics::new(robot);
+    if ik.update(robot.home_pose()).is_err() {
+        return Vec::new();
+    }
+    let r = *ik.rotation();
+    let ip = robot.inertia_in_platform_kg_m2();
+    let mut out = Vec::with_capacity(robot.n_cables());
+    for i in 0..robot.n_cables() {
+        let m = ik.lever_arms_in_world()[i].cross(&ik.unit_vectors()[i]);
+        let v = if motion.is_planar() {
+            let izz = ip[(2, 2)];
+            if izz > 0.0 { m.z * m.z / izz } else { 0.0 }
+        } else {
+            match (r * ip * r.transpose()).try_inverse() {
+                Some(inv) => m.dot(&(inv * m)),
+                None => 0.0,
+            }
+        };
+        out.push(v);
+    }
+    out
+}
+
 fn home(robot: &Robot) -> Vector3<f64> {
     let mut h = Vector3::zeros();
-    for (k, v) in robot.home_pose().iter().take(3).enumerate() {
+    let d = robot.motion().point_dim();
+    for (k, v) in robot.home_pose().iter().take(d).enumerate() {
         h[k] = *v;
     }
     h
 }
 
+/// The pose (generalised coordinates, first `dof` entries) of a platform at
+/// `position_in_world_m` with orientation `orientation_rad` (rotation vector, world; planar
+/// rigid bodies take its z component as the angle; point masses ignore it).
+pub fn pose_of(
+    motion: MotionType,
+    position_in_world_m: &[f64; 3],
+    orientation_rad: &[f64; 3],
+) -> [f64; MAX_DOF] {
+    let mut x = [0.0; MAX_DOF];
+    let d = motion.point_dim();
+    x[..d].copy_from_slice(&position_in_world_m[..d]);
+    match motion {
+        MotionType::PlanarRigidBody => x[2] = orientation_rad[2],
+        MotionType::SpatialRigidBody => x[3..6].copy_from_slice(orientation_rad),
+        _ => {}
+    }
+    x
+}
+
 impl Plant {
-    /// At rest at `position_in_world_m` with cables pre-stretched to `tension_n`, RK4 steps of
+    /// At rest at `position_in_world_m` (rigid bodies: with the identity orientation) with
+    /// cables pre-stretched to `tension_n`, RK4 steps of
     /// `period_s / substeps_per_period(robot, period_s)`. Allocates (once).
     pub fn new(
         robot: &Robot,
         position_in_world_m: [f64; 3],
+        tension_n: &[f64; MAX_CABLES],
+        period_s: f64,
+    ) -> Result<Self, SimError> {
+        let pose = pose_of(robot.motion(), &position_in_world_m, &[0.0; 3]);
+        Self::at_pose(robot, &pose, tension_n, period_s)
+    }
+
+    /// At rest at `pose` (generalised coordinates, first `dof` entries used) with cables
+    /// pre-stretched to `tension_n`, RK4 steps as in [`Plant::new`]. Allocates (once).
+    pub fn at_pose(
+        robot: &Robot,
+        pose: &[f64; MAX_DOF],
         tension_n: &[f64; MAX_CABLES],
         period_s: f64,
     ) -> Result<Self, SimError> {
@@ -109,7 +197,7 @@ impl Plant {
             dt_s: period_s / k as f64,
             ..SimParams::default()
         };
-        Self::with_params(robot, position_in_world_m, tension_n, params)
+        Self::at_pose_with_params(robot, pose, tension_n, params)
     }
 
     /// Like [`Plant::new`] with explicit simulator settings (step, damping scales).
@@ -119,32 +207,40 @@ impl Plant {
         tension_n: &[f64; MAX_CABLES],
         params: SimParams,
     ) -> Result<Self, SimError> {
+        let pose = pose_of(robot.motion(), &position_in_world_m, &[0.0; 3]);
+        Self::at_pose_with_params(robot, &pose, tension_n, params)
+    }
+
+    /// Like [`Plant::at_pose`] with explicit simulator settings (step, damping scales).
+    pub fn at_pose_with_params(
+        robot: &Robot,
+        pose: &[f64; MAX_DOF],
+        tension_n: &[f64; MAX_CABLES],
+        params: SimParams,
+    ) -> Result<Self, SimError> {
         let motion = robot.motion();
-        if !matches!(
-            motion,
-            MotionType::PlanarPointMass | MotionType::SpatialPointMass
-        ) {
-            return Err(SimError::UnsupportedMotion {
-                motion: motion.as_str(),
-            });
-        }
         let dim = robot.dof();
         let n = robot.n_cables().min(MAX_CABLES);
-        let zeros = [0.0; 3];
+        let zeros = [0.0; MAX_DOF];
         let mut tau = [0.0; MAX_CABLES];
         for i in 0..n {
             tau[i] = tension_n[i].max(0.0);
         }
-        let sim = Simulator::new(
-            robot,
-            &position_in_world_m[..dim],
-            &zeros[..dim],
-            &tau[..n],
-            params,
-        )?;
+        let sim = Simulator::new(robot, &pose[..dim], &zeros[..dim], &tau[..n], params)?;
         let home = home(robot);
+        // rigid bodies: home lengths from the IK at the home pose (with its orientation)
+        let mut home_len = [f64::NAN; MAX_CABLES];
+        if motion.is_rigid() {
+            let mut ik = Kinematics::new(robot);
+            ik.update(robot.home_pose())?;
+            home_len[..n].copy_from_slice(&ik.lengths_m()[..n]);
+        }
+        let mut position_in_world_m = [0.0; 3];
+        let pd = motion.point_dim();
+        position_in_world_m[..pd].copy_from_slice(&pose[..pd]);
         let mut p = Self {
             sim,
+            motion,
             n,
             dim,
             offset_rad: [0.0; MAX_CABLES],
@@ -158,6 +254,10 @@ impl Plant {
                 t_s: 0.0,
                 position_in_world_m,
                 velocity_in_world_m_s: [0.0; 3],
+                orientation_rad: [0.0; 3],
+                angular_rate_rad_s: [0.0; 3],
+                pose: *pose,
+                twist: [0.0; MAX_DOF],
                 beta_rad: [0.0; MAX_CABLES],
                 beta_rate_rad_s: [0.0; MAX_CABLES],
                 tension_n: [0.0; MAX_CABLES],
@@ -169,8 +269,12 @@ impl Plant {
         };
         let omega = 2.0 * core::f64::consts::PI * 100.0;
         for (i, c) in robot.cables().iter().take(n).enumerate() {
-            let a = c.anchor_in_world - c.attachment_in_platform;
-            let l_home = (a - home).norm();
+            let l_home = if motion.is_rigid() {
+                home_len[i]
+            } else {
+                let a = c.anchor_in_world - c.attachment_in_platform;
+                (a - home).norm()
+            };
             let rest = p.sim.initial_lengths_m()[i] / (1.0 + tau[i] / c.axial_stiffness_n);
             p.offset_rad[i] = (l_home - rest) / c.drum_radius_m;
             p.winch[i] = Winch::from_cable(c);
@@ -185,19 +289,41 @@ impl Plant {
     }
 
     fn refresh(&mut self) {
-        let mut x = [0.0; 3];
-        let mut v = [0.0; 3];
+        let mut x = [0.0; MAX_DOF];
+        let mut v = [0.0; MAX_DOF];
         // lengths match `dim` by construction, so these cannot fail
         let _ = self.sim.pose(&mut x[..self.dim]);
         let _ = self.sim.twist(&mut v[..self.dim]);
         self.st.t_s = self.sim.time_s();
-        self.st.position_in_world_m = x;
-        self.st.velocity_in_world_m_s = v;
+        let pd = self.motion.point_dim();
+        let (mut p, mut pv) = ([0.0; 3], [0.0; 3]);
+        p[..pd].copy_from_slice(&x[..pd]);
+        pv[..pd].copy_from_slice(&v[..pd]);
+        self.st.position_in_world_m = p;
+        self.st.velocity_in_world_m_s = pv;
+        match self.motion {
+            MotionType::PlanarRigidBody => {
+                self.st.orientation_rad = [0.0, 0.0, x[2]];
+                self.st.angular_rate_rad_s = [0.0, 0.0, v[2]];
+            }
+            MotionType::SpatialRigidBody => {
+                self.st.orientation_rad = [x[3], x[4], x[5]];
+                self.st.angular_rate_rad_s = [v[3], v[4], v[5]];
+            }
+            _ => {}
+        }
+        self.st.pose = x;
+        self.st.twist = v;
         for i in 0..self.n {
             self.st.beta_rad[i] = self.sim.winch_angles_rad()[i] + self.offset_rad[i];
             self.st.beta_rate_rad_s[i] = self.sim.winch_rates_rad_s()[i];
             self.st.tension_n[i] = self.sim.tensions_n()[i];
         }
+    }
+
+    /// Motion type of the platform.
+    pub fn motion(&self) -> MotionType {
+        self.motion
     }
 
     /// Number of cables.

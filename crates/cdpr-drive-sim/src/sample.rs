@@ -35,6 +35,8 @@ impl DriveSim {
         tr.t_s = t;
         tr.position_in_world_m = st.position_in_world_m;
         tr.velocity_in_world_m_s = st.velocity_in_world_m_s;
+        tr.orientation_rad = st.orientation_rad;
+        tr.angular_rate_rad_s = st.angular_rate_rad_s;
         tr.tension_n = st.tension_n;
         tr.drive_state = match self.state {
             cdpr_wire::DriveState::FollowingGuard => "following_guard",

@@ -72,6 +72,16 @@ struct RawTrajectory {
 struct RawWaypoint {
     t_s: f64,
     position_m: Vec<f64>,
+    #[serde(default)]
+    orientation_rad: Option<RawOrientation>,
+}
+
+/// A waypoint orientation: the angle about z (planar rigid bodies) or a rotation vector.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawOrientation {
+    Angle(f64),
+    Vector(Vec<f64>),
 }
 
 #[derive(Debug, Deserialize)]
@@ -185,6 +195,11 @@ pub struct Scenario {
     pub expected_recovery: Option<String>,
     /// Nominal trajectory, at least one waypoint, strictly increasing times.
     pub waypoints: Vec<Waypoint>,
+    /// Orientation of the waypoints (rigid bodies): entry `k` is waypoint `k`'s rotation
+    /// vector platform -> world, rad (planar: `[0, 0, phi]`); entries missing (the vector is
+    /// shorter than `waypoints`, empty when no waypoint gives `orientation_rad`) are the
+    /// identity. Interpolated as in [`crate::trajectory::reference_pose`].
+    pub waypoint_orientations_rad: Vec<[f64; 3]>,
     /// Encoder model.
     pub encoder: EncoderModel,
     /// Drive settings.
@@ -248,6 +263,8 @@ impl Scenario {
             ));
         }
         let mut waypoints = Vec::with_capacity(raw.trajectory.waypoints.len());
+        let mut orientations = Vec::with_capacity(raw.trajectory.waypoints.len());
+        let mut any_orientation = false;
         for (k, w) in raw.trajectory.waypoints.iter().enumerate() {
             let f = format!("trajectory.waypoints[{k}]");
             nonneg(w.t_s, &format!("{f}.t_s"))?;
@@ -266,6 +283,26 @@ impl Scenario {
                     "waypoint times must increase strictly",
                 ));
             }
+            let th = match &w.orientation_rad {
+                None => [0.0; 3],
+                Some(RawOrientation::Angle(a)) => [0.0, 0.0, *a],
+                Some(RawOrientation::Vector(v)) if v.len() == 3 => [v[0], v[1], v[2]],
+                Some(RawOrientation::Vector(_)) => {
+                    return Err(invalid(
+                        format!("{f}.orientation_rad"),
+                        "must be an angle about z (planar) or a rotation vector of 3 numbers",
+                    ));
+                }
+            };
+            let norm = th.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !norm.is_finite() || norm >= core::f64::consts::PI {
+                return Err(invalid(
+                    format!("{f}.orientation_rad"),
+                    format!("must be finite with a rotation angle below pi, got {norm} rad"),
+                ));
+            }
+            any_orientation |= w.orientation_rad.is_some();
+            orientations.push(th);
             let mut p = [0.0; 3];
             p[..w.position_m.len()].copy_from_slice(&w.position_m);
             waypoints.push(Waypoint {
@@ -313,6 +350,11 @@ impl Scenario {
             seed: raw.seed,
             expected_recovery: raw.expect.and_then(|e| e.recovery),
             waypoints,
+            waypoint_orientations_rad: if any_orientation {
+                orientations
+            } else {
+                Vec::new()
+            },
             encoder: EncoderModel {
                 angle_noise_counts: e.angle_noise_counts,
                 rate_noise_rad_s: e.rate_noise_rad_s,
@@ -326,6 +368,42 @@ impl Scenario {
             },
             faults,
         })
+    }
+
+    /// Re-targets the scenario's first cable-cut fault to `cable` (and, with `at_s`, to that
+    /// time; faults stay sorted by time). Off the real-time path (the drive binary's
+    /// `--cut-cable` / `--cut-at-s`).
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] when the scenario has no cut, `at_s` is negative or not finite,
+    /// or `cable` is already cut by another fault. The cable index is checked against the
+    /// robot by `DriveSim::new`.
+    pub fn with_cut_cable(mut self, cable: usize, at_s: Option<f64>) -> Result<Self, SimError> {
+        let Some(k) = self
+            .faults
+            .iter()
+            .position(|f| matches!(f.kind, FaultKind::CutCable { .. }))
+        else {
+            return Err(invalid("faults", "the scenario cuts no cable to re-target"));
+        };
+        if self
+            .faults
+            .iter()
+            .enumerate()
+            .any(|(j, f)| j != k && f.kind == FaultKind::CutCable { cable })
+        {
+            return Err(invalid(
+                format!("faults[{k}].cable"),
+                format!("cable {cable} is cut twice"),
+            ));
+        }
+        self.faults[k].kind = FaultKind::CutCable { cable };
+        if let Some(t) = at_s {
+            nonneg(t, &format!("faults[{k}].at_s"))?;
+            self.faults[k].at_s = t;
+            self.faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        }
+        Ok(self)
     }
 
     /// The first cable-cut fault, if any: `(cable, at_s)`.

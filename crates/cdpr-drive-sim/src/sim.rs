@@ -9,9 +9,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::control::NominalController;
 use crate::error::{SimError, invalid};
-use crate::plant::Plant;
+use crate::plant::{Plant, pose_of};
 use crate::scenario::{FaultKind, Scenario};
-use crate::trajectory::{Reference, reference};
+use crate::trajectory::{Reference, reference_pose};
 use crate::truth::GroundTruth;
 
 /// A command is fresh if it answers one of the last this many samples.
@@ -62,8 +62,13 @@ pub struct DriveSim {
     pub(crate) state: DriveState,
     last_cmd: Option<TensionCommand>,
     last_valid_cmd_s: f64,
-    /// Nominal reference overridden by a hold point (after an in-place restart).
-    pub(crate) hold_at: Option<[f64; 3]>,
+    /// Nominal reference overridden by a hold pose (after an in-place restart).
+    pub(crate) hold_at: Option<Reference>,
+    /// Rigid-body platform: the nominal controller is [`NominalController::compute_rigid`].
+    rigid: bool,
+    /// Tension set-points of the drive's own controller in the last step, N (NaN when the
+    /// drive did not run its controller: following the guard, stopped, down).
+    setpoint_n: [f64; MAX_CABLES],
     pub(crate) faults: crate::inject::Pending,
     pub(crate) held: EncoderSample,
     pub(crate) truth: GroundTruth,
@@ -88,6 +93,17 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
             ));
         }
     }
+    if !s.waypoint_orientations_rad.is_empty() {
+        for (k, th) in s.waypoint_orientations_rad.iter().enumerate() {
+            let f = format!("trajectory.waypoints[{k}].orientation_rad");
+            if !robot.motion().is_rigid() && th.iter().any(|x| *x != 0.0) {
+                return Err(invalid(f, "point-mass robot: no orientation"));
+            }
+            if robot.motion().is_planar() && (th[0] != 0.0 || th[1] != 0.0) {
+                return Err(invalid(f, "planar robot: give the angle about z"));
+            }
+        }
+    }
     for (k, f) in s.faults.iter().enumerate() {
         let cable = match f.kind {
             FaultKind::CutCable { cable }
@@ -107,30 +123,45 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
     Ok(())
 }
 
-/// Tensions holding the platform at rest at the start pose `p0` (world, m), from the model's
-/// tension distribution (`cdpr_model::tension::static_equilibrium`).
+/// Tensions holding the platform at rest at the start pose `pose` (generalised coordinates,
+/// first `dof` entries, see `cdpr_model::rotation`), from the model's tension distribution
+/// (`cdpr_model::tension::static_equilibrium`).
 ///
 /// # Errors
 /// [`SimError::NoStaticEquilibrium`] naming the robot, the cable and its tension range when
 /// no tensions within the limits hold the platform there, or when one would start slack
 /// (0 N: a robot with `tension_min_n = 0`): the drive would start with the platform falling
 /// or a slack cable, which the guard rightly reads as a broken one.
-pub fn start_tensions(robot: &Robot, p0: &[f64; 3]) -> Result<[f64; MAX_CABLES], SimError> {
-    let dim = robot.motion().point_dim();
+pub fn start_tensions(
+    robot: &Robot,
+    pose: &[f64; cdpr_model::MAX_DOF],
+) -> Result<[f64; MAX_CABLES], SimError> {
+    let motion = robot.motion();
     let mut ik = cdpr_model::kinematics::Kinematics::new(robot);
-    let eq = cdpr_model::tension::static_equilibrium(robot, &mut ik, &p0[..dim])?;
+    let eq = cdpr_model::tension::static_equilibrium(robot, &mut ik, &pose[..motion.dof()])?;
+    let mut p0 = [0.0; 3];
+    p0[..motion.point_dim()].copy_from_slice(&pose[..motion.point_dim()]);
+    let orientation_rad = match motion {
+        cdpr_model::MotionType::PlanarRigidBody => [0.0, 0.0, pose[2]],
+        cdpr_model::MotionType::SpatialRigidBody => [pose[3], pose[4], pose[5]],
+        _ => [0.0; 3],
+    };
     let fail = |cable: Option<usize>, reason: &'static str| {
-        let (lo, hi) = cable
-            .and_then(|i| robot.cables().get(i))
-            .map_or((f64::NAN, f64::NAN), |c| (c.tension_min_n, c.tension_max_n));
-        SimError::NoStaticEquilibrium {
+        let (lo, hi, t) = cable
+            .and_then(|i| robot.cables().get(i).map(|c| (i, c)))
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |(i, c)| {
+                (c.tension_min_n, c.tension_max_n, eq.tension_n[i])
+            });
+        SimError::NoStaticEquilibrium(Box::new(crate::error::NoStaticEquilibrium {
             robot: robot.name().to_owned(),
-            pose_m: *p0,
+            pose_m: p0,
+            orientation_rad,
             cable,
             tension_min_n: lo,
             tension_max_n: hi,
+            tension_n: t,
             reason,
-        }
+        }))
     };
     match eq.status {
         cdpr_model::tension::DistributionStatus::Feasible => {}
@@ -163,8 +194,14 @@ impl DriveSim {
         let d = scenario.drive;
         let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
         let p0 = scenario.waypoints[0].position_in_world_m;
-        let tau0 = start_tensions(robot, &p0)?;
-        let plant = Plant::new(robot, p0, &tau0, scenario.period_s)?;
+        let th0 = scenario
+            .waypoint_orientations_rad
+            .first()
+            .copied()
+            .unwrap_or([0.0; 3]);
+        let pose0 = pose_of(robot.motion(), &p0, &th0);
+        let tau0 = start_tensions(robot, &pose0)?;
+        let plant = Plant::at_pose(robot, &pose0, &tau0, scenario.period_s)?;
         let n = robot.n_cables().min(MAX_CABLES);
         let mut rad_per_count = [0.0; MAX_CABLES];
         for (i, c) in robot.cables().iter().take(n).enumerate() {
@@ -190,6 +227,8 @@ impl DriveSim {
             last_cmd: None,
             last_valid_cmd_s: 0.0,
             hold_at: None,
+            rigid: robot.motion().is_rigid(),
+            setpoint_n: [f64::NAN; MAX_CABLES],
             faults: crate::inject::Pending::default(),
             held: EncoderSample::ZERO,
             truth,
@@ -219,6 +258,13 @@ impl DriveSim {
     /// Ground truth so far.
     pub fn truth(&self) -> &GroundTruth {
         &self.truth
+    }
+
+    /// Tension set-points of the drive's own nominal controller in the last step, N (first
+    /// `n_cables` entries; NaN when the last step did not run it: following the guard,
+    /// stopped or down).
+    pub fn tension_setpoint_n(&self) -> &[f64; MAX_CABLES] {
+        &self.setpoint_n
     }
 
     /// The plant (true state).
@@ -289,6 +335,7 @@ impl DriveSim {
             self.local_stop(t);
         }
         let st = *self.plant.state();
+        self.setpoint_n = [f64::NAN; MAX_CABLES];
         let torque = match self.state {
             _ if down => [0.0; MAX_CABLES],
             DriveState::FollowingGuard => self
@@ -298,21 +345,29 @@ impl DriveSim {
             DriveState::LocalStop => [0.0; MAX_CABLES],
             _ => {
                 let r = match self.hold_at {
-                    Some(p) => Reference {
-                        p,
-                        ..Reference::default()
-                    },
-                    None => reference(&self.scenario.waypoints, t + dt),
+                    Some(h) => h,
+                    None => reference_pose(
+                        &self.scenario.waypoints,
+                        &self.scenario.waypoint_orientations_rad,
+                        self.plant.motion(),
+                        t + dt,
+                    ),
                 };
-                self.ctrl
-                    .compute(
+                let skip = [false; MAX_CABLES];
+                let out = if self.rigid {
+                    self.ctrl
+                        .compute_rigid(&r, &st.pose, &st.twist, &st.beta_rate_rad_s, &skip)
+                } else {
+                    self.ctrl.compute(
                         &r,
                         &st.position_in_world_m,
                         &st.velocity_in_world_m_s,
                         &st.beta_rate_rad_s,
-                        &[false; MAX_CABLES],
+                        &skip,
                     )
-                    .torque_nm
+                };
+                self.setpoint_n = out.tension_n;
+                out.torque_nm
             }
         };
         self.plant.step(&torque, dt);
@@ -359,7 +414,12 @@ impl DriveSim {
         self.last_cmd = None;
         self.last_valid_cmd_s = t;
         self.state = DriveState::Nominal;
-        self.hold_at = Some(self.plant.state().position_in_world_m);
+        let st = self.plant.state();
+        self.hold_at = Some(Reference {
+            p: st.position_in_world_m,
+            theta_rad: st.orientation_rad,
+            ..Reference::default()
+        });
         self.plant.set_brake(false);
         self.faults.clear_stream();
     }

@@ -40,6 +40,12 @@ pub struct GroundTruth {
     pub position_in_world_m: [f64; 3],
     /// True platform velocity, m/s.
     pub velocity_in_world_m_s: [f64; 3],
+    /// True platform orientation, rotation vector platform -> world, rad (planar rigid
+    /// bodies: `[0, 0, phi]`; point masses: 0).
+    pub orientation_rad: [f64; 3],
+    /// True platform angular velocity in world, rad/s (planar: `[0, 0, phi_dot]`; point
+    /// masses: 0).
+    pub angular_rate_rad_s: [f64; 3],
     /// True tensions now, N.
     pub tension_n: [f64; MAX_CABLES],
     /// Per cable: min tension since the first cut, N (NaN before any cut).
@@ -103,6 +109,8 @@ impl GroundTruth {
             cuts: Vec::with_capacity(MAX_CABLES),
             position_in_world_m: st.position_in_world_m,
             velocity_in_world_m_s: st.velocity_in_world_m_s,
+            orientation_rad: st.orientation_rad,
+            angular_rate_rad_s: st.angular_rate_rad_s,
             tension_n: st.tension_n,
             tension_min_after_cut_n: [f64::NAN; MAX_CABLES],
             tension_max_after_cut_n: [f64::NAN; MAX_CABLES],

@@ -1,4 +1,6 @@
-//! `DriveSim::step` allocates nothing after construction (counting global allocator).
+//! `DriveSim::step` allocates nothing after construction (counting global allocator, on the
+//! test's own thread: the harness's threads may allocate meanwhile), for point masses and
+//! rigid bodies (planar and spatial).
 #![allow(unsafe_code, clippy::unwrap_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -7,10 +9,21 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Counting is on for this thread only (the test harness's own threads may allocate).
+    static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNT_HERE.with(std::cell::Cell::get) {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards every call to the system allocator unchanged; only counts allocations.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's
         unsafe { System.alloc(l) }
     }
@@ -19,7 +32,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's
         unsafe { System.realloc(p, l, n) }
     }
@@ -79,6 +92,8 @@ duration_s = 0.01
         "planar_square_linear",
         "fault_duplicate_gap",
         "fault_nan_sample",
+        "ipanema_2_rotate_cut",
+        "planar_rigid_5_rotate_cut",
         "inline",
     ] {
         let sc = if name == "inline" {
@@ -90,6 +105,7 @@ duration_s = 0.01
         let mut sim = DriveSim::new(&robot, &sc, 1).unwrap();
         let mut s = EncoderSample::ZERO;
         sim.step(None, &mut s);
+        COUNT_HERE.with(|c| c.set(true));
         let before = ALLOCS.load(Ordering::Relaxed);
         let mut ok = 0u32;
         while sim.t_s() < sc.duration_s - 1e-9 {
@@ -100,6 +116,7 @@ duration_s = 0.01
             }
         }
         let after = ALLOCS.load(Ordering::Relaxed);
+        COUNT_HERE.with(|c| c.set(false));
         assert_eq!(
             after - before,
             0,

@@ -36,6 +36,12 @@ struct Args {
     /// Override the scenario duration, s.
     #[arg(long)]
     duration_s: Option<f64>,
+    /// Re-target the scenario's first cable cut to this cable (0-based, robot file order).
+    #[arg(long)]
+    cut_cable: Option<usize>,
+    /// With `--cut-cable`: also move that cut to this time, s.
+    #[arg(long, requires = "cut_cable")]
+    cut_at_s: Option<f64>,
 }
 
 fn emit(truth: &GroundTruth, path: Option<&PathBuf>) {
@@ -68,6 +74,9 @@ fn run(args: &Args) -> Result<i32, Box<dyn std::error::Error>> {
     let mut sc = Scenario::from_toml_path(&args.scenario)?;
     if let Some(d) = args.duration_s {
         sc.duration_s = d;
+    }
+    if let Some(c) = args.cut_cable {
+        sc = sc.with_cut_cable(c, args.cut_at_s)?;
     }
     let robot_path = args.robot.clone().unwrap_or_else(|| sc.robot_path.clone());
     let robot = cdpr_model::Robot::from_toml_path(&robot_path)?;
