@@ -116,7 +116,8 @@ enum Cmd {
         #[arg(long)]
         step_m: Option<f64>,
         /// Tension margin kept from both bounds of every remaining cable, N; default: 2 % of
-        /// the smallest tension range (the core's default degraded margin).
+        /// the largest tension range (at least the core's default degraded margin on every
+        /// cable).
         #[arg(long)]
         margin: Option<f64>,
         /// Tilts, deg, comma separated (each gives +-tilt about world x and y, or +-phi for

@@ -5,8 +5,9 @@
 //!
 //! Defaults (printed on every run): grid step = the longest collision-box edge / 20
 //! ([`DEFAULT_STEPS_PER_BOX`]); tilts 10 deg for rigid bodies (none for point masses); tension
-//! margin 2 % of the smallest tension range of the robot's cables (the core's default degraded
-//! margin fraction, `supervisor::params` `degraded_margin = 0.02`).
+//! margin 2 % of the largest tension range of the robot's cables on both bounds (at least the
+//! core's default degraded upper bound on every cable: `SupervisorConfig::degraded_margin =
+//! 0.02` of each cable's own range, upper bound only).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -24,7 +25,7 @@ pub const DEFAULT_STEPS_PER_BOX: f64 = 20.0;
 /// Default tilt of rigid bodies, deg.
 pub const DEFAULT_TILT_DEG: f64 = 10.0;
 
-/// Default tension margin, fraction of the smallest tension range.
+/// Default tension margin, fraction of the largest tension range.
 pub const DEFAULT_MARGIN_FRACTION: f64 = 0.02;
 
 /// What `residual-table` was asked for.
@@ -85,7 +86,7 @@ pub fn run(args: &ResidualArgs) -> Result<Vec<CableReport>, GuardError> {
                 .cables()
                 .iter()
                 .map(|c| c.tension_max_n - c.tension_min_n)
-                .fold(f64::INFINITY, f64::min)
+                .fold(0.0, f64::max)
     });
     let tilt_deg = match &args.tilt_deg {
         Some(t) => t.clone(),
