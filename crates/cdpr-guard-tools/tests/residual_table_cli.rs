@@ -98,6 +98,12 @@ fn default_grid_is_relative_to_the_box() {
             3,
             "home +- the default 10 deg tilt"
         );
+        let widest = model
+            .cables()
+            .iter()
+            .map(|c| c.tension_max_n - c.tension_min_n)
+            .fold(0.0, f64::max);
+        assert!((t.settings.tension_margin_n - 0.02 * widest).abs() < 1e-12);
         // horizontal plane, 3 cables for 3 DOF with positive minima: no static hold
         assert_eq!(counts(&stdout, cable).0, 0);
         assert!(stdout.contains("best margin none"));
