@@ -231,9 +231,21 @@ impl WinchWindow {
         }
     }
 
-    /// Forgets the samples and the statistics.
+    /// Forgets the samples and the statistics. Only the newest slot is cleared: the windows
+    /// read the slots of the last `fill` intervals and the newest one (the base of the next
+    /// interval), and a restart empties the former (`fill = 0`); the next push with an
+    /// interval overwrites the slot after the newest. (Clearing every slot of every cable
+    /// was a 13 kB memset per stale cycle.)
     fn reset(&mut self) {
-        *self = Self::default();
+        let h = self.head;
+        self.cum_torque_dt[h] = 0.0;
+        self.cum_rate_dt[h] = 0.0;
+        self.cum_dt[h] = 0.0;
+        self.rate[h] = 0.0;
+        self.fill = 0;
+        self.mean_n = [0.0; WINDOWS.len()];
+        self.dev_n = [0.0; WINDOWS.len()];
+        self.count = [0; WINDOWS.len()];
     }
 }
 

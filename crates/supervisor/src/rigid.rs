@@ -40,6 +40,11 @@ pub(crate) fn turn_time_s(omega_rad_s: f64, t_s: f64) -> f64 {
     }
 }
 
+/// Smallest static hold margin (fraction of the tension range, see
+/// `crate::plan::hold_margin_pose`) a hold pose is chosen with at a break: a pose on the
+/// boundary of the static workspace holds with a tension at its bound and no authority left.
+pub(crate) const MIN_HOLD_MARGIN: f64 = 0.03;
+
 /// Candidates of the offline table verified on-line at a break (nearest first).
 pub(crate) const MAX_VERIFIED_CANDIDATES: usize = 4;
 
@@ -93,7 +98,7 @@ fn with_position(robot: &RobotParams, x: &[f64; MAX_DOF], p: &Vector3<f64>) -> [
 }
 
 /// The hold pose after the break: the stop pose when statically feasible with the cables in
-/// `healthy` (hold margin >= 0 within `bounds`), else the nearest verified pose of
+/// `healthy` (hold margin >= [`MIN_HOLD_MARGIN`] within `bounds`, as for every pose below), else the nearest verified pose of
 /// `candidates` (pose, capacity margin N; at most [`MAX_VERIFIED_CANDIDATES`] verified, nearest
 /// to the stop pose first), else the on-line search (the failure pose, the safe points at the
 /// home orientation, nearest first, then [`SEARCH_STEPS`] points from the stop position away
@@ -115,7 +120,7 @@ pub(crate) fn hold_target(
     rho_m: f64,
 ) -> ([f64; MAX_DOF], RigidOutcome) {
     let motion = robot.motion;
-    if hold_margin_pose(kernel, robot, healthy, bounds, stop) >= 0.0 {
+    if hold_margin_pose(kernel, robot, healthy, bounds, stop) >= MIN_HOLD_MARGIN {
         return (*stop, RigidOutcome::BrakeHoldAtStop);
     }
     // offline table: nearest first, each pass takes the nearest farther than the last one
@@ -133,7 +138,7 @@ pub(crate) fn hold_target(
         }
         let Some((d, x)) = best else { break };
         last = d;
-        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= MIN_HOLD_MARGIN {
             return (x, RigidOutcome::BrakeHoldAtCandidate);
         }
     }
@@ -144,14 +149,14 @@ pub(crate) fn hold_target(
         x_f,
         &clamp_to_box(robot, &unpack(motion, x_f).0, inset),
     );
-    if hold_margin_pose(kernel, robot, healthy, bounds, &xf) >= 0.0 {
+    if hold_margin_pose(kernel, robot, healthy, bounds, &xf) >= MIN_HOLD_MARGIN {
         return (xf, RigidOutcome::BrakeHoldAtSearched);
     }
     let home_rot = Vector3::from(robot.home_rotation_rad);
     let mut best: Option<(f64, [f64; MAX_DOF])> = None;
     for sp in safe_points {
         let x = pack(motion, sp, &home_rot);
-        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+        if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= MIN_HOLD_MARGIN {
             let d = pose_distance(motion, stop, &x, rho_m);
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, x));
@@ -176,7 +181,7 @@ pub(crate) fn hold_target(
                 let q = clamp_to_box(robot, &(p_stop + d * (s / len)), inset);
                 for r in [r_stop, home_rot] {
                     let x = pack(motion, &q, &r);
-                    if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+                    if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= MIN_HOLD_MARGIN {
                         return (x, RigidOutcome::BrakeHoldAtSearched);
                     }
                 }
@@ -202,7 +207,7 @@ pub(crate) fn hold_target(
             let q = clamp_to_box(robot, &(p_stop + (c - p_stop) * s), inset);
             for r in [r_stop, home_rot] {
                 let x = pack(motion, &q, &r);
-                if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= 0.0 {
+                if hold_margin_pose(kernel, robot, healthy, bounds, &x) >= MIN_HOLD_MARGIN {
                     return (x, RigidOutcome::BrakeHoldAtSearched);
                 }
             }
