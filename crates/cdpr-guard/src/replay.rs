@@ -1,7 +1,8 @@
 //! Deterministic replay of a flight-recorder log (issue 8, SUP-REQ-013).
 //!
 //! [`replay_log`] reads a cdpr-guard MCAP, rebuilds the core exactly as the recording daemon
-//! built it (robot parameters, safe points, `RecoveryPlanners::from_robot`, and the
+//! built it (robot parameters, safe points, `RecoveryPlanners::from_robot` with the hold-pose
+//! tables of the run's `hold_tables_dir` when it had any, and the
 //! [`SupervisorConfig`] written as JSON into the `supervisor_config` metadata entry,
 //! [`recorded_config`]), feeds every
 //! recorded `/input` (raw IEEE-754 bits, injected clock `now_ns`) through
@@ -168,7 +169,8 @@ pub fn recorded_config(meta: &BTreeMap<String, String>) -> Result<SupervisorConf
 /// # Errors
 /// I/O / MCAP / JSON errors reading the log; [`GuardError::LogFormat`] when the metadata
 /// lacks a readable `supervisor_config` ([`recorded_config`]); [`GuardError::Config`] when
-/// its `config_hash` is not `robot`'s.
+/// its `config_hash` is not `robot`'s or its `hold_tables_dir` folder is gone;
+/// [`GuardError::HoldTable`] when a table there is stale for `robot`.
 pub fn replay_log(path: &Path, robot: &cdpr_model::Robot) -> Result<ReplayReport, GuardError> {
     let run = read_run(path)?;
     let cfg = recorded_config(&run.meta)?;
@@ -188,6 +190,10 @@ pub fn replay_log_with_config(
     crate::log::check_format(&run.meta)?;
     replay_contents(&run, robot, cfg)
 }
+
+/// Run-metadata key of the hold-table folder a daemon was built with (written by
+/// [`crate::setup::note_hold_tables`]); the replay loads the same tables.
+pub const META_HOLD_TABLES_DIR: &str = "hold_tables_dir";
 
 /// The output channels compared per cycle, with the mismatch each reports.
 const COMPARED: [(Channel, MismatchField); 6] = [
@@ -271,7 +277,22 @@ fn replay_contents(
         }
     }
     let (_, safe) = supervisor::model::params_from_robot(robot)?;
-    let mut sup = Supervisor::new(robot, cfg, &safe, RecoveryPlanners::from_robot(robot))?;
+    let mut planners = RecoveryPlanners::from_robot(robot);
+    // the hold-pose tables the daemon was built with (`--hold-tables`): the same candidates,
+    // or the hold-pose choice of a rigid-body run is not repeated
+    if let Some(dir) = run.meta.get(META_HOLD_TABLES_DIR) {
+        let dir = Path::new(dir);
+        if !dir.is_dir() {
+            return Err(GuardError::Config {
+                path: dir.display().to_string(),
+                message: "the hold-table folder the run was recorded with is not there: the \
+                          replay needs the same tables (run metadata hold_tables_dir)"
+                    .into(),
+            });
+        }
+        crate::setup::load_hold_tables(robot, dir, &mut planners)?;
+    }
+    let mut sup = Supervisor::new(robot, cfg, &safe, planners)?;
     let mut out = CycleOutput::default();
     let mut last_mode = Mode::Disarmed;
     let mut rep = ReplayReport {

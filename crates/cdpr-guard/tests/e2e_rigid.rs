@@ -69,6 +69,17 @@ fn scenario_text(base: &Path, robot: &Path, cable: usize) -> String {
 /// (at most twice) only when the run did not end in `Hold` and the drive's own command
 /// watchdog tripped (host starvation of the guard, as in `e2e.rs`).
 fn demo(tag: &str, robot: &Path, scenario: &str, hash: u64) -> Run {
+    demo_with(tag, robot, scenario, hash, &[])
+}
+
+/// [`demo`] with extra `cdpr-guard demo` arguments.
+fn demo_with(
+    tag: &str,
+    robot: &Path,
+    scenario: &str,
+    hash: u64,
+    extra: &[&std::ffi::OsStr],
+) -> Run {
     let _ = harness::drive_bin();
     let mut attempt = 0;
     loop {
@@ -85,6 +96,7 @@ fn demo(tag: &str, robot: &Path, scenario: &str, hash: u64) -> Run {
             .arg(&sc)
             .arg("--out")
             .arg(&out)
+            .args(extra)
             .stdout(Stdio::null())
             .stderr(stderr)
             .spawn()
@@ -321,21 +333,70 @@ fn ipanema_2_every_cable_cut_while_translating_and_rotating_is_braked_and_held()
     );
 }
 
+/// The redundant planar rigid robot with an offline hold-pose table for the cut cable
+/// (`demo --hold-tables`): braked and held; the replay rebuilds the core with the same table
+/// (the run metadata's `hold_tables_dir`) and is refused, typed, once the folder is gone.
 #[test]
 fn planar_rigid_5_cut_while_rotating_is_braked_and_held() {
+    use wec_zonotope::residual_table::{
+        ResidualTable, ResidualTableSettings, residual_table_file_name,
+    };
     let robot_path = config("robots/planar_rigid_5.toml");
     let robot = cdpr_model::Robot::from_toml_path(&robot_path).unwrap();
     let base = config("scenarios/planar_rigid_5_rotate_cut.toml");
     let sc = cdpr_drive_sim::Scenario::from_toml_path(&base).unwrap();
     let (cable, _) = sc.first_cut().unwrap();
     let what = format!("planar_rigid_5 cut of cable {cable}");
-    let r = demo(
+    let tables = out_dir("planar-rigid-5-tables");
+    let settings = ResidualTableSettings {
+        step_m: 0.1,
+        tilts_rad: vec![10f64.to_radians()],
+        tension_margin_n: 1.0,
+    };
+    let table = ResidualTable::build(&robot, cable, &settings, &|_, _| {}).unwrap();
+    assert!(table.best().is_some(), "{what}: the table holds no pose");
+    table
+        .save(tables.join(residual_table_file_name(cable)))
+        .unwrap();
+    let r = demo_with(
         "planar-rigid-5",
         &robot_path,
         &scenario_text(&base, &robot_path, cable),
         robot.config_hash(),
+        &["--hold-tables".as_ref(), tables.as_os_str()],
     );
-    check_braked_and_held(&what, &r, &robot, cable, sc.period_s);
+    let log = cdpr_guard::summary::read_log(&r.out.join("run.mcap")).unwrap();
+    assert_eq!(
+        log.meta.get(cdpr_guard::replay::META_HOLD_TABLES_DIR),
+        Some(&tables.display().to_string()),
+        "{what}: the run records its table folder"
+    );
+    // the replay loads the table and repeats the run bit for bit
+    let rep = cdpr_guard::replay::replay_log(&r.out.join("run.mcap"), &robot).unwrap();
+    assert!(
+        rep.is_exact() && rep.breaks >= 1 && rep.plans >= 1,
+        "{what}: replay with the table: {} mismatched of {}, contiguous {} (drops {}), \
+         breaks {}, plans {}, first {:?}",
+        rep.mismatched_cycles,
+        rep.cycles,
+        rep.contiguous,
+        rep.recorder_drops,
+        rep.breaks,
+        rep.plans,
+        rep.first_mismatch
+    );
+    let held = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        check_braked_and_held(&what, &r, &robot, cable, sc.period_s);
+    }));
+    std::fs::remove_dir_all(&tables).unwrap();
+    let e = cdpr_guard::replay::replay_log(&r.out.join("run.mcap"), &robot).unwrap_err();
+    assert!(
+        matches!(e, cdpr_guard::GuardError::Config { .. }) && e.to_string().contains("hold"),
+        "{what}: replay without the run's tables: {e}"
+    );
+    if let Err(p) = held {
+        std::panic::resume_unwind(p);
+    }
     std::fs::remove_dir_all(&r.out).ok();
 }
 
