@@ -27,7 +27,25 @@ fn build(robot: &cdpr_model::Robot) -> Supervisor {
 
 #[test]
 fn recorded_inputs_replay_to_identical_commands() {
-    for name in ["prototype_2dof_break", "fault_nan_sample"] {
+    // two cores (the recording one and the fresh one) of a 6-DOF robot side by side are
+    // larger than a test thread's default stack
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(record_and_replay)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+fn record_and_replay() {
+    // a point mass, a fault scenario, and the rigid bodies of issue 15 (6-DOF and planar
+    // 3-DOF, cut while translating and rotating)
+    for name in [
+        "prototype_2dof_break",
+        "fault_nan_sample",
+        "ipanema_2_rotate_cut",
+        "planar_rigid_5_rotate_cut",
+    ] {
         let p = format!(
             "{}/../../configs/scenarios/{name}.toml",
             env!("CARGO_MANIFEST_DIR")
@@ -134,6 +152,33 @@ fn recorded_inputs_replay_to_identical_commands() {
             assert_eq!(s.detected_cable, Some(1));
             assert_eq!(s.injected_cable, Some(1));
             assert!(s.detection_latency_cycles.unwrap() <= 5);
+        } else if name.contains("rigid") || name.contains("ipanema") {
+            // the whole rigid-body log, estimates (orientation, angular rate) and counters
+            // included, replays bit for bit through a fresh core
+            let rep = cdpr_guard::replay::replay_log_with_config(
+                &path,
+                &robot,
+                SupervisorConfig::default(),
+            )
+            .unwrap();
+            assert!(
+                rep.is_exact() && rep.breaks >= 1,
+                "{name}: {} mismatched of {}, breaks {}, first {:?}",
+                rep.mismatched_cycles,
+                rep.cycles,
+                rep.breaks,
+                rep.first_mismatch
+            );
+            let (cut, _) = sc.first_cut().unwrap();
+            assert!(breaks >= 1, "{name}: no break in the log");
+            assert_eq!(s.detected_cable, Some(cut), "{name}");
+            assert!(s.detection_latency_cycles.unwrap() <= 5, "{name}");
+            // the log's pose and twist at the failure: cut while rotating
+            let w = s.failure_angular_rate_rad_s.unwrap();
+            assert!(
+                w.iter().map(|x| x * x).sum::<f64>().sqrt() > 0.1,
+                "{name}: angular rate at the failure {w:?}"
+            );
         } else {
             assert!(s.counters.invalid_samples >= 8);
             assert_eq!(s.detected_cable, None);
