@@ -63,7 +63,8 @@ fn home_envelope_and_single_cut_hold_poses_are_wrench_feasible() {
     let (home_margin, inside) = static_margin(&r, &mut ik, r.home_pose(), &all);
     assert!(inside && home_margin > 1.0, "home margin {home_margin}");
     println!("ipanema_2 home static capacity margin: {home_margin:.2}");
-    // flight envelope x rotations up to 15 deg x accelerations up to 1 m/s^2: the model's
+    // flight envelope x rotations up to 15 deg x accelerations of 2 m/s^2 along each axis (the
+    // scenario's peak is about 1.2 m/s^2 per axis, 1.6 m/s^2 in norm): the model's
     // tension distribution is feasible (every tension within [10, 200] N)
     let deg = 15f64.to_radians();
     let mut rots = vec![[0.0; 3]];
@@ -93,7 +94,7 @@ fn home_envelope_and_single_cut_hold_poses_are_wrench_feasible() {
                                 w[j] = -m * g[j];
                             }
                             if k < 3 {
-                                w[k] += sg * m * 1.0;
+                                w[k] += sg * m * 2.0;
                             }
                             ik.update(&x6).unwrap();
                             let mut tau = [0.0; 8];

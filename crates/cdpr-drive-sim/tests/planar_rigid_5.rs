@@ -167,3 +167,62 @@ fn drive_alone_tracks_the_rotating_flight_and_a_cut_slackens_the_cable() {
         }
     }
 }
+
+/// The non-redundant planar rigid robot (`planar_rigid_4`, 4 cables) flies its rotating
+/// scenario without a fault within 2 mm and 0.6 deg, set-points within [10, 70] N; after its
+/// cut the 3 remaining cables hold no pose with tensions within the limits (the capacity
+/// margin is negative everywhere in the box: the fallback case).
+#[test]
+fn planar_rigid_4_flies_and_has_no_hold_pose_after_a_cut() {
+    let r = Robot::from_toml_path(root().join("robots/planar_rigid_4.toml")).unwrap();
+    let mut sc =
+        Scenario::from_toml_path(root().join("scenarios/planar_rigid_4_rotate_cut.toml")).unwrap();
+    let (cut, _) = sc.first_cut().unwrap();
+    sc.faults.clear();
+    let mut sim = DriveSim::new(&r, &sc, 5).unwrap();
+    let mut s = EncoderSample::ZERO;
+    let (mut e_pos, mut e_rot) = (0.0f64, 0.0f64);
+    while !sim.step(None, &mut s).done {
+        let st = sim.plant().state();
+        let rf = reference_pose(
+            &sc.waypoints,
+            &sc.waypoint_orientations_rad,
+            MotionType::PlanarRigidBody,
+            sim.t_s(),
+        );
+        e_pos = e_pos
+            .max((st.position_in_world_m[0] - rf.p[0]).hypot(st.position_in_world_m[1] - rf.p[1]));
+        e_rot = e_rot.max((st.orientation_rad[2] - rf.theta_rad[2]).abs());
+        for i in 0..4 {
+            let sp = sim.tension_setpoint_n()[i];
+            assert!((10.0 - 1e-9..=70.0 + 1e-9).contains(&sp), "set-point {sp}");
+        }
+    }
+    println!(
+        "planar_rigid_4: max position error {:.3} mm, angle error {:.3} deg",
+        e_pos * 1e3,
+        e_rot.to_degrees()
+    );
+    assert!(e_pos < 2e-3 && e_rot < 0.6f64.to_radians());
+    let mut ik = Kinematics::new(&r);
+    let mut active = [true; 4];
+    active[cut] = false;
+    let bx = r.collision_box();
+    for i in 0..=6 {
+        for j in 0..=6 {
+            for phi in [-20f64, -10.0, 0.0, 10.0, 20.0] {
+                let p = [
+                    bx.min_in_world[0]
+                        + (bx.max_in_world[0] - bx.min_in_world[0]) * f64::from(i) / 6.0,
+                    bx.min_in_world[1]
+                        + (bx.max_in_world[1] - bx.min_in_world[1]) * f64::from(j) / 6.0,
+                    phi.to_radians(),
+                ];
+                assert!(
+                    static_margin(&r, &mut ik, &p, &active) < 0.0,
+                    "hold at {p:?}"
+                );
+            }
+        }
+    }
+}
