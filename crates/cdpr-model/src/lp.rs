@@ -42,6 +42,9 @@
 //!   simplex's feasibility tolerance. With a range row, the closed form solves the relaxation
 //!   without it: an infeasible relaxation means an infeasible problem, a relaxed optimum that
 //!   satisfies the range row is optimal; otherwise the simplex solves.
+//! - **No equality row, one range row** (`p = 0`): the range row with its slack,
+//!   `g^T x - s = 0` with `s` boxed as in the simplex, is one equality row over `q + 1`
+//!   variables: the same closed form solves it exactly.
 //! - **Warm start** (opt-in, [`BoundedSimplex::set_warm_start`]): the optimal basis of the
 //!   previous simplex solve of the same size is factored into the tableau; when it is
 //!   non-singular and its basic values are within their bounds for the new data, phase 2
@@ -243,7 +246,8 @@ pub struct LpProblem<'a> {
 #[non_exhaustive]
 pub enum LpMethod {
     /// The closed form of one equality row (fractional knapsack), possibly with the range row
-    /// satisfied by the relaxed optimum or ruled out by its infeasibility; no simplex pivot.
+    /// satisfied by the relaxed optimum or ruled out by its infeasibility, or of the range row
+    /// alone (no equality row); no simplex pivot.
     OneRow,
     /// The two-phase simplex from the artificial basis.
     Cold,
@@ -419,11 +423,14 @@ impl BoundedSimplex {
             }
         }
         if let Some(r) = &problem.range {
-            let (mut gmin, mut gmax) = (0.0, 0.0);
+            let Some((slo, shi)) = range_slack_bounds(r, &lo[..q], &hi[..q]) else {
+                self.iterations = 0;
+                self.method = LpMethod::OneRow;
+                self.x[..q].copy_from_slice(problem.lo);
+                return Ok(self.finish(problem, LpStatus::Infeasible, x_out));
+            };
+            // augmented row g^T x - s = 0, the slack s boxed by [slo, shi]
             for j in 0..q {
-                let (u, v) = (r.g[j] * lo[j], r.g[j] * hi[j]);
-                gmin += u.min(v);
-                gmax += u.max(v);
                 self.a[p][j] = r.g[j];
             }
             for i in 0..p {
@@ -431,24 +438,18 @@ impl BoundedSimplex {
             }
             self.a[p][q] = -1.0;
             self.rhs[p] = 0.0;
-            let tol = 1e-10 * gmin.abs().max(gmax.abs()).max(1.0);
-            let (slo, shi) = (r.lo.max(gmin), r.hi.min(gmax));
-            if slo > shi + tol {
-                self.iterations = 0;
-                self.method = LpMethod::OneRow;
-                self.x[..q].copy_from_slice(problem.lo);
-                return Ok(self.finish(problem, LpStatus::Infeasible, x_out));
-            }
-            let (slo, shi) = if slo > shi {
-                let mid = 0.5 * (slo + shi);
-                (mid, mid)
-            } else {
-                (slo, shi)
-            };
             lo[q] = slo;
             hi[q] = shi;
             qa = q + 1;
             pa = p + 1;
+            if p == 0 {
+                // No equality row: the augmented row is the only one, and the closed form of
+                // one row solves the problem exactly (the slack has cost 0).
+                self.iterations = 0;
+                self.method = LpMethod::OneRow;
+                let status = self.one_row(qa, &lo[..qa], &hi[..qa], cost.map(|_| &c[..qa]));
+                return Ok(self.finish(problem, status, x_out));
+            }
         }
         let status = self.run(pa, qa, &lo[..qa], &hi[..qa], cost.map(|_| &c[..qa]));
         Ok(self.finish(problem, status, x_out))
@@ -880,6 +881,29 @@ impl BoundedSimplex {
         }
         self.dred[j] = 0.0;
     }
+}
+
+/// Bounds of the range row's slack `s = g^T x`: `[h_lo, h_hi]` intersected with the interval
+/// `g^T x` spans on the box `[lo, hi]`; `None` when they do not meet (beyond the feasibility
+/// tolerance `1e-10` of the larger end, at least 1): the problem is infeasible. Bounds that
+/// cross within the tolerance collapse to their midpoint.
+fn range_slack_bounds(r: &RangeRow<'_>, lo: &[f64], hi: &[f64]) -> Option<(f64, f64)> {
+    let (mut gmin, mut gmax) = (0.0, 0.0);
+    for ((g, l), h) in r.g.iter().zip(lo).zip(hi) {
+        let (u, v) = (g * l, g * h);
+        gmin += u.min(v);
+        gmax += u.max(v);
+    }
+    let tol = 1e-10 * f64::abs(gmin).max(f64::abs(gmax)).max(1.0);
+    let (slo, shi) = (r.lo.max(gmin), r.hi.min(gmax));
+    if slo > shi + tol {
+        return None;
+    }
+    if slo > shi {
+        let mid = 0.5 * (slo + shi);
+        return Some((mid, mid));
+    }
+    Some((slo, shi))
 }
 
 /// Checks sizes, finiteness and bound order of `problem` and the output length.

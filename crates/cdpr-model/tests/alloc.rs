@@ -265,6 +265,25 @@ fn lp_engine_and_matrix_distribution_do_not_allocate() {
         paths[slot] = true;
     });
     assert!(paths.iter().all(|p| *p), "every path exercised: {paths:?}");
+    // the range row alone (no equality row): the closed form over the variables and the slack
+    let mut one_row = 0;
+    assert_no_alloc("lp range row alone", |k| {
+        let problem = LpProblem {
+            a: LpMatrix::column_major(&a[..0], 0, q).unwrap(),
+            b: &[],
+            lo: &lo,
+            hi: &hi,
+            objective: Objective::Maximize(&c),
+            range: Some(RangeRow {
+                g: &g,
+                lo: 200.0 + 100.0 * (k % 3) as f64,
+                hi: f64::INFINITY,
+            }),
+        };
+        let s = lp.solve(&problem, &mut x).unwrap();
+        one_row += usize::from(s.method == LpMethod::OneRow);
+    });
+    assert!(one_row > 0, "the range-row closed form ran");
     // matrix-level distribution: closed form, improved closed form, exact fallback, infeasible
     let r = robot("ipanema_8");
     let (n, m) = (r.dof(), r.n_cables());

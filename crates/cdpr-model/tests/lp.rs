@@ -75,10 +75,11 @@ fn clarabel(case: &Case) -> Oracle {
     let pm = CscMatrix::zeros((q, q));
     let cost: Vec<f64> = case.c.iter().map(|v| v * case.sense).collect();
     let b: Vec<f64> = rows.iter().map(|r| r.1).collect();
-    let cones = [
-        SupportedConeT::ZeroConeT(p),
-        SupportedConeT::NonnegativeConeT(nr - p),
-    ];
+    let mut cones = Vec::new();
+    if p > 0 {
+        cones.push(SupportedConeT::ZeroConeT(p));
+    }
+    cones.push(SupportedConeT::NonnegativeConeT(nr - p));
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-10)
@@ -492,6 +493,112 @@ fn one_row_closed_form_matches_simplex_and_clarabel() {
         n_opt > 1000 && n_inf > 500 && n_fast_range > 100,
         "{n_opt} {n_inf} {n_fast_range}"
     );
+    assert!(n_clarabel > 2500, "{n_clarabel}");
+}
+
+/// No equality row and one range row (the closed form over the variables and the range
+/// slack): random data (continuous, and small integers for ties, zero coefficients, fixed
+/// variables and zero costs), two-sided, one-sided and fixed ranges, reachable or not. Status
+/// and objective must equal the simplex's on the same problem (forced by two extra zero rows)
+/// and Clarabel's, and the point must satisfy the range row and the box.
+#[test]
+fn range_row_alone_closed_form_matches_simplex_and_clarabel() {
+    use cdpr_model::lp::LpMethod;
+    let mut r = ChaCha8Rng::seed_from_u64(29);
+    let mut fast = BoundedSimplex::new();
+    let mut simplex = BoundedSimplex::new();
+    let (mut n_opt, mut n_inf, mut n_clarabel) = (0, 0, 0);
+    for k in 0..3000 {
+        let q = r.random_range(1..=MAX_VARS);
+        let integer = k % 2 == 0;
+        let mut draw = |lo: f64, hi: f64| {
+            if integer {
+                f64::from(r.random_range(lo as i32..=hi as i32))
+            } else {
+                r.random_range(lo..hi)
+            }
+        };
+        let c: Vec<f64> = (0..q).map(|_| draw(-2.0, 2.0)).collect();
+        let g: Vec<f64> = (0..q).map(|_| draw(-2.0, 2.0)).collect();
+        let lo: Vec<f64> = (0..q).map(|_| draw(-3.0, 3.0)).collect();
+        let hi: Vec<f64> = lo.iter().map(|l| l + draw(0.0, 4.0)).collect();
+        let (mut gmin, mut gmax) = (0.0, 0.0);
+        for j in 0..q {
+            gmin += (g[j] * lo[j]).min(g[j] * hi[j]);
+            gmax += (g[j] * lo[j]).max(g[j] * hi[j]);
+        }
+        let t = r.random_range(-0.2..1.2);
+        let mid = gmin + t * (gmax - gmin);
+        let range = match k % 5 {
+            0 => (g, mid, mid),
+            1 => (g, mid, f64::INFINITY),
+            2 => (g, f64::NEG_INFINITY, mid),
+            3 => (g, gmax + 0.5, f64::INFINITY),
+            _ => (g, mid - 0.5, mid + 0.5),
+        };
+        let case = Case {
+            p: 0,
+            q,
+            a: Vec::new(),
+            b: Vec::new(),
+            lo,
+            hi,
+            c,
+            sense: [1.0, -1.0, 0.0][k % 3],
+            range: Some(range),
+        };
+        let mut x = vec![0.0; q];
+        let sol = solve_case(&mut fast, &case, &mut x);
+        assert_eq!(sol.method, LpMethod::OneRow, "case {k}");
+        let reference = with_zero_row(&with_zero_row(&case));
+        let mut y = vec![0.0; q];
+        let sref = solve_case(&mut simplex, &reference, &mut y);
+        // (a range out of reach of the box is ruled out before any solve, on both paths)
+        if sref.status == LpStatus::Optimal {
+            assert_ne!(sref.method, LpMethod::OneRow, "case {k}");
+        }
+        assert_eq!(sol.status, sref.status, "case {k}: {x:?} vs {y:?}");
+        if sol.status == LpStatus::Optimal {
+            n_opt += 1;
+            assert_feasible(&case, &x, &format!("case {k}"));
+            let scale = 1.0 + sref.objective.abs();
+            assert!(
+                (sol.objective - sref.objective).abs() < 1e-9 * scale,
+                "case {k}: {} vs simplex {}",
+                sol.objective,
+                sref.objective
+            );
+            let gx: f64 = (0..q)
+                .map(|j| case.range.as_ref().unwrap().0[j] * x[j])
+                .sum();
+            assert!(
+                (gx - sol.range_value).abs() < 1e-9 * (1.0 + gx.abs()),
+                "case {k}"
+            );
+        } else {
+            n_inf += 1;
+        }
+        match clarabel(&case) {
+            Oracle::Optimal(obj) => {
+                n_clarabel += 1;
+                assert_eq!(sol.status, LpStatus::Optimal, "case {k}");
+                if case.sense != 0.0 {
+                    assert!(
+                        (sol.objective - obj).abs() < 1e-6 * (1.0 + obj.abs()),
+                        "case {k}: {} vs clarabel {obj}",
+                        sol.objective
+                    );
+                }
+            }
+            Oracle::Infeasible => {
+                n_clarabel += 1;
+                assert_eq!(sol.status, LpStatus::Infeasible, "case {k}");
+            }
+            Oracle::Unclear => {}
+        }
+    }
+    println!("optimal {n_opt}, infeasible {n_inf}, clarabel decided {n_clarabel}");
+    assert!(n_opt > 1500 && n_inf > 500, "{n_opt} {n_inf}");
     assert!(n_clarabel > 2500, "{n_clarabel}");
 }
 
