@@ -141,6 +141,7 @@ impl LpRole {
     const COUNT: usize = 5;
 }
 
+#[derive(Clone, Copy)]
 struct Line {
     lmin: f64,
     lmax: f64,
@@ -310,15 +311,20 @@ impl LinearRecovery {
 
         let rest = self.settings.rest_speed_m_s;
         let vt_star = self.settings.v_t_threshold_m_s;
+        // the WEC along a direction already solved this cycle (the braking test of the first
+        // cycle): the straight line of the same cycle along the same direction reuses it
+        let mut solved: Option<(Vector3<f64>, Option<Line>)> = None;
         if self.mode == Mode::Start {
             self.speed_at_failure = speed;
             self.mode = Mode::Connecting;
             match v.try_normalize(1e-9) {
                 Some(d) if speed >= rest => {
-                    if self.settings.brake_first_if_possible
-                        && self.line_wec(&d, &moment).is_some_and(|l| l.lmin < 0.0)
-                    {
-                        self.mode = Mode::Brake; // a braking force exists (6.2 phase 1, test D)
+                    if self.settings.brake_first_if_possible {
+                        let l = self.line_wec(&d, &moment);
+                        if l.as_ref().is_some_and(|l| l.lmin < 0.0) {
+                            self.mode = Mode::Brake; // a braking force exists (6.2 phase 1, test D)
+                        }
+                        solved = Some((d, l));
                     }
                 }
                 _ => self.mode = Mode::Straight,
@@ -342,7 +348,7 @@ impl LinearRecovery {
         let mut line = None;
         let inside = match (self.mode, dir) {
             (Mode::Straight | Mode::Brake, Some(d)) => {
-                line = self.line_wec(&d, &moment);
+                line = self.line_wec_once(&d, &moment, &mut solved);
                 line.as_ref()
                     .is_some_and(|l| l.lmin <= 0.0 && l.lmax >= 0.0)
             }
@@ -385,7 +391,7 @@ impl LinearRecovery {
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         };
         if line.is_none() {
-            line = self.line_wec(&dir, &moment);
+            line = self.line_wec_once(&dir, &moment, &mut solved);
         }
         let Some(line) = line else {
             // no force along the line is exertable: steer with the LP, else maximum deceleration
@@ -657,6 +663,24 @@ impl LinearRecovery {
             self.fallback(out);
         }
         (false, Phase::Infeasible)
+    }
+
+    /// [`Self::line_wec`] along `d`, or the answer already in `solved` when it is for the
+    /// same direction (same cycle, same pose, same LPs); the answer is kept in `solved`.
+    fn line_wec_once(
+        &mut self,
+        d: &Vector3<f64>,
+        moment: &[f64; 3],
+        solved: &mut Option<(Vector3<f64>, Option<Line>)>,
+    ) -> Option<Line> {
+        if let Some((dir, line)) = solved
+            && dir == d
+        {
+            return *line;
+        }
+        let line = self.line_wec(d, moment);
+        *solved = Some((*d, line));
+        line
     }
 
     /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
