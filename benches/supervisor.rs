@@ -214,11 +214,16 @@ fn bench(c: &mut Criterion) {
         let mut j = 0usize;
         group.bench_function(format!("{name}/nominal_cycle"), |b| {
             b.iter(|| {
-                let smp = samples[j % samples.len()];
-                j += 1;
-                if j.is_multiple_of(samples.len()) {
+                // the stream restarts from the state before its first sample (restarting it
+                // one sample early fed the fresh copy the last sample, after which every
+                // sample of the stream was rejected as old and the cycles timed were the
+                // stale-input path)
+                let k = j % samples.len();
+                if k == 0 && j > 0 {
                     s_nom = sup.clone();
                 }
+                let smp = samples[k];
+                j += 1;
                 let st = s_nom.step(
                     &CycleInput::with_sample(smp),
                     smp.t_mono_ns + 100_000,
@@ -227,6 +232,23 @@ fn bench(c: &mut Criterion) {
                 black_box(st)
             })
         });
+        // every timed cycle was a nominal one: no sample of the stream was rejected
+        let (c0, c1) = (sup.counters(), s_nom.counters());
+        assert_eq!(
+            (
+                c1.duplicates,
+                c1.invalid_samples,
+                c1.late_samples,
+                c1.missed_samples
+            ),
+            (
+                c0.duplicates,
+                c0.invalid_samples,
+                c0.late_samples,
+                c0.missed_samples
+            ),
+            "{name}: the timed nominal cycles rejected samples"
+        );
         // break cycle: one slack sample already voted, the next one declares the break and plans
         let (mut primed, mut g2, k2) = setup(name);
         let first = g2.sample(k2, Some(0));
@@ -270,6 +292,22 @@ fn bench(c: &mut Criterion) {
                     black_box(st)
                 },
                 BatchSize::SmallInput,
+            )
+        });
+        // the same break cycle on a copy made just before it (warm caches: the planning
+        // work alone; the batched bench above runs it on one of many copies, cold in cache)
+        group.bench_function(format!("{name}/break_cycle_hot"), |b| {
+            b.iter_batched_ref(
+                || primed.clone(),
+                |s| {
+                    let st = s.step(
+                        &CycleInput::with_sample(second),
+                        second.t_mono_ns + 100_000,
+                        &mut out,
+                    );
+                    black_box(st)
+                },
+                BatchSize::PerIteration,
             )
         });
     }
