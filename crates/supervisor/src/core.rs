@@ -30,6 +30,10 @@ use crate::validate::{Rejection, SeqTracker, SeqVerdict, check_content};
 /// itself.
 pub const MAX_AGING_PERIODS: u64 = 32;
 
+/// Rigid bodies: the position loop's proportional gain is `kp_per_s2` times this.
+pub const TRANS_KP_SCALE: f64 = 4.0;
+/// Rigid bodies: the position loop's derivative gain is `kd_per_s` times this.
+pub const TRANS_KD_SCALE: f64 = 2.0;
 /// Rigid bodies: the orientation loop's proportional gain is `kp_per_s2` times this.
 pub const ROT_KP_SCALE: f64 = 16.0;
 /// Rigid bodies: the orientation loop's derivative gain is `kd_per_s` times this.
@@ -905,7 +909,10 @@ impl Supervisor {
             // the orientation loop is stiffer than the position loop: it has to dominate the
             // cables' geometric (tension times lever arm) stiffness about the platform
             let (kp, kd) = if k < pd {
-                (self.cfg.kp_per_s2, self.cfg.kd_per_s)
+                (
+                    self.cfg.kp_per_s2 * TRANS_KP_SCALE,
+                    self.cfg.kd_per_s * TRANS_KD_SCALE,
+                )
             } else {
                 (
                     self.cfg.kp_per_s2 * ROT_KP_SCALE,
