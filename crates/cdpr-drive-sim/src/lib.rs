@@ -1,11 +1,14 @@
 //! Simulated drive process for cdpr-guard: the stand-in for a real winch drive.
 //!
 //! [`DriveSim`] couples `cdpr-model`'s forward simulator ([`Plant`]: RK4, elastic
-//! unilateral cables, winches with inertia and viscous damping, cuts through the model), the
-//! drive's own nominal controller (inverse-dynamics feed-forward + task-space
-//! PD, least-squares tension distribution clamped to the bounds, winch model 2.10), an
+//! unilateral cables, winches with inertia and viscous damping, cuts through the model; point
+//! masses and planar / spatial rigid bodies), the drive's own nominal controller
+//! (inverse-dynamics feed-forward + task-space PD, for rigid bodies with the orientation
+//! error of `cdpr_model::rotation::twist_between` and the model's `Dynamics`; the model's
+//! tension distribution within the bounds, winch model 2.10), an
 //! encoder model (quantisation to the encoder resolution, seeded Gaussian noise), a
-//! drive-side command watchdog, and the timed faults of a [`Scenario`]. One
+//! drive-side command watchdog, and the timed faults of a [`Scenario`] (waypoints with an
+//! optional orientation, [`trajectory::reference_pose`]). One
 //! [`DriveSim::step`] is one drive cycle: it takes the latest guard command and writes the
 //! next sealed `cdpr_wire::EncoderSample`. The same object runs in-process for lockstep
 //! tests (simulated time, no IPC) and inside the `cdpr-drive-sim` binary over iceoryx2.

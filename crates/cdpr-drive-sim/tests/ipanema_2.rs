@@ -290,3 +290,47 @@ fn cut_without_guard_leaves_the_cut_cable_slack() {
     );
     assert_eq!(sim.truth().cuts.len(), 1);
 }
+
+/// An in-place drive restart mid-flight on the rigid body: down 20 ms on the brakes, then
+/// the fresh drive holds the pose it finds, orientation included: at the end the platform
+/// rests within 5 mm and 0.5 deg of the pose at the come-up.
+#[test]
+fn restart_holds_the_rigid_pose_it_comes_up_in() {
+    let r = robot();
+    let mut sc = scenario();
+    sc.faults = vec![cdpr_drive_sim::Fault {
+        at_s: 1.5,
+        kind: cdpr_drive_sim::FaultKind::Restart { duration_s: 0.02 },
+    }];
+    sc.duration_s = 4.0;
+    let mut sim = DriveSim::new(&r, &sc, 4).unwrap();
+    let mut s = EncoderSample::ZERO;
+    let mut up: Option<([f64; 3], [f64; 3])> = None;
+    while !sim.step(None, &mut s).done {
+        if up.is_none() && sim.truth().restarts == 1 {
+            let st = sim.plant().state();
+            up = Some((st.position_in_world_m, st.orientation_rad));
+        }
+    }
+    let (p_up, th_up) = up.expect("the drive came up");
+    let st = sim.plant().state();
+    let d: f64 = (0..3)
+        .map(|k| (st.position_in_world_m[k] - p_up[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let a = angle_between(&st.orientation_rad, &th_up);
+    println!(
+        "ipanema_2 restart: held {:.2} mm / {:.3} deg from the come-up pose",
+        d * 1e3,
+        a.to_degrees()
+    );
+    assert!(angle_between(&th_up, &[0.0; 3]) > 0.05, "came up rotated");
+    assert!(d < 5e-3 && a < 0.5f64.to_radians(), "{d} m, {a} rad");
+    let speed = st
+        .velocity_in_world_m_s
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .sqrt();
+    assert!(speed < 1e-3);
+}
