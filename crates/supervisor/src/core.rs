@@ -100,6 +100,10 @@ pub struct Supervisor {
     /// Rigid bodies: length per radian weighing rotations against translations in pose
     /// distances and braking limits (the platform's radius), m/rad.
     rho_m: f64,
+    /// Rigid bodies: per cable, whether the on-line hold-pose search from the home pose at
+    /// rest found a statically feasible pose for a cut of that cable (start-up; readiness
+    /// counts the cable as recoverable by the rigid branch then).
+    searched_hold: [bool; MAX_CABLES],
     /// Rigid bodies: cable axial stiffness EA, N (the drum-side force of the elastic cable).
     axial_stiffness_n: [f64; MAX_CABLES],
     /// Rigid bodies: winch velocity gain damping the cable-drum mode, N m s/rad
@@ -151,7 +155,7 @@ impl Supervisor {
             *dst = Vector3::from(*src);
         }
         let degraded = Bounds::from_robot(&robot, cfg.degraded_margin);
-        Ok(Self {
+        let mut sup = Self {
             bounds: Bounds::from_robot(&robot, 0.0),
             degraded,
             robot,
@@ -185,11 +189,48 @@ impl Supervisor {
             linear_capacity_n: [f64::NAN; MAX_CABLES],
             rigid_ready_margin: [f64::NAN; MAX_CABLES],
             rho_m,
+            searched_hold: [false; MAX_CABLES],
             axial_stiffness_n,
             drum_damping_nm_s,
             last_now_ns: 0,
             last_command: Command::ZERO,
-        })
+        };
+        sup.search_hold_poses();
+        Ok(sup)
+    }
+
+    /// Rigid bodies, start-up: per cable, the hold-pose search of the break cycle
+    /// (`crate::rigid::hold_target`) from the home pose at rest, for readiness.
+    fn search_hold_poses(&mut self) {
+        if !self.motion.is_rigid() {
+            return;
+        }
+        let n = self.robot.n_cables;
+        let (p, _) = unpack(self.motion, &self.initial_guess());
+        let home = crate::plan::pack(
+            self.motion,
+            &home_position(&self.robot, self.kernel.robot(), &p),
+            &Vector3::from(self.robot.home_rotation_rad),
+        );
+        for j in 0..n {
+            let healthy = full_mask(n) & !(1u16 << j);
+            if !rigid::redundant(&self.robot, healthy) {
+                continue;
+            }
+            let (_, outcome) = rigid::hold_target(
+                &mut self.kernel,
+                &self.robot,
+                j,
+                healthy,
+                &self.degraded,
+                &home,
+                &home,
+                self.planners.hold_candidates(j),
+                &self.safe_points[..self.n_safe],
+                self.rho_m,
+            );
+            self.searched_hold[j] = outcome != RigidOutcome::NoHoldPose;
+        }
     }
 
     /// Current mode.
@@ -868,7 +909,7 @@ impl Supervisor {
                 .hold_candidates(j)
                 .iter()
                 .any(|(_, m)| *m >= 0.0);
-            out.branch[j] = if redundant && (margin >= 0.0 || table) {
+            out.branch[j] = if redundant && (margin >= 0.0 || table || self.searched_hold[j]) {
                 PlanKind::RigidBrake
             } else {
                 PlanKind::Fallback
@@ -1180,6 +1221,15 @@ impl Supervisor {
         self.last_command = cmd;
         out.command = cmd;
     }
+}
+
+/// The home position of `model` (its home pose's point part; `fallback` when shorter).
+fn home_position(robot: &RobotParams, model: &Robot, fallback: &Vector3<f64>) -> Vector3<f64> {
+    let mut p = *fallback;
+    for (k, v) in model.home_pose().iter().take(robot.point_dim()).enumerate() {
+        p[k] = *v;
+    }
+    p
 }
 
 /// Last line of defence: replaces any non-finite value (cannot happen by construction).

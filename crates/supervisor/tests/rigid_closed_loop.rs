@@ -92,6 +92,11 @@ fn ipanema_2_every_cable_cut_in_flight_is_named_braked_and_held_at_rest() {
             log.max_speed_before_cut_m_s,
             log.max_rate_before_cut_rad_s
         );
+        assert!(log.monitor_cycles_before_cut > 500, "cable {cut}: armed");
+        assert_eq!(
+            log.alarm_cycles_before_cut, 0,
+            "cable {cut}: readiness warned in nominal flight (every cut leaves 7 cables that can hold)"
+        );
         let delay = assert_detected_in_time(name, cut, &log);
         let outcome = assert_rigid_selection(name, cut, &log);
         assert!(
@@ -183,6 +188,12 @@ fn planar_rigid_4_every_cut_brakes_then_falls_back_with_the_reason() {
         assert_detected_in_time(name, cut, &log);
         let outcome = assert_rigid_selection(name, cut, &log);
         assert_eq!(outcome, RigidOutcome::TooFewCables, "cable {cut}");
+        // readiness: no cut of this robot is recoverable, so the warning is up in nominal flight
+        assert!(log.monitor_cycles_before_cut > 500, "cable {cut}: armed");
+        assert_eq!(
+            log.alarm_cycles_before_cut, log.monitor_cycles_before_cut,
+            "cable {cut}: readiness must warn on every nominal cycle"
+        );
         assert!(
             log.plan_kinds.contains(&PlanKind::Fallback.name()),
             "{:?}",

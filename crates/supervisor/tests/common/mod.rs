@@ -267,6 +267,10 @@ pub struct FlightLog {
     pub modes: Vec<&'static str>,
     /// A cycle raised the alarm after the break was declared.
     pub alarm_after_break: bool,
+    /// Cycles in `Monitor` before the cut, and those of them with the alarm raised (the
+    /// readiness monitor's warning: a cut of some cable would not be recoverable).
+    pub monitor_cycles_before_cut: usize,
+    pub alarm_cycles_before_cut: usize,
 }
 
 /// Runs a flight: nominal controller until the cut of `cut` at `t_cut_s` (none: no cut), the
@@ -389,6 +393,12 @@ pub fn fly(
         }
         if log.detected.is_some() && out.status.alarm {
             log.alarm_after_break = true;
+        }
+        if k < cut_cycle && out.status.mode == supervisor::Mode::Monitor {
+            log.monitor_cycles_before_cut += 1;
+            if out.status.alarm {
+                log.alarm_cycles_before_cut += 1;
+            }
         }
         let mut x = [0.0; MAX_DOF];
         let mut xi = [0.0; MAX_DOF];
