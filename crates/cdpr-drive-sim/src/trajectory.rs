@@ -4,8 +4,9 @@
 //! bodies, optional per waypoint) interpolate the relative rotation of the segment with the
 //! same scaling, `R(s) = exp(s [phi]x) R_a` with `phi = log(R_b R_a^T)` (world frame, the
 //! convention of `cdpr_model::rotation::twist_between`): a rotation about one fixed world axis
-//! per segment, angular velocity `phi s_dot` and acceleration `phi s_ddot` (world). Planar
-//! rigid bodies interpolate the angle about z.
+//! per segment, angular velocity `phi s_dot` and acceleration `phi s_ddot` (world); `log`
+//! takes the shortest rotation (angle <= pi) between the two waypoints. Planar rigid bodies
+//! interpolate the angle about z (no wrap: 0.1 -> 6.0 rad turns the long way, as written).
 
 use cdpr_model::rotation::{rotation_from_vector, vector_from_rotation};
 use cdpr_model::{MAX_DOF, MotionType};
