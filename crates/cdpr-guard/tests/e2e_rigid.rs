@@ -17,7 +17,10 @@
 //! - The planar 3-DOF rigid robot (`planar_rigid_4`, 4 cables: 3 = DOF left after a cut, no
 //!   static hold in general): a cut during a rotating flight is detected and named within 5
 //!   cycles, the fallback raises its alarm in the selection cycle (the branch the issue
-//!   prescribes), healthy commanded tensions stay in bounds and the plant stays in the box.
+//!   prescribes), healthy commanded tensions stay in bounds and the plant stays in the box
+//!   (the shipped `planar_rigid_4_rotate_cut`). The redundant planar robot (`planar_rigid_5`,
+//!   5 cables) flies `planar_rigid_5_rotate_cut` with an offline hold table and is braked and
+//!   held like the 6-DOF robot.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod harness;
@@ -87,9 +90,14 @@ fn demo_with(
         let sc = out.join("scenario.toml");
         std::fs::write(&sc, scenario).unwrap();
         let stderr = std::fs::File::create(out.join("demo.stderr")).unwrap();
+        // a fresh instance name (not the demo's `demo<pid>`: a reused pid can meet a stale
+        // service of an earlier run, another build's frame types included)
+        let inst = harness::instance(tag);
         let mut child = Command::new(harness::guard_bin())
             .env("CDPR_GUARD_NO_RT", "1")
             .arg("demo")
+            .arg("--instance")
+            .arg(&inst)
             .arg("--robot")
             .arg(robot)
             .arg("--scenario")
@@ -101,8 +109,7 @@ fn demo_with(
             .stderr(stderr)
             .spawn()
             .unwrap();
-        // the demo's iceoryx2 instance is `demo<its pid>`
-        let mut obs = Observer::start(&format!("demo{}", child.id()), hash);
+        let mut obs = Observer::start(&inst, hash);
         let end = Instant::now() + Duration::from_secs(120);
         let status = loop {
             if let Some(st) = child.try_wait().unwrap() {
@@ -404,49 +411,20 @@ fn planar_rigid_5_cut_while_rotating_is_braked_and_held() {
 fn planar_rigid_cut_while_rotating_falls_back_with_its_alarm() {
     let robot_path = config("robots/planar_rigid_4.toml");
     let robot = cdpr_model::Robot::from_toml_path(&robot_path).unwrap();
-    // a rotating flight about the home pose, cable 1 cut mid-segment
-    let base = out_dir("planar-rigid-base").join("planar_rigid_rotate_cut.toml");
-    std::fs::write(
-        &base,
-        r#"name = "planar_rigid_4_rotate_cut"
-description = "planar 3-DOF rigid body: translate and rotate, cable 1 cut mid-segment"
-robot = "unused"
-duration_s = 5.0
-seed = 16
-
-[trajectory]
-waypoints = [
-  { t_s = 0.5, position_m = [0.0, 0.0], orientation_rad = 0.0 },
-  { t_s = 2.0, position_m = [0.15, 0.1], orientation_rad = 0.15 },
-  { t_s = 3.5, position_m = [-0.15, -0.1], orientation_rad = -0.15 },
-]
-
-[encoder]
-angle_noise_counts = 0.5
-rate_noise_rad_s = 0.002
-
-[drive]
-bandwidth_hz = 2.0
-damping_ratio = 1.0
-
-[[faults]]
-at_s = 2.75
-kind = "cut_cable"
-cable = 1
-"#,
-    )
-    .unwrap();
-    let cable = 1;
-    let what = "planar_rigid_4 cut of cable 1";
+    // the shipped rotating flight, its cut
+    let base = config("scenarios/planar_rigid_4_rotate_cut.toml");
+    let sc = cdpr_drive_sim::Scenario::from_toml_path(&base).unwrap();
+    let (cable, _) = sc.first_cut().unwrap();
+    let what = format!("planar_rigid_4 cut of cable {cable}");
     let r = demo(
-        "planar-rigid",
+        "planar-rigid-4",
         &robot_path,
         &scenario_text(&base, &robot_path, cable),
         robot.config_hash(),
     );
     let s = &r.summary;
     println!("{what}: {}", serde_json::to_string(s).unwrap());
-    check_common(what, &r, &robot, cable, 0.001);
+    check_common(&what, &r, &robot, cable, sc.period_s);
     let (frames, margin) = commanded_margin(&r, &robot, cable);
     assert!(
         margin >= -1e-9,
@@ -478,6 +456,6 @@ cable = 1
         0,
         "{what}: alarm"
     );
+    assert_eq!(sc.expected_recovery.as_deref(), Some("fallback"));
     std::fs::remove_dir_all(&r.out).ok();
-    std::fs::remove_dir_all(base.parent().unwrap()).ok();
 }

@@ -96,6 +96,10 @@ enum Cmd {
         /// hold pose on-line after a cut (a warning says so).
         #[arg(long, value_name = "DIR")]
         hold_tables: Option<PathBuf>,
+        /// iceoryx2 instance of the guard and its drive child (default: `demo<pid>`); an
+        /// observer that knows it can subscribe to the run's services.
+        #[arg(long)]
+        instance: Option<String>,
     },
     /// Print the summary of a cdpr-guard MCAP log.
     Inspect {
@@ -211,6 +215,7 @@ fn demo(
     scenario: &Path,
     out: &Path,
     hold_tables: Option<&Path>,
+    instance: Option<&str>,
 ) -> Result<(), GuardError> {
     let robot = drive::resolve_robot(robot, scenario)?;
     let robot = robot.as_path();
@@ -240,7 +245,7 @@ fn demo(
         }
         _ => {}
     }
-    let instance = format!("demo{}", std::process::id());
+    let instance = instance.map_or_else(|| format!("demo{}", std::process::id()), str::to_string);
     let mut meta = meta_for(&model, robot);
     note_hold_tables(&mut meta, &tables);
     meta.entries.insert("scenario".into(), sc.name.clone());
@@ -379,7 +384,14 @@ fn main() -> ExitCode {
             scenario,
             out,
             hold_tables,
-        } => demo(robot.as_deref(), &scenario, &out, hold_tables.as_deref()),
+            instance,
+        } => demo(
+            robot.as_deref(),
+            &scenario,
+            &out,
+            hold_tables.as_deref(),
+            instance.as_deref(),
+        ),
         Cmd::Inspect { file } => summary_json(&file).map(|js| println!("{js}")),
     };
     match r {
