@@ -130,6 +130,9 @@ struct Case {
     detected: Option<(usize, u64)>,
     /// Any break declared before the cut (a false alarm).
     early: Option<(usize, u64)>,
+    /// A second break declared after the first (the cut cable is the only one cut): (cable,
+    /// cycles after the first).
+    second: Option<(usize, u64)>,
     plan: PlanKind,
     fallback_alarm: bool,
     /// Seq of the first sample in `Hold`.
@@ -173,6 +176,7 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         cut: None,
         detected: None,
         early: None,
+        second: None,
         plan: PlanKind::None,
         fallback_alarm: false,
         hold_seq: None,
@@ -209,8 +213,10 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
             c.omega_at_cut = norm(truth.angular_rate_rad_s);
         }
         if let Some(b) = out.events.break_detected {
-            if cut_done {
-                c.detected.get_or_insert((b, s.seq));
+            if let Some((_, first)) = c.detected {
+                c.second.get_or_insert((b, s.seq - first));
+            } else if cut_done {
+                c.detected = Some((b, s.seq));
             } else {
                 c.early.get_or_insert((b, s.seq));
             }
@@ -293,9 +299,9 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
     println!(
         "| cable | break s | speed x | v at cut m/s | w at cut rad/s | plan | delay cycles | \
          time to rest s | min tension margin N | end |v| m/s | end |w| rad/s | hold margin N | \
-         wrench clamps |"
+         wrench clamps | end mode | 2nd break (cable, cycles after) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = Vec::new();
     for c in &cases {
         let what = format!(
@@ -314,7 +320,7 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         let detached = [c.cable];
         let margin = hold_margin_at(&robot, c.p, c.theta, &detached);
         println!(
-            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} |",
+            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {} |",
             c.cable,
             c.break_s,
             c.speed,
@@ -327,7 +333,9 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
             norm(c.v),
             norm(c.omega),
             margin,
-            c.wrench_clamps
+            c.wrench_clamps,
+            c.final_mode.name(),
+            c.second.map_or("-".into(), |(b, k)| format!("{b}, {k}"))
         );
         let mut check = |ok: bool, msg: String| {
             if !ok {
@@ -337,6 +345,10 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         check(
             c.early.is_none(),
             format!("break before the cut {:?}", c.early),
+        );
+        check(
+            c.second.is_none(),
+            format!("a second break {:?} with one cable cut", c.second),
         );
         check(
             c.detected.map(|d| d.0) == Some(c.cable),
