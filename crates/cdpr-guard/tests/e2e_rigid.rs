@@ -180,6 +180,19 @@ fn check_common(what: &str, r: &Run, robot: &cdpr_model::Robot, cable: usize, pe
         s.counters.commands_sent,
         what,
     );
+    // readiness per cable while flying: every cable's slot evaluated on the status frame
+    let n = robot.n_cables();
+    let monitor = cdpr_wire::SupervisorMode::Monitor as u32;
+    let evaluated = r
+        .statuses
+        .iter()
+        .filter(|st| st.valid && st.mode == monitor)
+        .filter(|st| st.readiness_kind[..n].iter().all(|&k| k != 0))
+        .count();
+    assert!(
+        evaluated > 100,
+        "{what}: only {evaluated} Monitor status frames with every cable's readiness"
+    );
     // the plant inside the collision box
     let p = v3(&r.truth, "position_in_world_m");
     let dim = robot.motion().point_dim();

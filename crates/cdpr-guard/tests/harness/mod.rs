@@ -283,6 +283,8 @@ pub struct SeenStatus {
     pub orientation_rad: [f64; 3],
     /// Estimated angular velocity, world frame, rad/s.
     pub angular_rate_rad_s: [f64; 3],
+    /// Per cable: 0 not evaluated, else the `PlanKind` code a break now would use.
+    pub readiness_kind: [u8; cdpr_wire::MAX_CABLES],
 }
 
 /// A wire observer in the test process: a node subscribed to the sample, command and status
@@ -362,6 +364,7 @@ impl Observer {
                             velocity_m_s: f.velocity_m_s,
                             orientation_rad: f.orientation_rad,
                             angular_rate_rad_s: f.angular_rate_rad_s,
+                            readiness_kind: f.readiness_kind,
                         });
                     }
                     std::thread::sleep(Duration::from_micros(200));
