@@ -433,6 +433,17 @@ fn build(robot: &cdpr_model::Robot) -> Supervisor {
 
 #[test]
 fn a_rotated_lockstep_run_replays_bit_for_bit_like_one_file() {
+    // the recording core and the replay's fresh one side by side exceed a test thread's
+    // default stack (the core is some 300 kB)
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(rotated_run_replays)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+fn rotated_run_replays() {
     let p = format!(
         "{}/../../configs/scenarios/prototype_2dof_break.toml",
         env!("CARGO_MANIFEST_DIR")
