@@ -56,6 +56,26 @@ pub enum RecoveryError {
         /// Hash of the robot it is loaded for.
         robot: u64,
     },
+    /// No table file where one was expected.
+    #[error("sector table missing: {path}")]
+    MissingTable {
+        /// Path looked at.
+        path: String,
+    },
+    /// The table file has another format version.
+    #[error("sector table format {found}, this build reads format {expected}")]
+    TableFormat {
+        /// Format found.
+        found: u32,
+        /// Format expected.
+        expected: u32,
+    },
+    /// The table does not match the planner it is given to (safe point or tension cap).
+    #[error("sector table does not match the planner: {field} differs")]
+    TableMismatch {
+        /// The field that differs.
+        field: &'static str,
+    },
     /// The table is for another failure scenario.
     #[error("table is for broken cables {table:?}, requested {requested:?}")]
     ScenarioMismatch {

@@ -52,9 +52,9 @@ pub mod settings;
 
 pub use error::RecoveryError;
 pub use lp::{BoxLp, LpSolution, LpStatus, MAX_ROWS};
-pub use motion_law::{LawStatus, StraightLaw, plan_straight_law};
+pub use motion_law::{LandingGap, LawStatus, StraightLaw, plan_landing_law, plan_straight_law};
 pub use offline::{ResidualWorkspace, SafePoint, Scenario, ScenarioAnalyzer, failure_scenarios};
-pub use planner::{LinearRecovery, Phase, PlatformState, StepReport};
+pub use planner::{LandingStatus, LinearRecovery, Phase, PlatformState, StepReport};
 pub use quadrant::{QuadrantChoice, QuadrantInput, quadrant_rule};
 pub use sectors::{Sector, SectorTable};
 pub use settings::{ConnectingPathMethod, RecoverySettings};

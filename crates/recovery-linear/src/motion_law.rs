@@ -67,7 +67,7 @@ pub fn plan_straight_law(
     mass_kg: f64,
 ) -> LawStatus {
     let sp = table.safe_point_in_world_m;
-    let d0 = (p_cp[0] - sp[0]).hypot(p_cp[1] - sp[1]);
+    let d0 = distance_to(&sp, p_cp);
     let sector = table.sector_of(p_cp);
     let Some((f0_lo, f0_hi)) = table.bounds(sector, d0) else {
         return LawStatus::NoFeasibleLaw;
@@ -106,4 +106,103 @@ pub fn feasible(table: &SectorTable, law: &StraightLaw, mass_kg: f64) -> bool {
         }
     }
     true
+}
+
+/// Distance (m) from the safe point `sp` to `p` (`[x, y]` or `[x, y, z]`).
+fn distance_to(sp: &[f64; 3], p: &[f64]) -> f64 {
+    let mut d2 = 0.0;
+    for (k, c) in sp.iter().enumerate() {
+        if let Some(x) = p.get(k) {
+            d2 += (x - c) * (x - c);
+        }
+    }
+    d2.sqrt()
+}
+
+/// Samples of the landing law checked against the table (plus the end point).
+pub const LANDING_SAMPLES: usize = 100;
+/// Longest landing law planned (s).
+pub const LANDING_MAX_DURATION_S: f64 = 60.0;
+/// Shortest landing law planned (s).
+pub const LANDING_MIN_DURATION_S: f64 = 0.2;
+
+/// Why a landing law to a target does not exist.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LandingGap {
+    /// The table has no admissible force at some distance of the ray (a ray of the
+    /// sector leaves the collision box there, or the WEC along it is empty).
+    NoAdmissibleForce,
+    /// The table's bounds exclude every rest-to-rest law of 4.2.3 of at most
+    /// [`LANDING_MAX_DURATION_S`] (e.g. a bin where the force towards the SP must be
+    /// positive, `lambda_min > 0`, where the law decelerates).
+    ForceBoundsExcludeLaw,
+}
+
+/// The rest-to-rest landing law of 4.2.3 along the ray of `sector` from distance
+/// `d0_m` to `d_end_m` (`0 <= d_end_m < d0_m`, m) for mass `mass_kg`: the quintic
+/// `d(t) = d_end + (d0 - d_end)(1 - s(t/T))`, `s = 10 x^3 - 15 x^4 + 6 x^5` (zero speed
+/// and acceleration at both ends), with the shortest duration `T` whose force towards
+/// the SP, `f = -m d'' = m (d0 - d_end) s''(x) / T^2`, lies in the table's bounds shrunk
+/// by `margin_fraction` (towards 0: the room left to the feedback) at
+/// [`LANDING_SAMPLES`] instants. Since `f` is linear in `q = 1/T^2`, each sample bounds
+/// `q` from one or both sides and the feasible `q` is one interval: one pass, no search.
+/// Allocation-free.
+pub fn plan_landing_law(
+    table: &SectorTable,
+    sector: usize,
+    d0_m: f64,
+    d_end_m: f64,
+    mass_kg: f64,
+    margin_fraction: f64,
+) -> Result<StraightLaw, LandingGap> {
+    let delta = d0_m - d_end_m;
+    if !(delta > 0.0 && mass_kg > 0.0 && d_end_m >= 0.0) {
+        return Err(LandingGap::ForceBoundsExcludeLaw);
+    }
+    let (mut q_lo, mut q_hi) = (
+        1.0 / (LANDING_MAX_DURATION_S * LANDING_MAX_DURATION_S),
+        1.0 / (LANDING_MIN_DURATION_S * LANDING_MIN_DURATION_S),
+    );
+    let shrink = |v: f64, other: f64| {
+        // move the bound v towards 0 by margin_fraction of |v| where 0 is inside,
+        // else by margin_fraction of the span
+        if v * other < 0.0 {
+            v * (1.0 - margin_fraction)
+        } else {
+            v + margin_fraction * (other - v)
+        }
+    };
+    for k in 1..=LANDING_SAMPLES {
+        let x = k as f64 / LANDING_SAMPLES as f64;
+        let s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
+        let s2 = 60.0 * x + x * x * (-180.0 + 120.0 * x);
+        let d = d_end_m + delta * (1.0 - s);
+        let Some((lo, hi)) = table.bounds(sector, d.max(0.0)) else {
+            return Err(LandingGap::NoAdmissibleForce);
+        };
+        let (lo, hi) = (shrink(lo, hi), shrink(hi, lo));
+        let c = mass_kg * delta * s2;
+        if c.abs() < 1e-12 {
+            if lo > 0.0 || hi < 0.0 {
+                return Err(LandingGap::ForceBoundsExcludeLaw);
+            }
+        } else if c > 0.0 {
+            q_lo = q_lo.max(lo / c);
+            q_hi = q_hi.min(hi / c);
+        } else {
+            q_lo = q_lo.max(hi / c);
+            q_hi = q_hi.min(lo / c);
+        }
+        if q_hi < q_lo {
+            return Err(LandingGap::ForceBoundsExcludeLaw);
+        }
+    }
+    let t = 1.0 / q_hi.sqrt();
+    let mut coeffs = quintic(delta, 0.0, 0.0, t);
+    coeffs[0] += d_end_m;
+    Ok(StraightLaw {
+        duration_s: t,
+        coeffs,
+        sector,
+    })
 }

@@ -20,6 +20,8 @@
 use crate::error::RecoveryError;
 use crate::frames::{PathFrame, path_frame, perpendicular_pair};
 use crate::lp::{BoxLp, LpSolution, LpStatus};
+use crate::motion_law::{LandingGap, StraightLaw, plan_landing_law};
+use crate::sectors::SectorTable;
 use crate::model::{Model, position_in_world};
 use crate::quadrant::{QuadrantInput, quadrant_rule};
 use crate::settings::{ConnectingPathMethod, RecoverySettings};
@@ -78,6 +80,56 @@ enum Mode {
     Brake,
     Straight,
     Hold,
+    /// Flying the landing law of 4.2.3 to the safe point (reported as `StraightLine`).
+    Land,
+}
+
+/// Where the landing (Fig. 4.2 flow after braking: sector table, polynomial law of
+/// 4.2.3, rest at the safe point) stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LandingStatus {
+    /// No sector table attached: the recovery holds where braking ends (chapter 6.2 flow).
+    NoTable,
+    /// Braking or steering: the landing has not started.
+    NotStarted,
+    /// At rest after braking: looking for the law (one target per cycle, holding meanwhile).
+    Planning,
+    /// Flying the landing law (`duration_s`, from `start_distance_m` to `target_distance_m`).
+    Flying {
+        /// Law duration (s).
+        duration_s: f64,
+        /// Distance to the safe point where the law starts (m).
+        start_distance_m: f64,
+        /// Distance to the safe point where it ends (m; 0: the safe point).
+        target_distance_m: f64,
+    },
+    /// The law has ended: holding at the safe point.
+    AtSafePoint,
+    /// The safe point is out of reach (the reason): holding at the nearest point of the
+    /// ray to the safe point that the table admits a law to (or where braking ended).
+    ShortOfSafePoint {
+        /// Distance from the hold point to the safe point (m).
+        distance_m: f64,
+        /// Why the safe point itself is not reachable.
+        reason: LandingGap,
+    },
+}
+
+/// Landing state (the attached table and the law in flight).
+#[derive(Debug, Clone)]
+struct Landing {
+    table: SectorTable,
+    status: LandingStatus,
+    /// Law in flight (valid in [`Mode::Land`]).
+    law: StraightLaw,
+    /// Unit vector from the safe point to the law's start point (world).
+    dir_out: Vector3<f64>,
+    /// Time since the law started (s).
+    t_s: f64,
+    /// Next target distance index of the search (target `k * distance_step_m`).
+    next_k: usize,
+    /// Why the safe point (`k = 0`) failed, once it did.
+    first_gap: Option<LandingGap>,
 }
 
 /// Diagnostics of the last cycle.
@@ -98,8 +150,17 @@ pub struct StepReport {
     /// Whether static equilibrium is feasible at this pose (residual workspace).
     pub in_residual_workspace: bool,
     /// The quadrant rule's tensions pushed away from the safe point (`f_r < 0`,
-    /// condition 1 of 6.2 violated with the weight included) and the exact LP was used.
+    /// condition 1 of 6.2) or did not brake `v_t` (condition 2), both with the weight
+    /// included, and the exact LP (4.2) was used instead.
     pub quadrant_rule_overridden: bool,
+    /// Landing status after this cycle.
+    pub landing: LandingStatus,
+}
+
+impl Default for LandingStatus {
+    fn default() -> Self {
+        Self::NoTable
+    }
 }
 
 /// The linear recovery planner for one failure scenario (broken cables).
@@ -117,6 +178,10 @@ pub struct LinearRecovery {
     speed_at_failure: f64,
     distributor: TensionDistributor,
     report: StepReport,
+    /// Config hash of the robot (checked against an attached sector table).
+    config_hash: u64,
+    /// Landing with an attached sector table (None: hold where braking ends).
+    landing: Option<Landing>,
     /// Workspaces of the LP engine, one per recurring LP of a cycle (indexed by [`LpRole`]),
     /// warm-started from that LP's previous basis.
     engines: [BoundedSimplex; LpRole::COUNT],
@@ -221,6 +286,8 @@ impl LinearRecovery {
             speed_at_failure: 0.0,
             distributor,
             report: StepReport::default(),
+            config_hash: robot.config_hash(),
+            landing: None,
             engines: std::array::from_fn(|_| {
                 let mut e = BoundedSimplex::new();
                 e.set_warm_start(true);
@@ -262,11 +329,106 @@ impl LinearRecovery {
     /// Restarts the recovery (next step is the failure instant).
     pub fn reset(&mut self) {
         self.mode = Mode::Start;
+        if let Some(l) = &mut self.landing {
+            l.status = LandingStatus::NotStarted;
+            l.next_k = 0;
+            l.first_gap = None;
+        }
+    }
+
+    /// Attaches the offline sector table of this failure scenario (4.2.1): after
+    /// braking the recovery flies the landing law of 4.2.3 inside the table's bounds
+    /// to the safe point and holds there (Fig. 4.2 flow). The table must be for this
+    /// robot ([`RecoveryError::StaleTable`]), these broken cables
+    /// ([`RecoveryError::ScenarioMismatch`]), this safe point and this tension cap
+    /// ([`RecoveryError::TableMismatch`]). Start-up only (moves the table in).
+    pub fn attach_sector_table(&mut self, table: SectorTable) -> Result<(), RecoveryError> {
+        if table.format != crate::sectors::SECTOR_TABLE_FORMAT {
+            return Err(RecoveryError::TableFormat {
+                found: table.format,
+                expected: crate::sectors::SECTOR_TABLE_FORMAT,
+            });
+        }
+        if table.config_hash != self.config_hash {
+            return Err(RecoveryError::StaleTable {
+                table: table.config_hash,
+                robot: self.config_hash,
+            });
+        }
+        let mut a = table.broken_cables.clone();
+        a.sort_unstable();
+        let b: Vec<usize> = (0..self.model.m()).filter(|i| self.broken[*i]).collect();
+        if a != b {
+            return Err(RecoveryError::ScenarioMismatch {
+                table: table.broken_cables.clone(),
+                requested: b,
+            });
+        }
+        let (_, _, sp) = self.points(&PlatformState::default());
+        let ts = Vector3::from(table.safe_point_in_world_m);
+        if (sp - ts).norm() > 1e-9 {
+            return Err(RecoveryError::TableMismatch {
+                field: "safe_point_in_world_m",
+            });
+        }
+        if table.tension_max_after_failure_n != self.settings.tension_max_after_failure_n {
+            return Err(RecoveryError::TableMismatch {
+                field: "tension_max_after_failure_n",
+            });
+        }
+        if table.sectors.is_empty() || !(table.distance_step_m > 0.0) {
+            return Err(RecoveryError::TableMismatch {
+                field: "sectors",
+            });
+        }
+        self.landing = Some(Landing {
+            table,
+            status: LandingStatus::NotStarted,
+            law: StraightLaw {
+                duration_s: 0.0,
+                coeffs: [0.0; 6],
+                sector: 0,
+            },
+            dir_out: Vector3::zeros(),
+            t_s: 0.0,
+            next_k: 0,
+            first_gap: None,
+        });
+        Ok(())
+    }
+
+    /// The attached sector table, if any.
+    #[must_use]
+    pub fn sector_table(&self) -> Option<&SectorTable> {
+        self.landing.as_ref().map(|l| &l.table)
+    }
+
+    /// The landing law in flight or last flown, with the unit vector from the safe point
+    /// to its start point (world): the reference is `SP + dir * d(t)`.
+    #[must_use]
+    pub fn landing_law(&self) -> Option<(StraightLaw, [f64; 3])> {
+        let l = self.landing.as_ref()?;
+        (l.law.duration_s > 0.0).then_some((l.law, l.dir_out.into()))
     }
 
     /// One control cycle: writes the commanded tensions of all `m` cables (N)
     /// into `tensions_out` and returns the phase. Allocation-free, no panics.
+    /// The landing law (with a sector table attached) is reported as
+    /// [`Phase::StraightLine`]; [`StepReport::landing`] tells it apart.
     pub fn step(
+        &mut self,
+        state: &PlatformState,
+        tensions_out: &mut [f64],
+    ) -> Result<Phase, RecoveryError> {
+        let r = self.step_inner(state, tensions_out);
+        self.report.landing = self
+            .landing
+            .as_ref()
+            .map_or(LandingStatus::NoTable, |l| l.status);
+        r
+    }
+
+    fn step_inner(
         &mut self,
         state: &PlatformState,
         tensions_out: &mut [f64],
@@ -330,6 +492,9 @@ impl LinearRecovery {
                 _ => self.mode = Mode::Straight,
             }
         }
+        if self.mode == Mode::Land {
+            return Ok(self.land(&p, &v, &sp, &moment, tensions_out));
+        }
         // transitions
         if self.mode == Mode::Brake && speed < rest {
             self.mode = Mode::Straight;
@@ -365,6 +530,13 @@ impl LinearRecovery {
         if matches!(self.mode, Mode::Straight | Mode::Brake) && speed < rest && inside {
             self.mode = Mode::Hold;
             self.hold_point = p;
+            if let Some(l) = &mut self.landing
+                && l.status == LandingStatus::NotStarted
+            {
+                l.status = LandingStatus::Planning;
+                l.next_k = 0;
+                l.first_gap = None;
+            }
         }
         if self.mode == Mode::Connecting {
             if let Some(f) = frame {
@@ -384,6 +556,16 @@ impl LinearRecovery {
             self.mode = Mode::Straight;
         }
         if self.mode == Mode::Hold {
+            if self
+                .landing
+                .as_ref()
+                .is_some_and(|l| l.status == LandingStatus::Planning)
+            {
+                self.landing_search(&p, &sp);
+                if self.mode == Mode::Land {
+                    return Ok(self.land(&p, &v, &sp, &moment, tensions_out));
+                }
+            }
             return Ok(self.hold(&p, &v, &moment, tensions_out));
         }
         // straight line (or the initial braking): along v, or towards the safe point at rest
@@ -632,8 +814,10 @@ impl LinearRecovery {
             let mut x = [0.0; MAX_CABLES];
             let _ = quadrant_rule(&inp, &mut x[..self.n_active]);
             self.scatter(&x, out);
-            // condition 1 of 6.2 (f_d > 0, with the weight): if the rule violates it, use the LP
-            if self.force_along(&f.r, out) >= 0.0 {
+            // where the law fails, the exact LP: condition 1 of 6.2 (f_d >= 0, with the weight)
+            // or condition 2 (the total f_o brakes v_o, with the weight) violated
+            let sgn = if f.v_t >= 0.0 { 1.0 } else { -1.0 };
+            if self.force_along(&f.r, out) >= 0.0 && -sgn * self.force_along(&f.t, out) > 0.0 {
                 return (true, Phase::ConnectingPath);
             }
             self.report.quadrant_rule_overridden = true;
@@ -785,6 +969,161 @@ impl LinearRecovery {
                 objective: f64::NAN,
                 ineq_active: false,
             })
+    }
+
+    /// One target of the landing search (Fig. 4.2 after braking): the safe point first
+    /// (`k = 0`), then points of the ray `k * distance_step_m` from it, nearest first;
+    /// the first with a rest-to-rest law inside the table's bounds is flown.
+    fn landing_search(&mut self, p: &Vector3<f64>, sp: &Vector3<f64>) {
+        let mass = self.model.mass_kg();
+        let margin = self.settings.landing_margin_fraction;
+        let Some(l) = &mut self.landing else {
+            return;
+        };
+        let off = p - sp;
+        let d0 = off.norm();
+        if d0 < self.settings.landing_tolerance_m {
+            l.status = LandingStatus::AtSafePoint;
+            self.hold_point = *sp;
+            return;
+        }
+        let d_t = l.next_k as f64 * l.table.distance_step_m;
+        if d_t >= d0 - self.settings.landing_tolerance_m {
+            // no law from here: the braking stop point (inside the residual workspace) is
+            // the nearest point of the ray the table admits
+            l.status = LandingStatus::ShortOfSafePoint {
+                distance_m: d0,
+                reason: l.first_gap.unwrap_or(LandingGap::ForceBoundsExcludeLaw),
+            };
+            return;
+        }
+        let pos = [p.x, p.y, p.z];
+        let sector = l.table.sector_of(&pos);
+        match plan_landing_law(&l.table, sector, d0, d_t, mass, margin) {
+            Ok(law) => {
+                l.law = law;
+                l.dir_out = off / d0;
+                l.t_s = 0.0;
+                l.status = LandingStatus::Flying {
+                    duration_s: law.duration_s,
+                    start_distance_m: d0,
+                    target_distance_m: d_t,
+                };
+                self.mode = Mode::Land;
+            }
+            Err(g) => {
+                if l.next_k == 0 {
+                    l.first_gap = Some(g);
+                }
+                l.next_k += 1;
+            }
+        }
+    }
+
+    /// One cycle of the landing law: reference `SP + dir d(t)` with its speed and
+    /// acceleration, acceleration demand `a_ref + kp (p_ref - p) + kd (v_ref - v)` (the
+    /// hold gains), tensions by the tension distributor (weight included); when that
+    /// demand is not exertable, the WEC along the ray clamps the force along it (zero
+    /// force across). At the law's end: hold at its end point.
+    fn land(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        sp: &Vector3<f64>,
+        moment: &[f64; 3],
+        out: &mut [f64],
+    ) -> Phase {
+        let Some(l) = &self.landing else {
+            self.mode = Mode::Hold;
+            return self.hold(p, v, moment, out);
+        };
+        let (law, dir, t) = (l.law, l.dir_out, l.t_s);
+        let (d, dd, ddd) = law.sample(t);
+        let p_ref = sp + dir * d;
+        let v_ref = dir * dd;
+        let a_ref = dir * ddd;
+        let (m, dof, nf) = (self.model.m(), self.model.dof(), self.model.n_force());
+        let (kp, kd, mass) = (
+            self.settings.hold_kp_1_s2,
+            self.settings.hold_kd_1_s,
+            self.model.mass_kg(),
+        );
+        let a_des = a_ref + kp * (p_ref - p) + kd * (v_ref - v);
+        let mut w_req = [0.0; MAX_DOF];
+        for r in 0..nf {
+            w_req[r] = mass * a_des[r];
+        }
+        w_req[nf..dof].copy_from_slice(&moment[..dof - nf]);
+        let toward = -dir;
+        self.report.lambda_cmd_n = mass * a_des.dot(&toward);
+        let mut tau = [0.0; MAX_CABLES];
+        let res = self.distributor.distribute(
+            self.model.structure_matrix(),
+            &self.lo[..m],
+            &self.hi[..m],
+            &w_req[..dof],
+            Some(self.model.w_ext()),
+            &mut tau[..m],
+        );
+        let mut phase = Phase::StraightLine;
+        if let Ok(r) = res
+            && r.status == DistributionStatus::Feasible
+        {
+            for i in 0..m {
+                out[i] = if self.broken[i] {
+                    0.0
+                } else {
+                    tau[i].clamp(self.lo[i], self.hi[i])
+                };
+            }
+        } else if let Some(line) = self.line_wec(&toward, moment) {
+            let lambda = self.report.lambda_cmd_n.clamp(line.lmin, line.lmax);
+            self.report.lambda_min_n = line.lmin;
+            self.report.lambda_max_n = line.lmax;
+            self.report.lambda_cmd_n = lambda;
+            self.interpolate(&line, lambda, out);
+        } else {
+            self.fallback_brake(v, None, out);
+            phase = Phase::Infeasible;
+        }
+        let cycle = self.settings.cycle_s;
+        let Some(l) = &mut self.landing else {
+            return phase;
+        };
+        l.t_s = t + cycle;
+        if l.t_s >= law.duration_s {
+            let (d_end, _, _) = law.sample(law.duration_s);
+            self.hold_point = sp + dir * d_end;
+            l.status = if d_end <= self.settings.landing_tolerance_m {
+                LandingStatus::AtSafePoint
+            } else {
+                LandingStatus::ShortOfSafePoint {
+                    distance_m: d_end,
+                    reason: l.first_gap.unwrap_or(LandingGap::ForceBoundsExcludeLaw),
+                }
+            };
+            self.mode = Mode::Hold;
+        }
+        phase
+    }
+
+    /// Tensions of the force `lambda` along the line of `line` (interpolated between the
+    /// two WEC extremes: exact, in bounds by convexity).
+    fn interpolate(&self, line: &Line, lambda: f64, out: &mut [f64]) {
+        let span = line.lmax - line.lmin;
+        let a = if span > 1e-12 {
+            (lambda - line.lmin) / span
+        } else {
+            0.0
+        };
+        for t in out.iter_mut() {
+            *t = 0.0;
+        }
+        for k in 0..self.n_active {
+            let i = self.active[k];
+            let t = line.tmin[k] + a * (line.tmax[k] - line.tmin[k]);
+            out[i] = t.clamp(self.lo[i], self.hi[i]);
+        }
     }
 
     fn hold(

@@ -4,12 +4,26 @@
 //! whose unit vector has `u.d > 0` pushes towards the safe point and one with
 //! `-sgn(v_o) u.o > 0` brakes the undesired component `v_o`. The cable in the
 //! quadrant satisfying both (largest braking projection `tau_max |u.o|` if
-//! several) is set to the proportional tension `tau_max |v_f| / v_max`
-//! (6.43: `f_o,des = f_o,max |v_f| / v_max`, `f_o,max` = its braking force at
-//! `tau_max`), all others to `tau_min`. The weight is a candidate "cable" of
-//! fixed tension: if it wins, every cable is at `tau_min`. With no candidate in
-//! that quadrant, the braking candidate with the largest `d` component (least
-//! harm to `f_d`) is selected.
+//! several) is the selected one, all others are at `tau_min`. The weight is a
+//! candidate "cable" of fixed tension: if it wins, every cable is at `tau_min`.
+//! With no candidate in that quadrant, the braking candidate with the largest
+//! `d` component (least harm to `f_d`) is selected.
+//!
+//! The proportional law (6.43) scales the **force** `f_o`, not the tension:
+//! `f_o,des = f_o,max |v_f| / v_max`, where `f_o(tau_s)` is the total force along
+//! `o` with the selected cable at `tau_s`, the others at `tau_min` and the weight,
+//! `f_o(tau_s) = sum_{j != s} tau_min,j u_j.o + w.o + tau_s u_s.o`, and
+//! `f_o,max = f_o(tau_max,s)`. Hence
+//! `tau_s = (k f_o,max - f_o,rest) / (u_s.o)` with `k = |v_f| / v_max` clipped to
+//! `[0, 1]` and `f_o,rest = f_o(0)`, then clipped to `[tau_min,s, tau_max,s]`.
+//! Deviation from the printed text: 6.2 does not say whether `f_o` is the selected
+//! cable's own force or the total; we take the total, the only reading under which
+//! the thesis's argument ("it ensures that the exerted force has a braking effect on
+//! `v_o`, which would not be ensured if the proportion is done directly on the
+//! tension") holds: `k f_o,max` has the sign of `f_o,max`. When even `f_o,max` does
+//! not brake (the other cables at `tau_min` and the weight outweigh the selected
+//! cable) the law cannot brake at all and `tau_s = tau_max` is commanded; the
+//! planner then replaces the rule by the exact LP (see [`crate::LinearRecovery`]).
 
 use crate::MAX_CABLES;
 use nalgebra::Vector3;
@@ -88,7 +102,18 @@ pub fn quadrant_rule(inp: &QuadrantInput<'_>, tau_out: &mut [f64]) -> QuadrantCh
     tau_out[..n].copy_from_slice(&inp.tau_min[..n]);
     if let QuadrantChoice::Cable(i) = choice {
         let k = (inp.speed_at_failure_m_s / inp.v_max_m_s).clamp(0.0, 1.0);
-        tau_out[i] = (inp.tau_max[i] * k).clamp(inp.tau_min[i], inp.tau_max[i]);
+        // (6.43) on the total force along o: f_o(tau_s) = f_rest + tau_s u_s.o
+        let uo = dot(&inp.unit_vectors[i], &inp.o);
+        let mut f_rest = dot(&inp.weight_n, &inp.o);
+        for j in (0..n).filter(|j| *j != i) {
+            f_rest += inp.tau_min[j] * dot(&inp.unit_vectors[j], &inp.o);
+        }
+        let f_max = f_rest + inp.tau_max[i] * uo;
+        tau_out[i] = if -s * f_max > 0.0 && uo.abs() > 1e-12 {
+            ((k * f_max - f_rest) / uo).clamp(inp.tau_min[i], inp.tau_max[i])
+        } else {
+            inp.tau_max[i]
+        };
     }
     choice
 }
@@ -137,7 +162,15 @@ mod tests {
         let choice = quadrant_rule(&inp, &mut tau);
         // both cables brake v_o < 0 and push towards the SP; A1 has the larger braking projection
         assert_eq!(choice, QuadrantChoice::Cable(0));
-        assert!((tau[0] - 10.0).abs() < 1e-12, "(6.43): 20 N * 0.75 / 1.5");
+        // (6.43) on the force: the total f_o is half of the total f_o with A1 at tau_max
+        let f_o = |t0: f64, t1: f64| {
+            t0 * (u[0][0] * o[0] + u[0][1] * o[1]) + t1 * (u[1][0] * o[0] + u[1][1] * o[1])
+        };
+        assert!(
+            (f_o(tau[0], tau[1]) - 0.5 * f_o(20.0, 1.0)).abs() < 1e-12,
+            "(6.43): f_o = f_o,max * 0.75 / 1.5"
+        );
+        assert!(tau[0] > 1.0 && tau[0] < 20.0);
         assert!((tau[1] - 1.0).abs() < 1e-12);
         // the selected cable brakes: o-component of its force opposes v_o
         assert!(-v_o.signum() * (u[0][0] * o[0] + u[0][1] * o[1]) > 0.0);

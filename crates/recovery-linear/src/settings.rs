@@ -49,6 +49,11 @@ pub struct RecoverySettings {
     pub brake_first_if_possible: bool,
     /// Connecting-path method.
     pub method: ConnectingPathMethod,
+    /// Landing (with a sector table): fraction by which the table's force bounds are
+    /// shrunk towards 0 when the law is planned (room for the tracking feedback), in [0, 1).
+    pub landing_margin_fraction: f64,
+    /// Landing: distance to the safe point (m) under which the platform counts as landed.
+    pub landing_tolerance_m: f64,
 }
 
 impl RecoverySettings {
@@ -68,6 +73,8 @@ impl RecoverySettings {
             radial_force_max_n: None,
             brake_first_if_possible: true,
             method: ConnectingPathMethod::ExactLp,
+            landing_margin_fraction: 0.25,
+            landing_tolerance_m: 1e-3,
         }
     }
 
@@ -98,6 +105,18 @@ impl RecoverySettings {
         if self.tension_max_after_failure_n.is_some_and(|t| !pos(t)) {
             return Err(RecoveryError::Setting {
                 setting: "tension_max_after_failure_n",
+                rule: "must be finite and > 0",
+            });
+        }
+        if !(0.0..1.0).contains(&self.landing_margin_fraction) {
+            return Err(RecoveryError::Setting {
+                setting: "landing_margin_fraction",
+                rule: "must be in [0, 1)",
+            });
+        }
+        if !pos(self.landing_tolerance_m) {
+            return Err(RecoveryError::Setting {
+                setting: "landing_tolerance_m",
                 rule: "must be finite and > 0",
             });
         }
