@@ -21,6 +21,8 @@ pub struct ScenarioAnalyzer {
     home: [f64; MAX_DOF],
     box_min: [f64; 3],
     box_max: [f64; 3],
+    /// Anchors of the intact cables (world, m).
+    anchors: Vec<[f64; 3]>,
 }
 
 /// The safe point of a scenario.
@@ -85,6 +87,13 @@ impl ScenarioAnalyzer {
             *h = *v;
         }
         let b = robot.collision_box();
+        let anchors = robot
+            .cables()
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !broken.contains(i))
+            .map(|(_, c)| c.anchor_in_world.into())
+            .collect();
         Ok(Self {
             model,
             lo,
@@ -93,6 +102,7 @@ impl ScenarioAnalyzer {
             home,
             box_min: [b.min_in_world.x, b.min_in_world.y, b.min_in_world.z],
             box_max: [b.max_in_world.x, b.max_in_world.y, b.max_in_world.z],
+            anchors,
         })
     }
 
@@ -165,16 +175,34 @@ impl ScenarioAnalyzer {
     /// over all axis and diagonal directions (step halving from the grid spacing
     /// down to 1e-4 of the box size).
     pub fn safe_point(&mut self, n_per_axis: usize) -> Option<SafePoint> {
+        self.safe_point_with_clearance(n_per_axis, 0.0)
+    }
+
+    /// [`Self::safe_point`] restricted to points at least `clearance_m` from every
+    /// intact cable's anchor (m). Without it, a suspended robot left with as many cables
+    /// as DOF can have its maximum margin next to an anchor (the prototype with A2 cut:
+    /// next to A3's anchor on the frame's side), where the cable is a few cm long, its
+    /// axial stiffness `EA / L` is huge and the hold rings on a 1 kHz drive.
+    pub fn safe_point_with_clearance(
+        &mut self,
+        n_per_axis: usize,
+        clearance_m: f64,
+    ) -> Option<SafePoint> {
+        let nf = self.model.n_force();
+        let clear = |anchors: &[[f64; 3]], q: &[f64; 3]| {
+            anchors
+                .iter()
+                .all(|a| (0..nf).map(|k| (a[k] - q[k]).powi(2)).sum::<f64>().sqrt() >= clearance_m)
+        };
         let ws = self.residual_workspace(n_per_axis);
         let (idx, _) = ws
             .margin_n
             .iter()
             .enumerate()
-            .filter(|(_, m)| **m >= 0.0)
+            .filter(|(i, m)| **m >= 0.0 && clear(&self.anchors, &ws.points[*i]))
             .max_by(|a, b| a.1.total_cmp(b.1))?;
         let mut best = ws.points[idx];
         let mut best_m = ws.margin_n[idx];
-        let nf = self.model.n_force();
         let size = (0..nf)
             .map(|a| self.box_max[a] - self.box_min[a])
             .fold(0.0, f64::max);
@@ -198,7 +226,8 @@ impl ScenarioAnalyzer {
                 if !moved {
                     continue;
                 }
-                if let Some(mq) = self.margin(&q)
+                if clear(&self.anchors, &q)
+                    && let Some(mq) = self.margin(&q)
                     && mq > best_m
                 {
                     best = q;

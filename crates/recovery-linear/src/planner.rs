@@ -20,10 +20,10 @@
 use crate::error::RecoveryError;
 use crate::frames::{PathFrame, path_frame, perpendicular_pair};
 use crate::lp::{BoxLp, LpSolution, LpStatus};
-use crate::motion_law::{LandingGap, StraightLaw, plan_landing_law};
-use crate::sectors::SectorTable;
 use crate::model::{Model, position_in_world};
+use crate::motion_law::{LandingGap, StraightLaw, plan_landing_law};
 use crate::quadrant::{QuadrantInput, quadrant_rule};
+use crate::sectors::SectorTable;
 use crate::settings::{ConnectingPathMethod, RecoverySettings};
 use crate::{MAX_CABLES, MAX_DOF};
 use cdpr_model::lp::BoundedSimplex;
@@ -377,9 +377,7 @@ impl LinearRecovery {
             });
         }
         if table.sectors.is_empty() || !(table.distance_step_m > 0.0) {
-            return Err(RecoveryError::TableMismatch {
-                field: "sectors",
-            });
+            return Err(RecoveryError::TableMismatch { field: "sectors" });
         }
         self.landing = Some(Landing {
             table,

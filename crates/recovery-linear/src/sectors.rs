@@ -109,7 +109,11 @@ impl SectorTable {
         let n_el = if planar { 1 } else { (n_sectors / 2).max(1) };
         let (n_az_rays, n_el_rays) = (
             n_sectors * rays_per_sector,
-            if planar { 1 } else { n_el * rays_per_sector + 1 },
+            if planar {
+                1
+            } else {
+                n_el * rays_per_sector + 1
+            },
         );
         let az_step = TAU / n_az_rays as f64;
         let el_step = PI / (n_el * rays_per_sector) as f64;
@@ -175,7 +179,10 @@ impl SectorTable {
                 let (e0, e1) = if planar {
                     (0.0, 0.0)
                 } else {
-                    (-FRAC_PI_2 + band * e as f64, -FRAC_PI_2 + band * (e + 1) as f64)
+                    (
+                        -FRAC_PI_2 + band * e as f64,
+                        -FRAC_PI_2 + band * (e + 1) as f64,
+                    )
                 };
                 sectors.push(Sector {
                     angle_from_rad: s as f64 * width,
