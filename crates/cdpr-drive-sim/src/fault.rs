@@ -18,6 +18,7 @@ pub(crate) struct RawFault {
     pub(crate) duration_s: Option<f64>,
     pub(crate) exit_code: Option<i32>,
     pub(crate) factor: Option<f64>,
+    pub(crate) bias_nm: Option<f64>,
 }
 
 /// A sample field a [`FaultKind::BadValue`] fault overwrites.
@@ -68,6 +69,15 @@ pub enum FaultKind {
         cable: usize,
         /// Fraction of the motor torque transmitted, in (0, 1].
         factor: f64,
+    },
+    /// From now on a constant `bias_nm` adds to cable `cable`'s motor torque at the drum
+    /// (a motor torque bias: the drive reports the commanded torque, the drum gets
+    /// `T + bias_nm`; 0 removes it).
+    TorqueBias {
+        /// 0-based cable index.
+        cable: usize,
+        /// Torque added at the drum, N m (finite).
+        bias_nm: f64,
     },
     /// `field[cable]` is overwritten for `count` samples (then sealed: a valid CRC).
     BadValue {
@@ -219,6 +229,21 @@ pub(crate) fn parse_fault(f: &RawFault, k: usize) -> Result<Fault, SimError> {
                 factor: x,
             }
         }
+        "torque_bias" => {
+            let b = f
+                .bias_nm
+                .ok_or_else(|| invalid(field("bias_nm"), "required for torque_bias"))?;
+            if !b.is_finite() {
+                return Err(invalid(
+                    field("bias_nm"),
+                    format!("must be finite, got {b}"),
+                ));
+            }
+            FaultKind::TorqueBias {
+                cable: cable()?,
+                bias_nm: b,
+            }
+        }
         "reorder" => FaultKind::Reorder { count: count()? },
         "restart" => {
             let d = f.duration_s.unwrap_or(0.0);
@@ -237,7 +262,7 @@ pub(crate) fn parse_fault(f: &RawFault, k: usize) -> Result<Fault, SimError> {
             return Err(invalid(
                 field("kind"),
                 format!(
-                    "unknown fault kind {other:?} (cut_cable, slip_cable, bad_value, stall, drop, duplicate, reorder, bit_flip, wrong_config_hash, new_session, restart, exit)"
+                    "unknown fault kind {other:?} (cut_cable, slip_cable, torque_bias, bad_value, stall, drop, duplicate, reorder, bit_flip, wrong_config_hash, new_session, restart, exit)"
                 ),
             ));
         }

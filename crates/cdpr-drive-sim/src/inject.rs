@@ -66,6 +66,9 @@ impl DriveSim {
                     }
                 }
                 FaultKind::SlipCable { cable, factor } => self.plant.set_slip(cable, factor),
+                FaultKind::TorqueBias { cable, bias_nm } => {
+                    self.plant.set_torque_bias(cable, bias_nm);
+                }
                 FaultKind::BadValue {
                     field,
                     cable,

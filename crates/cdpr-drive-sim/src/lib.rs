@@ -31,6 +31,7 @@ pub mod control;
 mod error;
 mod fault;
 mod inject;
+pub mod mismatch;
 pub mod plant;
 mod sample;
 pub mod scenario;
@@ -40,6 +41,7 @@ mod truth;
 
 pub use control::NominalController;
 pub use error::{NoStaticEquilibrium, SimError};
+pub use mismatch::{CableMismatch, Mismatch, MismatchRanges};
 pub use plant::{Plant, PlantState};
 pub use scenario::{
     BadValue, DriveSettings, EncoderModel, Fault, FaultKind, SampleField, Scenario, Waypoint,

@@ -86,8 +86,17 @@ pub struct Plant {
     d_brake: [f64; MAX_CABLES],
     lock_rad: [f64; MAX_CABLES],
     drum_torque: [f64; MAX_CABLES],
+    /// Coulomb friction torque of each winch, N m (0: none; plant mismatch).
+    coulomb_nm: [f64; MAX_CABLES],
+    /// Constant motor torque bias reaching each drum, N m (0: none; fault `torque_bias`).
+    bias_nm: [f64; MAX_CABLES],
     st: PlantState,
 }
+
+/// Drum rate below which the Coulomb friction torque is scaled down linearly to 0, rad/s
+/// (a regularised sign: the explicit RK4 steps hold the torque over a sub-step, a hard sign
+/// would chatter at rest).
+pub const COULOMB_RATE_BAND_RAD_S: f64 = 0.05;
 
 /// RK4 sub-steps per drive period: at least `period / MAX_SUBSTEP_S`, and enough for the
 /// stiffest cable-winch mode (cable shortened to 5 % of its home length, platform mass and
@@ -250,6 +259,8 @@ impl Plant {
             d_brake: [0.0; MAX_CABLES],
             lock_rad: [0.0; MAX_CABLES],
             drum_torque: [0.0; MAX_CABLES],
+            coulomb_nm: [0.0; MAX_CABLES],
+            bias_nm: [0.0; MAX_CABLES],
             st: PlantState {
                 t_s: 0.0,
                 position_in_world_m,
@@ -366,7 +377,16 @@ impl Plant {
                     self.winch[i].holding_torque_nm(f) + self.k_brake[i] * (self.lock_rad[i] - beta)
                         - self.d_brake[i] * rate
                 } else {
-                    self.st.slip_factor[i] * self.st.motor_torque_nm[i]
+                    let mut d = self.st.slip_factor[i] * self.st.motor_torque_nm[i];
+                    if self.bias_nm[i] != 0.0 {
+                        d += self.bias_nm[i];
+                    }
+                    if self.coulomb_nm[i] > 0.0 {
+                        let rate = self.sim.winch_rates_rad_s()[i];
+                        let sat = (rate / COULOMB_RATE_BAND_RAD_S).clamp(-1.0, 1.0);
+                        d -= self.coulomb_nm[i] * sat;
+                    }
+                    d
                 };
             }
             let _ = self.sim.set_torques(&self.drum_torque[..self.n]);
@@ -389,6 +409,24 @@ impl Plant {
     pub fn set_slip(&mut self, i: usize, factor: f64) {
         if i < self.n && !factor.is_nan() {
             self.st.slip_factor[i] = factor.clamp(0.0, 1.0);
+        }
+    }
+
+    /// Coulomb friction torque of each winch, N m (first `n_cables` entries; negative and
+    /// non-finite entries act as 0): the drum receives `k T - F_c sat(beta_dot / band)` with
+    /// `band` = [`COULOMB_RATE_BAND_RAD_S`] (not while braked). Default 0.
+    pub fn set_coulomb_friction(&mut self, coulomb_nm: &[f64]) {
+        for (i, f) in coulomb_nm.iter().take(self.n).enumerate() {
+            self.coulomb_nm[i] = if f.is_finite() { f.max(0.0) } else { 0.0 };
+        }
+    }
+
+    /// From now on a constant `bias_nm` adds to cable `i`'s motor torque at the drum (a motor
+    /// torque bias the drive does not see: the reported motor torque stays the commanded one).
+    /// Out-of-range indices and non-finite values are ignored; 0 removes the bias.
+    pub fn set_torque_bias(&mut self, i: usize, bias_nm: f64) {
+        if i < self.n && bias_nm.is_finite() {
+            self.bias_nm[i] = bias_nm;
         }
     }
 

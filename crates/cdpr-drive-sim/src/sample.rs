@@ -55,8 +55,19 @@ impl DriveSim {
     }
 
     pub(crate) fn write_sample(&mut self, t_mono_ns: u64, out: &mut EncoderSample) {
-        let st = *self.plant.state();
-        let enc = self.scenario.encoder;
+        let now = *self.plant.state();
+        // one-sample sensor delay (plant mismatch): angles, rates and tensions of the cycle
+        // before; the motor torque is the one applied in the last step either way
+        let st = if self.sensor.delay {
+            self.prev_state
+        } else {
+            now
+        };
+        let mut enc = self.scenario.encoder;
+        if self.sensor.encoder_noise_scale != 1.0 {
+            enc.angle_noise_counts *= self.sensor.encoder_noise_scale;
+            enc.rate_noise_rad_s *= self.sensor.encoder_noise_scale;
+        }
         *out = EncoderSample::ZERO;
         out.header = FrameHeader::new(
             FrameKind::EncoderSample,
@@ -80,7 +91,11 @@ impl DriveSim {
             } else {
                 f64::NAN
             };
-            out.torque_nm[i] = st.motor_torque_nm[i];
+            out.torque_nm[i] = now.motor_torque_nm[i];
+            let sd = self.sensor.torque_noise_nm[i];
+            if sd > 0.0 {
+                out.torque_nm[i] += sd * gauss(&mut self.sensor.rng);
+            }
         }
         for slot in &mut self.faults.bad {
             let Some(b) = slot else { continue };

@@ -9,6 +9,7 @@
 //! |---|---|---|
 //! | `cut_cable` | `cable` | the cable breaks (model cut: tension 0 from now on, its drum spins free under its motor torque); several cuts of different cables are allowed (a second cut during a recovery), the same cable twice is rejected |
 //! | `slip_cable` | `cable`, `factor` in (0, 1] | from now on only `factor` of the motor torque reaches the drum (slipping transmission): the drum pays cable out until the tension is `factor` times the commanded one (`tau r = factor T` at rest); `factor = 1` stops the slip |
+//! | `torque_bias` | `cable`, `bias_nm` | from now on a constant `bias_nm` (N m, finite) adds to the motor torque at the drum, unseen by the drive (it reports the commanded torque); `bias_nm = 0` removes it |
 //! | `bad_value` | `field`, `cable`, `value`, `count` (1) | overwrites `field[cable]` in `count` samples, sealed with a valid CRC. `field`: `angle_rad`, `rate_rad_s`, `tension_n`, `torque_nm`, or `t_mono_ns` (the header timestamp; `step:X` only, X in s, may be negative). `value`: `nan`, `inf`, `neg_inf`, `huge` (1e308), `subnormal` (the smallest positive subnormal, 4.9e-324), `step:X` (the true value + X: a step jump; a large `count` makes it persistent) |
 //! | `stall` | `duration_s` | no sample for round(duration / period) cycles; the plant runs on; no sequence numbers used |
 //! | `drop` | `count` (1) | `count` samples not published (a sequence gap) |

@@ -9,7 +9,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::control::NominalController;
 use crate::error::{SimError, invalid};
-use crate::plant::{Plant, pose_of};
+use crate::mismatch::Mismatch;
+use crate::plant::{Plant, PlantState, pose_of};
 use crate::scenario::{FaultKind, Scenario};
 use crate::trajectory::{Reference, reference_pose};
 use crate::truth::GroundTruth;
@@ -72,6 +73,23 @@ pub struct DriveSim {
     pub(crate) faults: crate::inject::Pending,
     pub(crate) held: EncoderSample,
     pub(crate) truth: GroundTruth,
+    /// Plant mismatch effects on the samples (identity for [`DriveSim::new`]).
+    pub(crate) sensor: SensorMismatch,
+    /// Plant state before the last step (the one-sample sensor delay reads it).
+    pub(crate) prev_state: PlantState,
+}
+
+/// The sample-side effects of a [`Mismatch`].
+#[derive(Debug, Clone)]
+pub(crate) struct SensorMismatch {
+    /// Scale of the scenario's angle and rate noise.
+    pub(crate) encoder_noise_scale: f64,
+    /// Std dev of the motor-torque measurement noise per cable, N m.
+    pub(crate) torque_noise_nm: [f64; MAX_CABLES],
+    /// Report the previous cycle's angles, rates and tensions.
+    pub(crate) delay: bool,
+    /// Torque noise stream (separate from the encoder stream).
+    pub(crate) rng: ChaCha8Rng,
 }
 
 fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
@@ -108,6 +126,7 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
         let cable = match f.kind {
             FaultKind::CutCable { cable }
             | FaultKind::SlipCable { cable, .. }
+            | FaultKind::TorqueBias { cable, .. }
             | FaultKind::BadValue { cable, .. } => Some(cable),
             _ => None,
         };
@@ -190,6 +209,39 @@ impl DriveSim {
     /// tensions. The session id is drawn from the seeded RNG (the binary replaces it with an
     /// OS-random one). Allocates (once).
     pub fn new(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
+        Self::with_mismatch(
+            robot,
+            robot,
+            scenario,
+            seed,
+            &Mismatch::none(robot.n_cables()),
+        )
+    }
+
+    /// Like [`Self::new`] on a mismatched plant: the drive's own controller, encoder
+    /// resolution and config hash are `robot`'s (the nominal file the guard also reads); the
+    /// plant is `cdpr-model`'s simulator on `plant_robot` (e.g. [`Mismatch::plant_robot`]),
+    /// at rest at the first waypoint under `plant_robot`'s static tensions, with the
+    /// mismatch's Coulomb winch friction; the samples get the mismatch's encoder noise scale,
+    /// motor-torque noise (on the reported torque, its own seeded stream) and one-sample delay.
+    /// `with_mismatch(r, r, s, seed, &Mismatch::none(n))` is [`Self::new`]. Allocates (once).
+    ///
+    /// # Errors
+    /// As [`Self::new`]; [`SimError::Invalid`] when `plant_robot` has another motion type or
+    /// cable count than `robot`.
+    pub fn with_mismatch(
+        robot: &Robot,
+        plant_robot: &Robot,
+        scenario: &Scenario,
+        seed: u64,
+        mismatch: &Mismatch,
+    ) -> Result<Self, SimError> {
+        if plant_robot.motion() != robot.motion() || plant_robot.n_cables() != robot.n_cables() {
+            return Err(invalid(
+                "plant_robot",
+                "must have the motion type and cable count of the nominal robot",
+            ));
+        }
         check_scenario(robot, scenario)?;
         let d = scenario.drive;
         let ctrl = NominalController::new(robot, d.bandwidth_hz, d.damping_ratio);
@@ -200,8 +252,16 @@ impl DriveSim {
             .copied()
             .unwrap_or([0.0; 3]);
         let pose0 = pose_of(robot.motion(), &p0, &th0);
-        let tau0 = start_tensions(robot, &pose0)?;
-        let plant = Plant::at_pose(robot, &pose0, &tau0, scenario.period_s)?;
+        let tau0 = start_tensions(plant_robot, &pose0)?;
+        let mut plant = Plant::at_pose(plant_robot, &pose0, &tau0, scenario.period_s)?;
+        let mut torque_noise_nm = [0.0; MAX_CABLES];
+        let mut coulomb_nm = [0.0; MAX_CABLES];
+        for (i, c) in mismatch.cables.iter().take(MAX_CABLES).enumerate() {
+            torque_noise_nm[i] = c.torque_noise_nm;
+            coulomb_nm[i] = c.coulomb_nm;
+        }
+        plant.set_coulomb_friction(&coulomb_nm);
+        let prev_state = *plant.state();
         let n = robot.n_cables().min(MAX_CABLES);
         let mut rad_per_count = [0.0; MAX_CABLES];
         for (i, c) in robot.cables().iter().take(n).enumerate() {
@@ -232,6 +292,13 @@ impl DriveSim {
             faults: crate::inject::Pending::default(),
             held: EncoderSample::ZERO,
             truth,
+            sensor: SensorMismatch {
+                encoder_noise_scale: mismatch.encoder_noise_scale,
+                torque_noise_nm,
+                delay: mismatch.sensor_delay,
+                rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6d69_736d_6174_6368),
+            },
+            prev_state,
         })
     }
 
@@ -370,6 +437,7 @@ impl DriveSim {
                 out.torque_nm
             }
         };
+        self.prev_state = *self.plant.state();
         self.plant.step(&torque, dt);
         self.cycle += 1;
         let t_after = self.t_s();
