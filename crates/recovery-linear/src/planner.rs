@@ -86,9 +86,10 @@ enum Mode {
 
 /// Where the landing (Fig. 4.2 flow after braking: sector table, polynomial law of
 /// 4.2.3, rest at the safe point) stands.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum LandingStatus {
     /// No sector table attached: the recovery holds where braking ends (chapter 6.2 flow).
+    #[default]
     NoTable,
     /// Braking or steering: the landing has not started.
     NotStarted,
@@ -155,12 +156,6 @@ pub struct StepReport {
     pub quadrant_rule_overridden: bool,
     /// Landing status after this cycle.
     pub landing: LandingStatus,
-}
-
-impl Default for LandingStatus {
-    fn default() -> Self {
-        Self::NoTable
-    }
 }
 
 /// The linear recovery planner for one failure scenario (broken cables).
@@ -376,7 +371,10 @@ impl LinearRecovery {
                 field: "tension_max_after_failure_n",
             });
         }
-        if table.sectors.is_empty() || !(table.distance_step_m > 0.0) {
+        if table.sectors.is_empty()
+            || table.distance_step_m.is_nan()
+            || table.distance_step_m <= 0.0
+        {
             return Err(RecoveryError::TableMismatch { field: "sectors" });
         }
         self.landing = Some(Landing {
