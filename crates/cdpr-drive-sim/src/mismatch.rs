@@ -275,6 +275,7 @@ impl Mismatch {
     }
 
     /// True when this is the identity (every scale 1, every offset and noise 0, no delay).
+    #[allow(clippy::float_cmp)] // exact: the identity is exactly 1 / 0, nothing else is
     pub fn is_none(&self) -> bool {
         self.mass_scale == 1.0
             && self.inertia_scale == 1.0
@@ -395,8 +396,8 @@ impl Mismatch {
                 // attachments are relative to the centre of mass: a shifted centre of mass
                 // moves every attachment by minus the shift
                 let mut d = m.attachment_error_m;
-                for k in 0..3 {
-                    d[k] -= self.com_offset_m[k];
+                for (dk, ck) in d.iter_mut().zip(&self.com_offset_m) {
+                    *dk -= ck;
                 }
                 offset_vector(c, "attachment_in_platform_m", &d);
             }
@@ -414,6 +415,9 @@ fn as_f64(v: &toml::Value) -> Option<f64> {
     }
 }
 
+/// Scales a number in place; a scale of exactly 1 leaves the value (and its TOML type) as
+/// written, so the identity mismatch rewrites the same robot.
+#[allow(clippy::float_cmp)] // exact identity on purpose
 fn scale_value(v: &mut toml::Value, s: f64) {
     if let Some(x) = as_f64(v)
         && s != 1.0

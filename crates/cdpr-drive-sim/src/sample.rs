@@ -54,6 +54,7 @@ impl DriveSim {
         }
     }
 
+    #[allow(clippy::float_cmp)] // the identity scale 1 leaves the noise bit-identical
     pub(crate) fn write_sample(&mut self, t_mono_ns: u64, out: &mut EncoderSample) {
         let now = *self.plant.state();
         // one-sample sensor delay (plant mismatch): angles, rates and tensions of the cycle

@@ -5,11 +5,15 @@
 //! - `soak`: the daemon beside the drive for minutes, with cycle-time histograms and resource
 //!   growth;
 //! - `residual-table`: per failed cable, the offline table of poses where the remaining cables
-//!   hold the platform statically (`cdpr-guard run --hold-tables`).
+//!   hold the platform statically (`cdpr-guard run --hold-tables`);
+//! - `campaign`: the randomized fault campaign (mismatched plants, random flights, cuts /
+//!   loss of effectiveness / torque bias / none; the guard core in lockstep vs the drive
+//!   alone; endpoints with 95 % intervals), see [`rand_campaign`].
 #![forbid(unsafe_code)]
 
 mod campaign;
 mod procinfo;
+mod rand_campaign;
 mod residual;
 mod soak;
 mod watch;
@@ -25,7 +29,7 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(
     version,
-    about = "cdpr-guard-tools: kill campaign and soak of the cdpr-guard daemon"
+    about = "cdpr-guard-tools: kill campaign, soak, residual tables and the randomized fault campaign of cdpr-guard"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -134,6 +138,76 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Randomized fault campaign: per run a mismatched plant, a random flight and a fault
+    /// (cut, loss of effectiveness, torque bias or none) at a random time, flown in process
+    /// with the guard core in lockstep and by the drive alone; writes `campaign.json` and
+    /// `campaign.md` (endpoints with 95 % intervals).
+    Campaign {
+        /// Robot description.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Runs.
+        #[arg(long, default_value_t = 208)]
+        runs: u32,
+        /// Campaign seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Fault classes, comma separated, assigned round robin: cut, effectiveness, bias, none.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "cut,effectiveness,bias,none"
+        )]
+        faults: Vec<String>,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Output folder.
+        #[arg(long, default_value = "out/campaign")]
+        out: PathBuf,
+        /// Run length, s (>= 6; the last 4 s have no motion).
+        #[arg(long, default_value_t = 16.0)]
+        duration_s: f64,
+        /// Peak flight speed limit, m/s (default per robot, see the module docs).
+        #[arg(long)]
+        v_max_m_s: Option<f64>,
+        /// Scenario whose encoder and drive settings the runs use.
+        #[arg(long)]
+        base_scenario: Option<PathBuf>,
+        /// Mismatch ranges, JSON (fields of `cdpr_drive_sim::MismatchRanges`; missing ones
+        /// keep their defaults).
+        #[arg(long)]
+        mismatch: Option<PathBuf>,
+        /// No plant mismatch (the plant is the robot file).
+        #[arg(long, conflicts_with = "mismatch")]
+        no_mismatch: bool,
+        /// Publish measured tensions too (default: encoders and motor torques only).
+        #[arg(long)]
+        measure_tension: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        /// At most this many MCAP flight logs of runs failing an endpoint with the guard.
+        #[arg(long, default_value_t = 10)]
+        max_mcap: usize,
+    },
+}
+
+fn rand_campaign_cmd(args: &rand_campaign::RandCampaignArgs) -> Result<(), GuardError> {
+    let rep = rand_campaign::run_campaign(args)?;
+    let js = to_json(&rep, "campaign report")?;
+    write_file(&args.out.join("campaign.json"), &js)?;
+    let md = rand_campaign::table(&rep);
+    write_file(&args.out.join("campaign.md"), &md)?;
+    println!(
+        "campaign {}: {} runs {:?}, seed {}",
+        rep.robot,
+        rep.runs,
+        rand_campaign::class_counts(&rep),
+        rep.seed
+    );
+    println!("{md}");
+    Ok(())
 }
 
 fn to_json<T: serde::Serialize>(v: &T, context: &'static str) -> Result<String, GuardError> {
@@ -269,6 +343,50 @@ fn main() -> ExitCode {
             quiet,
         })
         .map(|_| ()),
+        Cmd::Campaign {
+            robot,
+            runs,
+            seed,
+            faults,
+            jobs,
+            out,
+            duration_s,
+            v_max_m_s,
+            base_scenario,
+            mismatch,
+            no_mismatch,
+            measure_tension,
+            quiet,
+            max_mcap,
+        } => faults
+            .iter()
+            .map(|f| {
+                rand_campaign::FaultClass::parse(f).ok_or_else(|| {
+                    err(
+                        "campaign",
+                        format!("unknown fault class {f:?} (cut, effectiveness, bias, none)"),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .and_then(|faults| {
+                rand_campaign_cmd(&rand_campaign::RandCampaignArgs {
+                    robot,
+                    runs,
+                    seed,
+                    faults,
+                    jobs,
+                    out,
+                    duration_s,
+                    v_max_m_s,
+                    base_scenario,
+                    mismatch,
+                    no_mismatch,
+                    measure_tension,
+                    quiet,
+                    max_mcap,
+                })
+            }),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

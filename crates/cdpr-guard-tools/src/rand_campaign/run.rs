@@ -1,0 +1,588 @@
+//! One randomized run: the draws (plant mismatch, flight, fault) from the run's seed, then
+//! the same drive on the same draws flown by each method (the guard core in lockstep; the
+//! drive alone), with the endpoints measured on the plant's ground truth.
+
+use cdpr_drive_sim::{
+    DriveSim, EncoderModel, Fault, FaultKind, Mismatch, MismatchRanges, Scenario, Waypoint,
+    plant::pose_of,
+};
+use cdpr_guard::wire::{decode_sample, encode_command};
+use cdpr_model::kinematics::Kinematics;
+use cdpr_model::tension::{DistributionStatus, static_equilibrium};
+use cdpr_model::{MAX_CABLES, Robot};
+use cdpr_wire::{EncoderSample, TensionCommand};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use supervisor::{CycleInput, CycleOutput, OperatorRequest, RecoveryPlanners, Supervisor};
+
+use super::FaultClass;
+
+/// The core is armed on this drive cycle (as in the lockstep campaigns).
+pub const ARM_CYCLE: u64 = 10;
+/// A healthy cable slack or above its limit for longer than this loses the platform, s.
+pub const TENSION_VIOLATION_S: f64 = 0.020;
+/// A cable below this tension is slack, N (the model's unilateral cable: exactly 0 when slack).
+pub const SLACK_N: f64 = 1e-3;
+/// Fraction of the collision box kept clear around the random waypoints (each side).
+pub const BOX_INSET: f64 = 0.15;
+/// Time at the end of a run kept free of motion (the platform must come to rest), s.
+pub const SETTLE_S: f64 = 4.0;
+
+/// What one run draws from its seed.
+#[derive(Debug, Clone, Serialize)]
+pub struct Draw {
+    /// Run index.
+    pub index: u32,
+    /// Seed of the run (drive noise, mismatch, flight, fault).
+    pub seed: u64,
+    /// Fault class.
+    pub class: FaultClass,
+    /// Fault cable (None for fault-free runs).
+    pub cable: Option<usize>,
+    /// Fault time, s.
+    pub at_s: Option<f64>,
+    /// Effectiveness: fraction of the motor torque reaching the drum; bias: bias, N m.
+    pub magnitude: Option<f64>,
+    /// Waypoints `(t_s, position_m)`.
+    pub waypoints: Vec<(f64, [f64; 3])>,
+    /// Peak reference speed of the flight, m/s.
+    pub peak_speed_m_s: f64,
+    /// Mismatch draws rejected because the mismatched plant had no static equilibrium at home.
+    pub mismatch_redraws: u32,
+    /// The plant mismatch.
+    pub mismatch: Mismatch,
+}
+
+/// Settings shared by every run of a campaign.
+#[derive(Debug, Clone)]
+pub struct RunSettings {
+    /// Nominal robot (the guard's and the drive controller's file).
+    pub robot: Robot,
+    /// Its TOML text (the plant robot is rewritten from it).
+    pub robot_toml: String,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Drive period, s.
+    pub period_s: f64,
+    /// Peak flight speed limit, m/s.
+    pub v_max_m_s: f64,
+    /// Encoder model (scaled by the mismatch's encoder noise).
+    pub encoder: EncoderModel,
+    /// Drive settings.
+    pub drive: cdpr_drive_sim::DriveSettings,
+    /// Mismatch ranges.
+    pub ranges: MismatchRanges,
+    /// Recovery planners of the guard (built once).
+    pub planners: RecoveryPlanners,
+    /// Safe points of the guard.
+    pub safe_points: Vec<[f64; 3]>,
+    /// Platform at rest: speed below this, m/s.
+    pub rest_speed_m_s: f64,
+}
+
+/// Endpoints of one method on one run.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Outcome {
+    /// The platform left the collision box.
+    pub left_box: bool,
+    /// A healthy cable slack for longer than 20 ms.
+    pub slack: bool,
+    /// A healthy cable above its upper limit for longer than 20 ms.
+    pub over_limit: bool,
+    /// Not at rest at the end.
+    pub not_at_rest: bool,
+    /// Any of the above.
+    pub lost: bool,
+    /// First declaration after arming: `(cable, seq, t_s)`.
+    pub declared: Option<(usize, u64, f64)>,
+    /// Declared before the fault (or on a fault-free run).
+    pub false_alarm: bool,
+    /// Declared at or after the onset naming the faulted cable.
+    pub right_cable: bool,
+    /// Declared at or after the onset naming another cable.
+    pub wrong_cable: bool,
+    /// Declaration delay, ms (cycles from the first sample measured after the fault to the
+    /// declaring one, inclusive, times the period).
+    pub delay_ms: Option<f64>,
+    /// Armed time without a declaration before the fault (exposure to false alarms), s.
+    pub armed_s: f64,
+    /// Smallest tension margin of the healthy cables after arming, N
+    /// (`min(tau - tau_min, tau_max - tau)`; negative = outside the limits).
+    pub min_margin_n: f64,
+    /// Time from the fault (fault-free: from the end of the flight) until the platform stays
+    /// at rest, s (None when not at rest at the end).
+    pub time_to_rest_s: Option<f64>,
+    /// Supervisor mode at the end (guard only).
+    pub end_mode: Option<&'static str>,
+    /// The guard raised its alarm flag at some point.
+    pub alarm: bool,
+    /// Sequence number of the first sample after the fault.
+    pub onset_seq: Option<u64>,
+}
+
+/// One run: its draws and both methods' outcomes.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunResult {
+    /// The draws.
+    pub draw: Draw,
+    /// Guard in the loop.
+    pub guard: Outcome,
+    /// The drive alone.
+    pub no_guard: Outcome,
+    /// Wall time of the run (both methods), s.
+    pub wall_s: f64,
+}
+
+/// Seed of run `index` of a campaign seeded `seed` (SplitMix64 of both).
+pub fn run_seed(seed: u64, index: u32) -> u64 {
+    let mut z = seed ^ (u64::from(index).wrapping_add(1)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn point_dim(robot: &Robot) -> usize {
+    robot.motion().point_dim()
+}
+
+/// Static tensions at `p` (identity orientation) when every one lies in
+/// `[tau_min, tau_max - 10 % of the range]`.
+fn feasible_at(robot: &Robot, ik: &mut Kinematics, p: &[f64; 3]) -> Option<[f64; MAX_CABLES]> {
+    let pose = pose_of(robot.motion(), p, &[0.0; 3]);
+    let eq = static_equilibrium(robot, ik, &pose[..robot.dof()]).ok()?;
+    if eq.status != DistributionStatus::Feasible {
+        return None;
+    }
+    robot
+        .cables()
+        .iter()
+        .enumerate()
+        .all(|(i, c)| {
+            let t = eq.tension_n[i];
+            t > c.tension_min_n.max(SLACK_N)
+                && t <= c.tension_max_n - 0.1 * (c.tension_max_n - c.tension_min_n)
+        })
+        .then_some(eq.tension_n)
+}
+
+fn home(robot: &Robot) -> [f64; 3] {
+    let mut h = [0.0; 3];
+    let d = point_dim(robot);
+    h[..d].copy_from_slice(&robot.home_pose()[..d]);
+    h
+}
+
+fn random_point<R: Rng + ?Sized>(robot: &Robot, ik: &mut Kinematics, rng: &mut R) -> [f64; 3] {
+    let b = robot.collision_box();
+    let d = point_dim(robot);
+    for _ in 0..400 {
+        let mut p = [0.0; 3];
+        for (k, pk) in p.iter_mut().enumerate().take(d) {
+            let (lo, hi) = (b.min_in_world[k], b.max_in_world[k]);
+            let inset = BOX_INSET * (hi - lo);
+            *pk = rng.random_range((lo + inset)..=(hi - inset));
+        }
+        if feasible_at(robot, ik, &p).is_some() {
+            return p;
+        }
+    }
+    home(robot)
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// A random rest-to-rest flight from home through statically feasible points inside the inset
+/// box, each segment at a peak speed drawn in [0.3, 1] x `v_max`, ending `SETTLE_S` before
+/// the end of the run. Returns the waypoints and the peak reference speed.
+fn draw_flight<R: Rng + ?Sized>(
+    robot: &Robot,
+    rng: &mut R,
+    duration_s: f64,
+    v_max_m_s: f64,
+) -> (Vec<Waypoint>, f64) {
+    let mut ik = Kinematics::new(robot);
+    let h = home(robot);
+    let mut wps = vec![Waypoint {
+        t_s: 0.5,
+        position_in_world_m: h,
+    }];
+    let end = (duration_s - SETTLE_S).max(1.0);
+    let mut t = 0.5;
+    let mut prev = h;
+    let mut peak: f64 = 0.0;
+    for _ in 0..16 {
+        let mut p = random_point(robot, &mut ik, rng);
+        let v = v_max_m_s * rng.random_range(0.3..=1.0);
+        let mut l = dist(&p, &prev);
+        if l < 1e-6 {
+            continue;
+        }
+        let mut seg = (1.875 * l / v).max(0.2);
+        if t + seg > end {
+            // the last segment: shorten it toward the point so it fits (if long enough)
+            let room = end - t;
+            if room < 0.3 {
+                break;
+            }
+            let s = (room * v / 1.875 / l).min(1.0);
+            let mut q = prev;
+            for k in 0..3 {
+                q[k] += s * (p[k] - prev[k]);
+            }
+            if feasible_at(robot, &mut ik, &q).is_none() {
+                break;
+            }
+            p = q;
+            l = dist(&p, &prev);
+            seg = (1.875 * l / v).max(0.2);
+        }
+        t += seg;
+        peak = peak.max(1.875 * l / seg);
+        wps.push(Waypoint {
+            t_s: t,
+            position_in_world_m: p,
+        });
+        prev = p;
+        t += rng.random_range(0.05..=0.4);
+        if t >= end {
+            break;
+        }
+    }
+    (wps, peak)
+}
+
+/// Static torque of cable `i` at home on the nominal robot, N m (`r_i tau_i`).
+fn static_torque_nm(robot: &Robot, i: usize) -> f64 {
+    let mut ik = Kinematics::new(robot);
+    let pose = pose_of(robot.motion(), &home(robot), &[0.0; 3]);
+    let tau = static_equilibrium(robot, &mut ik, &pose[..robot.dof()])
+        .map(|e| e.tension_n[i])
+        .unwrap_or(robot.cables()[i].tension_min_n);
+    robot.cables()[i].drum_radius_m * tau
+}
+
+/// Draws run `index`: mismatch (redrawn until the plant has a static equilibrium at home),
+/// flight and fault of `class`.
+///
+/// # Errors
+/// When the mismatch ranges are invalid or no plant in 50 draws starts at rest.
+pub fn draw(
+    set: &RunSettings,
+    index: u32,
+    seed: u64,
+    class: FaultClass,
+) -> Result<(Draw, Robot, Scenario), String> {
+    let robot = &set.robot;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let n = robot.n_cables();
+    let (wps, peak) = draw_flight(robot, &mut rng, set.duration_s, set.v_max_m_s);
+    let flight_end = wps.last().map_or(0.5, |w| w.t_s);
+    let (cable, at_s, kind, magnitude) = match class {
+        FaultClass::None => (None, None, None, None),
+        _ => {
+            let i = rng.random_range(0..n);
+            let at = rng.random_range(0.5..=flight_end.max(0.6));
+            let (k, m) = match class {
+                FaultClass::Cut => (FaultKind::CutCable { cable: i }, None),
+                FaultClass::Effectiveness => {
+                    let f = rng.random_range(0.3..=0.8);
+                    (
+                        FaultKind::SlipCable {
+                            cable: i,
+                            factor: f,
+                        },
+                        Some(f),
+                    )
+                }
+                _ => {
+                    let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                    let b = sign * rng.random_range(0.1..=0.3) * static_torque_nm(robot, i);
+                    (
+                        FaultKind::TorqueBias {
+                            cable: i,
+                            bias_nm: b,
+                        },
+                        Some(b),
+                    )
+                }
+            };
+            (Some(i), Some(at), Some(k), m)
+        }
+    };
+    let mut redraws = 0;
+    let (mismatch, plant_robot) = loop {
+        let m = Mismatch::draw(robot, &set.ranges, &mut rng).map_err(|e| e.to_string())?;
+        let pr = m
+            .plant_robot(&set.robot_toml, robot.name())
+            .map_err(|e| e.to_string())?;
+        let mut ik = Kinematics::new(&pr);
+        if feasible_at(&pr, &mut ik, &home(robot)).is_some() {
+            break (m, pr);
+        }
+        redraws += 1;
+        if redraws >= 50 {
+            return Err(format!(
+                "run {index}: no mismatched plant in 50 draws starts at rest at home"
+            ));
+        }
+    };
+    let sc = Scenario {
+        name: format!("{}_rand_{index}", robot.name()),
+        description: String::from("randomized campaign run"),
+        robot_path: std::path::PathBuf::from(robot.name()),
+        duration_s: set.duration_s,
+        period_s: set.period_s,
+        seed,
+        expected_recovery: None,
+        waypoints: wps.clone(),
+        waypoint_orientations_rad: Vec::new(),
+        encoder: set.encoder,
+        drive: set.drive,
+        faults: kind
+            .zip(at_s)
+            .map(|(kind, at_s)| vec![Fault { at_s, kind }])
+            .unwrap_or_default(),
+    };
+    let d = Draw {
+        index,
+        seed,
+        class,
+        cable,
+        at_s,
+        magnitude,
+        waypoints: wps.iter().map(|w| (w.t_s, w.position_in_world_m)).collect(),
+        peak_speed_m_s: peak,
+        mismatch_redraws: redraws,
+        mismatch,
+    };
+    Ok((d, plant_robot, sc))
+}
+
+/// Per-cycle endpoint bookkeeping on the plant's ground truth.
+struct Monitor {
+    n: usize,
+    faulted: Option<usize>,
+    tmin: [f64; MAX_CABLES],
+    tmax: [f64; MAX_CABLES],
+    slack_cycles: [u32; MAX_CABLES],
+    over_cycles: [u32; MAX_CABLES],
+    limit_cycles: u32,
+    rest_speed: f64,
+    last_moving_s: f64,
+    out: Outcome,
+}
+
+impl Monitor {
+    fn new(robot: &Robot, faulted: Option<usize>, period_s: f64, rest_speed: f64) -> Self {
+        let mut tmin = [0.0; MAX_CABLES];
+        let mut tmax = [0.0; MAX_CABLES];
+        for (i, c) in robot.cables().iter().enumerate().take(MAX_CABLES) {
+            tmin[i] = c.tension_min_n;
+            tmax[i] = c.tension_max_n;
+        }
+        Self {
+            n: robot.n_cables().min(MAX_CABLES),
+            faulted,
+            tmin,
+            tmax,
+            slack_cycles: [0; MAX_CABLES],
+            over_cycles: [0; MAX_CABLES],
+            limit_cycles: (TENSION_VIOLATION_S / period_s).round() as u32,
+            rest_speed,
+            last_moving_s: 0.0,
+            out: Outcome {
+                min_margin_n: f64::INFINITY,
+                ..Outcome::default()
+            },
+        }
+    }
+
+    fn observe(&mut self, sim: &DriveSim, robot: &Robot, armed: bool) {
+        let st = sim.plant().state();
+        let d = robot.motion().point_dim();
+        if !robot.collision_box().contains(&st.position_in_world_m[..d]) {
+            self.out.left_box = true;
+        }
+        for i in 0..self.n {
+            if st.cut[i] || Some(i) == self.faulted {
+                continue;
+            }
+            let t = st.tension_n[i];
+            self.slack_cycles[i] = if t < SLACK_N {
+                self.slack_cycles[i] + 1
+            } else {
+                0
+            };
+            self.over_cycles[i] = if t > self.tmax[i] {
+                self.over_cycles[i] + 1
+            } else {
+                0
+            };
+            if self.slack_cycles[i] > self.limit_cycles {
+                self.out.slack = true;
+            }
+            if self.over_cycles[i] > self.limit_cycles {
+                self.out.over_limit = true;
+            }
+            if armed {
+                let m = (t - self.tmin[i]).min(self.tmax[i] - t);
+                self.out.min_margin_n = self.out.min_margin_n.min(m);
+            }
+        }
+        let v = st.velocity_in_world_m_s;
+        let w = st.angular_rate_rad_s;
+        let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let rate = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if speed >= self.rest_speed || rate >= 0.05 {
+            self.last_moving_s = st.t_s;
+        }
+    }
+
+    fn finish(mut self, end_s: f64, from_s: f64, period_s: f64) -> Outcome {
+        self.out.not_at_rest = self.last_moving_s >= end_s - 1.5 * period_s;
+        self.out.time_to_rest_s =
+            (!self.out.not_at_rest).then(|| (self.last_moving_s + period_s - from_s).max(0.0));
+        self.out.lost =
+            self.out.left_box || self.out.slack || self.out.over_limit || self.out.not_at_rest;
+        if !self.out.min_margin_n.is_finite() {
+            self.out.min_margin_n = f64::NAN;
+        }
+        self.out
+    }
+}
+
+/// Per guard cycle: the injected clock (ns), the core's input and output (a flight recorder).
+pub type CycleSink<'a> = &'a mut dyn FnMut(u64, &CycleInput, &CycleOutput);
+
+/// Flies one method: `guard` = the supervisor core in lockstep over the wire frames, else
+/// the drive alone (no command ever). `record` sees every guard cycle.
+pub fn fly(
+    set: &RunSettings,
+    d: &Draw,
+    plant_robot: &Robot,
+    sc: &Scenario,
+    guard: bool,
+    mut record: Option<CycleSink<'_>>,
+) -> Result<Outcome, String> {
+    let robot = &set.robot;
+    let mut sim = DriveSim::with_mismatch(robot, plant_robot, sc, d.seed, &d.mismatch)
+        .map_err(|e| e.to_string())?;
+    let mut sup = if guard {
+        Some(
+            Supervisor::new(
+                robot,
+                supervisor::SupervisorConfig::default(),
+                &set.safe_points,
+                set.planners.clone(),
+            )
+            .map_err(|e| e.to_string())?,
+        )
+    } else {
+        None
+    };
+    let hash = robot.config_hash();
+    let period = sc.period_s;
+    let mut mon = Monitor::new(robot, d.cable, period, set.rest_speed_m_s);
+    let mut out = CycleOutput::default();
+    let mut frame = EncoderSample::ZERO;
+    let mut cmd: Option<TensionCommand> = None;
+    let mut k = 0u64;
+    let mut onset_seq: Option<u64> = None;
+    let mut armed_at_s: Option<f64> = None;
+    let mut exposure_end_s: Option<f64> = None;
+    loop {
+        let t_before = sim.t_s();
+        let injecting = onset_seq.is_none() && d.at_s.is_some_and(|a| t_before + 1e-12 >= a);
+        let rep = sim.step(cmd.as_ref(), &mut frame);
+        if injecting {
+            onset_seq = Some(frame.header.seq);
+            if exposure_end_s.is_none() {
+                exposure_end_s = Some(t_before);
+            }
+        }
+        let armed = k > ARM_CYCLE;
+        if let Some(sup) = sup.as_mut() {
+            let (s, chk) = decode_sample(&frame);
+            let mut input = CycleInput::with_sample(s);
+            if let Some((_, c)) = input.sample.as_mut() {
+                *c = chk;
+            }
+            if k == ARM_CYCLE {
+                input.request = OperatorRequest::Arm;
+            }
+            let now = (rep.t_s * 1e9) as u64 + 200_000;
+            sup.step(&input, now, &mut out);
+            if k == ARM_CYCLE + 1 {
+                armed_at_s = Some(rep.t_s);
+            }
+            mon.out.alarm |= out.status.alarm;
+            if let (Some(i), None) = (out.events.break_detected, mon.out.declared) {
+                mon.out.declared = Some((i, s.seq, rep.t_s));
+                match onset_seq {
+                    Some(o) if s.seq >= o => {
+                        if Some(i) == d.cable {
+                            mon.out.right_cable = true;
+                            mon.out.delay_ms = Some((s.seq + 1 - o) as f64 * period * 1e3);
+                        } else {
+                            mon.out.wrong_cable = true;
+                        }
+                    }
+                    _ => {
+                        mon.out.false_alarm = true;
+                        exposure_end_s.get_or_insert(rep.t_s);
+                    }
+                }
+            }
+            if let Some(r) = record.as_mut() {
+                r(now, &input, &out);
+            }
+            cmd = Some(encode_command(&out.command, 7, k + 1, now, hash));
+        }
+        mon.observe(&sim, robot, armed);
+        k += 1;
+        if rep.done {
+            break;
+        }
+    }
+    let end_s = sim.t_s();
+    if guard {
+        let start = armed_at_s.unwrap_or(end_s);
+        mon.out.armed_s = (exposure_end_s.unwrap_or(end_s) - start).max(0.0);
+        mon.out.end_mode = sup.as_ref().map(|s| s.mode().name());
+    }
+    let from = d
+        .at_s
+        .unwrap_or_else(|| d.waypoints.last().map_or(0.0, |w| w.0));
+    mon.out.onset_seq = onset_seq;
+    Ok(mon.finish(end_s, from, period))
+}
+
+/// Draws and flies run `index` with both methods.
+///
+/// # Errors
+/// A message naming the run when a draw or a drive cannot be built.
+pub fn run_one(
+    set: &RunSettings,
+    seed: u64,
+    index: u32,
+    class: FaultClass,
+) -> Result<RunResult, String> {
+    let t0 = std::time::Instant::now();
+    let s = run_seed(seed, index);
+    let (d, pr, sc) = draw(set, index, s, class)?;
+    let guard = fly(set, &d, &pr, &sc, true, None)?;
+    let no_guard = fly(set, &d, &pr, &sc, false, None)?;
+    Ok(RunResult {
+        draw: d,
+        guard,
+        no_guard,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
