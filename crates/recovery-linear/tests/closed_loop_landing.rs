@@ -104,8 +104,17 @@ struct Outcome {
     /// Same, after the landing law started (N; NaN: no law).
     flown_margin_landing_n: f64,
     landing_duration_s: f64,
+    /// Tensions commanded on the first cycle after the cut (N).
+    first_tau_n: Vec<f64>,
+    /// Cycles in the connecting path.
+    cp_cycles: usize,
+    /// Phase of the first cycle after the cut.
+    first_phase: Phase,
+    /// Time when braking ended and the landing began (s; NaN: never).
+    brake_end_s: f64,
 }
 
+#[derive(Clone, Copy)]
 struct Case<'a> {
     robot: &'a Robot,
     broken: usize,
@@ -151,6 +160,10 @@ fn fly(c: &Case<'_>, x0: &[f64], v0: &[f64], t_max: f64) -> Outcome {
     let mut law_seen = false;
     let mut landing_now = false;
     let mut phase = Phase::ConnectingPath;
+    let mut first_tau: Vec<f64> = Vec::new();
+    let mut cp_cycles = 0;
+    let mut first_phase = Phase::Infeasible;
+    let mut brake_end = f64::NAN;
     let mut t = 0.0;
     while t < t_max {
         sim.pose(&mut x).unwrap();
@@ -158,6 +171,16 @@ fn fly(c: &Case<'_>, x0: &[f64], v0: &[f64], t_max: f64) -> Outcome {
         let st = PlatformState::from_slices(&x, &v).unwrap();
         phase = planner.step(&st, &mut tau).unwrap();
         let rep = *planner.report();
+        if first_tau.is_empty() {
+            first_tau = tau.clone();
+            first_phase = phase;
+        }
+        if phase == Phase::ConnectingPath {
+            cp_cycles += 1;
+        }
+        if brake_end.is_nan() && rep.landing != LandingStatus::NotStarted {
+            brake_end = t;
+        }
         for i in 0..m {
             if i == broken {
                 assert!(tau[i] == 0.0, "broken cable commanded {}", tau[i]);
@@ -259,6 +282,10 @@ fn fly(c: &Case<'_>, x0: &[f64], v0: &[f64], t_max: f64) -> Outcome {
         flown_margin_n: flown_margin,
         flown_margin_landing_n: if law_seen { flown_landing } else { f64::NAN },
         landing_duration_s: landing_duration,
+        first_tau_n: first_tau,
+        cp_cycles,
+        first_phase,
+        brake_end_s: brake_end,
     }
 }
 
@@ -490,4 +517,123 @@ fn prototype_2dof_200n_every_cut_lands() {
 fn spatial_cube_4_every_cut_lands() {
     let s = campaign("spatial_cube_4", 18, 2);
     assert_summary("spatial_cube_4", &s);
+}
+
+/// The thesis's prototype tests A-D of 7.1 (A3 cut, SP (0.65, 0.85) of Table 4). The
+/// thesis prints no numeric failure state (only the quadrant of the velocity, Figs.
+/// 7.9-7.12, and "less than 1 s from the detection to a steady position"): the states
+/// here put the velocity in the printed quadrant (0.5 m/s) at two failure points below
+/// the SP. Checked against the thesis's description of each test: A and B select A1 at
+/// the proportional tension (6.43) and A2 at `tau_min`; C selects the weight (both
+/// cables at `tau_min`); D brakes at once (no connecting path). Printed: the time to the
+/// end of braking (the thesis's end: steady where braking ends) and to rest at the SP
+/// after the landing law (not in the thesis).
+#[test]
+fn prototype_thesis_tests_a_to_d() {
+    let robot = config("prototype_2dof");
+    let sp = [0.65, 0.85, 0.0];
+    let settings = settings_for(&robot, sp);
+    let tab = table(&robot, 2, &settings);
+    let case = Case {
+        robot: &robot,
+        broken: 2,
+        settings,
+        table: &tab,
+    };
+    let s = 0.5 / 2f64.sqrt();
+    println!(
+        "\nthesis test | failure x | v | first-cycle tensions N | first phase | CP cycles | braking ends s | law s | at rest s | final distance mm | margins N: cmd, planned ID, flown ID"
+    );
+    // failure points: A, B below-left of the SP (no braking force exists at the cut: the
+    // connecting path runs, as in Figs. 7.9-7.10); C above the SP (the weight both brakes
+    // v_o and pushes towards the SP, Fig. 7.11); D below-left, moving away from the SP
+    for (name, v0, points) in [
+        (
+            "A (4th quadrant)",
+            [0.45, -0.218],
+            [[0.40, 0.70], [0.35, 0.75]],
+        ),
+        (
+            "B (4th quadrant, steep)",
+            [0.218, -0.45],
+            [[0.40, 0.70], [0.35, 0.75]],
+        ),
+        ("C (1st quadrant)", [s, s], [[0.60, 1.00], [0.50, 0.98]]),
+        ("D (3rd quadrant)", [-s, -s], [[0.40, 0.70], [0.55, 0.60]]),
+    ] {
+        for x0 in points {
+            let o = fly(&case, &x0, &v0, 20.0);
+            println!(
+                "{name} | {x0:?} | {v0:.3?} | {:.2?} | {:?} | {} | {:.3} | {:.3} | {:?} | {:.3} | {:.2}, {:.2}, {:.2}",
+                o.first_tau_n,
+                o.first_phase,
+                o.cp_cycles,
+                o.brake_end_s,
+                o.landing_duration_s,
+                o.time_to_rest_s,
+                o.end_distance_m * 1e3,
+                o.cmd_margin_n,
+                o.planned_margin_n,
+                o.flown_margin_n
+            );
+            let ctx = format!("test {name} at {x0:?}");
+            assert_eq!(o.landing, LandingStatus::AtSafePoint, "{ctx}: {o:?}");
+            assert!(
+                o.held && o.end_speed_m_s < 1e-3 && o.end_distance_m < 5e-3,
+                "{ctx}: {o:?}"
+            );
+            assert!(o.planned_margin_n >= 0.0, "{ctx}: {o:?}");
+            let (lo, hi) = (1.0, 20.0);
+            match name.as_bytes()[0] {
+                b'A' | b'B' => assert!(
+                    o.first_phase == Phase::ConnectingPath
+                        && o.first_tau_n[0] > lo
+                        && o.first_tau_n[0] < hi
+                        && o.first_tau_n[1] == lo,
+                    "{ctx}: A1 proportional, A2 at tau_min: {:?}",
+                    o.first_tau_n
+                ),
+                b'C' => {
+                    // moving up, the weight with the cables gives a force opposing v here: 6.2
+                    // phase 1 brakes at once; the connecting path of Fig. 7.11 is the flow
+                    // without that test (chapter 4: connecting path first), where the rule
+                    // must select the weight
+                    let mut s4 = settings;
+                    s4.brake_first_if_possible = false;
+                    let c4 = Case {
+                        settings: s4,
+                        ..case
+                    };
+                    let o4 = fly(&c4, &x0, &v0, 20.0);
+                    println!(
+                        "{name}, connecting path first | {x0:?} | {v0:.3?} | {:.2?} | {:?} | {} | {:.3} | {:.3} | {:?} | {:.3}",
+                        o4.first_tau_n,
+                        o4.first_phase,
+                        o4.cp_cycles,
+                        o4.brake_end_s,
+                        o4.landing_duration_s,
+                        o4.time_to_rest_s,
+                        o4.end_distance_m * 1e3
+                    );
+                    assert!(
+                        o4.first_phase == Phase::ConnectingPath
+                            && o4.first_tau_n[0] == lo
+                            && o4.first_tau_n[1] == lo,
+                        "{ctx}: the weight selected: {:?}",
+                        o4.first_tau_n
+                    );
+                    assert_eq!(o4.landing, LandingStatus::AtSafePoint, "{ctx}: {o4:?}");
+                    assert!(
+                        o4.end_distance_m < 5e-3 && o4.end_speed_m_s < 1e-3,
+                        "{ctx}: {o4:?}"
+                    );
+                }
+                _ => assert_eq!(
+                    o.first_phase,
+                    Phase::StraightLine,
+                    "{ctx}: test D brakes at once"
+                ),
+            }
+        }
+    }
 }
