@@ -25,7 +25,8 @@
     clippy::unwrap_used,
     clippy::expect_used,
     clippy::panic,
-    clippy::too_many_lines
+    clippy::too_many_lines,
+    clippy::float_cmp // exact copies of the bounds (tau_min) are expected
 )]
 
 use cdpr_model::Robot;
