@@ -39,6 +39,14 @@ pub const ROT_KP_SCALE: f64 = 16.0;
 /// Rigid bodies: the orientation loop's derivative gain is `kd_per_s` times this.
 pub const ROT_KD_SCALE: f64 = 4.0;
 
+/// Rigid bodies: weight of the moment errors (over the platform radius squared) against the
+/// force errors in the least-squares wrench of a pose where not even the weight can be held
+/// (`crate::exec::closest_wrench`): the platform's rotational inertia is small against its
+/// mass times its radius squared, so an unbalanced moment spins it up far faster than an
+/// unbalanced force of the same size over the radius moves it (lockstep grid on `ipanema_2`:
+/// with equal weights the platform tumbles after a cut outside the 7-cable static workspace).
+pub const MOMENT_PRIORITY: f64 = 30.0;
+
 /// Maximum number of safe points kept by the core.
 pub(crate) const MAX_SAFE_POINTS: usize = 16;
 
@@ -109,6 +117,13 @@ pub struct Supervisor {
     /// Rigid bodies: winch velocity gain damping the cable-drum mode, N m s/rad
     /// (`1.4 sqrt(k_drum I)`, `k_drum = EA / L_home r^2`; 0 for point masses).
     drum_damping_nm_s: [f64; MAX_CABLES],
+    /// Per cable: growth of the reel-in deficit an intact cable can show while it votes, m
+    /// (rigid bodies: twice its elastic stretch at the upper tension bound; 0 for point
+    /// masses), see `crate::detect::DetectInput`.
+    reel_in_allowance_m: [f64; MAX_CABLES],
+    /// The robot's home pose (first dof entries): the hold pose of last resort of the rigid
+    /// branch's search.
+    home: [f64; MAX_DOF],
     last_now_ns: u64,
     last_command: Command,
 }
@@ -141,12 +156,14 @@ impl Supervisor {
             .fold(0.05_f64, f64::max);
         let mut axial_stiffness_n = [f64::INFINITY; MAX_CABLES];
         let mut drum_damping_nm_s = [0.0; MAX_CABLES];
+        let mut reel_in_allowance_m = [0.0; MAX_CABLES];
         if model.motion().is_rigid() {
             for (i, c) in model.cables().iter().take(MAX_CABLES).enumerate() {
                 axial_stiffness_n[i] = c.axial_stiffness_n;
                 let l = kernel.length_at_zero_angle_m[i].max(1e-3);
                 let k_drum = c.axial_stiffness_n / l * c.drum_radius_m * c.drum_radius_m;
                 drum_damping_nm_s[i] = 1.4 * (k_drum * c.winch_inertia_kg_m2).sqrt();
+                reel_in_allowance_m[i] = 2.0 * c.tension_max_n * l / c.axial_stiffness_n;
             }
         }
         let mut sp = [Vector3::zeros(); MAX_SAFE_POINTS];
@@ -192,6 +209,8 @@ impl Supervisor {
             searched_hold: [false; MAX_CABLES],
             axial_stiffness_n,
             drum_damping_nm_s,
+            reel_in_allowance_m,
+            home: [0.0; MAX_DOF],
             last_now_ns: 0,
             last_command: Command::ZERO,
         };
@@ -212,6 +231,32 @@ impl Supervisor {
             &home_position(&self.robot, self.kernel.robot(), &p),
             &Vector3::from(self.robot.home_rotation_rad),
         );
+        self.home = home;
+        // cables without offline hold candidates: a start-up search from the home pose
+        // (the 7-cable static workspace of a 6-DOF robot is a thin region of the pose space,
+        // usually away from the home orientation: the on-line search of the break cycle, at
+        // the stop and home orientations, does not reach it)
+        for j in 0..n {
+            let healthy = full_mask(n) & !(1u16 << j);
+            if !rigid::redundant(&self.robot, healthy)
+                || self
+                    .planners
+                    .hold_candidates(j)
+                    .iter()
+                    .any(|(_, m)| *m >= 0.0)
+            {
+                continue;
+            }
+            if let Some(c) = rigid::search_hold_pose(
+                &mut self.kernel,
+                &self.robot,
+                healthy,
+                &self.degraded,
+                &home,
+            ) {
+                self.planners.set_hold_candidates(j, vec![c]);
+            }
+        }
         for j in 0..n {
             let healthy = full_mask(n) & !(1u16 << j);
             if !rigid::redundant(&self.robot, healthy) {
@@ -227,6 +272,7 @@ impl Supervisor {
                 &home,
                 self.planners.hold_candidates(j),
                 &self.safe_points[..self.n_safe],
+                &home,
                 self.rho_m,
             );
             self.searched_hold[j] = outcome != RigidOutcome::NoHoldPose;
@@ -534,6 +580,7 @@ impl Supervisor {
                 &stop,
                 self.planners.hold_candidates(failed),
                 &self.safe_points[..self.n_safe],
+                &self.home,
                 self.rho_m,
             )
         } else {
@@ -685,6 +732,7 @@ impl Supervisor {
                 } else {
                     self.cfg.debounce_cycles
                 },
+                reel_in_allowance_m: &self.reel_in_allowance_m,
             };
             let found = self.detector.step(
                 &mut self.kernel,
@@ -988,11 +1036,12 @@ impl Supervisor {
             *xi_dot = [0.0; MAX_DOF];
         }
         if scale {
-            // wrench norm of the least-squares fallback: moments over the platform radius
+            // wrench norm of the least-squares fallback: moments over the platform radius,
+            // weighted by MOMENT_PRIORITY
             let mut weight = [1.0; MAX_DOF];
             let pd = self.robot.point_dim();
             for k in pd..dof {
-                weight[k] = 1.0 / (self.rho_m * self.rho_m);
+                weight[k] = MOMENT_PRIORITY / (self.rho_m * self.rho_m);
             }
             let (clamped, _) = distribute_scaled(
                 &mut self.kernel,

@@ -255,6 +255,15 @@ impl WinchWindow {
 /// noisy estimate from declaring a break.
 pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
 
+/// Debounce of a second break of a rigid-body robot's elastic cable, cycles (with the reel-in
+/// confirmation of `DetectInput::reel_in_allowance_m`): while the remaining cables brake a
+/// 6-DOF platform at their bounds, an intact cable commanded at its lower bound goes slack for
+/// tens to hundreds of milliseconds (the drum follows the braking reference, the platform
+/// does not quite), and a slack cable's winch signature is that of a broken one until it is
+/// taut again (lockstep grid on `ipanema_2`: 10 to 60 consecutive votes). Half a second of
+/// votes at ~0 N against a commanded tension of at least its lower bound names it.
+pub const RIGID_SECOND_BREAK_DEBOUNCE_CYCLES: u32 = 500;
+
 /// Growth of the reel-in deficit (length the other cables' geometry gives a cable minus its
 /// measured length) since the cable started voting that confirms a second break against a
 /// commanded tension, m. A free drum spun up by the motor torque winds in cable
@@ -291,6 +300,9 @@ pub(crate) struct Detector {
     has_prev: bool,
     votes: [u32; MAX_CABLES],
     deficit_start_m: [f64; MAX_CABLES],
+    /// Per cable: the reel-in deficit of the last recovery cycle it did not vote in (taut), m
+    /// (NaN before one).
+    taut_deficit_m: [f64; MAX_CABLES],
     ref_n: [f64; MAX_CABLES],
     dev_n: [f64; MAX_CABLES],
     has_ref: bool,
@@ -306,6 +318,7 @@ impl Default for Detector {
             has_prev: false,
             votes: [0; MAX_CABLES],
             deficit_start_m: [f64::NAN; MAX_CABLES],
+            taut_deficit_m: [f64::NAN; MAX_CABLES],
             ref_n: [0.0; MAX_CABLES],
             dev_n: [0.0; MAX_CABLES],
             has_ref: false,
@@ -333,6 +346,16 @@ pub(crate) struct DetectInput<'a> {
     /// switches to the commanded torques is not a second break; shortened to
     /// [`SETTLED_RECOVERY_DEBOUNCE_CYCLES`] when the reel-in deficit confirms the break).
     pub debounce_cycles: u32,
+    /// Per cable: how far (m) the reel-in deficit of a voting cable must exceed its value when
+    /// the cable was last taut (its last non-voting recovery cycle) to confirm a second break,
+    /// on top of the growth [`REEL_IN_GROWTH_M`] (rigid bodies: twice the stretch at the upper
+    /// tension bound, `2 tension_max_n L / EA`). A slack intact cable's deficit grows too
+    /// while the motion or its drum takes up the slack, but it is taut again (and stops voting)
+    /// before its deficit passes the taut value; the deficit is measured against the pose
+    /// fitted to the other cables' unstretched lengths, so the taut value drifts with their
+    /// stretch, by up to about their stretch range. A broken cable's drum winds in without
+    /// bound. 0 where the growth alone confirms (point masses).
+    pub reel_in_allowance_m: &'a [f64; MAX_CABLES],
 }
 
 impl Detector {
@@ -524,7 +547,20 @@ impl Detector {
             if self.votes[i] == 1 {
                 self.deficit_start_m[i] = deficit.unwrap_or(f64::NAN);
             }
+            if let (0, Some(def)) = (self.votes[i], deficit) {
+                self.taut_deficit_m[i] = def;
+            }
             let (debounce, confirmed) = match deficit {
+                Some(def) if d.reel_in_allowance_m[i] > 0.0 => (
+                    RIGID_SECOND_BREAK_DEBOUNCE_CYCLES,
+                    def - self.deficit_start_m[i] > REEL_IN_GROWTH_M
+                        && def
+                            > if self.taut_deficit_m[i].is_finite() {
+                                self.taut_deficit_m[i]
+                            } else {
+                                self.deficit_start_m[i]
+                            } + d.reel_in_allowance_m[i],
+                ),
                 Some(def) => (
                     d.debounce_cycles.min(SETTLED_RECOVERY_DEBOUNCE_CYCLES),
                     def - self.deficit_start_m[i] > REEL_IN_GROWTH_M,

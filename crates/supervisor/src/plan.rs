@@ -340,6 +340,41 @@ pub fn hold_margin_pose(
     margin
 }
 
+/// `true` when the cables in `healthy` can hold the platform still at the pose `x` (first
+/// dof entries) with every tension at least `frac` of its range away from both of its
+/// `bounds`: the static wrench (the weight) distributed exactly (cdpr-model's distribution,
+/// exact whenever a solution exists) within the bounds shrunk by `frac` of the range. Unlike
+/// [`hold_margin_pose`] (the margin of one particular distribution, 0 as soon as that
+/// distribution puts a cable at a bound) this is a property of the pose: some tension vector
+/// with that margin exists. Uses the kernel's planning kinematics. Allocation-free.
+pub fn holds_with_margin(
+    kernel: &mut Kernel,
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+    x: &[f64; MAX_DOF],
+    frac: f64,
+) -> bool {
+    let n = kernel.dof();
+    let m = robot.n_cables;
+    if !matches!(kernel.kin_plan.update(&x[..n]), Ok(IkStatus::Regular)) {
+        return false;
+    }
+    let mut shrunk = *bounds;
+    for i in 0..m {
+        let pad = frac.clamp(0.0, 0.49) * (bounds.hi_n[i] - bounds.lo_n[i]).max(0.0);
+        shrunk.lo_n[i] = bounds.lo_n[i] + pad;
+        shrunk.hi_n[i] = bounds.hi_n[i] - pad;
+    }
+    let f = -Vector3::from(robot.gravity_in_world_m_s2) * robot.mass_kg;
+    let mut w = [0.0; MAX_DOF];
+    let pd = robot.point_dim().min(n);
+    w[..pd].copy_from_slice(&f.as_slice()[..pd]);
+    let mut tau = [0.0; MAX_CABLES];
+    let Kernel { kin_plan, dist, .. } = kernel;
+    distribute_at(dist, kin_plan, healthy, &shrunk, &w[..n], &mut tau[..m])
+}
+
 /// Clamps `p` into the collision box shrunk by `inset` (m) on every side of the motion space.
 pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) -> Vector3<f64> {
     let mut q = *p;
