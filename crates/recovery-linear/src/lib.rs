@@ -9,7 +9,11 @@
 //! and held in static equilibrium inside the residual workspace. Off-line
 //! ([`offline`], [`sectors`], [`motion_law`]): residual workspace, safe point of
 //! maximum capacity margin, the sector tables of 4.2.1 (JSON stamped with the
-//! config hash) and the polynomial law of 4.2.3.
+//! config hash; planar and, by elevation bands, spatial) and the polynomial law of
+//! 4.2.3. With a table attached ([`LinearRecovery::attach_sector_table`]) the
+//! recovery lands: after braking, the rest-to-rest law of 4.2.3 inside the table's
+//! bounds flies to the safe point and the hold keeps it there (Fig. 4.2 flow; see
+//! [`LandingStatus`]).
 //!
 //! Real-time boundary: [`LinearRecovery::new`] allocates; [`LinearRecovery::step`],
 //! [`BoxLp::solve_with`] and [`StraightLaw::sample`] do not allocate, lock or panic

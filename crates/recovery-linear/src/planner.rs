@@ -12,6 +12,14 @@
 //!    workspace and the minimum force along `d` (towards the safe point) outside.
 //! 4. **Hold**: below the rest speed inside the residual workspace, a feasible
 //!    tension distribution (wec-zonotope) for a small PD demand around the rest point.
+//! 5. **Landing** (with a sector table attached): at the hold after braking, the
+//!    rest-to-rest law of 4.2.3 along the ray to the safe point inside the table's
+//!    bounds ([`crate::plan_landing_law`]), tracked with the hold gains, then the
+//!    hold at the safe point; out of reach: the nearest point of the ray a law reaches,
+//!    with the reason ([`LandingStatus::ShortOfSafePoint`]). Deviation from 4.2.3: the
+//!    thesis plans the law at the end of the connecting path with its radial speed;
+//!    here it starts at rest after the on-line braking of 6.2 (the law is then linear
+//!    in `1/T^2` and planned in one pass, allocation-free, in the cycle the hold starts).
 //!
 //! Every commanded tension lies in `[tau_min, min(tau_max, cap)]`; broken cables
 //! are commanded exactly 0. After [`LinearRecovery::new`], `step` does not

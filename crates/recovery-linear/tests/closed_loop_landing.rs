@@ -638,3 +638,51 @@ fn prototype_thesis_tests_a_to_d() {
         }
     }
 }
+
+/// The spatial cube of 4.3.3: cable D cut at 60 % of the line (0.4, -0.8, -0.5) ->
+/// (1.7, -1, -1.6) m flown in T = 1 s at constant velocity, the safe point of 4.3.3
+/// (x_S = 1 - sqrt3/3, y_S = -1 + sqrt3/3, z = -1.169 m; anchor D at (a, -a, 0), not the
+/// printed (a, a, 0): see the config). The thesis stops where braking ends ("the end
+/// effector will not stop exactly in the Safe Point", 4.3.2) and prints no times; here
+/// the landing law then flies to the SP.
+#[test]
+fn spatial_cube_thesis_failure_lands_at_the_safe_point() {
+    let robot = config("spatial_cube_4");
+    let sp: [f64; 3] = robot.safe_points()[0].position_in_world.into();
+    let settings = settings_for(&robot, sp);
+    let tab = table(&robot, 3, &settings);
+    let case = Case {
+        robot: &robot,
+        broken: 3,
+        settings,
+        table: &tab,
+    };
+    let (xi, xf) = ([0.4, -0.8, -0.5], [1.7, -1.0, -1.6]);
+    let x0: Vec<f64> = (0..3).map(|k| xi[k] + 0.6 * (xf[k] - xi[k])).collect();
+    let v0: Vec<f64> = (0..3).map(|k| xf[k] - xi[k]).collect();
+    let o = fly(&case, &x0, &v0, 20.0);
+    println!(
+        "\n4.3.3 cube, D cut at 60 % T: first phase {:?}, CP cycles {}, braking ends {:.3} s, landing law {:.3} s, at rest {:?} s, final distance {:.3} mm, margins N: cmd {:.2}, planned ID {:.2}, flown ID {:.2} (landing {:.2}), left the box {}",
+        o.first_phase,
+        o.cp_cycles,
+        o.brake_end_s,
+        o.landing_duration_s,
+        o.time_to_rest_s,
+        o.end_distance_m * 1e3,
+        o.cmd_margin_n,
+        o.planned_margin_n,
+        o.flown_margin_n,
+        o.flown_margin_landing_n,
+        o.left_box
+    );
+    assert!(
+        o.cp_cycles > 0,
+        "4.3.3: the failure needs a connecting path"
+    );
+    assert_eq!(o.landing, LandingStatus::AtSafePoint, "{o:?}");
+    assert!(
+        o.held && o.end_speed_m_s < 1e-3 && o.end_distance_m < 5e-3,
+        "{o:?}"
+    );
+    assert!(o.planned_margin_n >= 0.0, "{o:?}");
+}
