@@ -147,7 +147,7 @@ fn point_dim(robot: &Robot) -> usize {
 }
 
 /// Static tensions at `p` (identity orientation) when every one lies in
-/// `[tau_min, tau_max - 10 % of the range]`.
+/// `[tau_min, tau_max - 10 % of the range]` and none is slack.
 fn feasible_at(robot: &Robot, ik: &mut Kinematics, p: &[f64; 3]) -> Option<[f64; MAX_CABLES]> {
     let pose = pose_of(robot.motion(), p, &[0.0; 3]);
     let eq = static_equilibrium(robot, ik, &pose[..robot.dof()]).ok()?;
@@ -159,8 +159,11 @@ fn feasible_at(robot: &Robot, ik: &mut Kinematics, p: &[f64; 3]) -> Option<[f64;
         .iter()
         .enumerate()
         .all(|(i, c)| {
+            // the distribution may put a cable exactly on its lower bound: allowed, but not
+            // slack (the drive refuses to start a slack cable)
             let t = eq.tension_n[i];
-            t > c.tension_min_n.max(SLACK_N)
+            t >= c.tension_min_n - 1e-9 * c.tension_max_n
+                && t > SLACK_N
                 && t <= c.tension_max_n - 0.1 * (c.tension_max_n - c.tension_min_n)
         })
         .then_some(eq.tension_n)
