@@ -6,9 +6,13 @@
 
 use cdpr_model::Robot;
 use cdpr_model::lp::BoundedSimplex;
-use criterion::{Criterion, criterion_group, criterion_main};
+use cdpr_model::sim::{SimParams, Simulator};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use recovery_linear::reference::clarabel_solve;
-use recovery_linear::{LinearRecovery, Phase, PlatformState, RecoverySettings};
+use recovery_linear::{
+    ConnectingPathMethod, LandingStatus, LinearRecovery, Phase, PlatformState, RecoverySettings,
+    ScenarioAnalyzer, SectorTable,
+};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -137,7 +141,100 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(sl.step(black_box(&sl_state), &mut tau).unwrap()))
         });
     }
+    landing_benches(&mut g);
     g.finish();
+}
+
+/// Snapshots of a planner with a sector table (n = dof suspended robots) before the cycle
+/// that ends braking (hold entry, landing search, first cycle of the law) and in the
+/// landing law, taken from a closed loop on cdpr-model's simulator
+/// (ideal tension sources), with the state of the next cycle.
+fn landing_snapshots(
+    name: &str,
+    broken: usize,
+    x0: &[f64],
+    v0: &[f64],
+) -> [(LinearRecovery, PlatformState); 2] {
+    let r = robot(name);
+    let planar = r.motion().is_planar();
+    let mut an = ScenarioAnalyzer::new(&r, &[broken], None).unwrap();
+    let sp = an
+        .safe_point_with_clearance(if planar { 15 } else { 7 }, 0.2)
+        .unwrap()
+        .position_in_world_m;
+    let mut s = RecoverySettings::new(sp);
+    if planar {
+        s.method = ConnectingPathMethod::QuadrantRule { v_max_m_s: 1.5 };
+        s.radial_force_max_n = Some(5.0);
+    }
+    let table = if planar {
+        SectorTable::compute(&r, &[broken], &s, 72, 1, 0.01).unwrap()
+    } else {
+        SectorTable::compute(&r, &[broken], &s, 24, 1, 0.025).unwrap()
+    };
+    let mut planner = LinearRecovery::new(&r, &[broken], s).unwrap();
+    planner.attach_sector_table(table).unwrap();
+    let (dof, m) = (r.dof(), r.n_cables());
+    let mut sim = Simulator::new(&r, x0, v0, &vec![1.0; m], SimParams::default()).unwrap();
+    sim.cut_cable(broken).unwrap();
+    let (mut x, mut v, mut tau) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; m]);
+    let (mut start, mut flying) = (None, None);
+    for _ in 0..20_000 {
+        sim.pose(&mut x).unwrap();
+        sim.twist(&mut v).unwrap();
+        let st = PlatformState::from_slices(&x, &v).unwrap();
+        if start.is_some() {
+            flying = Some((planner.clone(), st));
+            break;
+        }
+        let before = planner.clone();
+        planner.step(&st, &mut tau).unwrap();
+        if matches!(planner.report().landing, LandingStatus::Flying { .. }) {
+            // the cycle that ended braking: hold entry, the landing search and the law's
+            // first cycle
+            start = Some((before, st));
+        }
+        sim.set_ideal_tensions(Some(&tau)).unwrap();
+        sim.run_steps(10);
+    }
+    [start.unwrap(), flying.unwrap()]
+}
+
+/// The per-cycle step with landing: the cycle that ends braking (static check, hold entry,
+/// the search's first target, i.e. the law planned in one pass over the table, and the
+/// law's first cycle) and one cycle of the landing law (`Flying`); the planner is cloned per iteration outside the
+/// timing, and dropped outside it too (the law advances every step); one clone per
+/// iteration (`PerIteration`), so the step runs on a freshly written, cache-warm copy.
+fn landing_benches(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>) {
+    for (label, name, broken, x0, v0) in [
+        (
+            "2x3",
+            "prototype_2dof",
+            2,
+            vec![0.55, 0.55],
+            vec![0.45, -0.25],
+        ),
+        (
+            "3x4",
+            "spatial_cube_4",
+            3,
+            vec![1.18, -0.92, -1.16],
+            vec![0.3, -0.1, -0.2],
+        ),
+    ] {
+        let m = robot(name).n_cables();
+        let [start, flying] = landing_snapshots(name, broken, &x0, &v0);
+        for (phase, (pl, st)) in [("landing_start", start), ("landing_law", flying)] {
+            let mut tau = vec![0.0; m];
+            g.bench_function(format!("step_{phase}/{label}"), |b| {
+                b.iter_batched_ref(
+                    || pl.clone(),
+                    |p| black_box(p.step(black_box(&st), &mut tau).unwrap()),
+                    BatchSize::PerIteration,
+                )
+            });
+        }
+    }
 }
 
 criterion_group!(benches, bench);

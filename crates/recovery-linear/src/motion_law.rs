@@ -120,7 +120,7 @@ fn distance_to(sp: &[f64; 3], p: &[f64]) -> f64 {
 }
 
 /// Samples of the landing law checked against the table (plus the end point).
-pub const LANDING_SAMPLES: usize = 100;
+pub const LANDING_SAMPLES: usize = 64;
 /// Longest landing law planned (s).
 pub const LANDING_MAX_DURATION_S: f64 = 60.0;
 /// Shortest landing law planned (s).

@@ -37,6 +37,7 @@ use crate::{MAX_CABLES, MAX_DOF};
 use cdpr_model::lp::BoundedSimplex;
 use cdpr_model::{MotionType, Robot};
 use nalgebra::Vector3;
+use std::sync::Arc;
 use wec_zonotope::{DistributionStatus, TensionDistributor};
 
 /// Platform state: generalised pose and velocity (`dof` entries used; see the
@@ -127,7 +128,8 @@ pub enum LandingStatus {
 /// Landing state (the attached table and the law in flight).
 #[derive(Debug, Clone)]
 struct Landing {
-    table: SectorTable,
+    /// Shared: cloning a planner does not copy the table.
+    table: Arc<SectorTable>,
     status: LandingStatus,
     /// Law in flight (valid in [`Mode::Land`]).
     law: StraightLaw,
@@ -346,6 +348,15 @@ impl LinearRecovery {
     /// ([`RecoveryError::ScenarioMismatch`]), this safe point and this tension cap
     /// ([`RecoveryError::TableMismatch`]). Start-up only (moves the table in).
     pub fn attach_sector_table(&mut self, table: SectorTable) -> Result<(), RecoveryError> {
+        self.attach_shared_sector_table(Arc::new(table))
+    }
+
+    /// [`Self::attach_sector_table`] with a shared table (planners of the same scenario,
+    /// or clones of one, read the same table). Start-up only.
+    pub fn attach_shared_sector_table(
+        &mut self,
+        table: Arc<SectorTable>,
+    ) -> Result<(), RecoveryError> {
         if table.format != crate::sectors::SECTOR_TABLE_FORMAT {
             return Err(RecoveryError::TableFormat {
                 found: table.format,
@@ -404,7 +415,7 @@ impl LinearRecovery {
     /// The attached sector table, if any.
     #[must_use]
     pub fn sector_table(&self) -> Option<&SectorTable> {
-        self.landing.as_ref().map(|l| &l.table)
+        self.landing.as_ref().map(|l| l.table.as_ref())
     }
 
     /// The landing law in flight or last flown, with the unit vector from the safe point
