@@ -190,10 +190,17 @@ enum Cmd {
         /// At most this many MCAP flight logs of runs failing an endpoint with the guard.
         #[arg(long, default_value_t = 10)]
         max_mcap: usize,
+        /// Exit with an error (status 2) when the guard raised a false alarm or a cut was not
+        /// named with the right cable (a CI gate).
+        #[arg(long)]
+        strict: bool,
     },
 }
 
-fn rand_campaign_cmd(args: &rand_campaign::RandCampaignArgs) -> Result<(), GuardError> {
+fn rand_campaign_cmd(
+    args: &rand_campaign::RandCampaignArgs,
+    strict: bool,
+) -> Result<(), GuardError> {
     let rep = rand_campaign::run_campaign(args)?;
     let js = to_json(&rep, "campaign report")?;
     write_file(&args.out.join("campaign.json"), &js)?;
@@ -207,6 +214,17 @@ fn rand_campaign_cmd(args: &rand_campaign::RandCampaignArgs) -> Result<(), Guard
         rep.seed
     );
     println!("{md}");
+    if strict {
+        let (fa, missed) = rand_campaign::strict_failures(&rep);
+        if fa > 0 || missed > 0 {
+            return Err(err(
+                "campaign",
+                format!(
+                    "--strict: {fa} false alarms, {missed} cuts not named with the right cable"
+                ),
+            ));
+        }
+    }
     Ok(())
 }
 
@@ -358,6 +376,7 @@ fn main() -> ExitCode {
             measure_tension,
             quiet,
             max_mcap,
+            strict,
         } => faults
             .iter()
             .map(|f| {
@@ -370,22 +389,25 @@ fn main() -> ExitCode {
             })
             .collect::<Result<Vec<_>, _>>()
             .and_then(|faults| {
-                rand_campaign_cmd(&rand_campaign::RandCampaignArgs {
-                    robot,
-                    runs,
-                    seed,
-                    faults,
-                    jobs,
-                    out,
-                    duration_s,
-                    v_max_m_s,
-                    base_scenario,
-                    mismatch,
-                    no_mismatch,
-                    measure_tension,
-                    quiet,
-                    max_mcap,
-                })
+                rand_campaign_cmd(
+                    &rand_campaign::RandCampaignArgs {
+                        robot,
+                        runs,
+                        seed,
+                        faults,
+                        jobs,
+                        out,
+                        duration_s,
+                        v_max_m_s,
+                        base_scenario,
+                        mismatch,
+                        no_mismatch,
+                        measure_tension,
+                        quiet,
+                        max_mcap,
+                    },
+                    strict,
+                )
             }),
     };
     match r {

@@ -160,3 +160,20 @@ fn unknown_fault_class_is_refused() {
     assert!(!ok);
     assert!(stderr.contains("unknown fault class"), "{stderr}");
 }
+
+/// `--strict` passes on fault-free flights of the nominal plant (no false alarm: the
+/// lockstep campaign's SUP-REQ-007 evidence) and reports the gate in its exit status.
+#[test]
+fn strict_gate_passes_fault_free_nominal_flights() {
+    let out = std::env::temp_dir().join(format!("rand-campaign-strict-{}", std::process::id()));
+    let (ok, stdout, stderr) = campaign(&out, &["--faults", "none", "--no-mismatch", "--strict"]);
+    assert!(ok, "stdout {stdout}\nstderr {stderr}");
+    let rep = report(&out);
+    assert_eq!(rep["false_alarms"]["count"], 0);
+    // the zero ranges drew the identity plant in every run
+    for r in rep["per_run"].as_array().unwrap() {
+        assert_eq!(r["draw"]["mismatch"]["mass_scale"], 1.0);
+        assert_eq!(r["draw"]["mismatch"]["sensor_delay"], false);
+    }
+    std::fs::remove_dir_all(&out).ok();
+}

@@ -608,3 +608,13 @@ pub fn class_counts(rep: &Report) -> BTreeMap<&'static str, u64> {
     }
     m
 }
+
+/// `(false alarms, cut runs whose cut the guard did not name with the right cable)`.
+pub fn strict_failures(rep: &Report) -> (u64, u64) {
+    let missed = rep
+        .per_run
+        .iter()
+        .filter(|r| r.draw.class == FaultClass::Cut && !r.guard.right_cable)
+        .count() as u64;
+    (rep.false_alarms.count, missed)
+}
