@@ -206,9 +206,12 @@ impl TensionDistributor {
         // the last closed-form solution again (a failed closed form leaves `tau` untouched).
         let mut last_fixed: Option<(usize, f64)> = None;
         loop {
-            if n_free < n || !closed_form(s, n, m, &free, &lo, &hi, &b, &mut tau) {
+            if n_free < n {
                 break;
             }
+            let Some(lambda_min_lb) = closed_form(s, n, m, &free, &lo, &hi, &b, &mut tau) else {
+                break;
+            };
             have_eq = true;
             // most violating free cable
             let mut worst = None;
@@ -236,6 +239,23 @@ impl TensionDistributor {
                     iterations,
                 });
             };
+            if iterations == 0
+                && n_free == n
+                && square_infeasible(s, n, m, &lo, &hi, &b, &tau, worst_v, lambda_min_lb)
+            {
+                // As many active cables as wrench components: the closed form is the one
+                // solution of the equality, outside the bounds by more than the exact
+                // fallback's tolerance can absorb, so the fallback would prove infeasibility:
+                // the same answer (tensions, status, method, count) without the simplex.
+                for k in 0..m {
+                    tau_out[k] = tau[k].clamp(lo[k], hi[k]);
+                }
+                return Ok(DistributionResult {
+                    status: DistributionStatus::Infeasible,
+                    method: DistributionMethod::ExactFallback,
+                    iterations: 1,
+                });
+            }
             last_fixed = Some((i, tau[i]));
             tau[i] = tau[i].clamp(lo[i], hi[i]);
             free[i] = false;
@@ -302,9 +322,11 @@ impl TensionDistributor {
 
 /// Closed form on the free cables: `tau_A = tau_m + S_A^T (S_A S_A^T)^-1 (w' - S_A tau_m)`,
 /// with the other cables at their current (bound, or 0 for inactive) values in `tau`; `s`
-/// column-major n x m. False if `S_A S_A^T` is numerically singular (an LDL^T pivot, i.e. a
-/// squared Cholesky pivot, at most `1e-13` times its trace). Dispatches to a fixed-size
-/// kernel per n (1..=MAX_DOF).
+/// column-major n x m. `None` if `S_A S_A^T` is numerically singular (an LDL^T pivot, i.e. a
+/// squared Cholesky pivot, at most `1e-13` times its trace), else a lower bound on its
+/// smallest eigenvalue: `det / trace^(n-1)` (the determinant is the product of the pivots,
+/// every other eigenvalue is at most the trace). Dispatches to a fixed-size kernel per n
+/// (1..=MAX_DOF).
 #[allow(clippy::too_many_arguments)]
 fn closed_form(
     s: &[f64],
@@ -315,7 +337,7 @@ fn closed_form(
     hi: &[f64; MAX_CABLES],
     b: &[f64; MAX_DOF],
     tau: &mut [f64; MAX_CABLES],
-) -> bool {
+) -> Option<f64> {
     match n {
         1 => closed_form_n::<1>(s, m, free, lo, hi, b, tau),
         2 => closed_form_n::<2>(s, m, free, lo, hi, b, tau),
@@ -323,13 +345,13 @@ fn closed_form(
         4 => closed_form_n::<4>(s, m, free, lo, hi, b, tau),
         5 => closed_form_n::<5>(s, m, free, lo, hi, b, tau),
         6 => closed_form_n::<6>(s, m, free, lo, hi, b, tau),
-        _ => false,
+        _ => None,
     }
 }
 
 /// [`closed_form`] for `N` wrench components: the Gram matrix `S_A S_A^T` (N x N, lower
 /// triangle), its LDL^T factors and the triangular solves on fixed-size arrays (unrolled by
-/// the compiler). False also when `s` is shorter than `N * m`.
+/// the compiler). `None` also when `s` is shorter than `N * m`.
 fn closed_form_n<const N: usize>(
     s: &[f64],
     m: usize,
@@ -338,11 +360,11 @@ fn closed_form_n<const N: usize>(
     hi: &[f64; MAX_CABLES],
     b: &[f64; MAX_DOF],
     tau: &mut [f64; MAX_CABLES],
-) -> bool {
+) -> Option<f64> {
     let (cols, _) = s.as_chunks::<N>();
     let m = m.min(MAX_CABLES);
     if cols.len() < m {
-        return false;
+        return None;
     }
     let cols = &cols[..m];
     let mut r = [0.0; N];
@@ -374,6 +396,7 @@ fn closed_form_n<const N: usize>(
     }
     let mut e = [[0.0; N]; N];
     let mut inv_d = [0.0; N];
+    let mut det = 1.0;
     for a in 0..N {
         for c in 0..a {
             let mut v = g[a][c];
@@ -388,9 +411,10 @@ fn closed_form_n<const N: usize>(
             d -= e[a][k] * g[a][k];
         }
         if d.is_nan() || d <= 1e-13 * trace {
-            return false;
+            return None;
         }
         inv_d[a] = 1.0 / d;
+        det *= d;
     }
     // y = G^-1 r: L z = r, then L^T y = D^-1 z
     let mut y = [0.0; N];
@@ -417,7 +441,46 @@ fn closed_form_n<const N: usize>(
             tau[i] = v;
         }
     }
-    true
+    Some(det / trace.powi(N as i32 - 1))
+}
+
+/// Whether the phase-1 simplex of the exact fallback would find the square problem (as many
+/// free cables as wrench components, the others at 0) infeasible, proved from its closed
+/// form `tau` (the one solution of the equality in exact arithmetic), which leaves a bound by
+/// `violation` N: every `x` in the box is at least `violation` from the true solution `x*`
+/// and `|tau - x*| <= rho / sigma` (`rho = |b - S tau|`, `sigma^2 >= lambda_min_lb`, the
+/// smallest eigenvalue of `S_A S_A^T`), so `|b - S x|_1 >= |b - S x|_2 >= sigma violation -
+/// rho`. True when that exceeds ten times the simplex's feasibility tolerance (`1e-10` times
+/// the largest of 1, `|b|` and `|S_ij| max(|lo_j|, |hi_j|)`); false leaves the decision to the
+/// simplex.
+#[allow(clippy::too_many_arguments)]
+fn square_infeasible(
+    s: &[f64],
+    n: usize,
+    m: usize,
+    lo: &[f64; MAX_CABLES],
+    hi: &[f64; MAX_CABLES],
+    b: &[f64; MAX_DOF],
+    tau: &[f64; MAX_CABLES],
+    violation: f64,
+    lambda_min_lb: f64,
+) -> bool {
+    let mut scale = 1.0_f64;
+    let mut r = [0.0; MAX_DOF];
+    for k in 0..n {
+        scale = scale.max(b[k].abs());
+        r[k] = b[k];
+    }
+    for (i, col) in s.chunks_exact(n).take(m).enumerate() {
+        let bound = lo[i].abs().max(hi[i].abs());
+        for k in 0..n {
+            scale = scale.max(col[k].abs() * bound);
+            r[k] -= col[k] * tau[i];
+        }
+    }
+    let rho = r[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+    let sigma_lb = lambda_min_lb.max(0.0).sqrt();
+    sigma_lb * violation - rho > 1e-9 * scale
 }
 
 /// Tensions `tau` (length m, N) with `S tau = w` and `tau_min <= tau <= tau_max` (the

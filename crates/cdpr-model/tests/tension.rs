@@ -310,3 +310,132 @@ fn closed_form_matches_the_pseudo_inverse_for_every_size() {
     println!("closed form vs pseudo-inverse {closed}, improved closed form {improved}");
     assert!(closed > 200 && improved > 20);
 }
+
+/// As many active cables as wrench components (a square `S_A`, e.g. the readiness check of a
+/// redundant robot that has lost a cable): `S_A tau = w` has one solution `x*`, so the problem
+/// is feasible exactly when `x*` is within the bounds. Oracle: `x*` by nalgebra's LU of `S_A`.
+/// Clear cases (x* inside or outside by at least 0.1 N): the status follows `x*`, feasible
+/// tensions are `x*`, infeasible ones are `x*` clamped to the bounds (the closed-form
+/// iterate). Every case, also near-singular draws and solutions a rounding error outside a
+/// bound, gives the status of the bounded simplex on the same feasibility LP (the exact
+/// fallback this decision may skip).
+#[test]
+fn square_systems_follow_the_unique_solution() {
+    use cdpr_model::lp::{BoundedSimplex, LpMatrix, LpProblem, LpStatus, Objective};
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    let (mut clear_in, mut clear_out, mut edge) = (0, 0, 0);
+    for n in 1..=6 {
+        for m in [n, n + 2] {
+            let mut dist = TensionDistributor::new(n, m).unwrap();
+            for case in 0..60 {
+                // active cables: n of the m (the others cut)
+                let mut idx: Vec<usize> = (0..m).collect();
+                for k in (1..m).rev() {
+                    idx.swap(k, rng.random_range(0..=k));
+                }
+                let act = &idx[..n];
+                let mask = act.iter().fold(0u16, |a, &i| a | (1 << i));
+                let mut s: Vec<f64> = (0..n * m).map(|_| rng.random_range(-1.0..1.0)).collect();
+                if case % 6 == 5 && n > 1 {
+                    // near-singular: one active column almost a multiple of another
+                    let (a, b) = (act[0], act[1]);
+                    for r in 0..n {
+                        s[b * n + r] = 0.7 * s[a * n + r] + 1e-7 * rng.random_range(-1.0..1.0);
+                    }
+                }
+                let sa = nalgebra::DMatrix::from_fn(n, n, |r, c| s[act[c] * n + r]);
+                let lo: Vec<f64> = (0..m).map(|_| rng.random_range(1.0..20.0)).collect();
+                let hi: Vec<f64> = lo
+                    .iter()
+                    .map(|l| l + rng.random_range(5.0..100.0))
+                    .collect();
+                // target tensions: inside, clearly outside, or a rounding error outside
+                let kind = case % 3;
+                let mut t0 = vec![0.0; m];
+                for &i in act {
+                    t0[i] = lo[i] + rng.random_range(0.2..0.8) * (hi[i] - lo[i]);
+                }
+                let j = act[rng.random_range(0..n)];
+                match kind {
+                    1 => t0[j] = hi[j] + rng.random_range(0.5..20.0),
+                    2 => t0[j] = lo[j] * (1.0 - 1e-14),
+                    _ => {}
+                }
+                let t0v = nalgebra::DVector::from_iterator(n, act.iter().map(|&i| t0[i]));
+                let w = &sa * &t0v;
+                let mut tau = vec![f64::NAN; m];
+                let r = dist
+                    .distribute_slice(&s, &lo, &hi, w.as_slice(), mask, &mut tau)
+                    .unwrap();
+                // the exact fallback's verdict on the same problem (cut cables boxed at 0)
+                let (lo_b, hi_b): (Vec<f64>, Vec<f64>) = (0..m)
+                    .map(|i| {
+                        if mask & (1 << i) != 0 {
+                            (lo[i], hi[i])
+                        } else {
+                            (0.0, 0.0)
+                        }
+                    })
+                    .unzip();
+                let mut x = vec![0.0; m];
+                let lp = BoundedSimplex::new()
+                    .solve(
+                        &LpProblem {
+                            a: LpMatrix::column_major(&s, n, m).unwrap(),
+                            b: w.as_slice(),
+                            lo: &lo_b,
+                            hi: &hi_b,
+                            objective: Objective::Feasibility,
+                            range: None,
+                        },
+                        &mut x,
+                    )
+                    .unwrap();
+                let lp_feasible = lp.status == LpStatus::Optimal;
+                assert_eq!(
+                    r.status == DistributionStatus::Feasible,
+                    lp_feasible,
+                    "n {n} m {m} case {case}: {r:?} vs the simplex {lp:?}"
+                );
+                for i in 0..m {
+                    if mask & (1 << i) == 0 {
+                        assert_eq!(tau[i], 0.0, "n {n} m {m} case {case}: cut cable {i}");
+                    }
+                }
+                let sv = sa.singular_values();
+                if sv.min() < 1e-3 * sv.max() || kind == 2 {
+                    edge += 1;
+                    continue;
+                }
+                let xs = sa.clone().lu().solve(&w).unwrap();
+                let out = act
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| (lo[i] - xs[k]).max(xs[k] - hi[i]))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                for (k, &i) in act.iter().enumerate() {
+                    let expect = xs[k].clamp(lo[i], hi[i]);
+                    assert!(
+                        (tau[i] - expect).abs() < 1e-7 * (1.0 + hi[i]),
+                        "n {n} m {m} case {case} cable {i}: {} vs {expect}",
+                        tau[i]
+                    );
+                }
+                if out > 0.1 {
+                    clear_out += 1;
+                    assert_eq!(r.status, DistributionStatus::Infeasible, "n {n} m {m}");
+                    assert_eq!(
+                        (r.method, r.iterations),
+                        (DistributionMethod::ExactFallback, 1),
+                        "n {n} m {m} case {case}"
+                    );
+                } else if out < -0.1 {
+                    clear_in += 1;
+                    assert_eq!(r.status, DistributionStatus::Feasible, "n {n} m {m}");
+                }
+            }
+        }
+    }
+    println!("square systems: {clear_in} inside, {clear_out} outside, {edge} edge cases");
+    assert!(clear_in > 100 && clear_out > 100 && edge > 150);
+}
