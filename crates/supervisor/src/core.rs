@@ -47,6 +47,28 @@ pub const ROT_KD_SCALE: f64 = 4.0;
 /// with equal weights the platform tumbles after a cut outside the 7-cable static workspace).
 pub const MOMENT_PRIORITY: f64 = 30.0;
 
+/// Rigid bodies, while a plan runs: time constant of the complementary filter giving the
+/// platform twist the winch velocity damping follows, s. Each cycle the filtered twist takes
+/// `dt / T` of the way to the estimate and then advances by the commanded (achievable)
+/// acceleration over the period; the drum-rate reference is its image through the Jacobian.
+/// Physically: the damping term `k_w (beta_dot_ref - beta_dot)` acts on the drum, between the
+/// motor and the elastic cable. Referenced to the plan's twist (as the drive's nominal
+/// controller does) it is a stiff velocity servo towards the plan that is not part of the
+/// distributed wrench: when the plan is not achievable (a cut outside the static workspace,
+/// clamped wrenches) the platform leaves the plan, the drums keep following it, and cables go
+/// slack or far above their commanded tension (lockstep grid on `ipanema_2`: tumbling, intact
+/// cables slack for hundreds of cycles and declared broken). Referenced to the estimate itself
+/// it damps nothing (the twist estimate comes from the same drum rates, so the drum-cable mode
+/// is in it). The filtered twist is smooth over the drum-cable mode (about 11 Hz on
+/// `ipanema_2`) and follows the platform's achievable motion, so the term damps that mode
+/// while the platform's motion is set by the distributed (bounded) wrench alone. The grid is
+/// insensitive to `T` between 10 and 100 ms. Used on the brake-and-hold branch
+/// (`PlanKind::RigidBrake`); the fallback of a robot left with dof cables or fewer keeps the
+/// plan's twist (no hold exists there: the drums servoed to the braking profile brake harder
+/// than the distributed wrench of a non-redundant cable set alone, `planar_rigid_4` stays in
+/// its box only so).
+pub const TWIST_FILTER_TIME_S: f64 = 0.03;
+
 /// Maximum number of safe points kept by the core.
 pub(crate) const MAX_SAFE_POINTS: usize = 16;
 
@@ -126,6 +148,11 @@ pub struct Supervisor {
     home: [f64; MAX_DOF],
     last_now_ns: u64,
     last_command: Command,
+    /// Rigid bodies, while a plan runs: the platform twist the drum-rate reference of the
+    /// winch damping follows (first dof entries), see [`TWIST_FILTER_TIME_S`].
+    model_twist: [f64; MAX_DOF],
+    /// `false` until `model_twist` is seeded from the estimate (each time a plan starts).
+    model_valid: bool,
 }
 
 impl Supervisor {
@@ -213,6 +240,8 @@ impl Supervisor {
             home: [0.0; MAX_DOF],
             last_now_ns: 0,
             last_command: Command::ZERO,
+            model_twist: [0.0; MAX_DOF],
+            model_valid: false,
         };
         sup.search_hold_poses();
         Ok(sup)
@@ -1212,11 +1241,30 @@ impl Supervisor {
             if ok.is_err() {
                 beta_dd = [0.0; MAX_CABLES];
             }
-            // rigid bodies: the drum rates of the reference twist for the winch velocity damping
+            // rigid bodies: the drum rates of the platform twist the winch velocity damping
+            // follows: in Monitor the estimate's (the reference is the estimate); under the
+            // brake-and-hold plan the twist the platform is expected to have over the next
+            // period, `TWIST_FILTER_TIME_S`; under the fallback (too few cables, no hold) the
+            // plan's braking profile, as before: the drums are servoed to the braking
             let mut beta_d_ref = [0.0; MAX_CABLES];
             let rigid = self.motion.is_rigid();
             if rigid {
-                let xi_ref = reference.twist(self.motion);
+                let mut xi_ref = reference.twist(self.motion);
+                if active_plan && self.plan.kind == PlanKind::RigidBrake {
+                    let dt = self.cfg.cycle_ns as f64 * 1e-9;
+                    if !self.model_valid {
+                        self.model_twist = self.twist;
+                        self.model_valid = true;
+                    }
+                    let alpha = (dt / TWIST_FILTER_TIME_S.max(dt)).min(1.0);
+                    for k in 0..dof {
+                        let m = self.model_twist[k] + alpha * (self.twist[k] - self.model_twist[k]);
+                        xi_ref[k] = m + xi_dot[k] * dt;
+                    }
+                    self.model_twist = xi_ref;
+                } else {
+                    self.model_valid = false;
+                }
                 if self
                     .kernel
                     .jac

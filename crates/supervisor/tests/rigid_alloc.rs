@@ -2,7 +2,7 @@
 //! with readiness (`Monitor`), the rigid braking and hold (`Recovery` / `Hold`,
 //! `PlanKind::RigidBrake`, hold-pose candidates set), the scaled-back and least-squares wrench
 //! (`Counters::wrench_clamps`), the fallback of a robot left with dof cables (`TooFewCables`)
-//! and the safe stop. A per-thread counting allocator counts the allocations made inside
+//! and the safe stop (the drive's node reported dead during a braking). A per-thread counting allocator counts the allocations made inside
 //! `Supervisor::step` only (the plant and the test's controller run outside the count).
 #![allow(unsafe_code)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -58,6 +58,7 @@ fn counted_flight(
     scale: f64,
     cut: usize,
     t_end_s: f64,
+    drive_dead_after_s: Option<f64>,
 ) -> (FlightLog, u64, u64) {
     let r = robot(name);
     let cfg = SupervisorConfig::default();
@@ -80,8 +81,13 @@ fn counted_flight(
         1.0,
         t_end_s,
         |s, i, t, o| {
+            let mut input = *i;
+            if drive_dead_after_s.is_some_and(|d| t as f64 * 1e-9 > d) {
+                // the adapter saw the drive's node die: the safe stop
+                input.drive_alive = false;
+            }
             let before = allocs();
-            s.step(i, t, o);
+            s.step(&input, t, o);
             inside += allocs() - before;
             steps += 1;
         },
@@ -89,8 +95,17 @@ fn counted_flight(
     (log, inside, steps)
 }
 
-/// Robot file, hold candidates set, start pose, flight scale, cut cable, flight end (s).
-type Case = (&'static str, bool, Option<[f64; 6]>, f64, usize, f64);
+/// Robot file, hold candidates set, start pose, flight scale, cut cable, flight end (s), time
+/// after which the drive's node is reported dead (s).
+type Case = (
+    &'static str,
+    bool,
+    Option<[f64; 6]>,
+    f64,
+    usize,
+    f64,
+    Option<f64>,
+);
 
 #[test]
 fn rigid_body_cycles_allocate_nothing_on_every_branch() {
@@ -101,19 +116,29 @@ fn rigid_body_cycles_allocate_nothing_on_every_branch() {
     let cfg = SupervisorConfig::default();
     let r2 = robot("ipanema_2.toml");
     let (start, _) = holdable_pose(&r2, 0, cfg.degraded_margin, 0.15);
-    let cases: [Case; 3] = [
+    let cases: [Case; 4] = [
         // nominal flight, braking, hold
-        ("ipanema_2.toml", false, Some(start), 0.15, 0, 3.0),
-        // violent cut of the 20-3000 N robot: clamps, least squares, candidates, safe stop
-        ("ipanema_8.toml", true, None, 1.0, 0, 2.0),
+        ("ipanema_2.toml", false, Some(start), 0.15, 0, 3.0, None),
+        // violent cut of the 20-3000 N robot: clamps, least squares, candidates
+        ("ipanema_8.toml", true, None, 1.0, 0, 2.0, None),
         // 3 cables left for 3 DOF: the fallback
-        ("planar_rigid_4.toml", false, None, 1.0, 0, 1.6),
+        ("planar_rigid_4.toml", false, None, 1.0, 0, 1.6, None),
+        // the drive's node dies during the braking: the safe stop
+        (
+            "ipanema_2.toml",
+            false,
+            Some(start),
+            0.15,
+            0,
+            1.6,
+            Some(1.3),
+        ),
     ];
     let mut modes: Vec<&str> = Vec::new();
     let mut kinds: Vec<&str> = Vec::new();
     let mut clamps = 0;
-    for (name, candidates, start, scale, cut, t_end) in cases {
-        let (log, inside, steps) = counted_flight(name, candidates, start, scale, cut, t_end);
+    for (name, candidates, start, scale, cut, t_end, dead) in cases {
+        let (log, inside, steps) = counted_flight(name, candidates, start, scale, cut, t_end, dead);
         println!(
             "{name}: {steps} steps, {inside} allocations, modes {:?}, plans {:?}, {} clamps, selection {:?}",
             log.modes,

@@ -207,7 +207,8 @@ fn planar_rigid_4_every_cut_brakes_then_falls_back_with_the_reason() {
         );
         assert!(
             log.worst_box_violation_m <= 0.0,
-            "cable {cut}: left the box"
+            "cable {cut}: left the box by {:.4} m",
+            log.worst_box_violation_m
         );
     }
 }
