@@ -146,7 +146,7 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Snapshots of a planner with a sector table (n = dof suspended robots) before the cycle
-/// that ends braking (hold entry, landing search, first cycle of the law) and in the
+/// of the landing search (static check, the law planned, the hold's tensions) and in the
 /// landing law, taken from a closed loop on cdpr-model's simulator
 /// (ideal tension sources), with the state of the next cycle.
 fn landing_snapshots(
@@ -190,8 +190,8 @@ fn landing_snapshots(
         let before = planner.clone();
         planner.step(&st, &mut tau).unwrap();
         if matches!(planner.report().landing, LandingStatus::Flying { .. }) {
-            // the cycle that ended braking: hold entry, the landing search and the law's
-            // first cycle
+            // the cycle of the landing search: the law planned in one pass over the table,
+            // holding meanwhile (the law starts the next cycle)
             start = Some((before, st));
         }
         sim.set_ideal_tensions(Some(&tau)).unwrap();
@@ -200,9 +200,9 @@ fn landing_snapshots(
     [start.unwrap(), flying.unwrap()]
 }
 
-/// The per-cycle step with landing: the cycle that ends braking (static check, hold entry,
-/// the search's first target, i.e. the law planned in one pass over the table, and the
-/// law's first cycle) and one cycle of the landing law (`Flying`); the planner is cloned per iteration outside the
+/// The per-cycle step with landing: the cycle of the landing search (static check, the
+/// search's first target, i.e. the law planned in one pass over the table, the hold's
+/// tensions) and one cycle of the landing law (`Flying`); the planner is cloned per iteration outside the
 /// timing, and dropped outside it too (the law advances every step); one clone per
 /// iteration (`PerIteration`), so the step runs on a freshly written, cache-warm copy.
 fn landing_benches(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>) {
@@ -224,7 +224,7 @@ fn landing_benches(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement:
     ] {
         let m = robot(name).n_cables();
         let [start, flying] = landing_snapshots(name, broken, &x0, &v0);
-        for (phase, (pl, st)) in [("landing_start", start), ("landing_law", flying)] {
+        for (phase, (pl, st)) in [("landing_search", start), ("landing_law", flying)] {
             let mut tau = vec![0.0; m];
             g.bench_function(format!("step_{phase}/{label}"), |b| {
                 b.iter_batched_ref(

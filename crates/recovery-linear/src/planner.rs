@@ -542,7 +542,9 @@ impl LinearRecovery {
                 self.mode = Mode::Connecting;
             }
         }
+        let mut entered_hold = false;
         if matches!(self.mode, Mode::Straight | Mode::Brake) && speed < rest && inside {
+            entered_hold = true;
             self.mode = Mode::Hold;
             self.hold_point = p;
             if let Some(l) = &mut self.landing
@@ -571,17 +573,30 @@ impl LinearRecovery {
             self.mode = Mode::Straight;
         }
         if self.mode == Mode::Hold {
-            if self
-                .landing
-                .as_ref()
-                .is_some_and(|l| l.status == LandingStatus::Planning)
+            // the search starts the cycle after the hold starts and a law found starts the
+            // cycle after the search (each cycle does one of: braking end, search, law):
+            // holding meanwhile, at rest where the law starts
+            if !entered_hold
+                && self
+                    .landing
+                    .as_ref()
+                    .is_some_and(|l| l.status == LandingStatus::Planning)
             {
                 self.landing_search(&p, &sp);
-                if self.mode == Mode::Land {
-                    return Ok(self.land(&p, &v, &sp, &moment, tensions_out));
+            }
+            let found = self.mode == Mode::Land;
+            self.mode = Mode::Hold;
+            let phase = self.hold(&p, &v, &moment, tensions_out);
+            if found {
+                if self.mode == Mode::Hold {
+                    self.mode = Mode::Land; // the law's t = 0 is the next cycle
+                } else if let Some(l) = &mut self.landing {
+                    // not holdable here after all: braking resumes, the landing is planned
+                    // again at the next hold
+                    l.status = LandingStatus::NotStarted;
                 }
             }
-            return Ok(self.hold(&p, &v, &moment, tensions_out));
+            return Ok(phase);
         }
         // straight line (or the initial braking): along v, or towards the safe point at rest
         let Some(dir) = dir else {
