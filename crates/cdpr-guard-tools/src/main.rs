@@ -190,6 +190,9 @@ enum Cmd {
         /// At most this many MCAP flight logs of runs failing an endpoint with the guard.
         #[arg(long, default_value_t = 10)]
         max_mcap: usize,
+        /// Record every run (up to `--max-mcap`), not only the failing ones.
+        #[arg(long)]
+        mcap_all: bool,
         /// Exit with an error (status 2) when the guard raised a false alarm or a cut was not
         /// named with the right cable (a CI gate).
         #[arg(long)]
@@ -376,6 +379,7 @@ fn main() -> ExitCode {
             measure_tension,
             quiet,
             max_mcap,
+            mcap_all,
             strict,
         } => faults
             .iter()
@@ -405,6 +409,7 @@ fn main() -> ExitCode {
                         measure_tension,
                         quiet,
                         max_mcap,
+                        mcap_all,
                     },
                     strict,
                 )

@@ -16,6 +16,10 @@ fn robot_path(name: &str) -> PathBuf {
 }
 
 fn campaign(out: &std::path::Path, extra: &[&str]) -> (bool, String, String) {
+    campaign_runs(out, "4", extra)
+}
+
+fn campaign_runs(out: &std::path::Path, runs: &str, extra: &[&str]) -> (bool, String, String) {
     let robot = robot_path("prototype_2dof.toml");
     let o = Command::new(env!("CARGO_BIN_EXE_cdpr-guard-tools"))
         .args([
@@ -23,7 +27,7 @@ fn campaign(out: &std::path::Path, extra: &[&str]) -> (bool, String, String) {
             "--robot",
             robot.to_str().unwrap(),
             "--runs",
-            "4",
+            runs,
             "--seed",
             "11",
             "--jobs",
@@ -174,6 +178,30 @@ fn strict_gate_passes_fault_free_nominal_flights() {
     for r in rep["per_run"].as_array().unwrap() {
         assert_eq!(r["draw"]["mismatch"]["mass_scale"], 1.0);
         assert_eq!(r["draw"]["mismatch"]["sensor_delay"], false);
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// `--mcap-all`: every run's guard cycles go into an MCAP flight log that replays bit for bit
+/// through a fresh core (`cdpr_guard::replay::replay_log`) and holds every cycle of the run.
+#[test]
+fn run_logs_replay_bit_for_bit() {
+    let out = std::env::temp_dir().join(format!("rand-campaign-mcap-{}", std::process::id()));
+    let (ok, stdout, stderr) = campaign_runs(
+        &out,
+        "2",
+        &["--faults", "cut", "--mcap-all", "--max-mcap", "2"],
+    );
+    assert!(ok, "stdout {stdout}\nstderr {stderr}");
+    let rep = report(&out);
+    let files = rep["mcap_files"].as_array().unwrap();
+    assert_eq!(files.len(), 2);
+    let robot = cdpr_model::Robot::from_toml_path(robot_path("prototype_2dof.toml")).unwrap();
+    for f in files {
+        let path = out.join(f.as_str().unwrap());
+        let r = cdpr_guard::replay::replay_log(&path, &robot).unwrap();
+        assert!(r.is_exact(), "{}: {:?}", path.display(), r.first_mismatch);
+        assert_eq!(r.cycles, 6000, "6 s at 1 kHz");
     }
     std::fs::remove_dir_all(&out).ok();
 }

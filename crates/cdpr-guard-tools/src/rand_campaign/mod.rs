@@ -107,6 +107,8 @@ pub struct RandCampaignArgs {
     pub quiet: bool,
     /// At most this many MCAP flight logs of runs that fail an endpoint with the guard.
     pub max_mcap: usize,
+    /// Record every run (up to `max_mcap`), not only failing ones.
+    pub mcap_all: bool,
 }
 
 /// Default speed limit of the shipped robots, m/s: `stadium_camera` 9 (issue 14's flights),
@@ -476,8 +478,23 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         .map(|r| r.draw.index)
         .collect();
     let simulated_s = 2.0 * f64::from(args.runs) * args.duration_s;
+    // the logs worth replaying first: lost platforms, false alarms and wrong or missed cuts,
+    // then the rest of the failing runs (effectiveness / bias runs the guard does not name)
+    let mut to_record: Vec<(u8, u32)> = per_run
+        .iter()
+        .filter(|r| args.mcap_all || failing_runs.contains(&r.draw.index))
+        .map(|r| {
+            let g = &r.guard;
+            let severe = g.lost
+                || g.false_alarm
+                || g.wrong_cable
+                || (r.draw.class == FaultClass::Cut && !g.right_cable);
+            (u8::from(!severe), r.draw.index)
+        })
+        .collect();
+    to_record.sort_unstable();
     let mut mcap_files = Vec::new();
-    for &i in failing_runs.iter().take(args.max_mcap) {
+    for &(_, i) in to_record.iter().take(args.max_mcap) {
         let class = args.faults[i as usize % args.faults.len()];
         let name = format!("run-{i:04}-{}.mcap", class.name());
         write_mcap(&set, args, i, class, &args.out.join(&name))?;
