@@ -260,8 +260,15 @@ pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
 /// 6-DOF platform at their bounds, an intact cable commanded at its lower bound goes slack for
 /// tens to hundreds of milliseconds (the drum follows the braking reference, the platform
 /// does not quite), and a slack cable's winch signature is that of a broken one until it is
-/// taut again (lockstep grid on `ipanema_2`: 10 to 60 consecutive votes). Half a second of
-/// votes at ~0 N against a commanded tension of at least its lower bound names it.
+/// taut again. With the winch damping referenced to the platform's achievable motion
+/// (`crate::core::TWIST_FILTER_TIME_S`) the episodes are left only where physics forces them:
+/// a cut far outside the 7-cable static workspace drops the platform faster than a drum
+/// driven at its lower-bound tension reels in (10 N gives 3.2 m/s^2 of cable on `ipanema_2`),
+/// and several lower cables are slack together for 100 to 150 ms; while several are slack the
+/// reel-in deficit (measured against the fit of the other, partly slack, cables) is no longer
+/// a reliable witness (lockstep grid with the recovery debounce of 100 cycles: ten false
+/// second breaks 128 to 142 cycles after the first). Half a second of votes at ~0 N against
+/// a commanded tension of at least its lower bound names a broken cable.
 pub const RIGID_SECOND_BREAK_DEBOUNCE_CYCLES: u32 = 500;
 
 /// Growth of the reel-in deficit (length the other cables' geometry gives a cable minus its

@@ -212,3 +212,69 @@ fn planar_rigid_4_every_cut_brakes_then_falls_back_with_the_reason() {
         );
     }
 }
+
+/// A second cut after the recovery of the first (ipanema_2: cable 0 at 1 s, then each other
+/// cable in turn at 3 s): the first is named within 5 cycles, a second break is declared no
+/// earlier than the second cut and within `SECOND_BREAK_WITHIN_S` of it, and the core goes to
+/// `SafeStop`. The bound: the cut cable's free drum, driven by the motor torque of a commanded
+/// tension of at least its lower bound (10 N), reels in cable at `r^2 tau / I` >= 3.2 m/s^2,
+/// past the cables' elastic stretch range (2 x 200 N x 3 m / 40 kN = 30 mm) within 150 ms;
+/// the core's debounce of a rigid body's second break is half a second. The cable named is
+/// printed, not asserted: in this plant some intact cables of the hold after the first cut
+/// vote (tension estimate below half the lower bound while commanded at it) for hundreds of
+/// cycles, so the perturbation of a second cut can confirm one of them first (cuts of cables
+/// 1, 3 and 6 are declared as 4, 4 and 7); the safe stop is the same.
+#[test]
+fn ipanema_2_second_cut_after_the_first_is_declared_and_stops() {
+    const SECOND_BREAK_WITHIN_S: f64 = 0.6;
+    let name = "ipanema_2.toml";
+    let r = robot(name);
+    let cfg = SupervisorConfig::default();
+    let (first, t1, t2) = (0, 1.0, 3.0);
+    let scale = 0.15;
+    let (start, _) = holdable_pose(&r, first, cfg.degraded_margin, scale);
+    for second in 1..r.n_cables() {
+        let mut sup = Supervisor::new(&r, cfg, &[], RecoveryPlanners::from_robot(&r)).unwrap();
+        let log = common::fly_cuts(
+            &r,
+            &mut sup,
+            Some(start),
+            scale,
+            Some(first),
+            t1,
+            Some((second, t2)),
+            3.8,
+            |s, i, t, o| {
+                s.step(i, t, o);
+            },
+        );
+        assert_detected_in_time(name, first, &log);
+        println!(
+            "second cut {second}: breaks (cycle, cable) {:?}",
+            log.breaks
+        );
+        assert_eq!(
+            log.breaks.len(),
+            2,
+            "second cut {second}: breaks {:?}",
+            log.breaks
+        );
+        let (k2, _) = log.breaks[1];
+        let cut2 = (t2 / 1e-3).round() as usize;
+        assert!(
+            k2 > cut2,
+            "second cut {second}: second break at cycle {k2}, before its cut at {cut2}"
+        );
+        let delay_s = (k2 - cut2) as f64 * 1e-3;
+        assert!(
+            delay_s <= SECOND_BREAK_WITHIN_S,
+            "second cut {second}: declared {delay_s:.3} s after the cut"
+        );
+        assert!(log.safe_stop, "second cut {second}: no safe stop");
+        assert_eq!(
+            log.end.unwrap().status.mode,
+            Mode::SafeStop,
+            "second cut {second}"
+        );
+    }
+}

@@ -236,6 +236,8 @@ pub struct FlightLog {
     pub detected: Option<(usize, usize)>,
     /// Breaks declared before the cut (false alarms).
     pub early_breaks: usize,
+    /// Every break declared: (cycle, cable).
+    pub breaks: Vec<(usize, usize)>,
     /// Largest violation of the degraded bounds by a healthy cable's commanded tension, N
     /// (<= 0: inside), over the cycles after the detection.
     pub worst_bound_violation_n: f64,
@@ -285,6 +287,22 @@ pub fn fly(
     scale: f64,
     cut: Option<usize>,
     t_cut_s: f64,
+    t_end_s: f64,
+    step: impl FnMut(&mut Supervisor, &CycleInput, u64, &mut CycleOutput),
+) -> FlightLog {
+    fly_cuts(robot, sup, start, scale, cut, t_cut_s, None, t_end_s, step)
+}
+
+/// [`fly`] with a second cut: cable `second.0` at `second.1` s (after the first).
+#[allow(clippy::too_many_arguments)]
+pub fn fly_cuts(
+    robot: &Robot,
+    sup: &mut Supervisor,
+    start: Option<[f64; MAX_DOF]>,
+    scale: f64,
+    cut: Option<usize>,
+    t_cut_s: f64,
+    second: Option<(usize, f64)>,
     t_end_s: f64,
     mut step: impl FnMut(&mut Supervisor, &CycleInput, u64, &mut CycleOutput),
 ) -> FlightLog {
@@ -360,6 +378,7 @@ pub fn fly(
         }
         step(sup, &input, s.t_mono_ns, &mut out);
         if let Some(j) = out.events.break_detected {
+            log.breaks.push((k, j));
             if k < cut_cycle || cut.is_none() {
                 log.early_breaks += 1;
             } else if log.detected.is_none() {
@@ -432,6 +451,11 @@ pub fn fly(
         sim.run_steps(sub);
         if Some(k) == cut.map(|_| cut_cycle)
             && let Some(i) = cut
+        {
+            sim.cut_cable(i).unwrap();
+        }
+        if let Some((i, t2)) = second
+            && k == (t2 / period).round() as usize
         {
             sim.cut_cable(i).unwrap();
         }
