@@ -220,10 +220,12 @@ fn planar_rigid_4_every_cut_brakes_then_falls_back_with_the_reason() {
 /// tension of at least its lower bound (10 N), reels in cable at `r^2 tau / I` >= 3.2 m/s^2,
 /// past the cables' elastic stretch range (2 x 200 N x 3 m / 40 kN = 30 mm) within 150 ms;
 /// the core's debounce of a rigid body's second break is half a second. The cable named is
-/// printed, not asserted: in this plant some intact cables of the hold after the first cut
-/// vote (tension estimate below half the lower bound while commanded at it) for hundreds of
-/// cycles, so the perturbation of a second cut can confirm one of them first (cuts of cables
-/// 1, 3 and 6 are declared as 4, 4 and 7); the safe stop is the same.
+/// printed, not asserted: the hold before the second cut is clean (no cable votes), but the
+/// second cut leaves 6 cables for 6 DOF, the platform drops and intact cables go slack; one
+/// whose reel-in check is unavailable (the fit of the other cables, the cut one among them,
+/// fails) is confirmed on the recovery debounce (100 cycles) before the cut cable reaches the
+/// half-second debounce of its reel-in-confirmed vote (cuts of cables 1, 3 and 6 are declared
+/// as 4, 4 and 7); the safe stop is the same.
 #[test]
 fn ipanema_2_second_cut_after_the_first_is_declared_and_stops() {
     const SECOND_BREAK_WITHIN_S: f64 = 0.6;
