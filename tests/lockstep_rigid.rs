@@ -152,6 +152,9 @@ struct Case {
     speed_at_cut: f64,
     omega_at_cut: f64,
     wrench_clamps: u64,
+    /// Wrench clamps counted by the core at the first `Hold` cycle (those after it were
+    /// counted while holding).
+    clamps_at_hold: Option<u64>,
 }
 
 fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
@@ -190,6 +193,7 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         speed_at_cut: 0.0,
         omega_at_cut: 0.0,
         wrench_clamps: 0,
+        clamps_at_hold: None,
     };
     let mut k = 0u64;
     loop {
@@ -229,6 +233,7 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         }
         if matches!(out.status.mode, Mode::Hold(_)) && c.hold_seq.is_none() {
             c.hold_seq = Some(s.seq);
+            c.clamps_at_hold = Some(out.counters.wrench_clamps);
         }
         // the frame the drive receives next cycle
         let f = encode_command(&out.command, 7, k + 1, now, params.config_hash);
@@ -299,9 +304,9 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
     println!(
         "| cable | break s | speed x | v at cut m/s | w at cut rad/s | plan | delay cycles | \
          time to rest s | min tension margin N | end |v| m/s | end |w| rad/s | hold margin N | \
-         wrench clamps | end mode | 2nd break (cable, cycles after) |"
+         wrench clamps | clamps in Hold | end mode | 2nd break (cable, cycles after) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = Vec::new();
     for c in &cases {
         let what = format!(
@@ -320,7 +325,7 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         let detached = [c.cable];
         let margin = hold_margin_at(&robot, c.p, c.theta, &detached);
         println!(
-            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {} |",
+            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {} | {} |",
             c.cable,
             c.break_s,
             c.speed,
@@ -334,6 +339,8 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
             norm(c.omega),
             margin,
             c.wrench_clamps,
+            c.clamps_at_hold
+                .map_or("-".into(), |h| (c.wrench_clamps - h).to_string()),
             c.final_mode.name(),
             c.second.map_or("-".into(), |(b, k)| format!("{b}, {k}"))
         );
