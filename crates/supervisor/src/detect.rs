@@ -268,7 +268,10 @@ pub const SETTLED_RECOVERY_DEBOUNCE_CYCLES: u32 = 10;
 /// reel-in deficit (measured against the fit of the other, partly slack, cables) is no longer
 /// a reliable witness (lockstep grid with the recovery debounce of 100 cycles: ten false
 /// second breaks 128 to 142 cycles after the first). Half a second of votes at ~0 N against
-/// a commanded tension of at least its lower bound names a broken cable.
+/// a commanded tension of at least its lower bound names a broken cable. The same debounce
+/// applies to a vote without the reel-in witness (the fit of the other cables fails, as after
+/// a real second cut, when the cut cable is among them): there a slack intact cable and the
+/// cut one vote alike, and the one that started first is the cut one.
 pub const RIGID_SECOND_BREAK_DEBOUNCE_CYCLES: u32 = 500;
 
 /// Growth of the reel-in deficit (length the other cables' geometry gives a cable minus its
@@ -572,6 +575,13 @@ impl Detector {
                     d.debounce_cycles.min(SETTLED_RECOVERY_DEBOUNCE_CYCLES),
                     def - self.deficit_start_m[i] > REEL_IN_GROWTH_M,
                 ),
+                // elastic cables (rigid bodies) against a commanded tension without the reel-in
+                // witness (the fit of the other cables fails, e.g. a second cut among them):
+                // the tension vote alone does not tell a slack cable from a broken one, only
+                // its persistence does
+                None if commanded.is_some() && d.reel_in_allowance_m[i] > 0.0 => {
+                    (RIGID_SECOND_BREAK_DEBOUNCE_CYCLES, true)
+                }
                 None => (d.debounce_cycles, true),
             };
             if self.votes[i] >= debounce.max(1) && confirmed {

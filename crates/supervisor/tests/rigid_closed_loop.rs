@@ -214,18 +214,15 @@ fn planar_rigid_4_every_cut_brakes_then_falls_back_with_the_reason() {
 }
 
 /// A second cut after the recovery of the first (ipanema_2: cable 0 at 1 s, then each other
-/// cable in turn at 3 s): the first is named within 5 cycles, a second break is declared no
-/// earlier than the second cut and within `SECOND_BREAK_WITHIN_S` of it, and the core goes to
-/// `SafeStop`. The bound: the cut cable's free drum, driven by the motor torque of a commanded
-/// tension of at least its lower bound (10 N), reels in cable at `r^2 tau / I` >= 3.2 m/s^2,
-/// past the cables' elastic stretch range (2 x 200 N x 3 m / 40 kN = 30 mm) within 150 ms;
-/// the core's debounce of a rigid body's second break is half a second. The cable named is
-/// printed, not asserted: the hold before the second cut is clean (no cable votes), but the
-/// second cut leaves 6 cables for 6 DOF, the platform drops and intact cables go slack; one
-/// whose reel-in check is unavailable (the fit of the other cables, the cut one among them,
-/// fails) is confirmed on the recovery debounce (100 cycles) before the cut cable reaches the
-/// half-second debounce of its reel-in-confirmed vote (cuts of cables 1, 3 and 6 are declared
-/// as 4, 4 and 7); the safe stop is the same.
+/// cable in turn at 3 s): the first is named within 5 cycles, the second break is declared,
+/// naming the cable cut, no earlier than its cut and within `SECOND_BREAK_WITHIN_S` of it,
+/// and the core goes to `SafeStop`; no other cable is declared. The bound: the cut cable's
+/// free drum, driven by the motor torque of a commanded tension of at least its lower bound
+/// (10 N), reels in cable at `r^2 tau / I` >= 3.2 m/s^2, past the cables' elastic stretch
+/// range (2 x 200 N x 3 m / 40 kN = 30 mm) within 150 ms; the core's debounce of a rigid
+/// body's second break is half a second. The second cut leaves 6 cables for 6 DOF: the
+/// platform drops and intact cables go slack too, some of them without a reel-in witness (the
+/// fit of the other cables, the cut one among them, fails); they must not be named first.
 #[test]
 fn ipanema_2_second_cut_after_the_first_is_declared_and_stops() {
     const SECOND_BREAK_WITHIN_S: f64 = 0.6;
@@ -261,7 +258,8 @@ fn ipanema_2_second_cut_after_the_first_is_declared_and_stops() {
             "second cut {second}: breaks {:?}",
             log.breaks
         );
-        let (k2, _) = log.breaks[1];
+        let (k2, named) = log.breaks[1];
+        assert_eq!(named, second, "second cut {second}: named {named}");
         let cut2 = (t2 / 1e-3).round() as usize;
         assert!(
             k2 > cut2,
