@@ -41,6 +41,25 @@ pub(crate) const TABLE_STEP_PLANAR_M: f64 = 0.01;
 pub(crate) const TABLE_SECTORS_SPATIAL: usize = 24;
 /// Distance bin of the spatial start-up tables, m.
 pub(crate) const TABLE_STEP_SPATIAL_M: f64 = 0.025;
+/// Most distance bins of a start-up table along the collision box's diagonal (larger robots
+/// get coarser bins: start-up time).
+pub(crate) const TABLE_MAX_BINS: f64 = 150.0;
+
+/// Why a cable has no linear branch ([`LinearBranch::try_build`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearUnavailable {
+    /// Cable index out of range (or more cables than supported).
+    CableIndex,
+    /// The linear strategy is point-mass only.
+    RigidBody,
+    /// No residual static workspace on the grid (no safe point).
+    NoResidualWorkspace,
+    /// The planner rejected the scenario (e.g. fewer than 2 cables left).
+    Planner,
+    /// The start-up sector table did not attach (never expected: it is computed for the
+    /// same robot, scenario, safe point and cap).
+    SectorTable,
+}
 
 /// One failure scenario's linear planner and its safe point.
 #[derive(Debug, Clone)]
@@ -63,16 +82,31 @@ impl LinearBranch {
     /// `tension_cap_n` lowers every remaining cable's upper bound after the failure (the
     /// degraded bounds of the core); `configured` are the robot's configured safe points (m).
     /// Returns `None` when the scenario has no residual workspace on the grid or the planner
-    /// cannot be built (too few cables left): that cable uses the fallback.
+    /// cannot be built (too few cables left): that cable uses the fallback. The reason:
+    /// [`Self::try_build`].
     pub fn build(
         robot: &cdpr_model::Robot,
         failed: usize,
         tension_cap_n: Option<f64>,
         configured: &[[f64; 3]],
     ) -> Option<Self> {
+        Self::try_build(robot, failed, tension_cap_n, configured).ok()
+    }
+
+    /// [`Self::build`] with the reason when there is no linear branch for this cable (for
+    /// the per-strategy log of the selection chain).
+    pub fn try_build(
+        robot: &cdpr_model::Robot,
+        failed: usize,
+        tension_cap_n: Option<f64>,
+        configured: &[[f64; 3]],
+    ) -> Result<Self, LinearUnavailable> {
         let n = robot.n_cables();
-        if failed >= n || n > MAX_CABLES || robot.motion().is_rigid() {
-            return None;
+        if failed >= n || n > MAX_CABLES {
+            return Err(LinearUnavailable::CableIndex);
+        }
+        if robot.motion().is_rigid() {
+            return Err(LinearUnavailable::RigidBody);
         }
         // Suspended and left with as many cables as DOF (the 2-DOF prototype with 2 cables
         // left, the 4-cable spatial cube with 3): the weight is balanced only inside the
@@ -88,11 +122,12 @@ impl LinearBranch {
         } else {
             WORKSPACE_GRID_SPATIAL
         };
-        let mut an = ScenarioAnalyzer::new(robot, &[failed], tension_cap_n).ok()?;
+        let mut an = ScenarioAnalyzer::new(robot, &[failed], tension_cap_n)
+            .map_err(|_| LinearUnavailable::Planner)?;
         let ws = an.residual_workspace(grid);
         let residual_fraction = ws.feasible_fraction();
         if residual_fraction <= 0.0 {
-            return None;
+            return Err(LinearUnavailable::NoResidualWorkspace);
         }
         let mut best: Option<([f64; 3], f64)> = None;
         for sp in configured {
@@ -112,13 +147,14 @@ impl LinearBranch {
             // has its margin maximum at a cable a few cm long (stiff, rings on the drive)
             let sp = if suspended_exact {
                 an.safe_point_with_clearance(grid, SAFE_POINT_ANCHOR_CLEARANCE_M)
-                    .or_else(|| an.safe_point(grid))?
+                    .or_else(|| an.safe_point(grid))
             } else {
-                an.safe_point(grid)?
-            };
+                an.safe_point(grid)
+            }
+            .ok_or(LinearUnavailable::NoResidualWorkspace)?;
             best = Some((sp.position_in_world_m, sp.capacity_margin_n));
         }
-        let (sp, margin) = best?;
+        let (sp, margin) = best.ok_or(LinearUnavailable::NoResidualWorkspace)?;
         let mut set = RecoverySettings::new(sp);
         set.tension_max_after_failure_n = tension_cap_n;
         // the drive servoes tensions with a lag of ~10 ms: a braking time constant of a few
@@ -136,7 +172,8 @@ impl LinearBranch {
             set.radial_force_max_n =
                 Some(0.5 * robot.mass_kg() * robot.gravity_in_world_m_s2().norm());
         }
-        let mut planner = LinearRecovery::new(robot, &[failed], set).ok()?;
+        let mut planner =
+            LinearRecovery::new(robot, &[failed], set).map_err(|_| LinearUnavailable::Planner)?;
         if suspended_exact {
             // start-up fallback when no table file is given: compute the scenario's table now
             // (it matches by construction; were attaching it to fail, the branch is not built
@@ -147,11 +184,16 @@ impl LinearBranch {
             } else {
                 (TABLE_SECTORS_SPATIAL, TABLE_STEP_SPATIAL_M)
             };
+            // at most TABLE_MAX_BINS bins along the box diagonal (a stadium is ~100 m across)
+            let bx = robot.collision_box();
+            let step = step.max((bx.max_in_world - bx.min_in_world).norm() / TABLE_MAX_BINS);
             if let Ok(t) = SectorTable::compute(robot, &[failed], &set, n_sectors, 1, step) {
-                planner.attach_sector_table(t).ok()?;
+                planner
+                    .attach_sector_table(t)
+                    .map_err(|_| LinearUnavailable::SectorTable)?;
             }
         }
-        Some(Self {
+        Ok(Self {
             planner,
             dof: robot.dof(),
             n_cables: n,
