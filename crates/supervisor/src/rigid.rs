@@ -11,9 +11,10 @@
 //! fills it at start-up by [`search_hold_pose`], a pattern search on the static tension
 //! margin from the home pose: the 7-cable static workspace of an 8-cable 6-DOF robot is a thin
 //! region of the pose space, on `ipanema_2` away from the home pose for every cut), else a
-//! pose found by a bounded on-line search (the failure pose, the safe points at the home orientation, poses between the stop
-//! pose and the centroid of the remaining anchors). Robots left with dof cables or fewer get
-//! the best feasible braking and the fallback (alarm). Everything here is allocation-free.
+//! pose found by a bounded on-line search (the failure pose, the safe points at the home
+//! orientation, poses between the stop pose and the centroid of the remaining anchors, the
+//! segment to the home pose). Robots left with dof cables or fewer get the best feasible
+//! braking and the fallback (alarm). Everything here is allocation-free.
 
 use cdpr_model::MotionType;
 use cdpr_model::rotation::{apply_twist, twist_between};
