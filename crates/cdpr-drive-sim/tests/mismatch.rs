@@ -277,3 +277,36 @@ bias_nm = -0.02
     let missing = text.replace("bias_nm = -0.02", "");
     assert!(Scenario::from_toml_str(&missing, "bias", &root().join("configs/scenarios")).is_err());
 }
+
+/// Coulomb winch friction: the free drum of a cut cable under a constant motor torque `T`
+/// follows `I w' = T - F_c - C w` (winch model 2.10 plus the friction, `w > 0` past the
+/// regularisation band), i.e. `w(t) = (T - F_c) / C (1 - exp(-C t / I))`; without friction the
+/// same with `F_c = 0`.
+#[test]
+fn coulomb_friction_slows_a_free_drum_as_the_winch_equation_says() {
+    let sc = Scenario::from_toml_path(root().join("configs/scenarios/prototype_2dof_break.toml"))
+        .unwrap();
+    let robot = Robot::from_toml_path(&sc.robot_path).unwrap();
+    let c = &robot.cables()[0];
+    let (inertia, damping) = (c.winch_inertia_kg_m2, c.winch_damping_nm_s_per_rad);
+    let p0 = sc.waypoints[0].position_in_world_m;
+    let mut ik = cdpr_model::kinematics::Kinematics::new(&robot);
+    let eq = cdpr_model::tension::static_equilibrium(&robot, &mut ik, &p0[..2]).unwrap();
+    let (t_nm, fc_nm, t_s) = (0.02, 0.005, 0.5);
+    for friction in [0.0, fc_nm] {
+        let mut p = Plant::new(&robot, p0, &eq.tension_n, sc.period_s).unwrap();
+        p.set_coulomb_friction(&[friction, 0.0, 0.0]);
+        p.cut_cable(0);
+        let mut torque = p.state().motor_torque_nm;
+        torque[0] = t_nm;
+        for _ in 0..(t_s / sc.period_s).round() as usize {
+            p.step(&torque, sc.period_s);
+        }
+        let want = (t_nm - friction) / damping * (1.0 - (-damping * t_s / inertia).exp());
+        let got = p.state().beta_rate_rad_s[0];
+        assert!(
+            (got - want).abs() < 0.01 * want,
+            "F_c {friction}: {got} vs {want} rad/s"
+        );
+    }
+}

@@ -463,7 +463,8 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         } else {
             f64::NAN
         },
-        fault_free_h: ff.iter().map(|r| r.guard.armed_s).sum::<f64>() / 3600.0,
+        // `+ 0.0`: an empty f64 sum is -0.0
+        fault_free_h: ff.iter().map(|r| r.guard.armed_s).sum::<f64>() / 3600.0 + 0.0,
         fault_free_count: ff.iter().filter(|r| r.guard.false_alarm).count() as u64,
     };
     let failing_runs: Vec<u32> = per_run
