@@ -44,7 +44,8 @@ pub const ROT_KD_SCALE: f64 = 4.0;
 /// (`crate::exec::closest_wrench`): the platform's rotational inertia is small against its
 /// mass times its radius squared, so an unbalanced moment spins it up far faster than an
 /// unbalanced force of the same size over the radius moves it (lockstep grid on `ipanema_2`:
-/// with equal weights the platform tumbles after a cut outside the 7-cable static workspace).
+/// with equal weights the platform tumbles after a cut outside the 7-cable static workspace;
+/// with 10 two of 32 cases still drift at 0.04 m/s in `Hold`; 30 and 100 hold all at rest).
 pub const MOMENT_PRIORITY: f64 = 30.0;
 
 /// Rigid bodies, while a plan runs: time constant of the complementary filter giving the
