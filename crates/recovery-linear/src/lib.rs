@@ -17,7 +17,7 @@
 //!
 //! Real-time boundary: [`LinearRecovery::new`] allocates; [`LinearRecovery::step`],
 //! [`BoxLp::solve_with`] and [`StraightLaw::sample`] do not allocate, lock or panic
-//! (proven by `tests/alloc_free.rs`). [`reference`] (clarabel), [`offline`],
+//! (proven by `tests/alloc_free.rs`). [`reference`](mod@reference) (clarabel), [`offline`],
 //! [`sectors`] allocate.
 //!
 //! ```
