@@ -155,6 +155,9 @@ struct Case {
     /// Wrench clamps counted by the core at the first `Hold` cycle (those after it were
     /// counted while holding).
     clamps_at_hold: Option<u64>,
+    /// Smallest distance of the true position to the collision box's walls from the cut to
+    /// the end, m (negative: outside).
+    min_box_clearance_m: f64,
 }
 
 fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
@@ -194,7 +197,15 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         omega_at_cut: 0.0,
         wrench_clamps: 0,
         clamps_at_hold: None,
+        min_box_clearance_m: f64::INFINITY,
     };
+    let cbox = robot.collision_box();
+    // diagnostics: LOCKSTEP_RIGID_TRACE="cable,break_s,speed" (break time on the shipped
+    // clock) prints the true state of that case every 50 cycles after the cut
+    let trace = std::env::var("LOCKSTEP_RIGID_TRACE").is_ok_and(|v| {
+        let f: Vec<f64> = v.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+        f.len() == 3 && f[0] as usize == cable && f[1] == break_s && f[2] == speed
+    });
     let mut k = 0u64;
     loop {
         let rep = sim.step(cmd.as_ref(), &mut frame);
@@ -237,7 +248,28 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         }
         // the frame the drive receives next cycle
         let f = encode_command(&out.command, 7, k + 1, now, params.config_hash);
+        if cut_done && trace && k % 50 == 0 {
+            println!(
+                "trace cable {cable} cut {cut_s:.2} s: t {:.3} {:?} p {:.3?} v {:.3?} theta {:.3?} \
+                 omega {:.3?} ref {:.3?} clamps {}",
+                rep.t_s,
+                out.status.mode,
+                truth.position_in_world_m,
+                truth.velocity_in_world_m_s,
+                truth.orientation_rad,
+                truth.angular_rate_rad_s,
+                out.reference_m,
+                out.counters.wrench_clamps
+            );
+        }
         if cut_done {
+            for d in 0..3 {
+                let q = truth.position_in_world_m[d];
+                c.min_box_clearance_m = c
+                    .min_box_clearance_m
+                    .min(q - cbox.min_in_world[d])
+                    .min(cbox.max_in_world[d] - q);
+            }
             for (i, cab) in robot.cables().iter().enumerate() {
                 if truth.cuts.iter().any(|x| x.cable == i) {
                     continue;
@@ -304,9 +336,10 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
     println!(
         "| cable | break s | speed x | v at cut m/s | w at cut rad/s | plan | delay cycles | \
          time to rest s | min tension margin N | end |v| m/s | end |w| rad/s | hold margin N | \
-         wrench clamps | clamps in Hold | end mode | 2nd break (cable, cycles after) |"
+         wrench clamps | clamps in Hold | min box clearance m | end mode | \
+         2nd break (cable, cycles after) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = Vec::new();
     for c in &cases {
         let what = format!(
@@ -325,7 +358,7 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         let detached = [c.cable];
         let margin = hold_margin_at(&robot, c.p, c.theta, &detached);
         println!(
-            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {} | {} |",
+            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.3} | {} | {} |",
             c.cable,
             c.break_s,
             c.speed,
@@ -341,6 +374,7 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
             c.wrench_clamps,
             c.clamps_at_hold
                 .map_or("-".into(), |h| (c.wrench_clamps - h).to_string()),
+            c.min_box_clearance_m,
             c.final_mode.name(),
             c.second.map_or("-".into(), |(b, k)| format!("{b}, {k}"))
         );
