@@ -204,7 +204,10 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
     // clock) prints the true state of that case every 50 cycles after the cut
     let trace = std::env::var("LOCKSTEP_RIGID_TRACE").is_ok_and(|v| {
         let f: Vec<f64> = v.split(',').filter_map(|x| x.trim().parse().ok()).collect();
-        f.len() == 3 && f[0] as usize == cable && f[1] == break_s && f[2] == speed
+        f.len() == 3
+            && f[0] as usize == cable
+            && (f[1] - break_s).abs() < 1e-9
+            && (f[2] - speed).abs() < 1e-9
     });
     let mut k = 0u64;
     loop {
@@ -248,7 +251,7 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         }
         // the frame the drive receives next cycle
         let f = encode_command(&out.command, 7, k + 1, now, params.config_hash);
-        if cut_done && trace && k % 50 == 0 {
+        if cut_done && trace && k.is_multiple_of(50) {
             println!(
                 "trace cable {cable} cut {cut_s:.2} s: t {:.3} {:?} p {:.3?} v {:.3?} theta {:.3?} \
                  omega {:.3?} ref {:.3?} clamps {}",
