@@ -10,6 +10,19 @@ use supervisor::{
     SupervisorConfig,
 };
 
+/// Runs a test body on a thread with a 64 MiB stack: a rig holds the supervisor core (its
+/// fixed-capacity workspaces, rigid-body branch included, are several hundred kB) and some
+/// tests clone it beside the rig, more than a test thread's default 2 MiB stack holds in the
+/// optimised debug profile.
+fn on_big_stack(body: fn()) {
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(body)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
 struct Rig {
     sim: DriveSim,
     sup: Supervisor,
@@ -79,6 +92,10 @@ impl Rig {
 
 #[test]
 fn hold_is_latched_and_rearm_never_starts_motion() {
+    on_big_stack(hold_is_latched_and_rearm_never_starts_motion_body);
+}
+
+fn hold_is_latched_and_rearm_never_starts_motion_body() {
     let mut r = Rig::new("planar_square_linear");
     for _ in 0..10 {
         r.cycle(OperatorRequest::None, true);
@@ -106,6 +123,10 @@ fn hold_is_latched_and_rearm_never_starts_motion() {
 
 #[test]
 fn dead_drive_forces_safe_stop_and_arm_needs_a_fresh_sample() {
+    on_big_stack(dead_drive_forces_safe_stop_and_arm_needs_a_fresh_sample_body);
+}
+
+fn dead_drive_forces_safe_stop_and_arm_needs_a_fresh_sample_body() {
     let mut r = Rig::new("planar_square_linear");
     // arming before any sample is refused
     let mut sup2 = r.sup.clone();
@@ -135,6 +156,10 @@ fn dead_drive_forces_safe_stop_and_arm_needs_a_fresh_sample() {
 
 #[test]
 fn new_session_during_recovery_stops() {
+    on_big_stack(new_session_during_recovery_stops_body);
+}
+
+fn new_session_during_recovery_stops_body() {
     let mut r = Rig::new("planar_square_linear");
     for _ in 0..10 {
         r.cycle(OperatorRequest::None, true);
