@@ -154,6 +154,9 @@ pub struct Supervisor {
     model_twist: [f64; MAX_DOF],
     /// `false` until `model_twist` is seeded from the estimate (each time a plan starts).
     model_valid: bool,
+    /// A pending external fault declaration `(cable, at_seq)`, see
+    /// [`Supervisor::declare_external_fault`].
+    external_fault: Option<(usize, u64)>,
 }
 
 impl Supervisor {
@@ -243,6 +246,7 @@ impl Supervisor {
             last_command: Command::ZERO,
             model_twist: [0.0; MAX_DOF],
             model_valid: false,
+            external_fault: None,
         };
         sup.search_hold_poses();
         Ok(sup)
@@ -337,6 +341,41 @@ impl Supervisor {
     /// Adds command / status publish failures observed by the adapter.
     pub fn note_publish_failures(&mut self, n: u64) {
         self.counters.publish_failures = self.counters.publish_failures.saturating_add(n);
+    }
+
+    /// Declares from outside that `cable` is broken from sample `at_seq` on (an oracle told
+    /// the fault at its onset, or an external fault monitor). On the first step whose accepted
+    /// sample has `seq >= at_seq` (and a state estimate), the core takes the break branch for
+    /// `cable` exactly as if its detector had declared it on that cycle: `Monitor` selects and
+    /// starts the recovery (`events.break_detected`, `events.selection`), `Recovery` / `Hold`
+    /// treat it as a second break (safe stop), other modes consume it without effect; a cable
+    /// already known broken is ignored. The
+    /// detector still runs on that cycle (its residuals are published; its own vote is
+    /// superseded by the declaration). A later call replaces a pending declaration. No
+    /// allocation: one `Option` field.
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidParameter`] (field `external_fault.cable`) when `cable` is not
+    /// a cable of the robot; no declaration is stored then.
+    pub fn declare_external_fault(
+        &mut self,
+        cable: usize,
+        at_seq: u64,
+    ) -> Result<(), SupervisorError> {
+        if cable >= self.robot.n_cables {
+            return Err(SupervisorError::InvalidParameter {
+                field: "external_fault.cable",
+                cable: Some(cable),
+                value: cable as f64,
+            });
+        }
+        self.external_fault = Some((cable, at_seq));
+        Ok(())
+    }
+
+    /// The external fault declaration still pending (not yet taken on a cycle), if any.
+    pub fn pending_external_fault(&self) -> Option<(usize, u64)> {
+        self.external_fault
     }
 
     /// The executing plan (kind `None` in nominal flight).
@@ -764,13 +803,22 @@ impl Supervisor {
                 },
                 reel_in_allowance_m: &self.reel_in_allowance_m,
             };
-            let found = self.detector.step(
+            let mut found = self.detector.step(
                 &mut self.kernel,
                 &self.robot,
                 &self.cfg,
                 &d,
                 &mut out.residuals,
             );
+            // an external declaration due on this sample supersedes the detector's vote
+            if let Some((i, at_seq)) = self.external_fault
+                && s.seq >= at_seq
+            {
+                self.external_fault = None;
+                if self.broken & (1u16 << i) == 0 {
+                    found = Some(i);
+                }
+            }
             // (4) mode machine on a break
             if let Some(i) = found {
                 match self.mode {
