@@ -7,8 +7,11 @@
 //! and a fault of its class at a random time of the flight on a random cable: a cut, a loss of
 //! effectiveness (30-80 % of the motor torque reaches the drum: `slip_cable`), a motor torque
 //! bias (+-10-30 % of the cable's static torque at home: `torque_bias`), or none. The same
-//! draws are flown twice in process, faster than real time: with the guard core in lockstep
-//! (wire frames between `DriveSim` and `Supervisor`, armed on cycle 10) and by the drive alone.
+//! draws are flown by three methods in process, faster than real time: with the guard core in
+//! lockstep (wire frames between `DriveSim` and `Supervisor`, armed on cycle 10), by the drive
+//! alone, and by the oracle (the same guard core told the fault at onset through
+//! `Supervisor::declare_external_fault`: it takes the break branch for the faulted cable on
+//! the fault's first sample; on fault-free runs it is the guard).
 //!
 //! Endpoints ([`run::Outcome`]) per fault class and method, with 95 % Wilson intervals
 //! (exact Poisson for false alarms per armed hour): platform lost (left the collision box, a
@@ -18,9 +21,8 @@
 //! the fault or the first declaration); the smallest tension margin; time to rest.
 //!
 //! The guard declares one fault class only (a broken cable): a declaration naming the faulted
-//! cable of an effectiveness or bias fault counts as "right cable", its class is a cut.
-//! An oracle method (a guard told the fault at onset) needs an input the supervisor core does
-//! not have; it is not run.
+//! cable of an effectiveness or bias fault counts as "right cable", its class is a cut. The
+//! oracle declares every fault class as a broken cable too.
 
 pub mod run;
 pub mod stats;
@@ -35,7 +37,7 @@ use cdpr_guard::setup::err;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use run::{RunResult, RunSettings};
+use run::{Method, RunResult, RunSettings};
 use stats::{percentile, poisson_exact_95, wilson_95};
 
 /// Fault class of a run.
@@ -176,7 +178,7 @@ impl Rate {
 pub struct ClassSummary {
     /// Class.
     pub class: FaultClass,
-    /// Method (`guard`, `no_guard`).
+    /// Method (`guard`, `no_guard`, `oracle`).
     pub method: &'static str,
     /// Runs.
     pub runs: u64,
@@ -184,7 +186,7 @@ pub struct ClassSummary {
     pub lost: Rate,
     /// Lost by leaving the box / slack / over limit / not at rest.
     pub lost_causes: [u64; 4],
-    /// Declared naming the faulted cable (guard; fault runs).
+    /// Declared naming the faulted cable (guard and oracle; fault runs).
     pub right_cable: Rate,
     /// Declared naming another cable after the fault.
     pub wrong_cable: Rate,
@@ -238,15 +240,15 @@ pub struct Report {
     pub measure_tension: bool,
     /// Wall time, s.
     pub wall_s: f64,
-    /// Simulated time (both methods), s.
+    /// Simulated time (every flight flown: guard, no guard, and the oracle on fault runs), s.
     pub simulated_s: f64,
-    /// Simulated s per wall s (both methods).
+    /// Simulated s per wall s (every flight flown).
     pub realtime_ratio: f64,
     /// Per class and method.
     pub summary: Vec<ClassSummary>,
     /// Guard false alarms.
     pub false_alarms: FalseAlarms,
-    /// The oracle method was not run (see the module docs).
+    /// What the oracle method is (see the module docs).
     pub oracle: &'static str,
     /// Runs that failed an endpoint with the guard (indices).
     pub failing_runs: Vec<u32>,
@@ -283,11 +285,12 @@ fn base_settings(
     }
 }
 
-fn summarize(results: &[RunResult], class: FaultClass, guard: bool) -> ClassSummary {
+fn summarize(results: &[RunResult], class: FaultClass, method: Method) -> ClassSummary {
+    let guard = method != Method::NoGuard;
     let rs: Vec<_> = results
         .iter()
         .filter(|r| r.draw.class == class)
-        .map(|r| if guard { &r.guard } else { &r.no_guard })
+        .map(|r| r.outcome(method))
         .collect();
     let n = rs.len() as u64;
     let count = |f: &dyn Fn(&run::Outcome) -> bool| rs.iter().filter(|o| f(o)).count() as u64;
@@ -301,7 +304,7 @@ fn summarize(results: &[RunResult], class: FaultClass, guard: bool) -> ClassSumm
     let rest: Vec<f64> = rs.iter().filter_map(|o| o.time_to_rest_s).collect();
     ClassSummary {
         class,
-        method: if guard { "guard" } else { "no_guard" },
+        method: method.name(),
         runs: n,
         lost: Rate::new(count(&|o| o.lost), n),
         lost_causes: [
@@ -435,8 +438,9 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
     classes.dedup();
     let mut summary = Vec::new();
     for &c in &classes {
-        summary.push(summarize(&per_run, c, true));
-        summary.push(summarize(&per_run, c, false));
+        for m in [Method::Guard, Method::Oracle, Method::NoGuard] {
+            summary.push(summarize(&per_run, c, m));
+        }
     }
     let fa_count = per_run.iter().filter(|r| r.guard.false_alarm).count() as u64;
     let armed_h = per_run.iter().map(|r| r.guard.armed_s).sum::<f64>() / 3600.0;
@@ -478,7 +482,9 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         })
         .map(|r| r.draw.index)
         .collect();
-    let simulated_s = 2.0 * f64::from(args.runs) * args.duration_s;
+    let fault_runs = per_run.iter().filter(|r| r.draw.cable.is_some()).count();
+    let flights = 2 * per_run.len() + fault_runs;
+    let simulated_s = flights as f64 * args.duration_s;
     // the logs worth replaying first: lost platforms, false alarms and wrong or missed cuts,
     // then the rest of the failing runs (effectiveness / bias runs the guard does not name)
     let mut to_record: Vec<(u8, u32)> = per_run
@@ -516,7 +522,7 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         realtime_ratio: simulated_s / wall_s.max(1e-9),
         summary,
         false_alarms,
-        oracle: "not run: the supervisor core takes no fault declaration from outside",
+        oracle: "the guard core told the fault at onset (Supervisor::declare_external_fault on the fault's first sample, every class declared a broken cable; fault-free runs: the guard)",
         failing_runs,
         mcap_files,
         per_run,
@@ -557,7 +563,7 @@ fn write_mcap(
                 output: *output,
             });
         };
-    run::fly(set, &d, &pr, &sc, true, Some(&mut sink)).map_err(|e| err("campaign", e))?;
+    run::fly(set, &d, &pr, &sc, Method::Guard, Some(&mut sink)).map_err(|e| err("campaign", e))?;
     let dropped = rec.drops();
     rec.finish()?;
     if dropped > 0 {
@@ -612,7 +618,7 @@ pub fn table(rep: &Report) -> String {
         f.count, f.armed_h, f.per_h, f.per_h_lo, f.per_h_hi, f.fault_free_count, f.fault_free_h, rep.oracle
     ));
     s.push_str(&format!(
-        "Speed: {} runs x {} s x 2 methods = {:.0} s simulated in {:.1} s wall on {} threads ({:.1} x real time).\n",
+        "Speed: {} runs x {} s (guard and no guard, the oracle on fault runs) = {:.0} s simulated in {:.1} s wall on {} threads ({:.1} x real time).\n",
         rep.runs, rep.duration_s, rep.simulated_s, rep.wall_s, rep.jobs, rep.realtime_ratio
     ));
     s

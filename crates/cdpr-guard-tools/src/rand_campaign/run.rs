@@ -1,6 +1,7 @@
 //! One randomized run: the draws (plant mismatch, flight, fault) from the run's seed, then
-//! the same drive on the same draws flown by each method (the guard core in lockstep; the
-//! drive alone), with the endpoints measured on the plant's ground truth.
+//! the same drive on the same draws flown by each method ([`Method`]: the guard core in
+//! lockstep; the drive alone; the oracle, a guard core told the fault at onset), with the
+//! endpoints measured on the plant's ground truth.
 
 use cdpr_drive_sim::{
     DriveSim, EncoderModel, Fault, FaultKind, Mismatch, MismatchRanges, Scenario, Waypoint,
@@ -28,6 +29,32 @@ pub const SLACK_N: f64 = 1e-3;
 pub const BOX_INSET: f64 = 0.15;
 /// Time at the end of a run kept free of motion (the platform must come to rest), s.
 pub const SETTLE_S: f64 = 4.0;
+
+/// Who supervises the drive in a flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The guard core in lockstep over the wire frames.
+    Guard,
+    /// The drive alone (no command ever).
+    NoGuard,
+    /// The guard core told the fault at onset: `Supervisor::declare_external_fault(cable,
+    /// onset_seq)` before the step of the fault's first sample, so the core takes the break
+    /// branch for the faulted cable on that sample (its detector keeps running). Every
+    /// fault class is declared as a broken cable (the core's one class).
+    Oracle,
+}
+
+impl Method {
+    /// Name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Guard => "guard",
+            Self::NoGuard => "no_guard",
+            Self::Oracle => "oracle",
+        }
+    }
+}
 
 /// What one run draws from its seed.
 #[derive(Debug, Clone, Serialize)]
@@ -121,7 +148,7 @@ pub struct Outcome {
     pub onset_seq: Option<u64>,
 }
 
-/// One run: its draws and both methods' outcomes.
+/// One run: its draws and every method's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunResult {
     /// The draws.
@@ -130,8 +157,22 @@ pub struct RunResult {
     pub guard: Outcome,
     /// The drive alone.
     pub no_guard: Outcome,
-    /// Wall time of the run (both methods), s.
+    /// The guard told the fault at onset (fault-free runs: the guard's outcome, the oracle
+    /// declares nothing and the flight is deterministic, so it is not flown again).
+    pub oracle: Outcome,
+    /// Wall time of the run (all methods flown), s.
     pub wall_s: f64,
+}
+
+impl RunResult {
+    /// The outcome of `m`.
+    pub fn outcome(&self, m: Method) -> &Outcome {
+        match m {
+            Method::Guard => &self.guard,
+            Method::NoGuard => &self.no_guard,
+            Method::Oracle => &self.oracle,
+        }
+    }
 }
 
 /// Seed of run `index` of a campaign seeded `seed` (SplitMix64 of both).
@@ -464,16 +505,16 @@ impl Monitor {
 /// Per guard cycle: the injected clock (ns), the core's input and output (a flight recorder).
 pub type CycleSink<'a> = &'a mut dyn FnMut(u64, &CycleInput, &CycleOutput);
 
-/// Flies one method: `guard` = the supervisor core in lockstep over the wire frames, else
-/// the drive alone (no command ever). `record` sees every guard cycle.
+/// Flies one method ([`Method`]). `record` sees every core cycle (guard and oracle).
 pub fn fly(
     set: &RunSettings,
     d: &Draw,
     plant_robot: &Robot,
     sc: &Scenario,
-    guard: bool,
+    method: Method,
     mut record: Option<CycleSink<'_>>,
 ) -> Result<Outcome, String> {
+    let guard = method != Method::NoGuard;
     let robot = &set.robot;
     let mut sim = DriveSim::with_mismatch(robot, plant_robot, sc, d.seed, &d.mismatch)
         .map_err(|e| e.to_string())?;
@@ -508,6 +549,10 @@ pub fn fly(
             onset_seq = Some(frame.header.seq);
             if exposure_end_s.is_none() {
                 exposure_end_s = Some(t_before);
+            }
+            if let (Method::Oracle, Some(sup), Some(i)) = (method, sup.as_mut(), d.cable) {
+                sup.declare_external_fault(i, frame.header.seq)
+                    .map_err(|e| e.to_string())?;
             }
         }
         let armed = k > ARM_CYCLE;
@@ -567,7 +612,7 @@ pub fn fly(
     Ok(mon.finish(end_s, from, period))
 }
 
-/// Draws and flies run `index` with both methods.
+/// Draws and flies run `index` with every method.
 ///
 /// # Errors
 /// A message naming the run when a draw or a drive cannot be built.
@@ -580,12 +625,204 @@ pub fn run_one(
     let t0 = std::time::Instant::now();
     let s = run_seed(seed, index);
     let (d, pr, sc) = draw(set, index, s, class)?;
-    let guard = fly(set, &d, &pr, &sc, true, None)?;
-    let no_guard = fly(set, &d, &pr, &sc, false, None)?;
+    let guard = fly(set, &d, &pr, &sc, Method::Guard, None)?;
+    let no_guard = fly(set, &d, &pr, &sc, Method::NoGuard, None)?;
+    let oracle = if d.cable.is_some() {
+        fly(set, &d, &pr, &sc, Method::Oracle, None)?
+    } else {
+        guard.clone()
+    };
     Ok(RunResult {
         draw: d,
         guard,
         no_guard,
+        oracle,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+    use cdpr_drive_sim::DriveSettings;
+    use supervisor::SupervisorError;
+
+    fn settings(name: &str) -> RunSettings {
+        let path = format!(
+            "{}/../../configs/robots/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let robot = Robot::from_toml_path(&path).unwrap();
+        let robot_toml = std::fs::read_to_string(&path).unwrap();
+        let (_, safe_points) = supervisor::model::params_from_robot(&robot).unwrap();
+        let v_max = super::super::default_v_max_m_s(&robot);
+        RunSettings {
+            planners: RecoveryPlanners::from_robot(&robot),
+            safe_points,
+            robot,
+            robot_toml,
+            duration_s: 6.0,
+            period_s: 0.001,
+            v_max_m_s: v_max,
+            encoder: EncoderModel {
+                angle_noise_counts: 0.5,
+                rate_noise_rad_s: 0.005,
+                measure_tension: false,
+                tension_noise_n: 0.0,
+            },
+            drive: DriveSettings {
+                command_timeout_s: 0.02,
+                bandwidth_hz: 2.0,
+                damping_ratio: 1.0,
+            },
+            ranges: MismatchRanges::zero(),
+            rest_speed_m_s: (0.02 * v_max).max(0.005),
+        }
+    }
+
+    type Cycles = Vec<(u64, CycleInput, CycleOutput)>;
+
+    /// Runs `f` on a thread with a 64 MiB stack (two or three supervisor cores and a drive
+    /// simulator overflow a test thread's default 2 MiB).
+    fn big_stack(f: impl FnOnce() + Send + 'static) {
+        std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(f)
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    fn fly_recorded(set: &RunSettings, d: &Draw, pr: &Robot, sc: &Scenario) -> (Outcome, Cycles) {
+        let mut cycles = Vec::new();
+        let mut sink = |now: u64, i: &CycleInput, o: &CycleOutput| cycles.push((now, *i, *o));
+        let o = fly(set, d, pr, sc, Method::Guard, Some(&mut sink)).unwrap();
+        (o, cycles)
+    }
+
+    fn core(set: &RunSettings) -> Supervisor {
+        Supervisor::new(
+            &set.robot,
+            supervisor::SupervisorConfig::default(),
+            &set.safe_points,
+            set.planners.clone(),
+        )
+        .unwrap()
+    }
+
+    /// A declaration of a cable the robot does not have is a typed error and stores nothing;
+    /// the last cable is accepted.
+    #[test]
+    fn out_of_range_declaration_is_a_typed_error() {
+        big_stack(out_of_range_declaration_is_a_typed_error_body);
+    }
+
+    fn out_of_range_declaration_is_a_typed_error_body() {
+        let set = settings("prototype_2dof");
+        let mut sup = core(&set);
+        let n = set.robot.n_cables();
+        match sup.declare_external_fault(n, 5) {
+            Err(SupervisorError::InvalidParameter { field, cable, .. }) => {
+                assert_eq!(field, "external_fault.cable");
+                assert_eq!(cable, Some(n));
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(sup.pending_external_fault(), None);
+        sup.declare_external_fault(n - 1, 5).unwrap();
+        assert_eq!(sup.pending_external_fault(), Some((n - 1, 5)));
+    }
+
+    /// The external declaration is the detector's break branch: a fresh core fed the guard's
+    /// recorded inputs of a nominal-plant cut, told the detector's own cable and sample, writes
+    /// the guard's outputs on every cycle (commands, events, selection, status); told the
+    /// fault's first sample instead, it declares that cable on that sample, selects a recovery
+    /// and enters `Recovery` there; declaring the broken cable again changes nothing.
+    #[test]
+    fn declaration_takes_the_detectors_break_branch() {
+        big_stack(declaration_takes_the_detectors_break_branch_body);
+    }
+
+    fn declaration_takes_the_detectors_break_branch_body() {
+        let set = settings("prototype_2dof");
+        let mut checked = 0;
+        for index in 0..6 {
+            let (d, pr, sc) = draw(&set, index, run_seed(3, index), FaultClass::Cut).unwrap();
+            let (o, cycles) = fly_recorded(&set, &d, &pr, &sc);
+            let Some((cable, seq, _)) = o.declared else {
+                continue;
+            };
+            assert!(o.right_cable, "run {index}: nominal plant, {o:?}");
+            let mut sup = core(&set);
+            sup.declare_external_fault(cable, seq).unwrap();
+            let mut out = CycleOutput::default();
+            for (k, (now, input, want)) in cycles.iter().enumerate() {
+                sup.step(input, *now, &mut out);
+                assert_eq!(
+                    format!("{out:?}"),
+                    format!("{want:?}"),
+                    "run {index} cycle {k}"
+                );
+            }
+            assert_eq!(sup.pending_external_fault(), None);
+            // at the onset: declared on the fault's first sample
+            let onset = o.onset_seq.unwrap();
+            assert!(onset < seq, "run {index}: the detector needs samples");
+            let mut sup = core(&set);
+            let mut again = core(&set);
+            sup.declare_external_fault(cable, onset).unwrap();
+            again.declare_external_fault(cable, onset).unwrap();
+            let mut out_again = CycleOutput::default();
+            let mut declared_at = None;
+            for (now, input, _) in &cycles {
+                sup.step(input, *now, &mut out);
+                again.step(input, *now, &mut out_again);
+                let s = input.sample.map(|x| x.0.seq);
+                if s == Some(onset + 3) {
+                    again.declare_external_fault(cable, onset + 3).unwrap();
+                }
+                assert_eq!(format!("{out:?}"), format!("{out_again:?}"), "run {index}");
+                if let Some(i) = out.events.break_detected {
+                    let s = s.unwrap();
+                    declared_at.get_or_insert((i, s, out.events.plan_selected, out.status.mode));
+                }
+            }
+            assert_eq!(
+                declared_at,
+                Some((cable, onset, true, supervisor::Mode::Recovery(cable))),
+                "run {index}"
+            );
+            checked += 1;
+        }
+        assert!(checked >= 4, "{checked} runs declared by the guard");
+    }
+
+    /// The oracle method on nominal-plant cuts: the faulted cable named on the fault's first
+    /// sample (delay one period), no false alarm, the platform brought to rest in `Hold`
+    /// within its box whenever the guard (declaring later) does so.
+    #[test]
+    fn oracle_on_a_cut_recovers_like_the_guard_with_no_delay() {
+        big_stack(oracle_on_a_cut_recovers_like_the_guard_with_no_delay_body);
+    }
+
+    fn oracle_on_a_cut_recovers_like_the_guard_with_no_delay_body() {
+        let set = settings("prototype_2dof");
+        let mut both_held = 0;
+        for index in 0..6 {
+            let (d, pr, sc) = draw(&set, index, run_seed(3, index), FaultClass::Cut).unwrap();
+            let g = fly(&set, &d, &pr, &sc, Method::Guard, None).unwrap();
+            let o = fly(&set, &d, &pr, &sc, Method::Oracle, None).unwrap();
+            assert!(o.right_cable && !o.false_alarm && !o.wrong_cable, "{o:?}");
+            assert_eq!(o.delay_ms, Some(1e3 * set.period_s), "run {index}");
+            assert_eq!(o.declared.map(|x| x.1), o.onset_seq);
+            if !g.lost && g.end_mode == Some("Hold") {
+                assert!(!o.lost, "run {index}: guard {g:?}\noracle {o:?}");
+                assert_eq!(o.end_mode, Some("Hold"), "run {index}");
+                both_held += 1;
+            }
+        }
+        assert!(both_held >= 3, "{both_held}");
+    }
 }
