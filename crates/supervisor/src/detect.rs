@@ -76,6 +76,21 @@ pub(crate) const WINDOW_SIGMA_FACTOR: f64 = 7.5;
 /// drop of a cut is then the whole tension while the level includes the bias.
 pub(crate) const WINDOW_SLACK_FRACTION: f64 = 0.5;
 
+/// Drum rate below which the sign of the Coulomb friction is taken as unknown, rad/s (10 x
+/// the largest shipped encoder-rate noise, 0.005 rad/s): at rest the friction holds anything
+/// within its bound, either way.
+pub(crate) const COULOMB_DEADBAND_RAD_S: f64 = 0.05;
+
+/// Residual 5: a length-rate residual is inconsistent when it exceeds this many of its own
+/// nominal mean absolute deviations (7.5 MAD ~ 6 sigma for Gaussian noise, as
+/// [`WINDOW_SIGMA_FACTOR`]).
+pub(crate) const GEO_SIGMA_FACTOR: f64 = 7.5;
+
+/// Residual 5: smallest length-rate residual that counts as inconsistent, m/s (the rate
+/// change of a cable stretched by its tension change: 1 mm/s at 1 kN/s on a 10 m cable of
+/// EA = 1e7 N; well above the encoder-rate noise times the drum radius, ~2e-4 m/s).
+pub(crate) const GEO_FLOOR_M_S: f64 = 1e-3;
+
 /// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
 const RING: usize = 32;
 const RING_MASK: usize = RING - 1;
@@ -206,6 +221,39 @@ impl WinchWindow {
         }
     }
 
+    /// Offsets (lower, upper) of each window's true mean tension from its nominal estimate, N, for
+    /// every winch of the declared uncertainty `unc` (`WinchUncertainty::tension_band_n`
+    /// with the window's mean inertia term `I (beta_d,k - beta_d,k-m) / (r D)`, damping term
+    /// `C (beta_k - beta_k-m) / (r D)` and mean drum rate); NaN where the window is not valid.
+    fn upper_offsets(
+        &self,
+        winch: &Winch,
+        unc: &crate::params::WinchUncertainty,
+        tension_max_n: f64,
+        dur_s: &[f64; WINDOWS.len()],
+        out: &mut [(f64, f64); WINDOWS.len()],
+    ) {
+        let h = self.head;
+        for ((o, m), dur) in out.iter_mut().zip(WINDOWS).zip(dur_s) {
+            *o = if m <= self.fill && *dur > 0.0 {
+                let j = h.wrapping_sub(m) & RING_MASK;
+                let r = winch.drum_radius_m;
+                let mean_rate = (self.cum_rate_dt[h] - self.cum_rate_dt[j]) / dur;
+                let inertia = winch.inertia_kg_m2 * (self.rate[h] - self.rate[j]) / (r * dur);
+                let viscous = winch.damping_nm_s_per_rad * mean_rate / r;
+                unc.tension_band_n(
+                    inertia,
+                    viscous,
+                    mean_rate,
+                    COULOMB_DEADBAND_RAD_S,
+                    tension_max_n,
+                )
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+        }
+    }
+
     /// Updates the nominal statistics of each window with its estimate (NaN skipped).
     fn learn(&mut self, est: &[f64; WINDOWS.len()]) {
         for w in 0..WINDOWS.len() {
@@ -317,6 +365,10 @@ pub(crate) struct Detector {
     dev_n: [f64; MAX_CABLES],
     has_ref: bool,
     windows: [WinchWindow; MAX_CABLES],
+    /// Per cable: running mean absolute length-rate residual in nominal flight, m/s.
+    geo_dev_m_s: [f64; MAX_CABLES],
+    /// Updates of `geo_dev_m_s` so far (saturating).
+    geo_count: u32,
 }
 
 impl Default for Detector {
@@ -333,6 +385,8 @@ impl Default for Detector {
             dev_n: [0.0; MAX_CABLES],
             has_ref: false,
             windows: [WinchWindow::default(); MAX_CABLES],
+            geo_dev_m_s: [0.0; MAX_CABLES],
+            geo_count: 0,
         }
     }
 }
@@ -374,6 +428,8 @@ impl Detector {
         self.has_prev = false;
         self.has_ref = false;
         self.votes = [0; MAX_CABLES];
+        self.geo_count = 0;
+        self.geo_dev_m_s = [0.0; MAX_CABLES];
         for w in &mut self.windows {
             w.reset();
         }
@@ -389,10 +445,13 @@ impl Detector {
         cfg: &SupervisorConfig,
         i: usize,
         est: &[f64; WINDOWS.len()],
+        band: &[(f64, f64); WINDOWS.len()],
     ) -> bool {
         let w = &self.windows[i];
         (0..WINDOWS.len()).any(|k| {
             let t = est[k];
+            // the largest true mean tension the declared winch uncertainty allows
+            let t_hi = t + band[k].1;
             let level = w.mean_n[k];
             if !(t.is_finite() && w.count[k] >= WINDOW_WARMUP) {
                 return false;
@@ -402,7 +461,7 @@ impl Detector {
                 thr = thr.min(0.5 * c.tension_min_n);
             }
             let thr = thr.max(cfg.slack_floor_n);
-            t < thr && level - t > WINDOW_SIGMA_FACTOR * w.dev_n[k]
+            t_hi < thr && level - t > WINDOW_SIGMA_FACTOR * w.dev_n[k]
         })
     }
 
@@ -440,8 +499,16 @@ impl Detector {
         }
         let mut dur = [0.0; WINDOWS.len()];
         self.windows[0].durations(&mut dur);
+        let mut win_band = [[(f64::NAN, f64::NAN); WINDOWS.len()]; MAX_CABLES];
         for i in 0..n {
             self.windows[i].estimates(&kernel.winches[i], &dur, &mut win_est[i]);
+            self.windows[i].upper_offsets(
+                &kernel.winches[i],
+                &cfg.winch_uncertainty,
+                robot.cables[i].tension_max_n,
+                &dur,
+                &mut win_band[i],
+            );
         }
         let all = full_mask(n);
         let active = all & !d.broken;
@@ -454,14 +521,28 @@ impl Detector {
             kernel.leave_one_out(d.lengths_m, active, d.pose, &mut loo_fit_m);
         }
         let mut best_loo = (usize::MAX, f64::INFINITY, 0usize);
+        // per cable: the largest true tension the declared winch uncertainty allows, N
+        let mut tau_hi = [f64::NAN; MAX_CABLES];
         for i in 0..n {
             let beta_dd = if accel_ok {
                 (s.rate_rad_s[i] - self.prev_rate_rad_s[i]) / dt
             } else {
                 0.0
             };
-            let tau_hat = kernel.winches[i].tension_n(s.torque_nm[i], s.rate_rad_s[i], beta_dd);
+            let w = &kernel.winches[i];
+            let tau_hat = w.tension_n(s.torque_nm[i], s.rate_rad_s[i], beta_dd);
             res.tension_est_n[i] = tau_hat;
+            tau_hi[i] = tau_hat
+                + cfg
+                    .winch_uncertainty
+                    .tension_band_n(
+                        w.inertia_kg_m2 * beta_dd / w.drum_radius_m,
+                        w.damping_nm_s_per_rad * s.rate_rad_s[i] / w.drum_radius_m,
+                        s.rate_rad_s[i],
+                        COULOMB_DEADBAND_RAD_S,
+                        robot.cables[i].tension_max_n,
+                    )
+                    .1;
             let mask_wo = active & !(1u16 << i);
             let mut xi = [0.0; MAX_DOF];
             let spans = in_mask(active, i)
@@ -492,6 +573,59 @@ impl Detector {
             } else {
                 f64::NAN
             };
+        }
+        // Residual 5 (nominal flight): the length rates are inconsistent (some cable's rate
+        // residual against the twist of the others is outside GEO_SIGMA_FACTOR of its own
+        // nominal deviation and above GEO_FLOOR_M_S) and exactly one trusted cable's winch
+        // band admits a slack cable (some window's lower bound under the declared
+        // uncertainty is below its slack threshold): a free drum spun up by the drive's
+        // torque reels in faster than the platform moves, and the winch model with a larger
+        // plant inertia reads most of that torque as tension (its upper bound stays high),
+        // but not its lower bound. Several candidates: no vote (cannot tell which).
+        let mut geo_sig = 0.0_f64;
+        for i in 0..n {
+            let r = res.rate_residual_m_s[i];
+            if in_mask(active, i) && r.is_finite() && self.geo_count >= WINDOW_WARMUP {
+                let z = r.abs() / (self.geo_dev_m_s[i] * GEO_SIGMA_FACTOR).max(GEO_FLOOR_M_S);
+                geo_sig = geo_sig.max(z);
+            }
+        }
+        let geo_inconsistent = geo_sig > 1.0;
+        let mut candidate = None;
+        let mut n_candidates = 0;
+        if geo_inconsistent && d.expected_n.is_none() {
+            for i in 0..n {
+                if !in_mask(active, i) {
+                    continue;
+                }
+                let c = &robot.cables[i];
+                let thr = (0.5 * c.tension_min_n).max(cfg.slack_floor_n);
+                let w = &self.windows[i];
+                let admits_slack = (0..WINDOWS.len()).any(|k| {
+                    let lo = win_est[i][k] + win_band[i][k].0;
+                    lo.is_finite() && w.count[k] >= WINDOW_WARMUP && lo < thr
+                });
+                if admits_slack {
+                    n_candidates += 1;
+                    candidate = Some(i);
+                }
+            }
+        }
+        let geo_vote = if n_candidates == 1 { candidate } else { None };
+        // nominal deviation of the rate residuals (not while they are inconsistent)
+        if !geo_inconsistent && accel_ok {
+            self.geo_count = self.geo_count.saturating_add(1);
+            let a = if self.geo_count > 100 {
+                0.01
+            } else {
+                1.0 / f64::from(self.geo_count)
+            };
+            for i in 0..n {
+                let r = res.rate_residual_m_s[i];
+                if r.is_finite() {
+                    self.geo_dev_m_s[i] += a * (r.abs() - self.geo_dev_m_s[i]);
+                }
+            }
         }
         // unique consistent exclusion while the full fit is inconsistent
         let loo_vote = if redundancy >= 2 && full_rms_m > cfg.loo_residual_m && best_loo.2 == 1 {
@@ -543,12 +677,21 @@ impl Detector {
                 None => level - tau_hat > cfg.noise_factor * self.dev_n[i],
             };
             let measured = s.tension_n[i];
-            let slack = (accel_ok && self.has_ref && tau_hat < thr && clear_drop)
+            // in nominal flight the estimate's upper bound under the declared winch
+            // uncertainty must be slack (a plant winch that differs from the file within the
+            // declared ranges cannot vote); against a commanded level the nominal estimate
+            let tau_test = if d.expected_n.is_none() {
+                tau_hi[i]
+            } else {
+                tau_hat
+            };
+            let slack = (accel_ok && self.has_ref && tau_test < thr && clear_drop)
                 || (measured.is_finite() && measured < thr);
             // residual 4 (nominal flight only: during a recovery the guard commands the
             // tensions itself and the rules above apply)
-            let windowed = d.expected_n.is_none() && self.window_vote(c, cfg, i, &win_est[i]);
-            let vote = slack || windowed || loo_vote == Some(i);
+            let windowed =
+                d.expected_n.is_none() && self.window_vote(c, cfg, i, &win_est[i], &win_band[i]);
+            let vote = slack || windowed || loo_vote == Some(i) || geo_vote == Some(i);
             self.votes[i] = if vote {
                 self.votes[i].saturating_add(1)
             } else {

@@ -45,5 +45,7 @@ pub use frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 pub use output::{
     Command, CommandMode, Counters, CycleOutput, Mode, PlanKind, Readiness, RigidOutcome, Status,
 };
-pub use params::{CableParams, MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
+pub use params::{
+    CableParams, MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig, WinchUncertainty,
+};
 pub use recovery::RecoveryPlanners;

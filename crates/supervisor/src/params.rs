@@ -194,6 +194,87 @@ pub struct SupervisorConfig {
     pub brake_time_constant_s: f64,
     /// Tension margin kept from the bounds after a break (degraded state is stricter), fraction of the range.
     pub degraded_margin: f64,
+    /// The guard's declared uncertainty of its winch model (the plant's winches may differ
+    /// from the robot file within these ranges); the slack votes of nominal flight hold for
+    /// every winch in them (`docs/detection.md`). Optional in serialized configs (older
+    /// logs): missing means [`WinchUncertainty::default`].
+    #[serde(default)]
+    pub winch_uncertainty: WinchUncertainty,
+}
+
+/// Declared uncertainty of the winch model `T = I beta_dd + C beta_d + F_c sign(beta_d) + r
+/// tau` (thesis 2.10 plus Coulomb friction): the plant's inertia is the file's times a factor
+/// in `[inertia_scale_min, inertia_scale_max]`, its viscous damping the file's times a factor
+/// in `[viscous_scale_min, viscous_scale_max]`, its Coulomb friction `F_c` in `[0,
+/// coulomb_frac * r * tension_max_n]`. The defaults are the randomized campaign's plant
+/// ranges (issue 14: winch inertia x[1, 6], viscous x[0.5, 3], Coulomb up to 1 % of `r
+/// tau_max`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WinchUncertainty {
+    /// Smallest plant winch inertia, multiple of the file's.
+    pub inertia_scale_min: f64,
+    /// Largest plant winch inertia, multiple of the file's.
+    pub inertia_scale_max: f64,
+    /// Smallest plant viscous winch damping, multiple of the file's.
+    pub viscous_scale_min: f64,
+    /// Largest plant viscous winch damping, multiple of the file's.
+    pub viscous_scale_max: f64,
+    /// Largest Coulomb friction torque at the drum, fraction of `r * tension_max_n`.
+    pub coulomb_frac: f64,
+}
+
+impl Default for WinchUncertainty {
+    fn default() -> Self {
+        Self {
+            inertia_scale_min: 1.0,
+            inertia_scale_max: 6.0,
+            viscous_scale_min: 0.5,
+            viscous_scale_max: 3.0,
+            coulomb_frac: 0.01,
+        }
+    }
+}
+
+impl WinchUncertainty {
+    /// No uncertainty (the plant is the robot file).
+    pub const NONE: WinchUncertainty = WinchUncertainty {
+        inertia_scale_min: 1.0,
+        inertia_scale_max: 1.0,
+        viscous_scale_min: 1.0,
+        viscous_scale_max: 1.0,
+        coulomb_frac: 0.0,
+    };
+
+    /// Offsets `(lo, hi)`, N, such that the true tension lies in `[est + lo, est + hi]` for
+    /// every winch of the declared ranges, where `est` is the nominal winch-model tension
+    /// estimate, `inertia_term_n = I beta_dd / r` and `viscous_term_n = C beta_d / r` its
+    /// nominal inertia and damping terms (one sample, or means over a window), `rate_rad_s`
+    /// the drum rate (its mean over the window: the sign of the Coulomb friction; within
+    /// `deadband_rad_s` of 0 either sign) and `tension_max_n` the cable's upper bound.
+    pub fn tension_band_n(
+        &self,
+        inertia_term_n: f64,
+        viscous_term_n: f64,
+        rate_rad_s: f64,
+        deadband_rad_s: f64,
+        tension_max_n: f64,
+    ) -> (f64, f64) {
+        // tau = est - (s_I - 1) I beta_dd / r - (s_C - 1) C beta_d / r - F_c sign(beta_d) / r
+        let a = -(self.inertia_scale_min - 1.0) * inertia_term_n;
+        let b = -(self.inertia_scale_max - 1.0) * inertia_term_n;
+        let c = -(self.viscous_scale_min - 1.0) * viscous_term_n;
+        let d = -(self.viscous_scale_max - 1.0) * viscous_term_n;
+        let f = self.coulomb_frac * tension_max_n;
+        let (f_lo, f_hi) = if rate_rad_s > deadband_rad_s {
+            (-f, 0.0)
+        } else if rate_rad_s < -deadband_rad_s {
+            (0.0, f)
+        } else {
+            (-f, f)
+        };
+        (a.min(b) + c.min(d) + f_lo, a.max(b) + c.max(d) + f_hi)
+    }
 }
 
 impl Default for SupervisorConfig {
@@ -218,6 +299,7 @@ impl Default for SupervisorConfig {
             rest_cycles: 200,
             brake_time_constant_s: 0.4,
             degraded_margin: 0.02,
+            winch_uncertainty: WinchUncertainty::default(),
         }
     }
 }
