@@ -155,11 +155,12 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
         _ => Some(Rejection::AngleJump { cable }),
     };
     o.events.selection = Selection {
-        ellipse: match rng.random_range(0..5) {
+        ellipse: match rng.random_range(0..6) {
             0 => EllipseOutcome::NotRecorded,
             1 => EllipseOutcome::Absent,
             2 => EllipseOutcome::Answered(STATUSES[rng.random_range(0..7)]),
             3 => EllipseOutcome::FeasibleWithoutPlan,
+            4 => EllipseOutcome::NotTried,
             _ => EllipseOutcome::NotApplicable,
         },
         linear: [
@@ -168,7 +169,10 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
             LinearOutcome::Absent,
             LinearOutcome::Selected,
             LinearOutcome::NotApplicable,
-        ][rng.random_range(0..5)],
+            LinearOutcome::Refused(supervisor::output::LinearRefusal::LeavesBox),
+            LinearOutcome::Refused(supervisor::output::LinearRefusal::NoRestWithinHorizon),
+            LinearOutcome::Refused(supervisor::output::LinearRefusal::StateRejected),
+        ][rng.random_range(0..8)],
         rigid: [
             RigidOutcome::NotRecorded,
             RigidOutcome::BrakeHoldAtStop,

@@ -73,6 +73,12 @@ pub const TWIST_FILTER_TIME_S: f64 = 0.03;
 /// Maximum number of safe points kept by the core.
 pub(crate) const MAX_SAFE_POINTS: usize = 16;
 
+/// Longest wait of the rest detection for the linear landing flow after the break, s: the
+/// landing law lasts at most `recovery_linear::motion_law::LANDING_MAX_DURATION_S` (60 s)
+/// after braking; past this the usual rest criterion applies even if the landing has not
+/// reported its end.
+pub const LINEAR_LANDING_WAIT_MAX_S: f64 = 75.0;
+
 /// Summary of one step for the caller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StepStatus {
@@ -863,9 +869,15 @@ impl Supervisor {
             for j in 0..self.robot.n_cables {
                 vf[j] = self.planners.vf_max(&self.robot, j, &p);
             }
-            // the linear capacity (two small LPs) is refreshed for one cable per cycle
+            // the linear capacity (two small LPs) is refreshed for one cable per cycle, and
+            // only where the ellipse does not cover that cable's break now (its branch comes
+            // first; on the stadium it covers the nominal flight: no LP per cycle there)
             let j = (self.counters.cycles % self.robot.n_cables.max(1) as u64) as usize;
-            self.linear_capacity_n[j] = self.planners.linear_brake_capacity_n(j, &p, &v);
+            self.linear_capacity_n[j] = if vf[j].is_finite() && v.norm() <= vf[j] {
+                f64::NAN
+            } else {
+                self.planners.linear_brake_capacity_n(j, &p, &v)
+            };
             let lin = self.linear_capacity_n;
             readiness::assess(
                 &mut self.kernel,
@@ -911,8 +923,19 @@ impl Supervisor {
     /// or else at the plan's target (held there). The plan's own progress is not a condition:
     /// a platform that is measured at rest where it can be held is at rest (the ellipse and
     /// linear plans end at rest anyway; a plan that keeps moving its reference while the
-    /// platform rests must not keep the daemon out of `Hold`).
+    /// platform rests must not keep the daemon out of `Hold`). Exception: the linear landing
+    /// flow (suspended robots left with n = dof cables) rests at the braking stop before its
+    /// law flies to the safe point, so rest is declared only once the landing has ended (at
+    /// the safe point, or reported short of it), at most [`LINEAR_LANDING_WAIT_MAX_S`] after
+    /// the break.
     fn detect_rest(&mut self, i: usize, now_ns: u64, fresh: bool, ev: &mut Events) {
+        if self.plan.kind == PlanKind::Linear
+            && self.planners.linear_landing_pending(i)
+            && (now_ns.saturating_sub(self.plan_start_ns) as f64) * 1e-9 < LINEAR_LANDING_WAIT_MAX_S
+        {
+            self.rest_count = 0;
+            return;
+        }
         if fresh && self.v.norm() >= self.cfg.rest_speed_m_s {
             self.rest_count = 0;
             return;

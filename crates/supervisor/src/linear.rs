@@ -6,22 +6,98 @@
 //! residual static workspace is sampled on a grid over the collision box and the safe point is
 //! chosen: the configured safe point with the largest capacity margin for that scenario, else
 //! the grid optimum of `recovery-linear`'s [`ScenarioAnalyzer`] (maximum capacity margin). A
-//! scenario with no residual workspace has no linear branch (the cable goes to the fallback),
-//! and neither has a failure that leaves a suspended robot without redundancy (see
-//! [`LinearBranch::build`]).
+//! scenario with no residual workspace has no linear branch (the cable goes to the fallback).
+//! A failure that leaves a suspended robot with as many cables as DOF gets the gravity-aware
+//! flow with landing: an offline sector table (computed here at start-up unless one is
+//! attached with [`LinearBranch::attach_table`]) and the polynomial law of 4.2.3 to rest at
+//! the safe point.
+//!
+//! Break cycle ([`LinearBranch::admit`]): the linear flow is predicted from the failure state
+//! on a point mass under the remaining cables' tensions and the weight (the planner's own
+//! tensions, coarse steps of [`PREDICT_STEP_S`], at most [`PREDICT_HORIZON_S`]); the branch is
+//! refused (a status, logged per strategy) when the prediction leaves the collision box or does
+//! not come to rest inside it, and the chain goes on to the fallback and its alarm.
 //!
 //! Per cycle ([`LinearBranch::step`]): the planner's tensions for the current estimate, already
 //! within the after-failure limits; allocation-free, lock-free, panic-free.
 
 use nalgebra::Vector3;
-use recovery_linear::{LinearRecovery, Phase, PlatformState, RecoverySettings, ScenarioAnalyzer};
+use recovery_linear::{
+    ConnectingPathMethod, LandingStatus, LinearRecovery, Phase, PlatformState, RecoveryError,
+    RecoverySettings, ScenarioAnalyzer, SectorTable,
+};
 
+use crate::output::LinearRefusal;
 use crate::params::MAX_CABLES;
 
 /// Grid resolution (points per axis) of the offline residual-workspace scan, planar robots.
 pub(crate) const WORKSPACE_GRID_PLANAR: usize = 15;
 /// Grid resolution (points per axis) of the offline residual-workspace scan, spatial robots.
 pub(crate) const WORKSPACE_GRID_SPATIAL: usize = 7;
+
+/// Least distance of a computed safe point from the intact anchors, suspended robots left
+/// with as many cables as DOF, m.
+pub(crate) const SAFE_POINT_ANCHOR_CLEARANCE_M: f64 = 0.2;
+/// `v_max` of the proportional law (6.43), m/s (Table 4 of the thesis).
+pub(crate) const QUADRANT_V_MAX_M_S: f64 = 1.5;
+/// Start-up sector tables: azimuth sectors (planar: 5 deg each) and distance bin, m.
+pub(crate) const TABLE_SECTORS_PLANAR: usize = 72;
+/// Distance bin of the planar start-up tables, m.
+pub(crate) const TABLE_STEP_PLANAR_M: f64 = 0.01;
+/// Azimuth sectors of the spatial start-up tables (15 deg; 12 elevation bands).
+pub(crate) const TABLE_SECTORS_SPATIAL: usize = 24;
+/// Distance bin of the spatial start-up tables, m.
+pub(crate) const TABLE_STEP_SPATIAL_M: f64 = 0.025;
+/// Most distance bins of a start-up table along the collision box's diagonal (larger robots
+/// get coarser bins: start-up time).
+pub(crate) const TABLE_MAX_BINS: f64 = 150.0;
+
+/// Cap on every remaining cable's tension in the landing flow of a suspended robot left with
+/// n = dof cables, in platform weights (`m |g|`); the core's degraded bound applies when lower.
+pub const LANDING_TENSION_CAP_WEIGHTS: f64 = 2.0;
+/// Step of the break-cycle prediction of the linear flow ([`LinearBranch::admit`]), s.
+pub const PREDICT_STEP_S: f64 = 0.005;
+/// Longest predicted flight from the failure state to rest ([`LinearBranch::admit`]), s.
+pub const PREDICT_HORIZON_S: f64 = 3.0;
+
+/// Where the sector table of a landing branch comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableSource {
+    /// No table: the branch holds where braking ends (redundant robots, or a table that could
+    /// not be computed: landing status `NoTable`).
+    None,
+    /// Computed at start-up (no table file was loaded).
+    StartUp,
+    /// Loaded from an offline table file ([`LinearBranch::attach_table`]).
+    Loaded,
+}
+
+/// Result of [`LinearBranch::admit`] when the linear flow is accepted: the predicted rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Admission {
+    /// Predicted time from the failure state to rest (braking end), s.
+    pub rest_after_s: f64,
+    /// Predicted rest point (world), m.
+    pub rest_point_m: Vector3<f64>,
+    /// Smallest predicted clearance to the collision box's walls on the way, m.
+    pub min_box_clearance_m: f64,
+}
+
+/// Why a cable has no linear branch ([`LinearBranch::try_build`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearUnavailable {
+    /// Cable index out of range (or more cables than supported).
+    CableIndex,
+    /// The linear strategy is point-mass only.
+    RigidBody,
+    /// No residual static workspace on the grid (no safe point).
+    NoResidualWorkspace,
+    /// The planner rejected the scenario (e.g. fewer than 2 cables left).
+    Planner,
+    /// The start-up sector table did not attach (never expected: it is computed for the
+    /// same robot, scenario, safe point and cap).
+    SectorTable,
+}
 
 /// One failure scenario's linear planner and its safe point.
 #[derive(Debug, Clone)]
@@ -36,6 +112,21 @@ pub struct LinearBranch {
     pub capacity_margin_n: f64,
     /// Fraction of the collision-box grid inside the residual static workspace.
     pub residual_fraction: f64,
+    /// The sector table in use (landing branches of suspended robots left with n = dof
+    /// cables).
+    pub table_source: TableSource,
+    /// Planner of the break-cycle prediction (step [`PREDICT_STEP_S`], no table).
+    predictor: LinearRecovery,
+    /// Anchors (world, m) and attachment offsets (platform, m) of all cables.
+    anchors_m: [Vector3<f64>; MAX_CABLES],
+    attach_m: [Vector3<f64>; MAX_CABLES],
+    mass_kg: f64,
+    gravity_m_s2: Vector3<f64>,
+    box_min_m: Vector3<f64>,
+    box_max_m: Vector3<f64>,
+    planar: bool,
+    /// `true`: the gravity-aware flow with landing (suspended, n = dof cables left).
+    landing_branch: bool,
 }
 
 impl LinearBranch {
@@ -44,38 +135,68 @@ impl LinearBranch {
     /// `tension_cap_n` lowers every remaining cable's upper bound after the failure (the
     /// degraded bounds of the core); `configured` are the robot's configured safe points (m).
     /// Returns `None` when the scenario has no residual workspace on the grid or the planner
-    /// cannot be built (too few cables left): that cable uses the fallback.
+    /// cannot be built (too few cables left): that cable uses the fallback. The reason:
+    /// [`Self::try_build`].
     pub fn build(
         robot: &cdpr_model::Robot,
         failed: usize,
         tension_cap_n: Option<f64>,
         configured: &[[f64; 3]],
     ) -> Option<Self> {
+        Self::try_build(robot, failed, tension_cap_n, configured).ok()
+    }
+
+    /// [`Self::build`] with the reason when there is no linear branch for this cable (for
+    /// the per-strategy log of the selection chain).
+    pub fn try_build(
+        robot: &cdpr_model::Robot,
+        failed: usize,
+        tension_cap_n: Option<f64>,
+        configured: &[[f64; 3]],
+    ) -> Result<Self, LinearUnavailable> {
         let n = robot.n_cables();
-        if failed >= n || n > MAX_CABLES || robot.motion().is_rigid() {
-            return None;
+        if failed >= n || n > MAX_CABLES {
+            return Err(LinearUnavailable::CableIndex);
         }
-        if n - 1 <= robot.dof() && robot.gravity_in_world_m_s2().norm() > 0.0 {
-            // Not redundant after the failure under gravity (the 2-DOF prototype with 2 cables
-            // left, the 4-cable spatial camera with 3): the weight is balanced at isolated
-            // points only, so the straight line with zero force across it (4.3.2) has no
-            // solution on most of the path and the planner's braking LP, which ignores the
-            // weight, lets the platform swing past the safe point (seen in the lockstep grid:
-            // 2 m/s and out of the collision box). These failures use the ellipse or the
-            // fallback (best braking with the weight, then hold).
-            return None;
+        if robot.motion().is_rigid() {
+            return Err(LinearUnavailable::RigidBody);
         }
+        // Suspended and left with as many cables as DOF (the 2-DOF prototype with 2 cables
+        // left, the 4-cable spatial cube with 3): the weight is balanced only inside the
+        // residual workspace and the straight line with zero force across it (4.3.2) is a
+        // one-parameter family of tensions. These use the gravity-aware flow: the quadrant
+        // rule with (6.43) (planar, 6.2) or the exact LP (4.7), braking with the weight
+        // included, then the landing law of 4.2.3 inside an offline sector table to the
+        // safe point (see `recovery_linear::LinearRecovery::attach_sector_table`).
+        let suspended = robot.gravity_in_world_m_s2().norm() > 0.0;
+        if suspended && n - 1 < robot.dof() {
+            // fewer cables than DOF under gravity: no static hold anywhere
+            return Err(LinearUnavailable::Planner);
+        }
+        let suspended_exact = suspended && n - 1 == robot.dof();
+        // the landing flow's tensions stay below LANDING_TENSION_CAP_WEIGHTS weights: with
+        // the 200 N prototype's bounds the braking LP pulled 45 N on the 1 kg platform, threw
+        // it at 2.5 m/s and slackened both cables (lockstep grid); the 20 N prototype lands
+        let tension_cap_n = if suspended_exact {
+            let w = LANDING_TENSION_CAP_WEIGHTS
+                * robot.mass_kg()
+                * robot.gravity_in_world_m_s2().norm();
+            Some(tension_cap_n.map_or(w, |c| c.min(w)))
+        } else {
+            tension_cap_n
+        };
         let planar = robot.motion().is_planar();
         let grid = if planar {
             WORKSPACE_GRID_PLANAR
         } else {
             WORKSPACE_GRID_SPATIAL
         };
-        let mut an = ScenarioAnalyzer::new(robot, &[failed], tension_cap_n).ok()?;
+        let mut an = ScenarioAnalyzer::new(robot, &[failed], tension_cap_n)
+            .map_err(|_| LinearUnavailable::Planner)?;
         let ws = an.residual_workspace(grid);
         let residual_fraction = ws.feasible_fraction();
         if residual_fraction <= 0.0 {
-            return None;
+            return Err(LinearUnavailable::NoResidualWorkspace);
         }
         let mut best: Option<([f64; 3], f64)> = None;
         for sp in configured {
@@ -91,24 +212,86 @@ impl LinearBranch {
             }
         }
         if best.is_none() {
-            let sp = an.safe_point(grid)?;
+            // keep the safe point off the anchors: there a suspended robot without redundancy
+            // has its margin maximum at a cable a few cm long (stiff, rings on the drive)
+            let sp = if suspended_exact {
+                an.safe_point_with_clearance(grid, SAFE_POINT_ANCHOR_CLEARANCE_M)
+                    .or_else(|| an.safe_point(grid))
+            } else {
+                an.safe_point(grid)
+            }
+            .ok_or(LinearUnavailable::NoResidualWorkspace)?;
             best = Some((sp.position_in_world_m, sp.capacity_margin_n));
         }
-        let (sp, margin) = best?;
+        let (sp, margin) = best.ok_or(LinearUnavailable::NoResidualWorkspace)?;
         let mut set = RecoverySettings::new(sp);
         set.tension_max_after_failure_n = tension_cap_n;
         // the drive servoes tensions with a lag of ~10 ms: a braking time constant of a few
         // of its lags keeps the last mm/s of the straight line from ringing
         set.brake_time_constant_s = 0.1;
         set.rest_speed_m_s = 5e-3;
-        let planner = LinearRecovery::new(robot, &[failed], set).ok()?;
-        Some(Self {
+        if suspended_exact && planar {
+            // 6.2: the quadrant rule with the proportional law (6.43) on f_o (Table 4's
+            // v_max), the exact LP where it fails; the radial force capped at half the weight
+            // (the LP's bang-bang at the tension limits slackens the elastic cables of a
+            // light platform)
+            set.method = ConnectingPathMethod::QuadrantRule {
+                v_max_m_s: QUADRANT_V_MAX_M_S,
+            };
+            set.radial_force_max_n =
+                Some(0.5 * robot.mass_kg() * robot.gravity_in_world_m_s2().norm());
+        }
+        let mut planner =
+            LinearRecovery::new(robot, &[failed], set).map_err(|_| LinearUnavailable::Planner)?;
+        let mut pset = set;
+        pset.cycle_s = PREDICT_STEP_S;
+        let predictor =
+            LinearRecovery::new(robot, &[failed], pset).map_err(|_| LinearUnavailable::Planner)?;
+        let mut table_source = TableSource::None;
+        if suspended_exact {
+            // start-up fallback when no table file is given: compute the scenario's table now
+            // (it matches by construction; were attaching it to fail, the branch is not built
+            // rather than silently flying without a table; when it cannot be computed the
+            // branch holds where braking ends, the chapter 6.2 flow, status `NoTable`)
+            let (n_sectors, step) = if planar {
+                (TABLE_SECTORS_PLANAR, TABLE_STEP_PLANAR_M)
+            } else {
+                (TABLE_SECTORS_SPATIAL, TABLE_STEP_SPATIAL_M)
+            };
+            // at most TABLE_MAX_BINS bins along the box diagonal (a stadium is ~100 m across)
+            let bx = robot.collision_box();
+            let step = step.max((bx.max_in_world - bx.min_in_world).norm() / TABLE_MAX_BINS);
+            if let Ok(t) = SectorTable::compute(robot, &[failed], &set, n_sectors, 1, step) {
+                planner
+                    .attach_sector_table(t)
+                    .map_err(|_| LinearUnavailable::SectorTable)?;
+                table_source = TableSource::StartUp;
+            }
+        }
+        let mut anchors_m = [Vector3::zeros(); MAX_CABLES];
+        let mut attach_m = [Vector3::zeros(); MAX_CABLES];
+        for (i, c) in robot.cables().iter().enumerate().take(MAX_CABLES) {
+            anchors_m[i] = c.anchor_in_world;
+            attach_m[i] = c.attachment_in_platform;
+        }
+        let bx = robot.collision_box();
+        Ok(Self {
             planner,
             dof: robot.dof(),
             n_cables: n,
             safe_point_m: Vector3::from(sp),
             capacity_margin_n: margin,
             residual_fraction,
+            table_source,
+            predictor,
+            anchors_m,
+            attach_m,
+            mass_kg: robot.mass_kg(),
+            gravity_m_s2: robot.gravity_in_world_m_s2(),
+            box_min_m: bx.min_in_world,
+            box_max_m: bx.max_in_world,
+            planar,
+            landing_branch: suspended_exact,
         })
     }
 
@@ -137,6 +320,122 @@ impl LinearBranch {
     ) -> Option<Phase> {
         let s = self.state(p, v);
         self.planner.step(&s, &mut tension_n[..self.n_cables]).ok()
+    }
+
+    /// Replaces the start-up sector table by one loaded offline (e.g. by
+    /// `SectorTable::load`, which already rejects a missing file, another format, another
+    /// configuration hash or another failure scenario); a table for another safe point or
+    /// tension cap is [`RecoveryError::TableMismatch`]. Start-up only.
+    pub fn attach_table(&mut self, table: SectorTable) -> Result<(), RecoveryError> {
+        self.planner.attach_sector_table(table)?;
+        self.table_source = TableSource::Loaded;
+        Ok(())
+    }
+
+    /// `true` for a planar robot.
+    pub fn is_planar(&self) -> bool {
+        self.planar
+    }
+
+    /// `true` for the gravity-aware flow with landing (a suspended robot left with as many
+    /// cables as DOF).
+    pub fn is_landing_branch(&self) -> bool {
+        self.landing_branch
+    }
+
+    /// Break-cycle admission: predicts the linear flow from the failure state `(p_f, v_f)`
+    /// (world, m and m/s) on a point mass driven by the planner's own tensions (the degraded
+    /// bounds) and the weight, in steps of [`PREDICT_STEP_S`] for at most
+    /// [`PREDICT_HORIZON_S`]; accepted when the prediction comes to rest (the planner's
+    /// hold, which it enters only inside the residual static workspace) without leaving the
+    /// collision box, else the reason. The prediction's unit vectors are built here from the
+    /// robot's anchors, not by the planner. Allocation-free; at most
+    /// `PREDICT_HORIZON_S / PREDICT_STEP_S` planner steps.
+    pub fn admit(
+        &mut self,
+        p_f: &Vector3<f64>,
+        v_f: &Vector3<f64>,
+    ) -> Result<Admission, LinearRefusal> {
+        self.predictor.reset();
+        let (mut p, mut v) = (*p_f, *v_f);
+        if self.planar {
+            p.z = 0.0;
+            v.z = 0.0;
+        }
+        let dims = if self.planar { 2 } else { 3 };
+        let mut clearance = f64::INFINITY;
+        let mut tau = [0.0; MAX_CABLES];
+        let steps = (PREDICT_HORIZON_S / PREDICT_STEP_S).ceil() as usize;
+        for k in 0..steps {
+            for d in 0..dims {
+                clearance = clearance
+                    .min(p[d] - self.box_min_m[d])
+                    .min(self.box_max_m[d] - p[d]);
+            }
+            if clearance < 0.0 {
+                return Err(LinearRefusal::LeavesBox);
+            }
+            let s = self.state(&p, &v);
+            let phase = self
+                .predictor
+                .step(&s, &mut tau[..self.n_cables])
+                .map_err(|_| LinearRefusal::StateRejected)?;
+            if phase == Phase::Hold {
+                return Ok(Admission {
+                    rest_after_s: k as f64 * PREDICT_STEP_S,
+                    rest_point_m: p,
+                    min_box_clearance_m: clearance,
+                });
+            }
+            let mut f = self.gravity_m_s2 * self.mass_kg;
+            for i in 0..self.n_cables {
+                let u = self.anchors_m[i] - (p + self.attach_m[i]);
+                let l = u.norm();
+                if l < 1e-9 {
+                    return Err(LinearRefusal::StateRejected);
+                }
+                f += u * (tau[i] / l);
+            }
+            let mut a = f / self.mass_kg;
+            if self.planar {
+                a.z = 0.0;
+            }
+            v += a * PREDICT_STEP_S;
+            p += v * PREDICT_STEP_S;
+        }
+        Err(LinearRefusal::NoRestWithinHorizon)
+    }
+
+    /// `true` while the landing has not ended: a table is attached and the landing is not
+    /// yet at the safe point nor reported short of it (braking, planning or flying). The
+    /// core's rest detection waits for it. Allocation-free.
+    pub fn landing_pending(&self) -> bool {
+        self.landing_branch
+            && matches!(
+                self.planner.report().landing,
+                LandingStatus::NotStarted | LandingStatus::Planning | LandingStatus::Flying { .. }
+            )
+    }
+
+    /// The sector table the landing uses, if any.
+    pub fn sector_table(&self) -> Option<&SectorTable> {
+        self.planner.sector_table()
+    }
+
+    /// Landing status of the last [`Self::step`] (`NoTable`: this branch holds where braking
+    /// ends).
+    pub fn landing_status(&self) -> LandingStatus {
+        self.planner.report().landing
+    }
+
+    /// `true` while the landing is being planned or flown: the platform may be at rest at
+    /// the braking stop for a few cycles before the law starts, so a rest detector should
+    /// not end the linear recovery then. Allocation-free.
+    pub fn landing_in_progress(&self) -> bool {
+        matches!(
+            self.planner.report().landing,
+            LandingStatus::Planning | LandingStatus::Flying { .. }
+        )
     }
 
     /// Braking capacity if the cable broke now: the largest force opposing the velocity that

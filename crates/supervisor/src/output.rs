@@ -261,6 +261,9 @@ pub enum EllipseOutcome {
     FeasibleWithoutPlan,
     /// The elliptic strategy is point-mass only: not applicable to a rigid-body platform.
     NotApplicable,
+    /// Not tried: the linear landing flow, which comes first on planar suspended robots left
+    /// with n = dof cables, was selected.
+    NotTried,
 }
 
 impl EllipseOutcome {
@@ -272,6 +275,7 @@ impl EllipseOutcome {
             Self::Answered(s) => s.name(),
             Self::FeasibleWithoutPlan => "feasible_without_plan",
             Self::NotApplicable => "not_applicable",
+            Self::NotTried => "not_tried",
         }
     }
 }
@@ -291,6 +295,32 @@ pub enum LinearOutcome {
     Selected,
     /// The linear strategy is point-mass only: not applicable to a rigid-body platform.
     NotApplicable,
+    /// A linear branch exists but the break-cycle prediction of its flow refused the failure
+    /// state (the reason): the fallback runs, with its alarm.
+    Refused(LinearRefusal),
+}
+
+/// Why the linear branch refused a failure state (`crate::linear::LinearBranch::admit`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearRefusal {
+    /// The predicted flight (braking within the degraded tension bounds, the weight
+    /// included) leaves the collision box before it comes to rest.
+    LeavesBox,
+    /// The prediction does not come to rest inside the box within its horizon.
+    NoRestWithinHorizon,
+    /// The planner rejected the failure state (non-finite, platform on an anchor).
+    StateRejected,
+}
+
+impl LinearRefusal {
+    /// Name as logged (snake case).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::LeavesBox => "leaves_box",
+            Self::NoRestWithinHorizon => "no_rest_within_horizon",
+            Self::StateRejected => "state_rejected",
+        }
+    }
 }
 
 impl LinearOutcome {
@@ -302,6 +332,9 @@ impl LinearOutcome {
             Self::Absent => "absent",
             Self::Selected => "selected",
             Self::NotApplicable => "not_applicable",
+            Self::Refused(LinearRefusal::LeavesBox) => "refused_leaves_box",
+            Self::Refused(LinearRefusal::NoRestWithinHorizon) => "refused_no_rest_within_horizon",
+            Self::Refused(LinearRefusal::StateRejected) => "refused_state_rejected",
         }
     }
 }

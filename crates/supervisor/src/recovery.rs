@@ -132,6 +132,18 @@ impl RecoveryPlanners {
         self.linear.get_mut(failed)?.as_mut()?.step(p, v, tension_n)
     }
 
+    /// `true` while the landing of cable `failed`'s linear branch has not ended (see
+    /// [`LinearBranch::landing_pending`]); `false` without a linear branch. Allocation-free.
+    pub(crate) fn linear_landing_pending(&self, failed: usize) -> bool {
+        self.linear(failed)
+            .is_some_and(LinearBranch::landing_pending)
+    }
+
+    /// The linear branch of cable `i`, mutable (start-up: attaching an offline sector table).
+    pub fn linear_mut(&mut self, i: usize) -> Option<&mut LinearBranch> {
+        self.linear.get_mut(i).and_then(Option::as_mut)
+    }
+
     /// Linear braking capacity at `(p, v)` if cable `failed` broke now, N (NaN when that cable
     /// has no linear planner). See [`LinearBranch::brake_capacity_n`]. Allocation-free.
     pub(crate) fn linear_brake_capacity_n(
@@ -163,6 +175,20 @@ impl RecoveryPlanners {
             linear: LinearOutcome::Absent,
             rigid: crate::output::RigidOutcome::NotRecorded,
         };
+        // planar suspended robots left with n = dof cables (the prototype): the linear landing
+        // flow first (thesis 7.1, tests A-D), when its prediction admits the failure state; on
+        // the 200 N prototype the ellipse, tried first, left the box after cuts of cable 1
+        // (lockstep grid). Spatial robots keep the ellipse first (chapter 5, the stadium).
+        if let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut)
+            && lin.is_landing_branch()
+            && lin.is_planar()
+            && lin.admit(p_f, v_f).is_ok()
+        {
+            lin.reset();
+            sel.ellipse = EllipseOutcome::NotTried;
+            sel.linear = LinearOutcome::Selected;
+            return (Some(Plan::linear(lin.safe_point_m)), sel);
+        }
         if let Some(planner) = self.ellipse.get(failed).copied().flatten() {
             let s = FailureState {
                 position_in_world: (*p_f).into(),
@@ -183,6 +209,12 @@ impl RecoveryPlanners {
         let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut) else {
             return (None, sel);
         };
+        // the break-cycle prediction: refused when braking within the degraded bounds cannot
+        // bring the platform to rest inside the box (then the fallback and its alarm)
+        if let Err(why) = lin.admit(p_f, v_f) {
+            sel.linear = LinearOutcome::Refused(why);
+            return (None, sel);
+        }
         lin.reset();
         sel.linear = LinearOutcome::Selected;
         (Some(Plan::linear(lin.safe_point_m)), sel)

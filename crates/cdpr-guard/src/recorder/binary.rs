@@ -15,7 +15,7 @@ use crate::record::CycleRecord;
 use supervisor::frame::{CycleInput, FrameCheck, OperatorRequest, Sample};
 use supervisor::output::{
     Command, CommandMode, Counters, CycleOutput, EllipseOutcome, Estimate, Events, LinearOutcome,
-    Mode, PlanKind, Readiness, Residuals, RigidOutcome, Selection, Status,
+    LinearRefusal, Mode, PlanKind, Readiness, Residuals, RigidOutcome, Selection, Status,
 };
 use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
@@ -375,6 +375,7 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
         EllipseOutcome::Answered(s) => (2, plan_status_code(*s)),
         EllipseOutcome::FeasibleWithoutPlan => (3, 0),
         EllipseOutcome::NotApplicable => (4, 0),
+        EllipseOutcome::NotTried => (5, 0),
     };
     w.u8(tag);
     w.u8(status);
@@ -384,6 +385,9 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
         LinearOutcome::Absent => 2,
         LinearOutcome::Selected => 3,
         LinearOutcome::NotApplicable => 4,
+        LinearOutcome::Refused(LinearRefusal::LeavesBox) => 5,
+        LinearOutcome::Refused(LinearRefusal::NoRestWithinHorizon) => 6,
+        LinearOutcome::Refused(LinearRefusal::StateRejected) => 7,
     });
     w.u8(match rigid {
         RigidOutcome::NotRecorded => 0,
@@ -642,7 +646,7 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         8 => Some(Rejection::TimeBackwards),
         _ => Some(Rejection::AngleJump { cable }),
     };
-    let tag = r.code("events.selection.ellipse", 4)?;
+    let tag = r.code("events.selection.ellipse", 5)?;
     let status = r.code("events.selection.ellipse.status", 6)?;
     let ellipse = match tag {
         0 => EllipseOutcome::NotRecorded,
@@ -657,13 +661,17 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
             _ => PlanStatus::TransitionFailed,
         }),
         3 => EllipseOutcome::FeasibleWithoutPlan,
+        5 => EllipseOutcome::NotTried,
         _ => EllipseOutcome::NotApplicable,
     };
-    let linear = match r.code("events.selection.linear", 4)? {
+    let linear = match r.code("events.selection.linear", 7)? {
         0 => LinearOutcome::NotRecorded,
         1 => LinearOutcome::NotTried,
         2 => LinearOutcome::Absent,
         3 => LinearOutcome::Selected,
+        5 => LinearOutcome::Refused(LinearRefusal::LeavesBox),
+        6 => LinearOutcome::Refused(LinearRefusal::NoRestWithinHorizon),
+        7 => LinearOutcome::Refused(LinearRefusal::StateRejected),
         _ => LinearOutcome::NotApplicable,
     };
     let rigid = match r.code("events.selection.rigid", 5)? {
