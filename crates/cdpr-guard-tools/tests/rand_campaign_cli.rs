@@ -74,6 +74,7 @@ fn short_campaign_is_reproducible_and_self_consistent() {
         let (ok, stdout, stderr) = campaign(out, &["--faults", "cut,none"]);
         assert!(ok, "stdout {stdout}\nstderr {stderr}");
         assert!(stdout.contains("| cut | guard |"), "{stdout}");
+        assert!(stdout.contains("| cut | oracle |"), "{stdout}");
         assert!(out.join("campaign.md").is_file());
     }
     let (ra, rb) = (report(&a), report(&b));
@@ -97,7 +98,7 @@ fn short_campaign_is_reproducible_and_self_consistent() {
             let ea = c["ea_scale"].as_f64().unwrap();
             assert!((1.0..=6.0).contains(&w) && (0.5..=2.0).contains(&ea));
         }
-        for method in ["guard", "no_guard"] {
+        for method in ["guard", "no_guard", "oracle"] {
             let o = &r[method];
             if want == "cut" {
                 // the fault's first sample: seq of the step at the fault time (1 kHz, from 1)
@@ -119,6 +120,18 @@ fn short_campaign_is_reproducible_and_self_consistent() {
                 let want = (seq + 1 - o) as f64;
                 assert!((g["delay_ms"].as_f64().unwrap() - want).abs() < 1e-9);
             }
+        }
+        // the oracle names the faulted cable on the fault's first sample (delay one period);
+        // on fault-free runs it is the guard
+        let o = &r["oracle"];
+        if want == "cut" {
+            let d = o["declared"].as_array().unwrap();
+            assert_eq!(d[0], r["draw"]["cable"]);
+            assert_eq!(d[1], o["onset_seq"]);
+            assert!((o["delay_ms"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+            assert!(o["right_cable"].as_bool().unwrap());
+        } else {
+            assert_eq!(o, g);
         }
         // the drive alone never declares anything
         assert!(r["no_guard"]["declared"].is_null());
@@ -186,6 +199,16 @@ fn strict_gate_passes_fault_free_nominal_flights() {
 /// through a fresh core (`cdpr_guard::replay::replay_log`) and holds every cycle of the run.
 #[test]
 fn run_logs_replay_bit_for_bit() {
+    // the replay's supervisor core does not fit a test thread's default 2 MiB stack
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(run_logs_replay_bit_for_bit_body)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+fn run_logs_replay_bit_for_bit_body() {
     let out = std::env::temp_dir().join(format!("rand-campaign-mcap-{}", std::process::id()));
     let (ok, stdout, stderr) = campaign_runs(
         &out,

@@ -40,6 +40,9 @@ use serde::Serialize;
 use run::{Method, RunResult, RunSettings};
 use stats::{percentile, poisson_exact_95, wilson_95};
 
+/// Stack of each campaign worker thread, bytes.
+pub const RUN_STACK_BYTES: usize = 64 << 20;
+
 /// Fault class of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -400,6 +403,9 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
     })?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.max(1))
+        // a supervisor core (fixed-capacity planner and kernel workspaces) and a drive
+        // simulator on the stack of each flight: more than the default 2 MiB
+        .stack_size(RUN_STACK_BYTES)
         .build()
         .map_err(|e| err("campaign", e.to_string()))?;
     let bar = if args.quiet {
@@ -504,7 +510,7 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
     for &(_, i) in to_record.iter().take(args.max_mcap) {
         let class = args.faults[i as usize % args.faults.len()];
         let name = format!("run-{i:04}-{}.mcap", class.name());
-        write_mcap(&set, args, i, class, &args.out.join(&name))?;
+        pool.install(|| write_mcap(&set, args, i, class, &args.out.join(&name)))?;
         mcap_files.push(name);
     }
     Ok(Report {

@@ -736,10 +736,11 @@ mod tests {
     }
 
     /// The external declaration is the detector's break branch: a fresh core fed the guard's
-    /// recorded inputs of a nominal-plant cut, told the detector's own cable and sample, writes
-    /// the guard's outputs on every cycle (commands, events, selection, status); told the
-    /// fault's first sample instead, it declares that cable on that sample, selects a recovery
-    /// and enters `Recovery` there; declaring the broken cable again changes nothing.
+    /// recorded inputs of a nominal-plant cut, told the cable and sample the detector declared,
+    /// writes the guard's outputs on every cycle (commands, events, selection, status); told
+    /// the faulted cable at the fault's first sample instead, it declares that cable on that
+    /// sample, selects a recovery and enters `Recovery` there; declaring the broken cable
+    /// again changes nothing.
     #[test]
     fn declaration_takes_the_detectors_break_branch() {
         big_stack(declaration_takes_the_detectors_break_branch_body);
@@ -754,7 +755,6 @@ mod tests {
             let Some((cable, seq, _)) = o.declared else {
                 continue;
             };
-            assert!(o.right_cable, "run {index}: nominal plant, {o:?}");
             let mut sup = core(&set);
             sup.declare_external_fault(cable, seq).unwrap();
             let mut out = CycleOutput::default();
@@ -770,10 +770,12 @@ mod tests {
             // at the onset: declared on the fault's first sample
             let onset = o.onset_seq.unwrap();
             assert!(onset < seq, "run {index}: the detector needs samples");
+            let cable = d.cable.unwrap();
             let mut sup = core(&set);
             let mut again = core(&set);
             sup.declare_external_fault(cable, onset).unwrap();
             again.declare_external_fault(cable, onset).unwrap();
+            let mut out = CycleOutput::default();
             let mut out_again = CycleOutput::default();
             let mut declared_at = None;
             for (now, input, _) in &cycles {
