@@ -38,8 +38,6 @@ pub(crate) const WORKSPACE_GRID_SPATIAL: usize = 7;
 /// Least distance of a computed safe point from the intact anchors, suspended robots left
 /// with as many cables as DOF, m.
 pub(crate) const SAFE_POINT_ANCHOR_CLEARANCE_M: f64 = 0.2;
-/// `v_max` of the proportional law (6.43), m/s (Table 4 of the thesis).
-pub(crate) const QUADRANT_V_MAX_M_S: f64 = 1.5;
 /// Start-up sector tables: azimuth sectors (planar: 5 deg each) and distance bin, m.
 pub(crate) const TABLE_SECTORS_PLANAR: usize = 72;
 /// Distance bin of the planar start-up tables, m.
@@ -56,7 +54,7 @@ pub(crate) const TABLE_MAX_BINS: f64 = 150.0;
 /// n = dof cables, in platform weights (`m |g|`); the core's degraded bound applies when lower.
 pub const LANDING_TENSION_CAP_WEIGHTS: f64 = 2.0;
 /// Step of the break-cycle prediction of the linear flow ([`LinearBranch::admit`]), s.
-pub const PREDICT_STEP_S: f64 = 0.005;
+pub const PREDICT_STEP_S: f64 = 0.0025;
 /// Longest predicted flight from the failure state to rest ([`LinearBranch::admit`]), s.
 pub const PREDICT_HORIZON_S: f64 = 3.0;
 
@@ -230,14 +228,15 @@ impl LinearBranch {
         // of its lags keeps the last mm/s of the straight line from ringing
         set.brake_time_constant_s = 0.1;
         set.rest_speed_m_s = 5e-3;
-        if suspended_exact && planar {
-            // 6.2: the quadrant rule with the proportional law (6.43) on f_o (Table 4's
-            // v_max), the exact LP where it fails; the radial force capped at half the weight
-            // (the LP's bang-bang at the tension limits slackens the elastic cables of a
-            // light platform)
-            set.method = ConnectingPathMethod::QuadrantRule {
-                v_max_m_s: QUADRANT_V_MAX_M_S,
-            };
+        if suspended_exact {
+            // the exact LP (4.2) / (4.7) with the weight, the radial force capped at half the
+            // weight (the LP's bang-bang at the tension limits slackens the elastic cables of
+            // a light platform). The quadrant rule of 6.2 with (6.43)
+            // (`ConnectingPathMethod::QuadrantRule`, tested in recovery-linear) is not used in
+            // the daemon: on the prototype its connecting path built up 1.6 m/s towards the
+            // safe point after a cut of cable 1 and overshot it by 0.13 m (lockstep grid),
+            // where the capped LP lands
+            set.method = ConnectingPathMethod::ExactLp;
             set.radial_force_max_n =
                 Some(0.5 * robot.mass_kg() * robot.gravity_in_world_m_s2().norm());
         }
