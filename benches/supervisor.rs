@@ -540,5 +540,100 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Issue 16: the linear landing branch of a suspended robot left with n = dof cables
+/// (`supervisor::linear::LinearBranch`): the per-cycle step while braking and while flying the
+/// landing law (snapshots taken on a point-mass flow integrated here from a failure state:
+/// `m a = S tau + m g` with the unit vectors from the robot file's anchors), and the
+/// break-cycle admission (the whole predicted flow, worst case of the selection).
+fn linear_landing(c: &mut Criterion) {
+    use supervisor::linear::LinearBranch;
+    let mut group = c.benchmark_group("supervisor_linear_landing");
+    group.measurement_time(Duration::from_secs(3));
+    let cases: [(&str, usize, [f64; 3], [f64; 3]); 2] = [
+        ("prototype_2dof", 2, [0.57, 0.84, 0.0], [0.30, 0.10, 0.0]),
+        (
+            "spatial_cube_4",
+            0,
+            [1.15, -0.87, -1.05],
+            [0.40, 0.30, -0.10],
+        ),
+    ];
+    for (name, cable, p0, v0) in cases {
+        let robot = cdpr_model::Robot::from_toml_path(format!(
+            "{}/configs/robots/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap();
+        let cfg = SupervisorConfig::default();
+        let cap = robot
+            .cables()
+            .iter()
+            .map(|c| c.tension_max_n - cfg.degraded_margin * (c.tension_max_n - c.tension_min_n))
+            .fold(f64::INFINITY, f64::min);
+        let configured: Vec<[f64; 3]> = robot
+            .safe_points()
+            .iter()
+            .map(|p| p.position_in_world.into())
+            .collect();
+        let mut branch = LinearBranch::build(&robot, cable, Some(cap), &configured).unwrap();
+        assert!(branch.is_landing_branch());
+        let (p_f, v_f) = (Vector3::from(p0), Vector3::from(v0));
+        assert!(branch.admit(&p_f, &v_f).is_ok(), "{name}: admitted");
+        group.bench_function(format!("{name}/admit_break_cycle"), |b| {
+            b.iter(|| black_box(branch.admit(black_box(&p_f), black_box(&v_f)).is_ok()))
+        });
+        // snapshots along the flow
+        branch.reset();
+        let n = robot.n_cables();
+        let (mut p, mut v) = (p_f, v_f);
+        let g = robot.gravity_in_world_m_s2();
+        let m = robot.mass_kg();
+        let mut braking = None;
+        let mut landing = None;
+        let mut tau = [0.0; supervisor::MAX_CABLES];
+        for k in 0..20_000 {
+            let flying = matches!(
+                branch.landing_status(),
+                recovery_linear::LandingStatus::Flying { .. }
+            );
+            if k == 20 {
+                braking = Some((branch.clone(), p, v));
+            }
+            if flying && landing.is_none() {
+                landing = Some((branch.clone(), p, v));
+                break;
+            }
+            branch.step(&p, &v, &mut tau).unwrap();
+            let mut f = g * m;
+            for (i, c) in robot.cables().iter().enumerate().take(n) {
+                let u = c.anchor_in_world - p;
+                f += u * (tau[i] / u.norm());
+            }
+            v += f / m * 1e-3;
+            if robot.motion().is_planar() {
+                v.z = 0.0;
+            }
+            p += v * 1e-3;
+        }
+        for (label, snap) in [("step_braking", braking), ("step_landing_law", landing)] {
+            let (br, p, v) = snap.unwrap_or_else(|| panic!("{name}: no {label} snapshot"));
+            group.bench_function(format!("{name}/{label}"), |b| {
+                b.iter_batched_ref(
+                    || br.clone(),
+                    |x| {
+                        black_box(x.step(
+                            black_box(&p),
+                            black_box(&v),
+                            &mut [0.0; supervisor::MAX_CABLES],
+                        ))
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, linear_landing, bench);
 criterion_main!(benches);
