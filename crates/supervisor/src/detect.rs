@@ -91,6 +91,15 @@ pub(crate) const GEO_SIGMA_FACTOR: f64 = 7.5;
 /// EA = 1e7 N; well above the encoder-rate noise times the drum radius, ~2e-4 m/s).
 pub(crate) const GEO_FLOOR_M_S: f64 = 1e-3;
 
+/// Residual 5 with several candidate cables: the best-ranked one is named only when its drop
+/// score (windowed estimate below its level, in its own mean absolute deviations) exceeds
+/// this ...
+pub(crate) const GEO_RANK_MIN_SCORE: f64 = 4.0;
+
+/// ... and this multiple of the second best's (else the detector cannot tell and does not
+/// vote).
+pub(crate) const GEO_RANK_RATIO: f64 = 2.0;
+
 /// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
 const RING: usize = 32;
 const RING_MASK: usize = RING - 1;
@@ -367,8 +376,12 @@ pub(crate) struct Detector {
     windows: [WinchWindow; MAX_CABLES],
     /// Per cable: running mean absolute length-rate residual in nominal flight, m/s.
     geo_dev_m_s: [f64; MAX_CABLES],
+    /// Per cable: running mean of the length-rate residual in nominal flight, m/s.
+    geo_mean_m_s: [f64; MAX_CABLES],
     /// Updates of `geo_dev_m_s` so far (saturating).
     geo_count: u32,
+    /// The length rates were inconsistent on the last step (statistics frozen).
+    geo_inconsistent: bool,
 }
 
 impl Default for Detector {
@@ -386,7 +399,9 @@ impl Default for Detector {
             has_ref: false,
             windows: [WinchWindow::default(); MAX_CABLES],
             geo_dev_m_s: [0.0; MAX_CABLES],
+            geo_mean_m_s: [0.0; MAX_CABLES],
             geo_count: 0,
+            geo_inconsistent: false,
         }
     }
 }
@@ -430,6 +445,8 @@ impl Detector {
         self.votes = [0; MAX_CABLES];
         self.geo_count = 0;
         self.geo_dev_m_s = [0.0; MAX_CABLES];
+        self.geo_mean_m_s = [0.0; MAX_CABLES];
+        self.geo_inconsistent = false;
         for w in &mut self.windows {
             w.reset();
         }
@@ -583,47 +600,78 @@ impl Detector {
         // plant inertia reads most of that torque as tension (its upper bound stays high),
         // but not its lower bound. Several candidates: no vote (cannot tell which).
         let mut geo_sig = 0.0_f64;
+        let mut geo_dev = [0.0; MAX_CABLES];
         for i in 0..n {
             let r = res.rate_residual_m_s[i];
             if in_mask(active, i) && r.is_finite() && self.geo_count >= WINDOW_WARMUP {
-                let z = r.abs() / (self.geo_dev_m_s[i] * GEO_SIGMA_FACTOR).max(GEO_FLOOR_M_S);
+                geo_dev[i] = r - self.geo_mean_m_s[i];
+                let z =
+                    geo_dev[i].abs() / (self.geo_dev_m_s[i] * GEO_SIGMA_FACTOR).max(GEO_FLOOR_M_S);
                 geo_sig = geo_sig.max(z);
             }
         }
         let geo_inconsistent = geo_sig > 1.0;
-        let mut candidate = None;
+        // candidates: the cable reels in faster than the others' geometry allows (a free drum
+        // spun up by the drive's torque; an intact cable's drum follows the platform) and its
+        // winch band admits a slack cable; ranked by the drop of its windowed estimates below
+        // their levels, in their own deviations (a cut is a step, a load change is not)
+        let mut best = (usize::MAX, 0.0_f64);
+        let mut second = 0.0_f64;
         let mut n_candidates = 0;
         if geo_inconsistent && d.expected_n.is_none() {
             for i in 0..n {
-                if !in_mask(active, i) {
+                if !in_mask(active, i) || geo_dev[i] >= 0.0 {
                     continue;
                 }
                 let c = &robot.cables[i];
                 let thr = (0.5 * c.tension_min_n).max(cfg.slack_floor_n);
                 let w = &self.windows[i];
-                let admits_slack = (0..WINDOWS.len()).any(|k| {
+                let mut admits_slack = false;
+                let mut score = 0.0_f64;
+                for k in 0..WINDOWS.len() {
                     let lo = win_est[i][k] + win_band[i][k].0;
-                    lo.is_finite() && w.count[k] >= WINDOW_WARMUP && lo < thr
-                });
+                    if !(lo.is_finite() && w.count[k] >= WINDOW_WARMUP) {
+                        continue;
+                    }
+                    admits_slack |= lo < thr;
+                    score = score.max((w.mean_n[k] - win_est[i][k]) / w.dev_n[k].max(1e-9));
+                }
                 if admits_slack {
                     n_candidates += 1;
-                    candidate = Some(i);
+                    if score > best.1 {
+                        second = best.1;
+                        best = (i, score);
+                    } else {
+                        second = second.max(score);
+                    }
                 }
             }
         }
-        let geo_vote = if n_candidates == 1 { candidate } else { None };
-        // nominal deviation of the rate residuals (not while they are inconsistent)
+        let geo_vote = match n_candidates {
+            1 => Some(best.0),
+            2.. if best.1 > GEO_RANK_MIN_SCORE && best.1 > GEO_RANK_RATIO * second => Some(best.0),
+            _ => None,
+        };
+        // nominal mean and deviation of the rate residuals (not while they are inconsistent)
         if !geo_inconsistent && accel_ok {
             self.geo_count = self.geo_count.saturating_add(1);
-            let a = if self.geo_count > 100 {
-                0.01
+            let (a_mean, a_dev) = if self.geo_count > 100 {
+                (0.02, 0.01)
             } else {
-                1.0 / f64::from(self.geo_count)
+                let inv = 1.0 / f64::from(self.geo_count);
+                (inv.max(0.02), inv.max(0.01))
             };
             for i in 0..n {
                 let r = res.rate_residual_m_s[i];
                 if r.is_finite() {
-                    self.geo_dev_m_s[i] += a * (r.abs() - self.geo_dev_m_s[i]);
+                    if self.geo_count == 1 {
+                        self.geo_mean_m_s[i] = r;
+                        self.geo_dev_m_s[i] = 0.0;
+                    } else {
+                        self.geo_dev_m_s[i] +=
+                            a_dev * ((r - self.geo_mean_m_s[i]).abs() - self.geo_dev_m_s[i]);
+                        self.geo_mean_m_s[i] += a_mean * (r - self.geo_mean_m_s[i]);
+                    }
                 }
             }
         }
@@ -750,7 +798,7 @@ impl Detector {
                 if !self.has_ref {
                     self.ref_n[i] = t;
                     self.dev_n[i] = 0.1 * t.abs();
-                } else if self.votes[i] == 0 && t.is_finite() {
+                } else if self.votes[i] == 0 && !geo_inconsistent && t.is_finite() {
                     self.dev_n[i] += 0.01 * ((t - self.ref_n[i]).abs() - self.dev_n[i]);
                     self.ref_n[i] += 0.02 * (t - self.ref_n[i]);
                 }
@@ -758,10 +806,11 @@ impl Detector {
             self.has_ref = true;
         }
         for i in 0..n {
-            if self.votes[i] == 0 {
+            if self.votes[i] == 0 && !geo_inconsistent {
                 self.windows[i].learn(&win_est[i]);
             }
         }
+        self.geo_inconsistent = geo_inconsistent;
         res.votes = self.votes;
         self.prev_rate_rad_s = s.rate_rad_s;
         self.prev_t_ns = s.t_mono_ns;
