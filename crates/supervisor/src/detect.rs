@@ -380,8 +380,6 @@ pub(crate) struct Detector {
     geo_mean_m_s: [f64; MAX_CABLES],
     /// Updates of `geo_dev_m_s` so far (saturating).
     geo_count: u32,
-    /// The length rates were inconsistent on the last step (statistics frozen).
-    geo_inconsistent: bool,
 }
 
 impl Default for Detector {
@@ -401,7 +399,6 @@ impl Default for Detector {
             geo_dev_m_s: [0.0; MAX_CABLES],
             geo_mean_m_s: [0.0; MAX_CABLES],
             geo_count: 0,
-            geo_inconsistent: false,
         }
     }
 }
@@ -446,7 +443,6 @@ impl Detector {
         self.geo_count = 0;
         self.geo_dev_m_s = [0.0; MAX_CABLES];
         self.geo_mean_m_s = [0.0; MAX_CABLES];
-        self.geo_inconsistent = false;
         for w in &mut self.windows {
             w.reset();
         }
@@ -810,7 +806,6 @@ impl Detector {
                 self.windows[i].learn(&win_est[i]);
             }
         }
-        self.geo_inconsistent = geo_inconsistent;
         res.votes = self.votes;
         self.prev_rate_rad_s = s.rate_rad_s;
         self.prev_t_ns = s.t_mono_ns;
