@@ -6,7 +6,7 @@
 
 use cdpr_model::Robot;
 use cdpr_model::dynamics::Dynamics;
-use cdpr_model::fk::{LmSolver, closed_form_fk};
+use cdpr_model::fk::{LmOptions, LmSolver, closed_form_fk};
 use cdpr_model::kinematics::{Jacobian, Kinematics};
 use cdpr_model::rotation::{apply_twist, rotation_of_pose};
 use cdpr_model::sim::{SimParams, Simulator};
@@ -149,6 +149,45 @@ fn benches(c: &mut Criterion) {
             black_box(lm.solve(&cases[k].0, 0xff, &cases[k].1, &mut out).unwrap())
         })
     });
+    g.finish();
+
+    // the supervisor's per-cycle estimate of a point mass: all cables, warm-started from a
+    // pose 1 mm away (the previous cycle at 1 m/s), 4 iterations, step tolerance 1e-10
+    let mut g = c.benchmark_group("fk_lm_point");
+    for name in ["planar_square_4", "stadium_camera"] {
+        let r = robot(name);
+        let (n, m) = (r.dof(), r.n_cables());
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let cases: Vec<(Vec<f64>, Vec<f64>)> = poses(&r, 2)
+            .iter()
+            .map(|x| {
+                let mut ik = Kinematics::new(&r);
+                ik.update(x).unwrap();
+                let x0: Vec<f64> = x
+                    .iter()
+                    .map(|v| v + 0.001 * (2.0 * rng.random::<f64>() - 1.0) / (n as f64).sqrt())
+                    .collect();
+                (ik.lengths_m().to_vec(), x0)
+            })
+            .collect();
+        let mut lm = LmSolver::with_options(
+            &r,
+            LmOptions {
+                max_iterations: 4,
+                step_tolerance: 1e-10,
+                ..LmOptions::default()
+            },
+        );
+        let all = ((1u32 << m) - 1) as u16;
+        let mut out = vec![0.0; n];
+        let mut k = 0;
+        g.bench_function(format!("{name}/warm_start_1mm"), |b| {
+            b.iter(|| {
+                k = (k + 1) % POSES;
+                black_box(lm.solve(&cases[k].0, all, &cases[k].1, &mut out).unwrap())
+            })
+        });
+    }
     g.finish();
 
     let mut g = c.benchmark_group("tension_estimate_6_42");

@@ -118,6 +118,26 @@ fn fk_does_not_allocate() {
     assert_no_alloc("leave-one-out FK", |_| {
         acc += loo.evaluate(&l, &x).unwrap().residual_m[0];
     });
+    // the fixed-size point-mass path (planar and spatial), LM and leave-one-out
+    for (name, x) in [
+        ("planar_square_4", &[0.3, -0.2][..]),
+        ("spatial_cube_4", &[0.7, -1.1, -1.2][..]),
+    ] {
+        let r = robot(name);
+        let mut ik = Kinematics::new(&r);
+        ik.update(x).unwrap();
+        let l = ik.lengths_m().to_vec();
+        let x0: Vec<f64> = x.iter().map(|v| v + 0.01).collect();
+        let mut lm = LmSolver::new(&r);
+        let mut out = vec![0.0; x.len()];
+        assert_no_alloc("LM FK, point mass", |_| {
+            lm.solve(&l, 0xf, &x0, &mut out).unwrap();
+        });
+        let mut loo = LeaveOneOutSolver::new(&r);
+        assert_no_alloc("leave-one-out FK, point mass", |_| {
+            acc += loo.evaluate(&l, &x0).unwrap().residual_m[0];
+        });
+    }
     std::hint::black_box(acc);
 }
 

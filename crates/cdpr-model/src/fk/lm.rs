@@ -3,13 +3,21 @@
 //! active cables. The residual Jacobian w.r.t. a twist increment is
 //! `dL/dx = -S^T` (see [`crate::kinematics`]); steps update the pose with
 //! [`crate::rotation::apply_twist`]. Allocation-free after construction.
+//!
+//! Point masses (2 or 3 unknowns, the per-cycle estimate of the supervisor) take a
+//! fixed-size path: the same iteration on `[f64; D]` arrays (`D` = dof known at compile
+//! time), the trial steps evaluating the cable vectors and lengths of the active cables only,
+//! the normal equations built once per accepted iterate and the kinematics buffer updated
+//! once, at the solution. It performs the same floating-point operations in the same order
+//! as the general path, so both give the same pose to the bit (tested).
 
 use super::closed::FkStatus;
 use crate::error::{ModelError, check_slice};
-use crate::kinematics::Kinematics;
-use crate::robot::Robot;
+use crate::kinematics::{Kinematics, MIN_LENGTH_M};
+use crate::robot::{MotionType, Robot};
 use crate::rotation::apply_twist;
 use crate::{MAX_CABLES, MAX_DOF};
+use nalgebra::Vector3;
 
 /// Tuning of the LM iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +63,8 @@ pub struct LmSolver {
     ik: [Kinematics; 2],
     cur: usize,
     options: LmOptions,
+    /// The point-mass path's current and trial iterates (indexed like `ik`).
+    point: [PointEval; 2],
 }
 
 impl LmSolver {
@@ -69,6 +79,7 @@ impl LmSolver {
             ik: [k.clone(), k],
             cur: 0,
             options,
+            point: [PointEval::default(); 2],
         }
     }
 
@@ -110,23 +121,42 @@ impl LmSolver {
             });
         }
         let active = active & ((1u16 << m) - 1);
+        let report = match self.ik[self.cur].motion() {
+            MotionType::PlanarPointMass => self.solve_point::<2>(lengths_m, active, x0, x_out),
+            MotionType::SpatialPointMass => self.solve_point::<3>(lengths_m, active, x0, x_out),
+            MotionType::PlanarRigidBody | MotionType::SpatialRigidBody => {
+                return Ok(self.solve_general(lengths_m, active, x0, x_out));
+            }
+        };
+        // the kinematics at the solution (the fixed-size path evaluates only what it needs)
+        self.ik[self.cur].update(x_out)?;
+        Ok(report)
+    }
+
+    /// The general iteration (any motion type), inputs checked by [`Self::solve`].
+    fn solve_general(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        x0: &[f64],
+        x_out: &mut [f64],
+    ) -> LmReport {
+        let n = self.ik[self.cur].dof();
+        let m = self.ik[self.cur].n_cables();
         let n_active = active.count_ones() as usize;
         x_out.copy_from_slice(x0);
-        self.ik[self.cur].update(x0)?;
+        // sizes checked by `solve`: the update cannot fail
+        let _ = self.ik[self.cur].update(x0);
         let mut cost = cost_of(&self.ik[self.cur], lengths_m, active);
         let rms = |c: f64| (c / n_active.max(1) as f64).sqrt();
         if n_active < n {
-            return Ok(LmReport {
-                status: FkStatus::Degenerate,
-                iterations: 0,
-                residual_rms_m: rms(cost),
-            });
+            return report(FkStatus::Degenerate, 0, rms(cost));
         }
         let mut lambda = self.options.initial_lambda;
         let mut cand = [0.0; MAX_DOF];
         for it in 0..self.options.max_iterations {
             if rms(cost) < self.options.residual_tolerance_m {
-                return Ok(report(FkStatus::Solved, it, rms(cost)));
+                return report(FkStatus::Solved, it, rms(cost));
             }
             // normal equations: (A + lambda diag A) d = g with A = S_a S_a^T, g = S_a r
             // (residual r_i = L_i - L_meas; dr/dd = -s_i^T, so J_r^T J_r = S S^T, -J_r^T r = S r)
@@ -149,7 +179,7 @@ impl LmSolver {
             let mut improved = false;
             for _ in 0..12 {
                 let mut d = g;
-                if !damped_solve(&a, lambda, &mut d, n) {
+                if !damped_solve::<MAX_DOF>(&a, lambda, &mut d, n) {
                     lambda *= 10.0;
                     continue;
                 }
@@ -157,7 +187,7 @@ impl LmSolver {
                 if step < self.options.step_tolerance {
                     // converged: the step would not move the pose (skips the trial
                     // evaluations a rounding-level cost change would reject)
-                    return Ok(report(FkStatus::Solved, it, rms(cost)));
+                    return report(FkStatus::Solved, it, rms(cost));
                 }
                 let trial = 1 - self.cur;
                 apply_twist(self.ik[trial].motion(), x_out, &d[..n], &mut cand[..n]);
@@ -173,7 +203,7 @@ impl LmSolver {
                     lambda = (lambda * 0.3).max(1e-12);
                     improved = true;
                     if step < self.options.step_tolerance {
-                        return Ok(report(FkStatus::Solved, it + 1, rms(cost)));
+                        return report(FkStatus::Solved, it + 1, rms(cost));
                     }
                     break;
                 }
@@ -186,14 +216,156 @@ impl LmSolver {
                 } else {
                     FkStatus::Solved
                 };
-                return Ok(report(status, it + 1, rms(cost)));
+                return report(status, it + 1, rms(cost));
             }
         }
-        Ok(report(
+        report(
             FkStatus::NotConverged,
             self.options.max_iterations,
             rms(cost),
-        ))
+        )
+    }
+
+    /// The fixed-size iteration of a point mass with `D` unknowns (2 planar, 3 spatial),
+    /// inputs checked by [`Self::solve`]; the same operations as [`Self::solve_general`]:
+    /// `s_i = a_i - p - r_i`, `L_i = |s_i|`, `u_i = s_i / L_i` (0 below [`MIN_LENGTH_M`]).
+    /// Leaves the kinematics buffers to the caller.
+    fn solve_point<const D: usize>(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        x0: &[f64],
+        x_out: &mut [f64],
+    ) -> LmReport {
+        let options = self.options;
+        let ik = &self.ik[self.cur];
+        let (anchors, attach) = (ik.anchors_in_world(), ik.lever_arms_in_world());
+        // the active cables, in cable order (the sums run in the general path's order)
+        let mut anchor = [Vector3::zeros(); MAX_CABLES];
+        let mut rho = [Vector3::zeros(); MAX_CABLES];
+        let mut meas = [0.0; MAX_CABLES];
+        let mut na = 0usize;
+        for i in 0..ik.n_cables().min(MAX_CABLES) {
+            if active & (1 << i) != 0 {
+                anchor[na] = anchors[i];
+                rho[na] = attach[i];
+                meas[na] = lengths_m[i];
+                na += 1;
+            }
+        }
+        // cable vectors and lengths at a point; returns the cost sum (L_i - L_meas,i)^2
+        let eval = |x: &[f64; D], ev: &mut PointEval| {
+            let mut p = Vector3::zeros();
+            for k in 0..D {
+                p[k] = x[k];
+            }
+            let mut c = 0.0;
+            for k in 0..na {
+                let s = anchor[k] - p - rho[k];
+                let l = s.norm();
+                ev.s[k] = s;
+                ev.l[k] = l;
+                let r = l - meas[k];
+                c += r * r;
+            }
+            c
+        };
+        let mut x = [0.0; D];
+        x.copy_from_slice(x0);
+        let ev = &mut self.point;
+        let mut cur = 0usize;
+        let mut cost = eval(&x, &mut ev[cur]);
+        let rms = |c: f64| (c / na.max(1) as f64).sqrt();
+        let done = |x_out: &mut [f64], x: &[f64; D], status, it, c: f64| {
+            x_out.copy_from_slice(x);
+            report(status, it, rms(c))
+        };
+        if na < D {
+            return done(x_out, &x, FkStatus::Degenerate, 0, cost);
+        }
+        let mut lambda = options.initial_lambda;
+        for it in 0..options.max_iterations {
+            if rms(cost) < options.residual_tolerance_m {
+                return done(x_out, &x, FkStatus::Solved, it, cost);
+            }
+            // normal equations (A + lambda diag A) d = g, A = S_a S_a^T, g = S_a r
+            let mut a = [[0.0; D]; D];
+            let mut g = [0.0; D];
+            let e = &ev[cur];
+            for k in 0..na {
+                let l = e.l[k];
+                let u = if l > MIN_LENGTH_M {
+                    e.s[k] * (1.0 / l)
+                } else {
+                    Vector3::zeros()
+                };
+                let r = l - meas[k];
+                for p in 0..D {
+                    g[p] += u[p] * r;
+                    for q in 0..D {
+                        a[p][q] += u[p] * u[q];
+                    }
+                }
+            }
+            let mut improved = false;
+            for _ in 0..12 {
+                let mut d = g;
+                if !damped_solve::<D>(&a, lambda, &mut d, D) {
+                    lambda *= 10.0;
+                    continue;
+                }
+                let step: f64 = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if step < options.step_tolerance {
+                    return done(x_out, &x, FkStatus::Solved, it, cost);
+                }
+                let mut cand = [0.0; D];
+                for k in 0..D {
+                    cand[k] = x[k] + d[k];
+                }
+                let trial = 1 - cur;
+                let c_new = eval(&cand, &mut ev[trial]);
+                if c_new < cost {
+                    x = cand;
+                    cur = trial;
+                    cost = c_new;
+                    lambda = (lambda * 0.3).max(1e-12);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                let status = if lambda > 1e10 && rms(cost) > 1e-6 {
+                    FkStatus::NotConverged
+                } else {
+                    FkStatus::Solved
+                };
+                return done(x_out, &x, status, it + 1, cost);
+            }
+        }
+        done(
+            x_out,
+            &x,
+            FkStatus::NotConverged,
+            options.max_iterations,
+            cost,
+        )
+    }
+}
+
+/// Cable vectors (m) and lengths (m) of the active cables of a point mass at one iterate.
+#[derive(Debug, Clone, Copy)]
+struct PointEval {
+    s: [Vector3<f64>; MAX_CABLES],
+    l: [f64; MAX_CABLES],
+}
+
+impl Default for PointEval {
+    fn default() -> Self {
+        Self {
+            s: [Vector3::zeros(); MAX_CABLES],
+            l: [0.0; MAX_CABLES],
+        }
     }
 }
 
@@ -201,13 +373,15 @@ impl LmSolver {
 /// becomes `d`) by Cholesky: the matrix is symmetric positive definite whenever the active
 /// structure columns span the twist space. Returns `false` when it is not (numerically) or
 /// the result is not finite. Only the lower triangle of `a` is read.
-fn damped_solve(
-    a: &[[f64; MAX_DOF]; MAX_DOF],
+/// `N` is the storage size (`MAX_DOF`, or the dof of the fixed-size path), `n <= N` the size
+/// solved.
+fn damped_solve<const N: usize>(
+    a: &[[f64; N]; N],
     lambda: f64,
-    g: &mut [f64; MAX_DOF],
+    g: &mut [f64; N],
     n: usize,
 ) -> bool {
-    let mut l = [[0.0; MAX_DOF]; MAX_DOF];
+    let mut l = [[0.0; N]; N];
     let mut scale = 0.0f64;
     for p in 0..n {
         scale = scale.max(a[p][p].abs());
@@ -270,4 +444,102 @@ fn cost_of(ik: &Kinematics, lengths_m: &[f64], active: u16) -> f64 {
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotation::apply_twist;
+
+    fn robot(name: &str) -> Robot {
+        let path = format!(
+            "{}/../../configs/robots/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        Robot::from_toml_path(path).unwrap()
+    }
+
+    /// The fixed-size point-mass path and the general iteration (the oracle: the path every
+    /// motion type took before) give the same pose, report and kinematics to the bit, over
+    /// seeded poses, warm starts from 0.1 mm to 0.3 m away, cable subsets (incl. too few
+    /// cables), iteration caps and a corrupted length (a cost the iteration cannot zero).
+    #[test]
+    fn point_mass_fast_path_matches_the_general_iteration_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut cases = 0;
+        for name in [
+            "prototype_2dof",
+            "planar_square_4",
+            "stadium_camera",
+            "spatial_cube_4",
+        ] {
+            let r = robot(name);
+            let (n, m) = (r.dof(), r.n_cables());
+            assert!(!r.motion().is_rigid(), "{name}");
+            let bx = r.collision_box();
+            let mut ik = Kinematics::new(&r);
+            for trial in 0..300 {
+                let mut x = [0.0; MAX_DOF];
+                for k in 0..n {
+                    let (lo, hi) = (bx.min_in_world[k], bx.max_in_world[k]);
+                    x[k] = lo + (hi - lo) * (0.1 + 0.8 * next());
+                }
+                ik.update(&x[..n]).unwrap();
+                let mut l = [0.0; MAX_CABLES];
+                l[..m].copy_from_slice(ik.lengths_m());
+                if trial % 7 == 3 {
+                    l[trial % m] += 0.05 * next();
+                }
+                let scale = [1e-4, 5e-3, 0.05, 0.3][trial % 4];
+                let mut d = [0.0; MAX_DOF];
+                for dk in d.iter_mut().take(n) {
+                    *dk = scale * (2.0 * next() - 1.0);
+                }
+                let mut x0 = [0.0; MAX_DOF];
+                apply_twist(r.motion(), &x[..n], &d[..n], &mut x0[..n]);
+                let all = ((1u32 << m) - 1) as u16;
+                let active = if trial % 5 == 4 {
+                    all & !(1 << (trial % m))
+                } else {
+                    all
+                };
+                let iterations = [4, 3, 50][trial % 3];
+                let opts = LmOptions {
+                    max_iterations: iterations,
+                    step_tolerance: if trial % 2 == 0 { 1e-10 } else { 1e-12 },
+                    ..LmOptions::default()
+                };
+                let mut fast = LmSolver::with_options(&r, opts);
+                let mut general = LmSolver::with_options(&r, opts);
+                let (mut xf, mut xg) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+                let rf = fast.solve(&l[..m], active, &x0[..n], &mut xf[..n]).unwrap();
+                let rg = general.solve_general(&l[..m], active, &x0[..n], &mut xg[..n]);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&xf[..n]), bits(&xg[..n]), "{name} trial {trial}");
+                assert_eq!(rf.status, rg.status, "{name} trial {trial}");
+                assert_eq!(rf.iterations, rg.iterations, "{name} trial {trial}");
+                assert_eq!(
+                    rf.residual_rms_m.to_bits(),
+                    rg.residual_rms_m.to_bits(),
+                    "{name} trial {trial}"
+                );
+                let (kf, kg) = (fast.kinematics(), general.kinematics());
+                assert_eq!(bits(kf.pose()), bits(kg.pose()), "{name} trial {trial}");
+                assert_eq!(bits(kf.lengths_m()), bits(kg.lengths_m()), "{name} {trial}");
+                assert_eq!(
+                    bits(kf.structure_slice()),
+                    bits(kg.structure_slice()),
+                    "{name} trial {trial}"
+                );
+                cases += 1;
+            }
+        }
+        assert_eq!(cases, 1200);
+    }
 }
