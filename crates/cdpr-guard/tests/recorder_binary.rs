@@ -172,7 +172,8 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
             LinearOutcome::Refused(supervisor::output::LinearRefusal::LeavesBox),
             LinearOutcome::Refused(supervisor::output::LinearRefusal::NoRestWithinHorizon),
             LinearOutcome::Refused(supervisor::output::LinearRefusal::StateRejected),
-        ][rng.random_range(0..8)],
+            LinearOutcome::Refused(supervisor::output::LinearRefusal::TooFast),
+        ][rng.random_range(0..9)],
         rigid: [
             RigidOutcome::NotRecorded,
             RigidOutcome::BrakeHoldAtStop,

@@ -58,6 +58,18 @@ pub const PREDICT_STEP_S: f64 = 0.0025;
 /// Longest predicted flight from the failure state to rest ([`LinearBranch::admit`]), s.
 pub const PREDICT_HORIZON_S: f64 = 3.0;
 
+/// Least predicted clearance to the collision box's walls of an admitted flow, as a fraction
+/// of the box's largest side (prototype: 3.2 cm): the point-mass prediction ignores the
+/// drive's tension lag and the cables' elasticity, and on the prototype flows predicted to pass
+/// the wall by less than that left the box or came within 1-3 cm of it (lockstep grid).
+pub const ADMIT_CLEARANCE_FRACTION: f64 = 0.03;
+
+/// Fastest failure state or predicted flight the linear landing flow is admitted for, m/s:
+/// on the prototype, flows that swung faster (1.3-1.7 m/s) towards the anchors slackened both
+/// elastic cables and the platform fell (lockstep grid), which the point-mass prediction with
+/// ideal cables does not see. Landing branches only.
+pub const ADMIT_SPEED_MAX_M_S: f64 = 1.2;
+
 /// Where the sector table of a landing branch comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableSource {
@@ -125,6 +137,8 @@ pub struct LinearBranch {
     planar: bool,
     /// `true`: the gravity-aware flow with landing (suspended, n = dof cables left).
     landing_branch: bool,
+    /// Least predicted clearance to the box's walls of an admitted flow, m.
+    admit_clearance_m: f64,
 }
 
 impl LinearBranch {
@@ -291,6 +305,10 @@ impl LinearBranch {
             box_max_m: bx.max_in_world,
             planar,
             landing_branch: suspended_exact,
+            admit_clearance_m: ADMIT_CLEARANCE_FRACTION
+                * (0..if planar { 2 } else { 3 })
+                    .map(|d| bx.max_in_world[d] - bx.min_in_world[d])
+                    .fold(0.0, f64::max),
         })
     }
 
@@ -346,8 +364,9 @@ impl LinearBranch {
     /// (world, m and m/s) on a point mass driven by the planner's own tensions (the degraded
     /// bounds) and the weight, in steps of [`PREDICT_STEP_S`] for at most
     /// [`PREDICT_HORIZON_S`]; accepted when the prediction comes to rest (the planner's
-    /// hold, which it enters only inside the residual static workspace) without leaving the
-    /// collision box, else the reason. The prediction's unit vectors are built here from the
+    /// hold, which it enters only inside the residual static workspace) without coming
+    /// closer than [`ADMIT_CLEARANCE_FRACTION`] of the box's largest side to its walls, else
+    /// the reason; a landing branch also refuses a flow faster than [`ADMIT_SPEED_MAX_M_S`]. The prediction's unit vectors are built here from the
     /// robot's anchors, not by the planner. Allocation-free; at most
     /// `PREDICT_HORIZON_S / PREDICT_STEP_S` planner steps.
     pub fn admit(
@@ -371,8 +390,11 @@ impl LinearBranch {
                     .min(p[d] - self.box_min_m[d])
                     .min(self.box_max_m[d] - p[d]);
             }
-            if clearance < 0.0 {
+            if clearance < self.admit_clearance_m {
                 return Err(LinearRefusal::LeavesBox);
+            }
+            if self.landing_branch && v.norm() > ADMIT_SPEED_MAX_M_S {
+                return Err(LinearRefusal::TooFast);
             }
             let s = self.state(&p, &v);
             let phase = self

@@ -304,12 +304,16 @@ pub enum LinearOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LinearRefusal {
     /// The predicted flight (braking within the degraded tension bounds, the weight
-    /// included) leaves the collision box before it comes to rest.
+    /// included) leaves the collision box, or comes closer to its walls than the admission
+    /// margin (`crate::linear::ADMIT_CLEARANCE_FRACTION`), before it comes to rest.
     LeavesBox,
     /// The prediction does not come to rest inside the box within its horizon.
     NoRestWithinHorizon,
     /// The planner rejected the failure state (non-finite, platform on an anchor).
     StateRejected,
+    /// The failure state, or the predicted flight, is faster than
+    /// `crate::linear::ADMIT_SPEED_MAX_M_S`.
+    TooFast,
 }
 
 impl LinearRefusal {
@@ -319,6 +323,7 @@ impl LinearRefusal {
             Self::LeavesBox => "leaves_box",
             Self::NoRestWithinHorizon => "no_rest_within_horizon",
             Self::StateRejected => "state_rejected",
+            Self::TooFast => "too_fast",
         }
     }
 }
@@ -335,6 +340,7 @@ impl LinearOutcome {
             Self::Refused(LinearRefusal::LeavesBox) => "refused_leaves_box",
             Self::Refused(LinearRefusal::NoRestWithinHorizon) => "refused_no_rest_within_horizon",
             Self::Refused(LinearRefusal::StateRejected) => "refused_state_rejected",
+            Self::Refused(LinearRefusal::TooFast) => "refused_too_fast",
         }
     }
 }

@@ -388,6 +388,7 @@ fn encode_events(w: &mut Out<'_>, e: &Events) {
         LinearOutcome::Refused(LinearRefusal::LeavesBox) => 5,
         LinearOutcome::Refused(LinearRefusal::NoRestWithinHorizon) => 6,
         LinearOutcome::Refused(LinearRefusal::StateRejected) => 7,
+        LinearOutcome::Refused(LinearRefusal::TooFast) => 8,
     });
     w.u8(match rigid {
         RigidOutcome::NotRecorded => 0,
@@ -664,7 +665,7 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         5 => EllipseOutcome::NotTried,
         _ => EllipseOutcome::NotApplicable,
     };
-    let linear = match r.code("events.selection.linear", 7)? {
+    let linear = match r.code("events.selection.linear", 8)? {
         0 => LinearOutcome::NotRecorded,
         1 => LinearOutcome::NotTried,
         2 => LinearOutcome::Absent,
@@ -672,6 +673,7 @@ fn decode_events(r: &mut In<'_>) -> R<Events> {
         5 => LinearOutcome::Refused(LinearRefusal::LeavesBox),
         6 => LinearOutcome::Refused(LinearRefusal::NoRestWithinHorizon),
         7 => LinearOutcome::Refused(LinearRefusal::StateRejected),
+        8 => LinearOutcome::Refused(LinearRefusal::TooFast),
         _ => LinearOutcome::NotApplicable,
     };
     let rigid = match r.code("events.selection.rigid", 5)? {
