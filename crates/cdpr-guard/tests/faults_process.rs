@@ -819,14 +819,15 @@ fn second_cut_during_recovery_goes_to_safe_stop() {
     d.cleanup();
 }
 
-/// (g) SUP-REQ-023: a break where no planner applies (prototype, cable 1 at 1.1 s: no
-/// elliptic plan and no residual static workspace for the linear strategy, i.e. the platform
-/// is outside the after-failure workspace): the fallback (best braking, hold at a statically
-/// feasible point, alarm) is selected in the break cycle itself. The reason is reconstructed
-/// from the logged failure state with the same planners (the daemon does not log it yet).
+/// (g) SUP-REQ-023: a break where no planner applies (`prototype_2dof_late_break`: cable 1 cut
+/// at 1.8 s near the end of the flight; the prototype has no elliptic planner and the linear
+/// strategy's break-cycle prediction refuses the failure state, its flow swinging across the
+/// box too fast): the fallback (best braking, hold at a statically feasible point,
+/// alarm) is selected in the break cycle itself, and the selection log names the linear
+/// refusal's reason, the same as the planners re-run on the logged failure state.
 #[test]
 fn infeasible_recovery_falls_back_in_the_break_cycle() {
-    let d = Demo::run(&config("scenarios/prototype_2dof_break.toml"));
+    let d = Demo::run(&config("scenarios/prototype_2dof_late_break.toml"));
     let log = log(&d.mcap());
     let f = figures(&log, &bounds(&d.robot));
     println!("prototype figures: {f:?}");
@@ -848,7 +849,7 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         &plan.failure_velocity_m_s.into(),
     );
     println!(
-        "break of cable {cable} at cycle {kb}: plan {kind} in the same cycle; reason: ellipse planner {} (status {:?}), linear planner {} (residual workspace); failure speed {:.3} m/s; later breaks {:?}",
+        "break of cable {cable} at cycle {kb}: plan {kind} in the same cycle; reason: ellipse planner {} (status {:?}), linear planner {} ({}); failure speed {:.3} m/s; later breaks {:?}",
         if planners.has_ellipse(cable) {
             "present"
         } else {
@@ -860,6 +861,7 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         } else {
             "absent"
         },
+        again.1.linear.name(),
         nalgebra::Vector3::from(plan.failure_velocity_m_s).norm(),
         &f.breaks[1..]
     );
@@ -900,7 +902,12 @@ fn infeasible_recovery_falls_back_in_the_break_cycle() {
         None => supervisor::output::EllipseOutcome::Absent,
     };
     assert_eq!(sel.ellipse, expect.name(), "ellipse answer");
-    assert_eq!(sel.linear, "absent", "linear answer");
+    assert_eq!(sel.linear, again.1.linear.name(), "linear answer");
+    assert!(
+        sel.linear.starts_with("refused_"),
+        "the linear branch exists and refused: {}",
+        sel.linear
+    );
     assert_replays(&d.mcap(), &d.robot, "prototype");
     d.cleanup();
 }

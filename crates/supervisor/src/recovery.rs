@@ -26,7 +26,9 @@ use crate::plan::Plan;
 #[derive(Debug, Clone, Default)]
 pub struct RecoveryPlanners {
     ellipse: [Option<EllipsePlanner>; MAX_CABLES],
-    linear: [Option<LinearBranch>; MAX_CABLES],
+    /// Boxed: two planners per branch (the flow and its break-cycle prediction) kept off the
+    /// stack of whoever owns the core.
+    linear: [Option<Box<LinearBranch>>; MAX_CABLES],
     /// Rigid bodies: per failed cable, statically feasible hold poses of the remaining cables
     /// (pose, first dof entries, and its capacity margin, N), built offline.
     hold_candidates: [Vec<([f64; MAX_DOF], f64)>; MAX_CABLES],
@@ -69,7 +71,8 @@ impl RecoveryPlanners {
             .take(robot.n_cables().min(MAX_CABLES))
         {
             *slot = LinearBranch::build(robot, i, cap, &configured)
-                .or_else(|| LinearBranch::build(robot, i, None, &configured));
+                .or_else(|| LinearBranch::build(robot, i, None, &configured))
+                .map(Box::new);
         }
         let planar = robot.motion().is_planar();
         for (i, slot) in s
@@ -116,7 +119,7 @@ impl RecoveryPlanners {
 
     /// The linear branch of cable `i`, if any.
     pub fn linear(&self, i: usize) -> Option<&LinearBranch> {
-        self.linear.get(i).and_then(Option::as_ref)
+        self.linear.get(i).and_then(Option::as_deref)
     }
 
     /// One cycle of the linear recovery of cable `failed` at the estimate `(p, v)`: tensions
@@ -129,7 +132,10 @@ impl RecoveryPlanners {
         v: &Vector3<f64>,
         tension_n: &mut [f64; MAX_CABLES],
     ) -> Option<recovery_linear::Phase> {
-        self.linear.get_mut(failed)?.as_mut()?.step(p, v, tension_n)
+        self.linear
+            .get_mut(failed)?
+            .as_deref_mut()?
+            .step(p, v, tension_n)
     }
 
     /// `true` while the landing of cable `failed`'s linear branch has not ended (see
@@ -141,7 +147,7 @@ impl RecoveryPlanners {
 
     /// The linear branch of cable `i`, mutable (start-up: attaching an offline sector table).
     pub fn linear_mut(&mut self, i: usize) -> Option<&mut LinearBranch> {
-        self.linear.get_mut(i).and_then(Option::as_mut)
+        self.linear.get_mut(i).and_then(Option::as_deref_mut)
     }
 
     /// Linear braking capacity at `(p, v)` if cable `failed` broke now, N (NaN when that cable
@@ -152,7 +158,7 @@ impl RecoveryPlanners {
         p: &Vector3<f64>,
         v: &Vector3<f64>,
     ) -> f64 {
-        match self.linear.get_mut(failed).and_then(Option::as_mut) {
+        match self.linear.get_mut(failed).and_then(Option::as_deref_mut) {
             Some(l) => l.brake_capacity_n(p, v),
             None => f64::NAN,
         }
@@ -179,7 +185,7 @@ impl RecoveryPlanners {
         // flow first (thesis 7.1, tests A-D), when its prediction admits the failure state; on
         // the 200 N prototype the ellipse, tried first, left the box after cuts of cable 1
         // (lockstep grid). Spatial robots keep the ellipse first (chapter 5, the stadium).
-        if let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut)
+        if let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_deref_mut)
             && lin.is_landing_branch()
             && lin.is_planar()
             && lin.admit(p_f, v_f).is_ok()
@@ -206,7 +212,7 @@ impl RecoveryPlanners {
                 sel.ellipse = EllipseOutcome::FeasibleWithoutPlan;
             }
         }
-        let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_mut) else {
+        let Some(lin) = self.linear.get_mut(failed).and_then(Option::as_deref_mut) else {
             return (None, sel);
         };
         // the break-cycle prediction: refused when braking within the degraded bounds cannot
