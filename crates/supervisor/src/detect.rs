@@ -91,10 +91,18 @@ pub(crate) const GEO_SIGMA_FACTOR: f64 = 7.5;
 /// EA = 1e7 N; well above the encoder-rate noise times the drum radius, ~2e-4 m/s).
 pub(crate) const GEO_FLOOR_M_S: f64 = 1e-3;
 
+/// Residual 5: weight of the exponential running mean of each rate residual (~50 ms, the
+/// same as the windowed estimates; slower weights, 200 ms / 500 ms, named more cuts on
+/// prototype_2dof_200n but raised false alarms on stadium_camera, 52-run campaigns).
+pub(crate) const GEO_MEAN_WEIGHT: f64 = 0.02;
+
+/// Residual 5: weight of the running mean absolute deviation (~100 ms).
+pub(crate) const GEO_DEV_WEIGHT: f64 = 0.01;
+
 /// Residual 5 with several candidate cables: the best-ranked one is named only when its drop
 /// score (windowed estimate below its level, in its own mean absolute deviations) exceeds
 /// this ...
-pub(crate) const GEO_RANK_MIN_SCORE: f64 = 4.0;
+pub(crate) const GEO_RANK_MIN_SCORE: f64 = 7.5;
 
 /// ... and this multiple of the second best's (else the detector cannot tell and does not
 /// vote).
@@ -652,10 +660,10 @@ impl Detector {
         if !geo_inconsistent && accel_ok {
             self.geo_count = self.geo_count.saturating_add(1);
             let (a_mean, a_dev) = if self.geo_count > 100 {
-                (0.02, 0.01)
+                (GEO_MEAN_WEIGHT, GEO_DEV_WEIGHT)
             } else {
                 let inv = 1.0 / f64::from(self.geo_count);
-                (inv.max(0.02), inv.max(0.01))
+                (inv.max(GEO_MEAN_WEIGHT), inv.max(GEO_DEV_WEIGHT))
             };
             for i in 0..n {
                 let r = res.rate_residual_m_s[i];
