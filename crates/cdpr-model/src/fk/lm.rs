@@ -5,11 +5,11 @@
 //! [`crate::rotation::apply_twist`]. Allocation-free after construction.
 //!
 //! Point masses (2 or 3 unknowns, the per-cycle estimate of the supervisor) take a
-//! fixed-size path: the same iteration on `[f64; D]` arrays (`D` = dof known at compile
-//! time), the trial steps evaluating the cable vectors and lengths of the active cables only,
-//! the normal equations built once per accepted iterate and the kinematics buffer updated
-//! once, at the solution. It performs the same floating-point operations in the same order
-//! as the general path, so both give the same pose to the bit (tested).
+//! fixed-size path: the same iteration (same damping schedule, acceptance and stopping
+//! rules) on `[f64; D]` arrays (`D` = dof known at compile time), the trial steps evaluating
+//! the cable vectors and lengths of the active cables only, the normal equations built once
+//! per accepted iterate and solved by the 2x2 / 3x3 adjugate, and the kinematics buffer
+//! updated once, at the solution. It agrees with the general path to rounding (tested).
 
 use super::closed::FkStatus;
 use crate::error::{ModelError, check_slice};
@@ -120,17 +120,42 @@ impl LmSolver {
                 required: n,
             });
         }
-        let active = active & ((1u16 << m) - 1);
-        let report = match self.ik[self.cur].motion() {
-            MotionType::PlanarPointMass => self.solve_point::<2>(lengths_m, active, x0, x_out),
-            MotionType::SpatialPointMass => self.solve_point::<3>(lengths_m, active, x0, x_out),
-            MotionType::PlanarRigidBody | MotionType::SpatialRigidBody => {
-                return Ok(self.solve_general(lengths_m, active, x0, x_out));
-            }
-        };
-        // the kinematics at the solution (the fixed-size path evaluates only what it needs)
-        self.ik[self.cur].update(x_out)?;
+        let (report, synced) = self.solve_pose(lengths_m, active, x0, x_out);
+        if !synced {
+            // the kinematics at the solution (the fixed-size path evaluates only what it needs)
+            self.ik[self.cur].update(x_out)?;
+        }
         Ok(report)
+    }
+
+    /// [`Self::solve`] with the inputs checked, leaving [`Self::kinematics`] at the solution
+    /// only when the second value is `true` (the general path); the fixed-size point-mass
+    /// path leaves it at an earlier pose (for callers that need the pose alone).
+    pub(crate) fn solve_pose(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        x0: &[f64],
+        x_out: &mut [f64],
+    ) -> (LmReport, bool) {
+        let m = self.ik[self.cur].n_cables();
+        let active = active & ((1u16 << m) - 1);
+        match self.ik[self.cur].motion() {
+            MotionType::PlanarPointMass => {
+                (self.solve_point::<2>(lengths_m, active, x0, x_out), false)
+            }
+            MotionType::SpatialPointMass => {
+                (self.solve_point::<3>(lengths_m, active, x0, x_out), false)
+            }
+            MotionType::PlanarRigidBody | MotionType::SpatialRigidBody => {
+                (self.solve_general(lengths_m, active, x0, x_out), true)
+            }
+        }
+    }
+
+    /// Whether the robot is a point mass (the fixed-size path).
+    pub(crate) fn is_point_mass(&self) -> bool {
+        !self.ik[self.cur].motion().is_rigid()
     }
 
     /// The general iteration (any motion type), inputs checked by [`Self::solve`].
@@ -284,6 +309,7 @@ impl LmSolver {
             return done(x_out, &x, FkStatus::Degenerate, 0, cost);
         }
         let mut lambda = options.initial_lambda;
+        let step_tol2 = options.step_tolerance * options.step_tolerance;
         for it in 0..options.max_iterations {
             if rms(cost) < options.residual_tolerance_m {
                 return done(x_out, &x, FkStatus::Solved, it, cost);
@@ -302,7 +328,7 @@ impl LmSolver {
                 let r = l - meas[k];
                 for p in 0..D {
                     g[p] += u[p] * r;
-                    for q in 0..D {
+                    for q in p..D {
                         a[p][q] += u[p] * u[q];
                     }
                 }
@@ -310,12 +336,12 @@ impl LmSolver {
             let mut improved = false;
             for _ in 0..12 {
                 let mut d = g;
-                if !damped_solve::<D>(&a, lambda, &mut d, D) {
+                if !damped_solve_small::<D>(&a, lambda, &mut d) {
                     lambda *= 10.0;
                     continue;
                 }
-                let step: f64 = d.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if step < options.step_tolerance {
+                let step2: f64 = d.iter().map(|v| v * v).sum::<f64>();
+                if step2 < step_tol2 {
                     return done(x_out, &x, FkStatus::Solved, it, cost);
                 }
                 let mut cand = [0.0; D];
@@ -351,6 +377,59 @@ impl LmSolver {
             cost,
         )
     }
+}
+
+/// The damped normal equations of the fixed-size path, `(A + lambda (diag A + 1e-12)) d = g`
+/// for `D` = 2 or 3, solved in place (`g` becomes `d`) by the adjugate: one reciprocal of the
+/// determinant instead of the Cholesky's chain of square roots and divisions. Only the upper
+/// triangle of `a` is read. Returns `false` where [`damped_solve`] does: a Cholesky pivot
+/// (the ratio of successive leading minors) at or below `1e-13 max_p |A_pp|`, or a result
+/// that is not finite. Other `D` go to [`damped_solve`].
+fn damped_solve_small<const D: usize>(a: &[[f64; D]; D], lambda: f64, g: &mut [f64; D]) -> bool {
+    let mut scale = 0.0f64;
+    for p in 0..D {
+        scale = scale.max(a[p][p].abs());
+    }
+    if !(scale > 0.0 && scale.is_finite()) {
+        return false;
+    }
+    let tol = scale * 1e-13;
+    let dg = |p: usize| a[p][p] + lambda * (a[p][p] + 1e-12);
+    let ok = |v: f64, minor: f64| !v.is_nan() && v > tol * minor;
+    match D {
+        2 => {
+            let (m00, m01, m11) = (dg(0), a[0][1], dg(1));
+            let det = m00 * m11 - m01 * m01;
+            if !(ok(m00, 1.0) && ok(det, m00)) {
+                return false;
+            }
+            let inv = 1.0 / det;
+            let (g0, g1) = (g[0], g[1]);
+            g[0] = (m11 * g0 - m01 * g1) * inv;
+            g[1] = (m00 * g1 - m01 * g0) * inv;
+        }
+        3 => {
+            let (m00, m01, m02) = (dg(0), a[0][1], a[0][2]);
+            let (m11, m12, m22) = (dg(1), a[1][2], dg(2));
+            let c00 = m11 * m22 - m12 * m12;
+            let c01 = m02 * m12 - m01 * m22;
+            let c02 = m01 * m12 - m02 * m11;
+            let c11 = m00 * m22 - m02 * m02;
+            let c12 = m01 * m02 - m00 * m12;
+            let c22 = m00 * m11 - m01 * m01;
+            let det = m00 * c00 + m01 * c01 + m02 * c02;
+            if !(ok(m00, 1.0) && ok(c22, m00) && ok(det, c22)) {
+                return false;
+            }
+            let inv = 1.0 / det;
+            let (g0, g1, g2) = (g[0], g[1], g[2]);
+            g[0] = (c00 * g0 + c01 * g1 + c02 * g2) * inv;
+            g[1] = (c01 * g0 + c11 * g1 + c12 * g2) * inv;
+            g[2] = (c02 * g0 + c12 * g1 + c22 * g2) * inv;
+        }
+        _ => return damped_solve::<D>(a, lambda, g, D),
+    }
+    g.iter().all(|v| v.is_finite())
 }
 
 /// Cable vectors (m) and lengths (m) of the active cables of a point mass at one iterate.
@@ -459,12 +538,16 @@ mod tests {
         Robot::from_toml_path(path).unwrap()
     }
 
-    /// The fixed-size point-mass path and the general iteration (the oracle: the path every
-    /// motion type took before) give the same pose, report and kinematics to the bit, over
-    /// seeded poses, warm starts from 0.1 mm to 0.3 m away, cable subsets (incl. too few
-    /// cables), iteration caps and a corrupted length (a cost the iteration cannot zero).
+    /// The fixed-size point-mass path against the general iteration (the oracle: the path
+    /// every motion type took before; the same steps with the Cholesky solve): the same
+    /// status, iteration count within one for consistent lengths (a step at the tolerance
+    /// may round either way),
+    /// the same pose within 1e-9 of the box size where both solved, and the kinematics at the
+    /// solution; over seeded poses, warm starts from 0.1 mm to 0.3 m away, cable subsets (incl.
+    /// too few cables), iteration caps and a corrupted length (a cost the iteration cannot
+    /// zero).
     #[test]
-    fn point_mass_fast_path_matches_the_general_iteration_bit_for_bit() {
+    fn point_mass_fast_path_matches_the_general_iteration() {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = move || {
             seed ^= seed << 13;
@@ -472,7 +555,7 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let mut cases = 0;
+        let (mut cases, mut solved) = (0, 0);
         for name in [
             "prototype_2dof",
             "planar_square_4",
@@ -520,26 +603,40 @@ mod tests {
                 let (mut xf, mut xg) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
                 let rf = fast.solve(&l[..m], active, &x0[..n], &mut xf[..n]).unwrap();
                 let rg = general.solve_general(&l[..m], active, &x0[..n], &mut xg[..n]);
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&xf[..n]), bits(&xg[..n]), "{name} trial {trial}");
                 assert_eq!(rf.status, rg.status, "{name} trial {trial}");
-                assert_eq!(rf.iterations, rg.iterations, "{name} trial {trial}");
-                assert_eq!(
-                    rf.residual_rms_m.to_bits(),
-                    rg.residual_rms_m.to_bits(),
-                    "{name} trial {trial}"
-                );
-                let (kf, kg) = (fast.kinematics(), general.kinematics());
-                assert_eq!(bits(kf.pose()), bits(kg.pose()), "{name} trial {trial}");
-                assert_eq!(bits(kf.lengths_m()), bits(kg.lengths_m()), "{name} {trial}");
-                assert_eq!(
-                    bits(kf.structure_slice()),
-                    bits(kg.structure_slice()),
-                    "{name} trial {trial}"
-                );
+                // consistent lengths: the same steps (with a corrupted one the end, where no
+                // step lowers the cost at rounding level, may come a few iterations apart)
+                if trial % 7 != 3 {
+                    assert!(
+                        rf.iterations.abs_diff(rg.iterations) <= 1,
+                        "{name} trial {trial}: {rf:?} vs {rg:?}"
+                    );
+                }
+                let size = (bx.max_in_world - bx.min_in_world).norm();
+                let tol = 1e-9 * size;
+                if rf.status == FkStatus::Solved {
+                    for k in 0..n {
+                        assert!(
+                            (xf[k] - xg[k]).abs() < tol,
+                            "{name} trial {trial}: {xf:?} vs {xg:?}"
+                        );
+                    }
+                    assert!(
+                        (rf.residual_rms_m - rg.residual_rms_m).abs() < tol,
+                        "{name} trial {trial}"
+                    );
+                    solved += 1;
+                }
+                // the kinematics the solver hands out are those of its pose
+                ik.update(&xf[..n]).unwrap();
+                let kf = fast.kinematics();
+                assert_eq!(kf.pose(), &xf[..n], "{name} trial {trial}");
+                assert_eq!(kf.lengths_m(), ik.lengths_m(), "{name} trial {trial}");
+                assert_eq!(kf.structure_slice(), ik.structure_slice(), "{name}");
                 cases += 1;
             }
         }
         assert_eq!(cases, 1200);
+        assert!(solved > 600, "{solved} of {cases} solved");
     }
 }

@@ -117,7 +117,8 @@ impl LeaveOneOutSolver {
         if n_active < n + 1 {
             return Ok(out);
         }
-        let closed = !self.robot.motion().is_rigid() && n_active == n + 1;
+        let point_mass = self.lm.is_point_mass();
+        let closed = point_mass && n_active == n + 1;
         for k in 0..m {
             if active & (1 << k) == 0 {
                 continue;
@@ -137,13 +138,23 @@ impl LeaveOneOutSolver {
                 x[..n].copy_from_slice(&r.position_in_world.as_slice()[..n]);
                 r.status
             } else {
-                let rep = self
+                // inputs checked above; the solver's kinematics are not read
+                let (rep, _) = self
                     .lm
-                    .solve(lengths_m, active & !(1 << k), hint, &mut x[..n])?;
+                    .solve_pose(lengths_m, active & !(1 << k), hint, &mut x[..n]);
                 fit = rep.residual_rms_m;
                 rep.status
             };
-            if self.ik.update(&x[..n]).is_ok() {
+            if point_mass {
+                // the length of cable k alone, as `Kinematics::update` computes it (2.1)
+                let p = if n == 3 {
+                    Vector3::new(x[0], x[1], x[2])
+                } else {
+                    Vector3::new(x[0], x[1], 0.0)
+                };
+                let s = self.ik.anchors_in_world()[k] - p - self.ik.lever_arms_in_world()[k];
+                out.residual_m[k] = s.norm() - lengths_m[k];
+            } else if self.ik.update(&x[..n]).is_ok() {
                 out.residual_m[k] = self.ik.lengths_m()[k] - lengths_m[k];
             }
             out.status[k] = status;
