@@ -197,6 +197,10 @@ enum Cmd {
         /// named with the right cable (a CI gate).
         #[arg(long)]
         strict: bool,
+        /// Draw flights without the inverse-dynamics tension check (the flights of the
+        /// campaign before the check; for comparisons).
+        #[arg(long)]
+        no_flight_check: bool,
     },
 }
 
@@ -381,6 +385,7 @@ fn main() -> ExitCode {
             max_mcap,
             mcap_all,
             strict,
+            no_flight_check,
         } => faults
             .iter()
             .map(|f| {
@@ -408,6 +413,7 @@ fn main() -> ExitCode {
                         no_mismatch,
                         measure_tension,
                         quiet,
+                        no_flight_check,
                         max_mcap,
                         mcap_all,
                     },

@@ -110,6 +110,8 @@ pub struct RandCampaignArgs {
     pub measure_tension: bool,
     /// No progress bar.
     pub quiet: bool,
+    /// Draw flights without the inverse-dynamics check (the campaign's flights before it).
+    pub no_flight_check: bool,
     /// At most this many MCAP flight logs of runs that fail an endpoint with the guard.
     pub max_mcap: usize,
     /// Record every run (up to `max_mcap`), not only failing ones.
@@ -189,6 +191,9 @@ pub struct ClassSummary {
     pub lost: Rate,
     /// Lost by leaving the box / slack / over limit / not at rest.
     pub lost_causes: [u64; 4],
+    /// Runs with a healthy cable below 1 mN for more than 20 ms (the slack endpoint's earlier
+    /// definition; not counted in `lost`).
+    pub slack_1mn: u64,
     /// Declared naming the faulted cable (guard and oracle; fault runs).
     pub right_cable: Rate,
     /// Declared naming another cable after the fault.
@@ -251,6 +256,10 @@ pub struct Report {
     pub summary: Vec<ClassSummary>,
     /// Guard false alarms.
     pub false_alarms: FalseAlarms,
+    /// Flight segments redrawn by the inverse-dynamics check, over all runs.
+    pub flight_rejections: u64,
+    /// Runs whose drawn flight keeps the check's margins over its whole length.
+    pub flights_passing_check: u64,
     /// What the oracle method is (see the module docs).
     pub oracle: &'static str,
     /// Runs that failed an endpoint with the guard (indices).
@@ -316,6 +325,7 @@ fn summarize(results: &[RunResult], class: FaultClass, method: Method) -> ClassS
             count(&|o| o.over_limit),
             count(&|o| o.not_at_rest),
         ],
+        slack_1mn: count(&|o| o.slack_1mn),
         right_cable: Rate::new(
             count(&|o| o.right_cable),
             if guard && fault { n } else { 0 },
@@ -395,6 +405,7 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         drive,
         ranges,
         rest_speed_m_s: (0.02 * v_max).max(0.005),
+        flight_check: !args.no_flight_check,
     };
     std::fs::create_dir_all(&args.out).map_err(|source| GuardError::Io {
         action: "create",
@@ -528,6 +539,14 @@ pub fn run_campaign(args: &RandCampaignArgs) -> Result<Report, GuardError> {
         realtime_ratio: simulated_s / wall_s.max(1e-9),
         summary,
         false_alarms,
+        flight_rejections: per_run
+            .iter()
+            .map(|r| u64::from(r.draw.flight_rejections))
+            .sum(),
+        flights_passing_check: per_run
+            .iter()
+            .filter(|r| r.draw.flight_check.passes)
+            .count() as u64,
         oracle: "the guard core told the fault at onset (Supervisor::declare_external_fault on the fault's first sample, every class declared a broken cable; fault-free runs: the guard)",
         failing_runs,
         mcap_files,
@@ -593,12 +612,12 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 pub fn table(rep: &Report) -> String {
     let mut s = String::new();
     s.push_str(
-        "| fault | method | runs | platform lost (95 % CI) | lost: box / slack / over / moving | right cable named (95 % CI) | wrong cable | delay p50 / p99 / max, ms | min margin (all / p50), N | time to rest p50 / max, s |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| fault | method | runs | platform lost (95 % CI) | lost: box / slack / over / moving | < 1 mN > 20 ms | right cable named (95 % CI) | wrong cable | delay p50 / p99 / max, ms | min margin (all / p50), N | time to rest p50 / max, s |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in &rep.summary {
         let lc = c.lost_causes;
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} / {} / {} / {} | {} | {} | {} / {} / {} | {} / {} | {} / {} |\n",
+            "| {} | {} | {} | {} | {} / {} / {} / {} | {} | {} | {} | {} / {} / {} | {} / {} | {} / {} |\n",
             c.class.name(),
             c.method,
             c.runs,
@@ -607,6 +626,7 @@ pub fn table(rep: &Report) -> String {
             lc[1],
             lc[2],
             lc[3],
+            c.slack_1mn,
             c.right_cable.cell(),
             if c.wrong_cable.n > 0 { c.wrong_cable.k.to_string() } else { "-".into() },
             opt(c.delay_ms[0], 0),
@@ -622,6 +642,10 @@ pub fn table(rep: &Report) -> String {
     s.push_str(&format!(
         "\nGuard false alarms: {} in {:.3} armed h ({:.2} /h, exact Poisson 95 % CI {:.2}-{:.2} /h); fault-free runs alone: {} in {:.3} h. Oracle: {}.\n",
         f.count, f.armed_h, f.per_h, f.per_h_lo, f.per_h_hi, f.fault_free_count, f.fault_free_h, rep.oracle
+    ));
+    s.push_str(&format!(
+        "Flights: {} segments redrawn by the inverse-dynamics check; {} of {} drawn flights keep its margins.\n",
+        rep.flight_rejections, rep.flights_passing_check, rep.runs
     ));
     s.push_str(&format!(
         "Speed: {} runs x {} s (guard and no guard, the oracle on fault runs) = {:.0} s simulated in {:.1} s wall on {} threads ({:.1} x real time).\n",
