@@ -60,6 +60,16 @@ pub enum GuardError {
     /// stale (another format, cable count, robot configuration or cable); names the file.
     #[error("hold table: {0}")]
     HoldTable(#[from] wec_zonotope::residual_table::ResidualTableError),
+    /// An offline sector table of the linear landing (`sector-table-cable<i>.json`) that is
+    /// present but unreadable, stale (another robot configuration hash), of another format,
+    /// another failure scenario, safe point or tension cap.
+    #[error("sector table `{path}`: {source}")]
+    SectorTable {
+        /// The file.
+        path: String,
+        /// Why it was refused.
+        source: recovery_linear::RecoveryError,
+    },
     /// A child process or IPC service failed.
     #[error("{context}: {message}")]
     Runtime {

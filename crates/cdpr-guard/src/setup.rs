@@ -6,6 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use recovery_linear::SectorTable;
+use supervisor::linear::TableSource;
 use supervisor::{RecoveryPlanners, Supervisor, SupervisorConfig};
 use wec_zonotope::residual_table::{ResidualTable, residual_table_file_name};
 
@@ -49,6 +51,72 @@ pub struct HoldTablesReport {
     pub loaded: Vec<(usize, usize, Option<f64>)>,
     /// Cables without a table file (the core searches a hold pose on-line for them).
     pub missing: Vec<usize>,
+    /// Per cable with a linear landing branch (suspended point mass left with n = dof
+    /// cables): where its sector table comes from.
+    pub sector: Vec<(usize, SectorSource)>,
+}
+
+/// Where the sector table of a linear landing branch comes from ([`load_hold_tables`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum SectorSource {
+    /// Loaded from this file and attached (hash, scenario, safe point and cap checked).
+    Loaded(PathBuf),
+    /// No file: computed at start-up by the core (the same construction as
+    /// `cdpr-guard sector-tables` writes).
+    StartUp,
+    /// No file and none could be computed: after braking the recovery holds where braking
+    /// ends (landing status `NoTable`).
+    None,
+}
+
+/// File name of the offline sector table of the linear landing after a break of `cable`.
+pub fn sector_table_file_name(cable: usize) -> String {
+    format!("sector-table-cable{cable}.json")
+}
+
+/// The start-up report of the linear landing branches' sector tables without a table folder.
+fn sector_sources(planners: &RecoveryPlanners, n_cables: usize) -> Vec<(usize, SectorSource)> {
+    (0..n_cables)
+        .filter_map(|c| {
+            let b = planners.linear(c)?;
+            b.is_landing_branch().then(|| {
+                (
+                    c,
+                    match b.table_source {
+                        TableSource::None => SectorSource::None,
+                        _ => SectorSource::StartUp,
+                    },
+                )
+            })
+        })
+        .collect()
+}
+
+/// Writes the sector tables of every linear landing branch of `model` (as the core builds
+/// them at start-up) into `dir` as `sector-table-cable<i>.json` (JSON stamped with the
+/// robot's config hash, `recovery_linear::SectorTable`); returns the files written. Offline.
+///
+/// # Errors
+/// [`GuardError::Runtime`] when the folder cannot be created, [`GuardError::SectorTable`]
+/// when a file cannot be written.
+pub fn write_sector_tables(
+    model: &cdpr_model::Robot,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, GuardError> {
+    std::fs::create_dir_all(dir).map_err(|e| err("sector tables folder", e))?;
+    let planners = RecoveryPlanners::from_robot(model);
+    let mut out = Vec::new();
+    for cable in 0..model.n_cables() {
+        if let Some(t) = planners.linear(cable).and_then(|b| b.sector_table()) {
+            let path = dir.join(sector_table_file_name(cable));
+            t.save(&path).map_err(|e| GuardError::SectorTable {
+                path: path.display().to_string(),
+                source: e,
+            })?;
+            out.push(path);
+        }
+    }
+    Ok(out)
 }
 
 impl HoldTablesReport {
@@ -66,6 +134,20 @@ impl HoldTablesReport {
                 "hold table of cable {cable}: {n} poses, best margin {}",
                 best.map_or_else(|| "none".to_string(), |m| format!("{m:.2} N"))
             ));
+        }
+        for (cable, src) in &self.sector {
+            out.push(match src {
+                SectorSource::Loaded(p) => format!(
+                    "linear landing of cable {cable}: sector table {} loaded",
+                    p.display()
+                ),
+                SectorSource::StartUp => format!(
+                    "linear landing of cable {cable}: no sector table file ({source}): computed at start-up; write them offline with `cdpr-guard sector-tables`"
+                ),
+                SectorSource::None => format!(
+                    "warning: linear landing of cable {cable}: no sector table ({source}) and none could be computed: after braking the recovery holds where braking ends (landing status no_table)"
+                ),
+            });
         }
         if model.motion().is_rigid() && !self.missing.is_empty() {
             let names: Vec<String> = self.missing.iter().map(|c| c.to_string()).collect();
@@ -108,6 +190,25 @@ pub fn load_hold_tables(
             .push((cable, table.entries.len(), table.best().map(|e| e.margin_n)));
         planners.set_hold_candidates(cable, table.hold_candidates());
     }
+    // the linear landing's sector tables (suspended point masses left with n = dof cables):
+    // a file present is loaded and checked (a stale or foreign one is an error), a missing
+    // one leaves the table the core computed at start-up
+    rep.sector = sector_sources(planners, model.n_cables());
+    for (cable, src) in &mut rep.sector {
+        let path = dir.join(sector_table_file_name(*cable));
+        if !path.exists() {
+            continue;
+        }
+        let refused = |e| GuardError::SectorTable {
+            path: path.display().to_string(),
+            source: e,
+        };
+        let table = SectorTable::load(&path, model, &[*cable]).map_err(refused)?;
+        if let Some(b) = planners.linear_mut(*cable) {
+            b.attach_table(table).map_err(refused)?;
+            *src = SectorSource::Loaded(path);
+        }
+    }
     Ok(rep)
 }
 
@@ -130,6 +231,7 @@ pub fn load_with_hold_tables(
         Some(dir) => load_hold_tables(&model, dir, &mut planners)?,
         None => HoldTablesReport {
             missing: (0..model.n_cables()).collect(),
+            sector: sector_sources(&planners, model.n_cables()),
             ..HoldTablesReport::default()
         },
     };
@@ -282,6 +384,66 @@ mod tests {
         assert!(none.lines(&model).iter().any(|l| l.starts_with("warning:")));
         // the core is built with the tables
         assert!(load_with_hold_tables(&path, Some(&dir)).is_ok());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn sector_tables_written_offline_are_loaded_and_a_stale_one_fails_the_start_up() {
+        on_big_stack(sector_tables);
+    }
+
+    fn sector_tables() {
+        let path = robot_path("prototype_2dof.toml");
+        let model = cdpr_model::Robot::from_toml_path(&path).unwrap();
+        // without a folder: the start-up tables, one line per landing branch
+        let (_, _, none) = load_with_hold_tables(&path, None).unwrap();
+        assert_eq!(
+            none.sector,
+            (0..3)
+                .map(|c| (c, SectorSource::StartUp))
+                .collect::<Vec<_>>()
+        );
+        let lines = none.lines(&model);
+        assert_eq!(
+            lines
+                .iter()
+                .filter(|l| l.contains("computed at start-up"))
+                .count(),
+            3,
+            "{lines:?}"
+        );
+        // written offline, two of three loaded back (the third computed at start-up)
+        let dir = table_dir("sector");
+        let files = write_sector_tables(&model, &dir).unwrap();
+        assert_eq!(files.len(), 3);
+        std::fs::remove_file(&files[2]).unwrap();
+        let mut planners = RecoveryPlanners::from_robot(&model);
+        let start_up = planners.linear(0).unwrap().sector_table().unwrap().clone();
+        let rep = load_hold_tables(&model, &dir, &mut planners).unwrap();
+        assert_eq!(rep.sector[0], (0, SectorSource::Loaded(files[0].clone())));
+        assert_eq!(rep.sector[1], (1, SectorSource::Loaded(files[1].clone())));
+        assert_eq!(rep.sector[2], (2, SectorSource::StartUp));
+        let loaded = planners.linear(0).unwrap();
+        assert_eq!(loaded.table_source, TableSource::Loaded);
+        let t = loaded.sector_table().unwrap();
+        assert_eq!(t.config_hash, model.config_hash());
+        assert_eq!(t.broken_cables, vec![0]);
+        assert_eq!(t.sectors.len(), start_up.sectors.len());
+        // a table stamped for another configuration fails the start-up, naming the file
+        let mut stale = start_up;
+        stale.config_hash ^= 1;
+        stale.save(&files[0]).unwrap();
+        let mut planners = RecoveryPlanners::from_robot(&model);
+        match load_hold_tables(&model, &dir, &mut planners) {
+            Err(GuardError::SectorTable { path, source }) => {
+                assert!(path.ends_with("sector-table-cable0.json"), "{path}");
+                assert!(
+                    matches!(source, recovery_linear::RecoveryError::StaleTable { .. }),
+                    "{source}"
+                );
+            }
+            other => panic!("stale sector table accepted: {other:?}"),
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 

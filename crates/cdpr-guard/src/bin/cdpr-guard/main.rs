@@ -70,7 +70,9 @@ enum Cmd {
         /// Folder of offline hold-pose tables (`cdpr-guard-tools residual-table --out`), one
         /// per cable, each verified against the robot at start-up (a stale one fails the
         /// start-up); without it, or for a missing file, a rigid-body robot's core searches its
-        /// hold pose on-line after a cut (a warning says so).
+        /// hold pose on-line after a cut (a warning says so). The same folder holds the linear
+        /// landing's sector tables (`cdpr-guard sector-tables --out`), loaded and verified
+        /// the same way; a missing one is computed at start-up (a line says so).
         #[arg(long, value_name = "DIR")]
         hold_tables: Option<PathBuf>,
     },
@@ -93,13 +95,27 @@ enum Cmd {
         /// Folder of offline hold-pose tables (`cdpr-guard-tools residual-table --out`), one
         /// per cable, each verified against the robot at start-up (a stale one fails the
         /// start-up); without it, or for a missing file, a rigid-body robot's core searches its
-        /// hold pose on-line after a cut (a warning says so).
+        /// hold pose on-line after a cut (a warning says so). The same folder holds the linear
+        /// landing's sector tables (`cdpr-guard sector-tables --out`), loaded and verified
+        /// the same way; a missing one is computed at start-up (a line says so).
         #[arg(long, value_name = "DIR")]
         hold_tables: Option<PathBuf>,
         /// iceoryx2 instance of the guard and its drive child (default: `demo<pid>`); an
         /// observer that knows it can subscribe to the run's services.
         #[arg(long)]
         instance: Option<String>,
+    },
+    /// Write the linear landing's sector tables of a robot (suspended point masses left with
+    /// as many cables as DOF: one per cable, `sector-table-cable<i>.json`, stamped with the
+    /// robot's config hash) into a folder; `run` / `demo --hold-tables <folder>` load them at
+    /// start-up (without a file the core computes the same table at start-up).
+    SectorTables {
+        /// Robot description.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Print the summary of a cdpr-guard MCAP log.
     Inspect {
@@ -355,6 +371,24 @@ fn summary_json(mcap: &Path) -> Result<String, GuardError> {
     to_json(&v, "summary")
 }
 
+fn sector_tables(robot: &Path, out: &Path) -> Result<(), GuardError> {
+    let model = cdpr_model::Robot::from_toml_path(robot).map_err(|e| GuardError::Config {
+        path: robot.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let files = cdpr_guard::setup::write_sector_tables(&model, out)?;
+    if files.is_empty() {
+        println!(
+            "{}: no linear landing branch (not a suspended point mass left with as many cables as DOF after a cut): no table written",
+            model.name()
+        );
+    }
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
@@ -392,6 +426,7 @@ fn main() -> ExitCode {
             hold_tables.as_deref(),
             instance.as_deref(),
         ),
+        Cmd::SectorTables { robot, out } => sector_tables(&robot, &out),
         Cmd::Inspect { file } => summary_json(&file).map(|js| println!("{js}")),
     };
     match r {
