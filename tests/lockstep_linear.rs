@@ -12,14 +12,14 @@
 //! recovery in the break cycle without the fallback alarm, unless the linear branch's
 //! break-cycle prediction refused the failure state (logged `refused_*`: the flow would come
 //! too close to the box's walls or swing faster than its admission limit), where the fallback
-//! must run with its alarm (the safe-point distance is then reported, not required); send the drive only commands whose
-//! healthy-cable tensions are inside the robot file's bounds (every `Recovery` / `Hold` command
-//! from the cut to the end); keep the plant (the drive's ground truth) inside the collision box;
-//! end in `Hold` at rest (true speed below the core's `rest_speed_m_s`), on the linear branch
-//! within [`SAFE_POINT_TOLERANCE_M`] of the branch's safe point, at a point the remaining cables hold
-//! statically within the robot file's bounds (capacity margin of their wrench zonotope >= 0,
-//! structure matrix built here from the robot file's anchors at the true position,
-//! `wec_zonotope`). The table (robot, cable, cut time, speed at the cut, strategy, delay, time
+//! must run with its alarm (the safe-point distance is then reported, not required); send the
+//! drive only commands whose healthy-cable tensions are inside the robot file's bounds (every
+//! `Recovery` / `Hold` command from the cut to the end); keep the plant (the drive's ground
+//! truth) inside the collision box; end in `Hold` at rest (true speed below the core's
+//! `rest_speed_m_s`), on the linear branch within [`SAFE_POINT_TOLERANCE_M`] of the branch's
+//! safe point, at a point the remaining cables hold statically within the robot file's
+//! bounds (capacity margin of their wrench zonotope >= 0, structure matrix built here from the
+//! robot file's anchors at the true position, `wec_zonotope`). The table (robot, cable, cut time, speed at the cut, strategy, delay, time
 //! to rest, distance to the safe point, min tension margin) is printed.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 

@@ -366,9 +366,10 @@ impl LinearBranch {
     /// [`PREDICT_HORIZON_S`]; accepted when the prediction comes to rest (the planner's
     /// hold, which it enters only inside the residual static workspace) without coming
     /// closer than [`ADMIT_CLEARANCE_FRACTION`] of the box's largest side to its walls, else
-    /// the reason; a landing branch also refuses a flow faster than [`ADMIT_SPEED_MAX_M_S`]. The prediction's unit vectors are built here from the
-    /// robot's anchors, not by the planner. Allocation-free; at most
-    /// `PREDICT_HORIZON_S / PREDICT_STEP_S` planner steps.
+    /// the reason; a landing branch also refuses a flow faster than [`ADMIT_SPEED_MAX_M_S`].
+    /// The prediction's unit vectors are built here from the robot's anchors, not by the
+    /// planner. Allocation-free; at most `PREDICT_HORIZON_S / PREDICT_STEP_S` planner steps
+    /// (measured: 0.14 ms on the prototype, 0.38 ms on the cube, BENCHMARKS.md "Issue 16").
     pub fn admit(
         &mut self,
         p_f: &Vector3<f64>,
