@@ -835,6 +835,107 @@ mod tests {
         w_ss + (w0 - w_ss) * (-c.damping_nm_s_per_rad * dt / c.inertia_kg_m2).exp()
     }
 
+    /// The declared winch-uncertainty band contains the true tension: drums whose inertia,
+    /// viscous damping and Coulomb friction are drawn inside the declared ranges, driven by a
+    /// varying motor torque against a known tension, integrated by the exact solution of
+    /// the drum ODE per period (the friction as a constant torque opposing the rate); the
+    /// nominal one-sample and windowed estimates with their offsets bracket the true tension,
+    /// and a band without uncertainty is the nominal estimate.
+    #[test]
+    fn declared_uncertainty_band_brackets_the_true_tension() {
+        use crate::params::WinchUncertainty;
+        let unc = WinchUncertainty::default();
+        let nominal = Winch::new(0.15, 2.0, 0.5);
+        let tension_max_n = 12_000.0;
+        let dt = 1e-3;
+        // deterministic draws inside the ranges (a small LCG)
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst_margin = f64::INFINITY;
+        for _ in 0..40 {
+            let si = unc.inertia_scale_min + u() * (unc.inertia_scale_max - unc.inertia_scale_min);
+            let sc = unc.viscous_scale_min + u() * (unc.viscous_scale_max - unc.viscous_scale_min);
+            let fc = u() * unc.coulomb_frac * nominal.drum_radius_m * tension_max_n;
+            let plant = Winch::new(
+                nominal.drum_radius_m,
+                nominal.inertia_kg_m2 * si,
+                nominal.damping_nm_s_per_rad * sc,
+            );
+            let tau = 300.0 + 1000.0 * u();
+            let (amp, freq) = (200.0 + 400.0 * u(), 2.0 + 20.0 * u());
+            let mut win = WinchWindow::default();
+            let mut w = 5.0 * (u() - 0.5);
+            let mut last_crossing = 0;
+            win.push(0.0, w, None);
+            for k in 0..2000 {
+                let t_nm = nominal.drum_radius_m * tau + amp * (k as f64 * dt * freq).sin();
+                // the friction of the period's starting direction, constant over the period
+                // (exact solution); periods where the rate changes sign are not asserted (the
+                // friction direction is not the one of the end rate) and neither are the
+                // windows that contain one
+                let friction = if w > 0.0 { fc } else { -fc };
+                let w0 = w;
+                w = drum_step(&plant, w, t_nm - friction, tau, dt);
+                if w0 * w <= 0.0 {
+                    last_crossing = k;
+                }
+                win.push(t_nm, w, Some(dt));
+                if last_crossing == k {
+                    continue;
+                }
+                // one-sample estimate: mean acceleration over the period
+                let bdd = (w - w0) / dt;
+                let est = nominal.tension_n(t_nm, w, bdd);
+                let (lo, hi) = unc.tension_band_n(
+                    nominal.inertia_kg_m2 * bdd / nominal.drum_radius_m,
+                    nominal.damping_nm_s_per_rad * w / nominal.drum_radius_m,
+                    w,
+                    COULOMB_DEADBAND_RAD_S,
+                    tension_max_n,
+                );
+                // the one-sample estimate uses the end-of-period rate for the damping term
+                // (the plant's mean rate differs by the change over the period)
+                let slack = plant.damping_nm_s_per_rad * (w - w0).abs() / nominal.drum_radius_m;
+                assert!(
+                    est + lo <= tau + slack + 1e-6 && tau <= est + hi + slack + 1e-6,
+                    "one sample: {est} [{lo}, {hi}] vs {tau} (I x{si}, C x{sc}, F {fc})"
+                );
+                if k > 50 && k - last_crossing > MAX_WINDOW {
+                    let mut dur = [0.0; WINDOWS.len()];
+                    let mut est_w = [0.0; WINDOWS.len()];
+                    let mut band = [(0.0, 0.0); WINDOWS.len()];
+                    win.durations(&mut dur);
+                    win.estimates(&nominal, &dur, &mut est_w);
+                    win.upper_offsets(&nominal, &unc, tension_max_n, &dur, &mut band);
+                    for k in 0..WINDOWS.len() {
+                        let (lo, hi) = band[k];
+                        assert!(
+                            est_w[k] + lo <= tau + 1e-3 && tau <= est_w[k] + hi + 1e-3,
+                            "window {}: {} [{lo}, {hi}] vs {tau}",
+                            WINDOWS[k],
+                            est_w[k]
+                        );
+                        worst_margin = worst_margin
+                            .min(tau - est_w[k] - lo)
+                            .min(est_w[k] + hi - tau);
+                    }
+                }
+            }
+        }
+        assert!(worst_margin.is_finite());
+        // no uncertainty: the band is the nominal estimate
+        let none = WinchUncertainty::NONE;
+        assert_eq!(
+            none.tension_band_n(50.0, 20.0, 3.0, COULOMB_DEADBAND_RAD_S, 100.0),
+            (0.0, 0.0)
+        );
+    }
+
     /// The windowed estimates recover the mean cable tension over each window from torque and
     /// rate alone (the stadium camera's winch), fall linearly after a cut (the window mean of
     /// a step), and keep their precision after the running sums were rebased (> 100 s).
