@@ -46,6 +46,18 @@ struct Run {
     statuses: Vec<SeenStatus>,
 }
 
+/// Runs a test body on a thread with a 64 MiB stack: the in-process replay builds a
+/// supervisor core (its fixed-capacity workspaces and per-cable planners are several hundred
+/// kB), more than a test thread's default 2 MiB stack holds in the optimised debug profile.
+fn on_big_stack(body: fn()) {
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(body)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
 /// `scenario` with `robot` as an absolute path (the file is written into the run's folder)
 /// and its first cut re-targeted to `cable`.
 fn scenario_text(base: &Path, robot: &Path, cable: usize) -> String {
@@ -313,6 +325,10 @@ fn check_braked_and_held(
 
 #[test]
 fn ipanema_2_every_cable_cut_while_translating_and_rotating_is_braked_and_held() {
+    on_big_stack(ipanema_2_every_cable_cut_while_translating_and_rotating_is_braked_and_held_body);
+}
+
+fn ipanema_2_every_cable_cut_while_translating_and_rotating_is_braked_and_held_body() {
     let robot_path = config("robots/ipanema_2.toml");
     let robot = cdpr_model::Robot::from_toml_path(&robot_path).unwrap();
     let base = config("scenarios/ipanema_2_rotate_cut.toml");
@@ -358,6 +374,10 @@ fn ipanema_2_every_cable_cut_while_translating_and_rotating_is_braked_and_held()
 /// (the run metadata's `hold_tables_dir`) and is refused, typed, once the folder is gone.
 #[test]
 fn planar_rigid_5_cut_while_rotating_is_braked_and_held() {
+    on_big_stack(planar_rigid_5_cut_while_rotating_is_braked_and_held_body);
+}
+
+fn planar_rigid_5_cut_while_rotating_is_braked_and_held_body() {
     use wec_zonotope::residual_table::{
         ResidualTable, ResidualTableSettings, residual_table_file_name,
     };
@@ -422,6 +442,10 @@ fn planar_rigid_5_cut_while_rotating_is_braked_and_held() {
 
 #[test]
 fn planar_rigid_cut_while_rotating_falls_back_with_its_alarm() {
+    on_big_stack(planar_rigid_cut_while_rotating_falls_back_with_its_alarm_body);
+}
+
+fn planar_rigid_cut_while_rotating_falls_back_with_its_alarm_body() {
     let robot_path = config("robots/planar_rigid_4.toml");
     let robot = cdpr_model::Robot::from_toml_path(&robot_path).unwrap();
     // the shipped rotating flight, its cut

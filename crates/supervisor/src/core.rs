@@ -153,6 +153,14 @@ pub struct Supervisor {
     /// The robot's home pose (first dof entries): the hold pose of last resort of the rigid
     /// branch's search.
     home: [f64; MAX_DOF],
+    /// Rigid bodies: cable tensions for the elastic-stretch correction of the lengths the
+    /// pose estimate is fitted to (`crate::rigid::StretchEstimate`).
+    stretch: rigid::StretchEstimate,
+    /// Rigid bodies: the stretch-corrected lengths (m) and length rates (m/s) of the last
+    /// accepted sample, refitted without the failed cable on the break cycle.
+    fit_lengths_m: [f64; MAX_CABLES],
+    /// See `fit_lengths_m`.
+    fit_rates_m_s: [f64; MAX_CABLES],
     last_now_ns: u64,
     last_command: Command,
     /// Rigid bodies, while a plan runs: the platform twist the drum-rate reference of the
@@ -248,6 +256,9 @@ impl Supervisor {
             drum_damping_nm_s,
             reel_in_allowance_m,
             home: [0.0; MAX_DOF],
+            stretch: rigid::StretchEstimate::default(),
+            fit_lengths_m: [0.0; MAX_CABLES],
+            fit_rates_m_s: [0.0; MAX_CABLES],
             last_now_ns: 0,
             last_command: Command::ZERO,
             model_twist: [0.0; MAX_DOF],
@@ -530,6 +541,19 @@ impl Supervisor {
             // fewer trusted cables than DOF (second break): use every cable rather than none
             trusted = full_mask(n);
         }
+        // rigid bodies: the pose is fitted to the geometric (stretched) lengths and rates;
+        // the detector keeps the unwound ones
+        let (mut fit_lengths, mut fit_rates) = (*lengths, *rates);
+        if self.motion.is_rigid() {
+            let dt = s.t_mono_ns.saturating_sub(self.last_sample.t_mono_ns) as f64 * 1e-9;
+            let dt = if self.has_estimate { dt } else { 0.0 };
+            self.stretch
+                .update(&self.kernel.winches, &self.last_sample, s, dt, n);
+            self.stretch
+                .correct(&self.axial_stiffness_n, &mut fit_lengths, &mut fit_rates, n);
+            self.fit_lengths_m = fit_lengths;
+            self.fit_rates_m_s = fit_rates;
+        }
         let start = if self.has_estimate {
             self.pose
         } else {
@@ -540,7 +564,9 @@ impl Supervisor {
         } else {
             COLD_ITERATIONS
         };
-        let fk = self.kernel.estimate_pose(lengths, trusted, &start, iters);
+        let fk = self
+            .kernel
+            .estimate_pose(&fit_lengths, trusted, &start, iters);
         let pd = self.motion.point_dim();
         let jump_m = (0..pd)
             .map(|k| (fk.pose[k] - self.pose[k]).powi(2))
@@ -551,7 +577,7 @@ impl Supervisor {
             self.pose = fk.pose;
             let mut xi = [0.0; MAX_DOF];
             if matches!(
-                twist_from_length_rates(&self.kernel.kin, &rates[..n], trusted, &mut xi[..dof]),
+                twist_from_length_rates(&self.kernel.kin, &fit_rates[..n], trusted, &mut xi[..dof]),
                 Ok(true)
             ) {
                 self.twist = xi;
@@ -627,6 +653,40 @@ impl Supervisor {
         }
     }
 
+    /// Rigid bodies, on the break cycle: the pose and twist fitted again to this sample's
+    /// stretch-corrected lengths and rates over the `healthy` cables only. The cycle's
+    /// estimate still used the failed cable, whose tension (and so its stretch correction)
+    /// fell to zero at the cut: its length rate carries `L tau_dot / EA`, metres per second,
+    /// and the braking plan starts from this twist.
+    fn refit_without_failed(&mut self, healthy: CableMask) {
+        let dof = self.kernel.dof();
+        let n = self.robot.n_cables;
+        if (healthy.count_ones() as usize) < dof {
+            return;
+        }
+        let fk =
+            self.kernel
+                .estimate_pose(&self.fit_lengths_m, healthy, &self.pose, WARM_ITERATIONS);
+        if !(fk.ok && self.kernel.kin.update(&fk.pose[..dof]).is_ok()) {
+            let _ = self.kernel.kin.update(&self.pose[..dof]);
+            return;
+        }
+        self.pose = fk.pose;
+        let mut xi = [0.0; MAX_DOF];
+        if matches!(
+            twist_from_length_rates(
+                &self.kernel.kin,
+                &self.fit_rates_m_s[..n],
+                healthy,
+                &mut xi[..dof]
+            ),
+            Ok(true)
+        ) {
+            self.twist = xi;
+        }
+        self.sync_point();
+    }
+
     /// Rigid-body selection on the break cycle (`crate::rigid`): redundant robots brake and
     /// hold at the nearest statically feasible pose ([`PlanKind::RigidBrake`]); with no such
     /// pose, or with dof cables or fewer left, the best braking and the fallback (alarm).
@@ -637,6 +697,7 @@ impl Supervisor {
             linear: LinearOutcome::NotApplicable,
             rigid: RigidOutcome::NotRecorded,
         };
+        self.refit_without_failed(healthy);
         let (x_f, xi_f) = (self.pose, self.twist);
         let a_lim = self.brake_accel_limit(healthy);
         let alpha_lim = a_lim / self.rho_m;

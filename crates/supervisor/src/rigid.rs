@@ -23,7 +23,7 @@ use nalgebra::Vector3;
 use crate::exec::Bounds;
 use crate::kin::{CableMask, Kernel, in_mask};
 use crate::output::RigidOutcome;
-use crate::params::{MAX_DOF, RobotParams};
+use crate::params::{MAX_CABLES, MAX_DOF, RobotParams};
 use crate::plan::{box_scale, clamp_to_box, holds_with_margin, pack, unpack};
 
 /// Rotation the braking of a spin aims to stop within, rad: the orientation profile's time
@@ -313,16 +313,25 @@ pub(crate) fn static_margin_n(
 /// Pattern-search iterations of [`search_hold_pose`].
 pub(crate) const PATTERN_ITERATIONS: usize = 60;
 
+/// Points per axis of the collision-box grid (home orientation) whose best static margin
+/// starts the second pattern search of [`search_hold_pose`].
+pub(crate) const START_GRID_STEPS: usize = 5;
+
 /// Static tension margin a start-up hold candidate is searched for, fraction of the tension
 /// range (the search stops there; poses above [`MIN_HOLD_MARGIN`] are kept).
 pub(crate) const CANDIDATE_MARGIN: f64 = 0.08;
 
 /// Start-up search (not real-time) for a hold pose of the cables in `healthy`: pattern
-/// search from `start` on [`static_margin_n`] over the dof coordinates (steps of 0.1 m and
-/// 0.1 rad, halved when no neighbour improves, down to 1/16 of that; positions inside the
-/// collision box inset by 5 % of its size, rotations within 0.6 rad of the home orientation),
-/// until the margin reaches [`CANDIDATE_MARGIN`] of the tension range. Returns the pose and
-/// its margin (N) when the margin is at least [`MIN_HOLD_MARGIN`] of the range.
+/// search on [`static_margin_n`] from `start`, and when that finds no pose, again from the
+/// best point of a [`START_GRID_STEPS`]-per-axis grid of the collision box at the home
+/// orientation (design 15013 of the random-design property test: from its home pose the
+/// search for a cut of cable 2 ended in a local maximum below [`MIN_HOLD_MARGIN`], while a
+/// 7-cable hold pose with a capacity margin of 8.5 N lies elsewhere in the box), over the dof
+/// coordinates (steps of 0.1 m and 0.1 rad, halved when no neighbour improves, down to 1/16
+/// of that; positions inside the collision box inset by 5 % of its size, rotations within
+/// 0.6 rad of the home orientation), until the margin reaches [`CANDIDATE_MARGIN`] of the
+/// tension range. Returns the pose and its margin (N) when the margin is at least
+/// [`MIN_HOLD_MARGIN`] of the range.
 pub(crate) fn search_hold_pose(
     kernel: &mut Kernel,
     robot: &RobotParams,
@@ -331,8 +340,7 @@ pub(crate) fn search_hold_pose(
     start: &[f64; MAX_DOF],
 ) -> Option<([f64; MAX_DOF], f64)> {
     let motion = robot.motion;
-    let dof = motion.dof();
-    let pd = robot.point_dim().min(dof);
+    let pd = robot.point_dim().min(motion.dof());
     let mut span = f64::INFINITY;
     for i in 0..robot.n_cables {
         if in_mask(healthy, i) {
@@ -342,6 +350,51 @@ pub(crate) fn search_hold_pose(
     if !span.is_finite() {
         return None;
     }
+    let found = pattern_search(kernel, robot, healthy, bounds, start, span);
+    if found.is_some() {
+        return found;
+    }
+    // the pattern search is local: again from the best point of a coarse grid of the
+    // collision box (inset) at the home orientation
+    let inset = 0.05 * box_scale(robot);
+    let home_rot = Vector3::from(robot.home_rotation_rad);
+    let g = START_GRID_STEPS.max(2);
+    let (lo, hi) = (
+        clamp_to_box(robot, &Vector3::from(robot.box_min_in_world_m), inset),
+        clamp_to_box(robot, &Vector3::from(robot.box_max_in_world_m), inset),
+    );
+    let at = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / (g - 1) as f64;
+    let gz = if pd > 2 { g } else { 1 };
+    let mut best: Option<([f64; MAX_DOF], f64)> = None;
+    for ix in 0..g {
+        for iy in 0..g {
+            for iz in 0..gz {
+                let q = Vector3::new(at(0, ix), at(1, iy), if pd > 2 { at(2, iz) } else { 0.0 });
+                let y = pack(motion, &q, &home_rot);
+                let m = static_margin_n(kernel, robot, healthy, bounds, &y);
+                if best.is_none_or(|(_, b)| m > b) {
+                    best = Some((y, m));
+                }
+            }
+        }
+    }
+    let (x, _) = best?;
+    pattern_search(kernel, robot, healthy, bounds, &x, span)
+}
+
+/// The pattern search of [`search_hold_pose`] from `start` (`span`: the smallest tension
+/// range of the cables in `healthy`, N).
+fn pattern_search(
+    kernel: &mut Kernel,
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+    start: &[f64; MAX_DOF],
+    span: f64,
+) -> Option<([f64; MAX_DOF], f64)> {
+    let motion = robot.motion;
+    let dof = motion.dof();
+    let pd = robot.point_dim().min(dof);
     let inset = 0.05 * box_scale(robot);
     let home_rot = Vector3::from(robot.home_rotation_rad);
     let mut x = *start;
@@ -376,4 +429,118 @@ pub(crate) fn search_hold_pose(
         }
     }
     (best >= MIN_HOLD_MARGIN * span).then_some((x, best))
+}
+
+/// Time constant of the low-pass filter on the winch-model cable tensions of
+/// [`StretchEstimate`], s (the drum-acceleration noise of one sample is about 0.35 N on the
+/// random 6-DOF designs; the cable-drum transient after a cut lasts 20-50 ms).
+pub(crate) const STRETCH_FILTER_TIME_S: f64 = 0.003;
+
+/// Dead band of the tension rate in the stretch-rate correction of [`StretchEstimate`], N/s:
+/// rates below it are taken as zero and larger ones are reduced by it (soft threshold). The
+/// rate of a tension estimated from one sample's drum acceleration is noisy (about 0.35 N
+/// per sample from 0.002 rad/s of rate noise on a 0.005 kg m^2 drum of 4 cm radius, a few
+/// hundred N/s after the filter: 10 mm/s of length rate on 3 m at EA = 40 kN, above the rest
+/// threshold once mapped to the platform's angular rate); the cable-drum transient after a
+/// cut changes the tensions at several thousand N/s.
+pub(crate) const STRETCH_RATE_DEADBAND_N_S: f64 = 800.0;
+
+/// Rigid bodies: the elastic stretch of each cable, for the pose estimate. The encoders give
+/// the unwound (unstretched) length `L_u = L_0 - r beta`; the geometric length the pose fixes
+/// is `L = L_u (1 + tau / EA)` (the plant's cable law at rest), about 1 cm more at 150 N on
+/// 3 m of Dyneema at EA = 40 kN. Uncorrected, that error is absorbed by the least-squares fit
+/// of the 8 cables, but after a cut the fit over the 7 left is badly conditioned in rotation
+/// and the tensions change by ~100 N within a few drum periods: the estimate jumped by
+/// 0.16 rad and its angular rate was off by 3 rad/s on design 15004 of the random-design
+/// property test, and the brake flew on it. Allocation-free.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StretchEstimate {
+    /// Filtered drum-side cable force per cable, N (`Winch::mean_tension_n` over each sample
+    /// interval: the motor torque is known, the drum acceleration from the rate change).
+    pub(crate) tension_n: [f64; MAX_CABLES],
+    /// Its rate of change, N/s (from the filter's state).
+    pub(crate) tension_rate_n_s: [f64; MAX_CABLES],
+    /// `false` until the first interval is seen.
+    pub(crate) valid: bool,
+}
+
+impl Default for StretchEstimate {
+    fn default() -> Self {
+        Self {
+            tension_n: [0.0; MAX_CABLES],
+            tension_rate_n_s: [0.0; MAX_CABLES],
+            valid: false,
+        }
+    }
+}
+
+impl StretchEstimate {
+    /// Updates the tensions from the interval between the samples `prev` and `s` (angles
+    /// rad, rates rad/s, the motor torque `s.torque_nm` held over it), `dt_s` long, with the
+    /// cables' `winches` (first `n`). An interval that is not finite or not positive
+    /// resets the filter to the next one.
+    pub(crate) fn update(
+        &mut self,
+        winches: &[cdpr_model::winch::Winch; MAX_CABLES],
+        prev: &crate::frame::Sample,
+        s: &crate::frame::Sample,
+        dt_s: f64,
+        n: usize,
+    ) {
+        if !(dt_s > 0.0 && dt_s < 0.05) {
+            self.valid = false;
+            return;
+        }
+        let alpha = (dt_s / STRETCH_FILTER_TIME_S.max(dt_s)).min(1.0);
+        for i in 0..n.min(MAX_CABLES) {
+            let w = &winches[i];
+            let f = w
+                .mean_tension_n(
+                    s.torque_nm[i] * dt_s,
+                    s.rate_rad_s[i] - prev.rate_rad_s[i],
+                    s.angle_rad[i] - prev.angle_rad[i],
+                    dt_s,
+                )
+                .max(0.0);
+            if !f.is_finite() {
+                continue;
+            }
+            if self.valid {
+                let next = self.tension_n[i] + alpha * (f - self.tension_n[i]);
+                self.tension_rate_n_s[i] = (next - self.tension_n[i]) / dt_s;
+                self.tension_n[i] = next;
+            } else {
+                self.tension_n[i] = f;
+                self.tension_rate_n_s[i] = 0.0;
+            }
+        }
+        self.valid = true;
+    }
+
+    /// Geometric lengths and length rates from the unwound ones (first `n` cables):
+    /// `L = L_u (1 + tau / EA)`, `L_dot = L_u_dot (1 + tau / EA) + L_u tau_dot / EA`
+    /// (`axial_stiffness_n` = EA, N; an infinite EA leaves the cable unchanged).
+    pub(crate) fn correct(
+        &self,
+        axial_stiffness_n: &[f64; MAX_CABLES],
+        lengths_m: &mut [f64; MAX_CABLES],
+        rates_m_s: &mut [f64; MAX_CABLES],
+        n: usize,
+    ) {
+        if !self.valid {
+            return;
+        }
+        for i in 0..n.min(MAX_CABLES) {
+            let ea = axial_stiffness_n[i];
+            if !(ea.is_finite() && ea > 0.0) {
+                continue;
+            }
+            let strain = self.tension_n[i] / ea;
+            let lu = lengths_m[i];
+            lengths_m[i] = lu * (1.0 + strain);
+            let r = self.tension_rate_n_s[i];
+            let r = r.signum() * (r.abs() - STRETCH_RATE_DEADBAND_N_S).max(0.0);
+            rates_m_s[i] = rates_m_s[i] * (1.0 + strain) + lu * r / ea;
+        }
+    }
 }
