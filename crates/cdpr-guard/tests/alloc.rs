@@ -1,7 +1,9 @@
 //! SUP-REQ-012: the supervisor cycle allocates nothing after construction, on every branch
 //! (nominal, break cycle with ellipse planning, with the linear strategy (planar square: the
-//! per-cycle `recovery-linear` step and the readiness LPs) or the fallback (prototype),
-//! recovery, hold, invalid samples).
+//! per-cycle `recovery-linear` step and the readiness LPs; prototype, cut at 1.1 s: the
+//! break-cycle admission by prediction, braking and the landing law to the safe point),
+//! recovery, hold, invalid samples). The point-mass fallback is no longer exercised here: the
+//! shipped prototype cut is now recovered by the linear strategy.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
