@@ -16,7 +16,9 @@
 //! `rest_speed_m_s`, true angular rate below its `rest_angular_rate_rad_s`) at a pose where
 //! the 7 remaining cables hold the platform: the capacity margin of their wrench zonotope
 //! (structure matrix built here from the robot file's anchors and attachments at the true
-//! pose, `wec_zonotope`) is >= 0. The fallback is accepted only with its alarm
+//! pose, `wec_zonotope`) is >= 0; the core's pose estimate stays within
+//! `MAX_POSITION_ERROR_M` and `MAX_ORIENTATION_ERROR_RAD` of the plant's true pose from the
+//! arming to the end. The fallback is accepted only with its alarm
 //! (`ALARM_FALLBACK`), as the issue allows. The table (cable, break time, speed, delay cycles,
 //! time to rest, min tension margin) is printed.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -49,6 +51,14 @@ const MAX_LATENCY_CYCLES: u64 = 5;
 const HOLD_CYCLES: u64 = 500;
 /// Simulated time after the cut at which a run ends anyway, s.
 const MAX_AFTER_CUT_S: f64 = 8.0;
+/// Largest distance of the core's position estimate to the plant's true position allowed
+/// over a run (flight, cut, braking with slack cables, hold), m. Measured at most 4.3 mm
+/// (an estimate fitted to the unwound lengths was off by 1-2 cm, and by 0.16 rad in
+/// orientation, after a cut: it ignored the cables' elastic stretch).
+const MAX_POSITION_ERROR_M: f64 = 0.01;
+/// Largest angle between the core's orientation estimate and the true orientation allowed
+/// over a run, rad (measured at most 23 mrad, in the slack transients after upper-cable cuts).
+const MAX_ORIENTATION_ERROR_RAD: f64 = 0.05;
 
 fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -158,6 +168,12 @@ struct Case {
     /// Smallest distance of the true position to the collision box's walls from the cut to
     /// the end, m (negative: outside).
     min_box_clearance_m: f64,
+    /// Largest distance of the core's position estimate to the true position, from the arming
+    /// to the end, m.
+    max_position_error_m: f64,
+    /// Largest angle of the rotation between the core's orientation estimate and the true
+    /// orientation, from the arming to the end, rad.
+    max_orientation_error_rad: f64,
 }
 
 fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
@@ -198,6 +214,8 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         wrench_clamps: 0,
         clamps_at_hold: None,
         min_box_clearance_m: f64::INFINITY,
+        max_position_error_m: 0.0,
+        max_orientation_error_rad: 0.0,
     };
     let cbox = robot.collision_box();
     // diagnostics: LOCKSTEP_RIGID_TRACE="cable,break_s,speed" (break time on the shipped
@@ -248,6 +266,18 @@ fn run(cable: usize, break_s: f64, speed: f64, seed: u64) -> Case {
         if matches!(out.status.mode, Mode::Hold(_)) && c.hold_seq.is_none() {
             c.hold_seq = Some(s.seq);
             c.clamps_at_hold = Some(out.counters.wrench_clamps);
+        }
+        // the estimate against the plant's truth (rotation of the estimate relative to it)
+        if k > ARM_CYCLE {
+            let dp: f64 = (0..3)
+                .map(|d| (out.estimate.position_m[d] - truth.position_in_world_m[d]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let r_est = Rotation3::new(Vector3::from(out.estimate.orientation_rad));
+            let r_true = Rotation3::new(Vector3::from(truth.orientation_rad));
+            let dr = (r_true.inverse() * r_est).angle();
+            c.max_position_error_m = c.max_position_error_m.max(dp);
+            c.max_orientation_error_rad = c.max_orientation_error_rad.max(dr);
         }
         // the frame the drive receives next cycle
         let f = encode_command(&out.command, 7, k + 1, now, params.config_hash);
@@ -340,9 +370,10 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         "| cable | break s | speed x | v at cut m/s | w at cut rad/s | plan | delay cycles | \
          time to rest s | min tension margin N | end |v| m/s | end |w| rad/s | hold margin N | \
          wrench clamps | clamps in Hold | min box clearance m | end mode | \
-         2nd break (cable, cycles after) |"
+         2nd break (cable, cycles after) | max est. position error mm | \
+         max est. orientation error mrad |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = Vec::new();
     for c in &cases {
         let what = format!(
@@ -361,7 +392,7 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         let detached = [c.cable];
         let margin = hold_margin_at(&robot, c.p, c.theta, &detached);
         println!(
-            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.3} | {} | {} |",
+            "| {} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.3} | {} | {} | {:.2} | {:.2} |",
             c.cable,
             c.break_s,
             c.speed,
@@ -379,7 +410,9 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
                 .map_or("-".into(), |h| (c.wrench_clamps - h).to_string()),
             c.min_box_clearance_m,
             c.final_mode.name(),
-            c.second.map_or("-".into(), |(b, k)| format!("{b}, {k}"))
+            c.second.map_or("-".into(), |(b, k)| format!("{b}, {k}")),
+            c.max_position_error_m * 1e3,
+            c.max_orientation_error_rad * 1e3
         );
         let mut check = |ok: bool, msg: String| {
             if !ok {
@@ -405,6 +438,15 @@ fn every_cable_two_break_times_two_speeds_on_the_6dof_robot() {
         check(
             c.non_finite == 0,
             format!("{} non-finite commands", c.non_finite),
+        );
+        check(
+            c.max_position_error_m <= MAX_POSITION_ERROR_M
+                && c.max_orientation_error_rad <= MAX_ORIENTATION_ERROR_RAD,
+            format!(
+                "pose estimate off the truth by {:.1} mm, {:.1} mrad",
+                c.max_position_error_m * 1e3,
+                c.max_orientation_error_rad * 1e3
+            ),
         );
         check(
             c.min_margin_n >= -1e-9,
