@@ -544,3 +544,96 @@ impl StretchEstimate {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use cdpr_model::kinematics::Kinematics;
+    use cdpr_model::sim::{SimParams, Simulator};
+    use cdpr_model::tension::static_equilibrium;
+    use cdpr_model::winch::Winch;
+
+    /// The plant (`cdpr_model::sim`, RK4 on elastic cables and winch drums) holds
+    /// `ipanema_2` near its home pose under motor torques modulated by +-10 % at 2-4 Hz; the
+    /// lengths from the drum angles (unwound, the drive's encoder convention) corrected by
+    /// [`StretchEstimate`] from the samples alone (angles, rates, torques) match the plant's
+    /// geometric cable lengths (taut cables), which the uncorrected ones miss by millimetres.
+    #[test]
+    fn stretch_corrected_lengths_match_the_plants_geometric_lengths() {
+        let robot = cdpr_model::Robot::from_toml_path(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../configs/robots/ipanema_2.toml"
+        ))
+        .unwrap();
+        let m = robot.n_cables();
+        let home = robot.home_pose().to_vec();
+        let mut ik = Kinematics::new(&robot);
+        let eq = static_equilibrium(&robot, &mut ik, &home).unwrap();
+        let mut sim = Simulator::new(
+            &robot,
+            &home,
+            &[0.0; 6],
+            &eq.tension_n[..m],
+            SimParams::default(),
+        )
+        .unwrap();
+        let mut winches = [Winch::new(1.0, 1.0, 0.0); MAX_CABLES];
+        let mut ea = [f64::INFINITY; MAX_CABLES];
+        // unwound length at zero angle: the geometric one over the initial strain
+        let mut rest = [0.0; MAX_CABLES];
+        for (i, c) in robot.cables().iter().enumerate() {
+            winches[i] = Winch::from_cable(c);
+            ea[i] = c.axial_stiffness_n;
+            rest[i] = sim.initial_lengths_m()[i] / (1.0 + eq.tension_n[i] / ea[i]);
+        }
+        let sample = |sim: &Simulator| {
+            let mut s = crate::frame::Sample::ZERO;
+            s.n_cables = m;
+            s.angle_rad[..m].copy_from_slice(sim.winch_angles_rad());
+            s.rate_rad_s[..m].copy_from_slice(sim.winch_rates_rad_s());
+            s.torque_nm[..m].copy_from_slice(sim.torques_nm());
+            s
+        };
+        let mut st = StretchEstimate::default();
+        let mut prev = sample(&sim);
+        let (mut raw_worst, mut worst) = (0.0_f64, 0.0_f64);
+        let mut compared = 0;
+        for k in 0..500 {
+            let t = f64::from(k) * 1e-3;
+            let mut torque = [0.0; MAX_CABLES];
+            for i in 0..m {
+                let f = 1.0 + 0.1 * (std::f64::consts::TAU * (2.0 + 0.25 * i as f64) * t).sin();
+                torque[i] = winches[i].holding_torque_nm(eq.tension_n[i]) * f;
+            }
+            sim.set_torques(&torque[..m]).unwrap();
+            sim.run_steps(10);
+            // the sample after the interval carries the torque held over it
+            let s = sample(&sim);
+            st.update(&winches, &prev, &s, 1e-3, m);
+            let mut len = [0.0; MAX_CABLES];
+            let mut rate = [0.0; MAX_CABLES];
+            for i in 0..m {
+                len[i] = rest[i] - winches[i].drum_radius_m * s.angle_rad[i];
+            }
+            let raw = len;
+            st.correct(&ea, &mut len, &mut rate, m);
+            if k >= 10 {
+                for i in (0..m).filter(|&i| sim.tensions_n()[i] > 1.0) {
+                    compared += 1;
+                    let geo = sim.cable_lengths_m()[i];
+                    raw_worst = raw_worst.max((raw[i] - geo).abs());
+                    worst = worst.max((len[i] - geo).abs());
+                }
+            }
+            prev = s;
+        }
+        println!("compared {compared}, uncorrected {raw_worst:.2e} m, corrected {worst:.2e} m");
+        assert!(compared > 400 * m, "{compared} taut samples");
+        assert!(raw_worst > 2e-3, "uncorrected error {raw_worst:.2e} m");
+        assert!(
+            worst < 0.05 * raw_worst && worst < 1e-4,
+            "corrected error {worst:.2e} m (uncorrected {raw_worst:.2e} m)"
+        );
+    }
+}
