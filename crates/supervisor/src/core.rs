@@ -959,7 +959,8 @@ impl Supervisor {
         out.status.plan_kind = self.plan.kind;
         out.status.alarm = self.plan.kind == PlanKind::Fallback
             || self.mode == Mode::SafeStop
-            || (self.mode == Mode::Monitor && out.status.readiness.warn_unrecoverable);
+            || (self.mode == Mode::Monitor && out.status.readiness.warn_unrecoverable)
+            || (self.mode == Mode::Monitor && self.detector.undecided());
         out.status.samples_stale = stale;
         out.estimate.fresh = accepted.is_some();
         out.estimate.position_m = self.p.into();

@@ -108,6 +108,11 @@ pub(crate) const GEO_RANK_MIN_SCORE: f64 = 7.5;
 /// vote).
 pub(crate) const GEO_RANK_RATIO: f64 = 2.0;
 
+/// Consecutive cycles of inconsistent length rates without a cable to name after which the
+/// detector reports that it cannot decide (`Detector::undecided`, the core's alarm): 20 ms, past
+/// the ~10 ms in which residual 5 names a free drum once it is the only candidate.
+pub(crate) const UNDECIDED_ALARM_CYCLES: u32 = 20;
+
 /// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
 const RING: usize = 32;
 const RING_MASK: usize = RING - 1;
@@ -388,6 +393,8 @@ pub(crate) struct Detector {
     geo_mean_m_s: [f64; MAX_CABLES],
     /// Updates of `geo_dev_m_s` so far (saturating).
     geo_count: u32,
+    /// Consecutive nominal-flight cycles with inconsistent length rates and no cable named.
+    undecided_cycles: u32,
 }
 
 impl Default for Detector {
@@ -407,6 +414,7 @@ impl Default for Detector {
             geo_dev_m_s: [0.0; MAX_CABLES],
             geo_mean_m_s: [0.0; MAX_CABLES],
             geo_count: 0,
+            undecided_cycles: 0,
         }
     }
 }
@@ -449,11 +457,19 @@ impl Detector {
         self.has_ref = false;
         self.votes = [0; MAX_CABLES];
         self.geo_count = 0;
+        self.undecided_cycles = 0;
         self.geo_dev_m_s = [0.0; MAX_CABLES];
         self.geo_mean_m_s = [0.0; MAX_CABLES];
         for w in &mut self.windows {
             w.reset();
         }
+    }
+
+    /// `true` while the length rates have been inconsistent for [`UNDECIDED_ALARM_CYCLES`]
+    /// nominal-flight cycles without a cable to name (several or no candidates): the
+    /// detector sees a fault it cannot isolate, and says so (the core raises its alarm).
+    pub(crate) fn undecided(&self) -> bool {
+        self.undecided_cycles >= UNDECIDED_ALARM_CYCLES
     }
 
     /// Residual 4: some window's mean tension is below the slack threshold of its level
@@ -655,6 +671,13 @@ impl Detector {
             1 => Some(best.0),
             2.. if best.1 > GEO_RANK_MIN_SCORE && best.1 > GEO_RANK_RATIO * second => Some(best.0),
             _ => None,
+        };
+        // the rates stay inconsistent and no cable can be named: say so (alarm)
+        self.undecided_cycles = if geo_inconsistent && d.expected_n.is_none() && geo_vote.is_none()
+        {
+            self.undecided_cycles.saturating_add(1)
+        } else {
+            0
         };
         // nominal mean and deviation of the rate residuals (not while they are inconsistent)
         if !geo_inconsistent && accel_ok {
