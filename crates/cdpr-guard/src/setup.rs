@@ -79,15 +79,11 @@ fn sector_sources(planners: &RecoveryPlanners, n_cables: usize) -> Vec<(usize, S
     (0..n_cables)
         .filter_map(|c| {
             let b = planners.linear(c)?;
-            b.is_landing_branch().then(|| {
-                (
-                    c,
-                    match b.table_source {
-                        TableSource::None => SectorSource::None,
-                        _ => SectorSource::StartUp,
-                    },
-                )
-            })
+            let src = match b.table_source {
+                TableSource::None => SectorSource::None,
+                _ => SectorSource::StartUp,
+            };
+            b.is_landing_branch().then_some((c, src))
         })
         .collect()
 }
