@@ -65,8 +65,18 @@ pub struct BoxLp {
 
 impl Default for BoxLp {
     fn default() -> Self {
+        Self::with_vars(0)
+    }
+}
+
+impl BoxLp {
+    /// Empty problem with `n` variables (clamped to `MAX_CABLES`), no rows.
+    #[must_use]
+    pub fn with_vars(n: usize) -> Self {
+        // one literal, written in place (a struct update from `Self::default()` copied the
+        // whole ~1 kB problem on the per-cycle path)
         Self {
-            n: 0,
+            n: n.min(MAX_CABLES),
             c: [0.0; MAX_CABLES],
             lo: [0.0; MAX_CABLES],
             hi: [0.0; MAX_CABLES],
@@ -95,15 +105,6 @@ pub struct LpSolution {
 }
 
 impl BoxLp {
-    /// Empty problem with `n` variables (clamped to `MAX_CABLES`), no rows.
-    #[must_use]
-    pub fn with_vars(n: usize) -> Self {
-        Self {
-            n: n.min(MAX_CABLES),
-            ..Self::default()
-        }
-    }
-
     /// Appends an equality row `row^T tau = rhs`; ignored (returns `false`) when full.
     pub fn push_eq(&mut self, row: &[f64], rhs: f64) -> bool {
         if self.k_eq >= MAX_ROWS {
@@ -169,7 +170,12 @@ impl BoxLp {
             }),
         };
         let mut x = [0.0; MAX_CABLES];
-        let tol = self.range_tolerance();
+        // (read only with a range row)
+        let tol = if self.has_ineq {
+            self.range_tolerance()
+        } else {
+            0.0
+        };
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if k == 0
             && finite(&self.c[..n])

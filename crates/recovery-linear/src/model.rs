@@ -77,6 +77,10 @@ impl Model {
     pub(crate) fn s(&self, r: usize, i: usize) -> f64 {
         self.ik.structure_slice()[i * self.dof() + r]
     }
+    /// Column `i` of `S` (`dof` entries) at the last update.
+    pub(crate) fn column(&self, i: usize) -> &[f64] {
+        self.ik.structure_column(i)
+    }
     /// `S` (dof x m) at the last update.
     pub(crate) fn structure_matrix(&self) -> DMatrixView<'_, f64> {
         self.ik.structure_matrix()

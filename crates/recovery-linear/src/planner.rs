@@ -693,8 +693,8 @@ impl LinearRecovery {
         let nf = self.model.n_force();
         let mut row = [0.0; MAX_CABLES];
         for k in 0..self.n_active {
-            let i = self.active[k];
-            row[k] = (0..nf).map(|r| dir[r] * self.model.s(r, i)).sum();
+            let col = self.model.column(self.active[k]);
+            row[k] = (0..nf).map(|r| dir[r] * col[r]).sum();
         }
         let w_ext = self.model.w_ext();
         let w = (0..nf).map(|r| dir[r] * w_ext[r]).sum();
@@ -717,6 +717,13 @@ impl LinearRecovery {
 
     fn base_lp(&self, moment: &[f64; 3]) -> BoxLp {
         let mut lp = BoxLp::with_vars(self.n_active);
+        self.fill_base_lp(moment, &mut lp);
+        lp
+    }
+
+    /// [`Self::base_lp`] written into `lp` (a fresh [`BoxLp::with_vars`] of the active
+    /// cables): the per-cycle LPs are built in place, not moved through return values.
+    fn fill_base_lp(&self, moment: &[f64; 3], lp: &mut BoxLp) {
         for k in 0..self.n_active {
             let i = self.active[k];
             lp.lo[k] = self.lo[i];
@@ -731,7 +738,6 @@ impl LinearRecovery {
             }
             lp.push_eq(&row[..self.n_active], moment[j] - self.model.w_ext()[r]);
         }
-        lp
     }
 
     fn scatter(&self, x: &[f64; MAX_CABLES], out: &mut [f64]) {
@@ -899,7 +905,8 @@ impl LinearRecovery {
 
     /// WEC along `d` (force space) with the moment rows fixed: `lambda` range and tensions.
     fn line_wec(&mut self, d: &Vector3<f64>, moment: &[f64; 3]) -> Option<Line> {
-        let (mut lp, dw) = self.build_line_lp(d, moment);
+        let mut lp = BoxLp::with_vars(self.n_active);
+        let dw = self.fill_line_lp(d, moment, &mut lp);
         let drow = lp.c;
         let smax = self.solve(&lp, LpRole::LineMax);
         if smax.status != LpStatus::Optimal {
@@ -923,9 +930,10 @@ impl LinearRecovery {
     }
 
     /// The LP of the WEC along `d` (maximising `lambda - d^T w_ext`, i.e. `c = d^T S_f`;
-    /// its minimum is the same LP with `-c`) and `d^T w_ext` (N).
-    fn build_line_lp(&self, d: &Vector3<f64>, moment: &[f64; 3]) -> (BoxLp, f64) {
-        let mut lp = self.base_lp(moment);
+    /// its minimum is the same LP with `-c`), written into `lp` (a fresh
+    /// [`BoxLp::with_vars`] of the active cables); returns `d^T w_ext` (N).
+    fn fill_line_lp(&self, d: &Vector3<f64>, moment: &[f64; 3], lp: &mut BoxLp) -> f64 {
+        self.fill_base_lp(moment, lp);
         if self.model.motion().is_planar() {
             let e = Vector3::new(-d.y, d.x, 0.0);
             let (row, w) = self.force_row(&e);
@@ -939,7 +947,7 @@ impl LinearRecovery {
         }
         let (drow, dw) = self.force_row(d);
         lp.c[..self.n_active].copy_from_slice(&drow[..self.n_active]);
-        (lp, dw)
+        dw
     }
 
     /// Static equilibrium feasible at the current pose (residual workspace membership).
@@ -974,7 +982,9 @@ impl LinearRecovery {
             return None;
         }
         let moment = self.moment_demand(state);
-        Some(self.build_line_lp(&Vector3::from(*d_in_world), &moment))
+        let mut lp = BoxLp::with_vars(self.n_active);
+        let dw = self.fill_line_lp(&Vector3::from(*d_in_world), &moment, &mut lp);
+        Some((lp, dw))
     }
 
     /// The static-equilibrium LP (residual-workspace membership: feasible or not, zero
