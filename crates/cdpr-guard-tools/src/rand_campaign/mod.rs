@@ -3,7 +3,9 @@
 //! Every run draws from its seed ([`run::run_seed`]) a plant that differs from the robot file
 //! (`cdpr_drive_sim::Mismatch`, default ranges in `cdpr_drive_sim::mismatch`), a random
 //! rest-to-rest flight from home through statically feasible points of the collision box
-//! (inset 15 % per side, peak speeds in [0.3, 1] x the speed limit, the last 4 s at rest),
+//! (inset 15 % per side, peak speeds in [0.3, 1] x the speed limit, the last 4 s at rest;
+//! each segment redrawn until the nominal inverse dynamics flies it with margin, see
+//! `run::FlightCheck`),
 //! and a fault of its class at a random time of the flight on a random cable: a cut, a loss of
 //! effectiveness (30-80 % of the motor torque reaches the drum: `slip_cable`), a motor torque
 //! bias (+-10-30 % of the cable's static torque at home: `torque_bias`), or none. The same
@@ -15,7 +17,9 @@
 //!
 //! Endpoints ([`run::Outcome`]) per fault class and method, with 95 % Wilson intervals
 //! (exact Poisson for false alarms per armed hour): platform lost (left the collision box, a
-//! healthy cable slack or above its limit for more than 20 ms, or not at rest at the end);
+//! healthy cable below its lower bound (`run::LOWER_TOLERANCE_FRACTION`; never on a cable whose
+//! `tension_min` is 0) or above its limit for more than 20 ms, or not at rest at the end; a
+//! cable below 1 mN for more than 20 ms, the earlier slack definition, is reported apart);
 //! the fault declared naming the faulted cable; declaration delay p50 / p99 / max; false
 //! alarms per armed hour (declarations before the fault; the exposure is the armed time before
 //! the fault or the first declaration); the smallest tension margin; time to rest.
