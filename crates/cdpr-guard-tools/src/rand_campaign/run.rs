@@ -1246,7 +1246,7 @@ mod flight_tests {
                     f64::NEG_INFINITY
                 };
                 assert!(
-                    mon.tlow[i] == want,
+                    mon.tlow[i].to_bits() == want.to_bits(),
                     "{name} cable {i}: {} vs {want}",
                     mon.tlow[i]
                 );
