@@ -391,9 +391,25 @@ pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) ->
     q
 }
 
-/// Chooses the fallback hold point: the braking stop point if holdable, else the holdable
-/// candidate closest to it (safe points, then points on the segment towards the centroid of
-/// the remaining anchors). Returns the target and whether it is holdable.
+/// Least static tension margin of a fallback hold point, as a fraction of each remaining
+/// cable's degraded tension range: some tension vector holding the weight there keeps every
+/// cable at least this far from both of its bounds ([`holds_with_margin`]). A point held
+/// only at a bound (a margin of 0) cannot be regulated: on the prototype, a hold point
+/// where the third cable sat 0.9 N above its lower bound slackened it under the approach
+/// and the platform swung (lockstep grid, cable 1 cut at 1.8 s).
+pub const FALLBACK_HOLD_MARGIN_FRACTION: f64 = 0.15;
+
+/// Points of the walk from the stop point towards the centroid of the remaining anchors
+/// searched by [`fallback_target`].
+pub const FALLBACK_WALK_STEPS: u32 = 40;
+
+/// Chooses the fallback hold point: the braking stop point if the remaining cables hold it
+/// statically with [`FALLBACK_HOLD_MARGIN_FRACTION`] of their degraded ranges
+/// ([`holds_with_margin`]), else the closest safe point that does, else the first point that
+/// does on the segment from the stop point towards the centroid of the remaining anchors (at
+/// the stop point's height), all inside the collision box. Returns the target and whether it
+/// holds with that margin; `false`: no such point was found and the target is the stop point
+/// (the fallback's alarm then means no static hold is planned). Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fallback_target(
     kernel: &mut Kernel,
@@ -407,12 +423,18 @@ pub(crate) fn fallback_target(
 ) -> (Vector3<f64>, bool) {
     let inset = 0.05 * box_scale(robot);
     let stop = clamp_to_box(robot, &(p_f + v_f * brake_t_s), inset);
-    if hold_margin(kernel, robot, healthy, bounds, &stop) >= 0.0 {
+    let frac = FALLBACK_HOLD_MARGIN_FRACTION;
+    let holds = |kernel: &mut Kernel, q: &Vector3<f64>| {
+        let x = pack(robot.motion, q, &Vector3::from(robot.home_rotation_rad));
+        holds_with_margin(kernel, robot, healthy, bounds, &x, frac)
+    };
+    if holds(kernel, &stop) {
         return (stop, true);
     }
     let mut best: Option<(f64, Vector3<f64>)> = None;
     for sp in safe_points {
-        if hold_margin(kernel, robot, healthy, bounds, sp) >= 0.0 {
+        let q = clamp_to_box(robot, sp, 0.0);
+        if (q - sp).norm() < 1e-9 && holds(kernel, sp) {
             let d = (sp - stop).norm();
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, *sp));
@@ -439,10 +461,10 @@ pub(crate) fn fallback_target(
         if dims > vertical {
             c[vertical] = stop[vertical];
         }
-        for step in 1..=20 {
-            let s = f64::from(step) / 20.0;
+        for step in 1..=FALLBACK_WALK_STEPS {
+            let s = f64::from(step) / f64::from(FALLBACK_WALK_STEPS);
             let q = clamp_to_box(robot, &(stop + (c - stop) * s), inset);
-            if hold_margin(kernel, robot, healthy, bounds, &q) >= 0.0 {
+            if holds(kernel, &q) {
                 return (q, true);
             }
         }
@@ -462,6 +484,51 @@ pub(crate) fn box_scale(robot: &RobotParams) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 2-DOF prototype after a cut of cable 1 at rest-like speed right of anchor 0 (the
+    /// lockstep case cut at 1.8 s): the braking stop and the safe point are not holdable by
+    /// cables 0 and 2, so the fallback walks towards their anchors. Oracle: with 2 cables and
+    /// 2 DOF the static tensions are unique; they are solved here by Cramer's rule from the
+    /// robot file's anchors and must be at least the margin fraction of the degraded range from
+    /// both degraded bounds, inside the collision box.
+    #[test]
+    fn fallback_target_is_held_statically_with_margin_prototype_cut_1() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../configs/robots/prototype_2dof.toml");
+        let robot = cdpr_model::Robot::from_toml_path(path).unwrap();
+        let (params, safe) = crate::model::params_from_robot(&robot).unwrap();
+        let mut kernel = Kernel::new(&robot).unwrap();
+        let bounds = Bounds::from_robot(&params, 0.02);
+        let healthy: CableMask = 0b101;
+        let sp: Vec<Vector3<f64>> = safe.iter().map(|s| Vector3::from(*s)).collect();
+        let p_f = Vector3::new(0.7443, 0.8983, 0.0);
+        let v_f = Vector3::new(0.0744, 0.0178, 0.0);
+        let (q, ok) = fallback_target(&mut kernel, &params, healthy, &bounds, &p_f, &v_f, 0.4, &sp);
+        assert!(ok, "a holdable point exists left of anchor 0");
+        let bx = robot.collision_box();
+        for d in 0..2 {
+            assert!(q[d] > bx.min_in_world[d] && q[d] < bx.max_in_world[d]);
+        }
+        let c = robot.cables();
+        let u = |i: usize| (c[i].anchor_in_world - q).try_normalize(1e-12).unwrap();
+        let (a, b) = (u(0), u(2));
+        let mg = robot.mass_kg() * robot.gravity_in_world_m_s2().norm();
+        // a t0 + b t2 = (0, m g)
+        let det = a.x * b.y - b.x * a.y;
+        let t0 = (0.0 * b.y - b.x * mg) / det;
+        let t2 = (a.x * mg - 0.0 * a.y) / det;
+        for (i, t) in [(0, t0), (2, t2)] {
+            let lo = c[i].tension_min_n;
+            let hi = c[i].tension_max_n - 0.02 * (c[i].tension_max_n - lo);
+            let pad = FALLBACK_HOLD_MARGIN_FRACTION * (hi - lo);
+            assert!(
+                t >= lo + pad - 1e-6 && t <= hi - pad + 1e-6,
+                "cable {i}: {t:.3} N outside [{:.3}, {:.3}] at {q:?}",
+                lo + pad,
+                hi - pad
+            );
+        }
+    }
 
     #[test]
     fn approach_reference_is_consistent_with_its_derivatives() {
