@@ -399,17 +399,45 @@ pub(crate) fn clamp_to_box(robot: &RobotParams, p: &Vector3<f64>, inset: f64) ->
 /// and the platform swung (lockstep grid, cable 1 cut at 1.8 s).
 pub const FALLBACK_HOLD_MARGIN_FRACTION: f64 = 0.15;
 
+/// Cap on the static tension margin of a fallback hold point, in platform weights (`m |g|`):
+/// on robots whose tension range is many weights (the 200 N prototype: 19 weights) a
+/// fraction of the range would leave no hold point at all, while a few newtons keep a
+/// cable off its bound. The margin is the smaller of the two.
+pub const FALLBACK_HOLD_MARGIN_WEIGHTS: f64 = 0.3;
+
 /// Points of the walk from the stop point towards the centroid of the remaining anchors
 /// searched by [`fallback_target`].
 pub const FALLBACK_WALK_STEPS: u32 = 40;
 
+/// The margin fraction of the degraded ranges a fallback hold point must keep:
+/// [`FALLBACK_HOLD_MARGIN_FRACTION`], lowered so that the margin of the widest remaining
+/// range is at most [`FALLBACK_HOLD_MARGIN_WEIGHTS`] weights.
+pub(crate) fn fallback_margin_fraction(
+    robot: &RobotParams,
+    healthy: CableMask,
+    bounds: &Bounds,
+) -> f64 {
+    let weight_n = Vector3::from(robot.gravity_in_world_m_s2).norm() * robot.mass_kg;
+    let mut span_n: f64 = 0.0;
+    for i in 0..robot.n_cables {
+        if healthy & (1u16 << i) != 0 {
+            span_n = span_n.max(bounds.hi_n[i] - bounds.lo_n[i]);
+        }
+    }
+    if weight_n <= 0.0 || span_n <= 0.0 {
+        return FALLBACK_HOLD_MARGIN_FRACTION;
+    }
+    FALLBACK_HOLD_MARGIN_FRACTION.min(FALLBACK_HOLD_MARGIN_WEIGHTS * weight_n / span_n)
+}
+
 /// Chooses the fallback hold point: the braking stop point if the remaining cables hold it
-/// statically with [`FALLBACK_HOLD_MARGIN_FRACTION`] of their degraded ranges
+/// statically with [`fallback_margin_fraction`] of their degraded ranges
 /// ([`holds_with_margin`]), else the closest safe point that does, else the first point that
 /// does on the segment from the stop point towards the centroid of the remaining anchors (at
 /// the stop point's height), all inside the collision box. Returns the target and whether it
-/// holds with that margin; `false`: no such point was found and the target is the stop point
-/// (the fallback's alarm then means no static hold is planned). Allocation-free.
+/// holds with that margin; `false`: no such point was found, and the target is the first of
+/// those candidates held within the bounds at all (a cable at a bound, [`hold_margin`] >= 0),
+/// else the stop point (no static hold is planned). Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fallback_target(
     kernel: &mut Kernel,
@@ -423,18 +451,50 @@ pub(crate) fn fallback_target(
 ) -> (Vector3<f64>, bool) {
     let inset = 0.05 * box_scale(robot);
     let stop = clamp_to_box(robot, &(p_f + v_f * brake_t_s), inset);
-    let frac = FALLBACK_HOLD_MARGIN_FRACTION;
-    let holds = |kernel: &mut Kernel, q: &Vector3<f64>| {
+    let frac = fallback_margin_fraction(robot, healthy, bounds);
+    let with_margin = |kernel: &mut Kernel, q: &Vector3<f64>| {
         let x = pack(robot.motion, q, &Vector3::from(robot.home_rotation_rad));
         holds_with_margin(kernel, robot, healthy, bounds, &x, frac)
     };
-    if holds(kernel, &stop) {
-        return (stop, true);
+    if let Some(q) = search_hold(
+        kernel,
+        robot,
+        healthy,
+        &stop,
+        inset,
+        safe_points,
+        with_margin,
+    ) {
+        return (q, true);
+    }
+    // no point with the margin: a point held within the bounds (some cable at a bound), not
+    // reported as held with margin; else the stop point (no static hold planned)
+    let at_bound = |kernel: &mut Kernel, q: &Vector3<f64>| {
+        hold_margin(kernel, robot, healthy, bounds, q) >= 0.0
+    };
+    let q = search_hold(kernel, robot, healthy, &stop, inset, safe_points, at_bound);
+    (q.unwrap_or(stop), false)
+}
+
+/// The candidates of [`fallback_target`] in order (the stop point, the safe points inside
+/// the box by distance to the stop point, the walk towards the centroid of the remaining
+/// anchors): the first that `accept` takes.
+fn search_hold(
+    kernel: &mut Kernel,
+    robot: &RobotParams,
+    healthy: CableMask,
+    stop: &Vector3<f64>,
+    inset: f64,
+    safe_points: &[Vector3<f64>],
+    accept: impl Fn(&mut Kernel, &Vector3<f64>) -> bool,
+) -> Option<Vector3<f64>> {
+    if accept(kernel, stop) {
+        return Some(*stop);
     }
     let mut best: Option<(f64, Vector3<f64>)> = None;
     for sp in safe_points {
-        let q = clamp_to_box(robot, sp, 0.0);
-        if (q - sp).norm() < 1e-9 && holds(kernel, sp) {
+        let inside = (clamp_to_box(robot, sp, 0.0) - sp).norm() < 1e-9;
+        if inside && accept(kernel, sp) {
             let d = (sp - stop).norm();
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, *sp));
@@ -442,7 +502,7 @@ pub(crate) fn fallback_target(
         }
     }
     if let Some((_, p)) = best {
-        return (p, true);
+        return Some(p);
     }
     // walk from the stop point towards the centroid of the remaining anchors (at stop height)
     let mut c = Vector3::zeros();
@@ -464,12 +524,12 @@ pub(crate) fn fallback_target(
         for step in 1..=FALLBACK_WALK_STEPS {
             let s = f64::from(step) / f64::from(FALLBACK_WALK_STEPS);
             let q = clamp_to_box(robot, &(stop + (c - stop) * s), inset);
-            if holds(kernel, &q) {
-                return (q, true);
+            if accept(kernel, &q) {
+                return Some(q);
             }
         }
     }
-    (stop, false)
+    None
 }
 
 /// A length scale of the robot (largest box side), m.
@@ -520,7 +580,11 @@ mod tests {
         for (i, t) in [(0, t0), (2, t2)] {
             let lo = c[i].tension_min_n;
             let hi = c[i].tension_max_n - 0.02 * (c[i].tension_max_n - lo);
-            let pad = FALLBACK_HOLD_MARGIN_FRACTION * (hi - lo);
+            let pad = fallback_margin_fraction(&params, healthy, &bounds) * (hi - lo);
+            assert!(
+                pad >= 0.1 * (hi - lo),
+                "the 20 N prototype keeps a tenth of its range"
+            );
             assert!(
                 t >= lo + pad - 1e-6 && t <= hi - pad + 1e-6,
                 "cable {i}: {t:.3} N outside [{:.3}, {:.3}] at {q:?}",
