@@ -638,7 +638,14 @@ impl Detector {
         let mut best = (usize::MAX, 0.0_f64);
         let mut second = 0.0_f64;
         let mut n_candidates = 0;
-        if geo_inconsistent && d.expected_n.is_none() {
+        // Rigid bodies are left out: the stretch rates of their elastic cables under fast
+        // tension changes (L / EA dT/dt, a few cm/s on ipanema_8) make the unwound-length
+        // rates inconsistent with no cable cut (residual 5 named healthy cables in nominal
+        // flight on ipanema_2 and ipanema_8, also with stretch-corrected rates); their cuts are
+        // isolated by the leave-one-out fit (8 cables, redundancy 2) and the winch-model
+        // estimates.
+        let geo_applies = d.expected_n.is_none() && !robot.motion.is_rigid();
+        if geo_inconsistent && geo_applies {
             for i in 0..n {
                 if !in_mask(active, i) || geo_dev[i] >= 0.0 {
                     continue;
@@ -673,8 +680,7 @@ impl Detector {
             _ => None,
         };
         // the rates stay inconsistent and no cable can be named: say so (alarm)
-        self.undecided_cycles = if geo_inconsistent && d.expected_n.is_none() && geo_vote.is_none()
-        {
+        self.undecided_cycles = if geo_inconsistent && geo_applies && geo_vote.is_none() {
             self.undecided_cycles.saturating_add(1)
         } else {
             0
@@ -755,7 +761,9 @@ impl Detector {
             // in nominal flight the estimate's upper bound under the declared winch
             // uncertainty must be slack (a plant winch that differs from the file within the
             // declared ranges cannot vote); against a commanded level the nominal estimate
-            let tau_test = if d.expected_n.is_none() {
+            // (rigid bodies: the nominal estimate, their cuts are named by the slack vote
+            // without residual 5)
+            let tau_test = if d.expected_n.is_none() && !robot.motion.is_rigid() {
                 tau_hi[i]
             } else {
                 tau_hat
