@@ -70,6 +70,16 @@ pub const ADMIT_CLEARANCE_FRACTION: f64 = 0.03;
 /// ideal cables does not see. Landing branches only.
 pub const ADMIT_SPEED_MAX_M_S: f64 = 1.2;
 
+/// Time constant of the landing branches' estimate of the unmodelled force on the platform
+/// (a mass error, a cable's offset), s: the force is the measured acceleration times the
+/// nominal mass minus the commanded cable force and the nominal weight, low-pass filtered
+/// (a disturbance observer). 30 times the drive's tension lag (~10 ms), so the lag and the
+/// winch inertia's transients barely enter it; a bandwidth of 1 / (2 pi 0.3 s) = 0.53 Hz.
+pub const FORCE_OBSERVER_TIME_CONSTANT_S: f64 = 0.3;
+/// Largest unmodelled force the landing branches compensate, in platform weights (`m |g|`):
+/// a mass error of up to 20 % (the campaign draws +-10 %).
+pub const FORCE_OBSERVER_MAX_WEIGHTS: f64 = 0.2;
+
 /// Where the sector table of a landing branch comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableSource {
@@ -139,6 +149,14 @@ pub struct LinearBranch {
     landing_branch: bool,
     /// Least predicted clearance to the box's walls of an admitted flow, m.
     admit_clearance_m: f64,
+    /// Landing branches: the estimated unmodelled force on the platform, world, N.
+    observed_force_n: Vector3<f64>,
+    /// Velocity estimate of the previous cycle, m/s (`None` on the failure cycle).
+    observer_v_prev: Option<Vector3<f64>>,
+    /// Tensions commanded on the previous cycle, N.
+    observer_tau_prev: [f64; MAX_CABLES],
+    /// The broken cable of this scenario.
+    failed: usize,
 }
 
 impl LinearBranch {
@@ -309,6 +327,10 @@ impl LinearBranch {
                 * (0..if planar { 2 } else { 3 })
                     .map(|d| bx.max_in_world[d] - bx.min_in_world[d])
                     .fold(0.0, f64::max),
+            observed_force_n: Vector3::zeros(),
+            observer_v_prev: None,
+            observer_tau_prev: [0.0; MAX_CABLES],
+            failed,
         })
     }
 
@@ -324,6 +346,8 @@ impl LinearBranch {
     /// Restarts the planner: the next [`Self::step`] is the failure instant.
     pub fn reset(&mut self) {
         self.planner.reset();
+        self.observed_force_n = Vector3::zeros();
+        self.observer_v_prev = None;
     }
 
     /// One cycle at the estimate `(p, v)` (world, m and m/s): writes the commanded tensions of
@@ -336,7 +360,104 @@ impl LinearBranch {
         tension_n: &mut [f64; MAX_CABLES],
     ) -> Option<Phase> {
         let s = self.state(p, v);
-        self.planner.step(&s, &mut tension_n[..self.n_cables]).ok()
+        let phase = self
+            .planner
+            .step(&s, &mut tension_n[..self.n_cables])
+            .ok()?;
+        if self.landing_branch {
+            self.compensate(p, v, tension_n);
+        }
+        Some(phase)
+    }
+
+    /// The estimated unmodelled force on the platform (landing branches), world, N.
+    pub fn observed_force_n(&self) -> Vector3<f64> {
+        self.observed_force_n
+    }
+
+    /// Landing branches (as many remaining cables as DOF, the structure matrix square):
+    /// updates the estimate of the unmodelled force `d = m a - S tau_prev - m g` (nominal
+    /// mass `m`, the measured acceleration from the velocity estimates, the tensions
+    /// commanded on the previous cycle), low-pass filtered over
+    /// [`FORCE_OBSERVER_TIME_CONSTANT_S`] and bounded by [`FORCE_OBSERVER_MAX_WEIGHTS`], and
+    /// adds the tensions `S^-1 (-d)` that cancel it to the planner's, clamped to the
+    /// planner's (degraded, capped) tension bounds. The planner's braking, landing and hold
+    /// laws are designed for the nominal mass; with a heavier platform their velocity-only
+    /// braking settled at a steady sinking speed above the rest threshold (campaign: 12 of
+    /// 17 cuts of cable 0 still braking at 16 s). Allocation-free.
+    fn compensate(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        tension_n: &mut [f64; MAX_CABLES],
+    ) {
+        let dt = self.planner.settings().cycle_s;
+        let dims = if self.planar { 2 } else { 3 };
+        let mut u = [Vector3::zeros(); MAX_CABLES];
+        for i in 0..self.n_cables {
+            let r = self.anchors_m[i] - (p + self.attach_m[i]);
+            match r.try_normalize(1e-9) {
+                Some(d) => u[i] = d,
+                None => return,
+            }
+        }
+        let weight_n = self.gravity_m_s2.norm() * self.mass_kg;
+        if let Some(vp) = self.observer_v_prev
+            && dt > 0.0
+        {
+            let mut f = self.gravity_m_s2 * self.mass_kg;
+            for i in 0..self.n_cables {
+                if i != self.failed {
+                    f += u[i] * self.observer_tau_prev[i];
+                }
+            }
+            let mut d_raw = (v - vp) * (self.mass_kg / dt) - f;
+            if self.planar {
+                d_raw.z = 0.0;
+            }
+            let alpha = (dt / FORCE_OBSERVER_TIME_CONSTANT_S).min(1.0);
+            let mut d = self.observed_force_n + (d_raw - self.observed_force_n) * alpha;
+            let cap = FORCE_OBSERVER_MAX_WEIGHTS * weight_n;
+            if d.norm() > cap && cap > 0.0 {
+                d *= cap / d.norm();
+            }
+            if d.iter().all(|x| x.is_finite()) {
+                self.observed_force_n = d;
+            }
+        }
+        self.observer_v_prev = Some(*v);
+        // S (dims x dims) of the remaining cables
+        let mut idx = [0usize; 3];
+        let mut k = 0;
+        for i in 0..self.n_cables {
+            if i != self.failed && k < 3 {
+                idx[k] = i;
+                k += 1;
+            }
+        }
+        let target = -self.observed_force_n;
+        let mut dtau = [0.0; 3];
+        if k == dims && dims == 2 {
+            let m = nalgebra::Matrix2::new(u[idx[0]].x, u[idx[1]].x, u[idx[0]].y, u[idx[1]].y);
+            if let Some(inv) = m.try_inverse() {
+                let t = inv * nalgebra::Vector2::new(target.x, target.y);
+                dtau[..2].copy_from_slice(t.as_slice());
+            }
+        } else if k == dims && dims == 3 {
+            let m = nalgebra::Matrix3::from_columns(&[u[idx[0]], u[idx[1]], u[idx[2]]]);
+            if let Some(inv) = m.try_inverse() {
+                let t = inv * target;
+                dtau.copy_from_slice(t.as_slice());
+            }
+        }
+        let (lo, hi) = (self.planner.tension_min_n(), self.planner.tension_max_n());
+        for j in 0..k.min(dims) {
+            let i = idx[j];
+            if dtau[j].is_finite() && i < lo.len() && i < hi.len() {
+                tension_n[i] = (tension_n[i] + dtau[j]).clamp(lo[i], hi[i].max(lo[i]));
+            }
+        }
+        self.observer_tau_prev = *tension_n;
     }
 
     /// Replaces the start-up sector table by one loaded offline (e.g. by
