@@ -1,5 +1,6 @@
 //! cdpr-model benches: IK + S (6x8), J + J_dot (6x8), closed-form FK, LM FK (6x8,
-//! warm start), tension estimate (6.42), one simulator step; on seeded poses of
+//! warm start; point masses with the supervisor's per-cycle options), tension estimate
+//! (6.42), one simulator step; on seeded poses of
 //! the robots in configs/robots. Baseline in the same run: IK + S written with
 //! heap-allocated nalgebra `DMatrix` (what a naive implementation would do).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
