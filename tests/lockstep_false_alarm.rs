@@ -49,7 +49,12 @@ fn core_for(robot: &cdpr_model::Robot) -> (RobotParams, Supervisor) {
     let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
     let sup = Supervisor::new(
         robot,
-        SupervisorConfig::default(),
+        // the plant is the robot file (no mismatch): the guard declares no winch-model
+        // uncertainty (the mismatched plants are the randomized campaign's)
+        SupervisorConfig {
+            winch_uncertainty: supervisor::WinchUncertainty::NONE,
+            ..SupervisorConfig::default()
+        },
         &safe,
         RecoveryPlanners::from_robot(robot),
     )

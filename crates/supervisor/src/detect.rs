@@ -89,7 +89,7 @@ pub(crate) const GEO_SIGMA_FACTOR: f64 = 7.5;
 /// Residual 5: smallest length-rate residual that counts as inconsistent, m/s (the rate
 /// change of a cable stretched by its tension change: 1 mm/s at 1 kN/s on a 10 m cable of
 /// EA = 1e7 N; well above the encoder-rate noise times the drum radius, ~2e-4 m/s).
-pub(crate) const GEO_FLOOR_M_S: f64 = 1e-3;
+pub(crate) const GEO_FLOOR_M_S: f64 = 5e-3;
 
 /// Residual 5: weight of the exponential running mean of each rate residual (~50 ms, the
 /// same as the windowed estimates; slower weights, 200 ms / 500 ms, named more cuts on
@@ -98,6 +98,26 @@ pub(crate) const GEO_MEAN_WEIGHT: f64 = 0.02;
 
 /// Residual 5: weight of the running mean absolute deviation (~100 ms).
 pub(crate) const GEO_DEV_WEIGHT: f64 = 0.01;
+
+/// Residual 5: consecutive cycles the length rates must be inconsistent before a candidate
+/// votes (then `debounce_cycles` of votes declare; a free drum's residual ramps up monotonically; in the nominal
+/// million-cycle lockstep campaign the rates of a lightly loaded prototype_2dof cable were
+/// inconsistent for 2-3 cycles while its estimate dropped).
+pub(crate) const GEO_PERSIST_CYCLES: u32 = 4;
+
+/// Residual 5: longest run of inconsistent length rates over which the nominal statistics
+/// (rate-residual mean and deviation, tension levels) stay frozen, cycles (50 ms: a free drum
+/// is named within ~10 ms; frozen for good, the statistics of a plant whose rates stay
+/// inconsistent, e.g. a slack intact cable, drifted from its flight and a cable unloading
+/// towards its lower bound was named broken in the nominal lockstep campaign).
+pub(crate) const GEO_FREEZE_MAX_CYCLES: u32 = 50;
+
+/// Residual 5 with one candidate: its drop score (windowed estimate below its level, in its
+/// own mean absolute deviations) must exceed this, as residual 4 (3 MAD named intact
+/// prototype_2dof cables unloading towards their lower bound in the nominal million-cycle
+/// lockstep campaign, where the length rates of a lightly loaded elastic cable were
+/// inconsistent by 5-12 mm/s for 5-11 cycles).
+pub(crate) const GEO_MIN_DROP_SCORE: f64 = 7.5;
 
 /// Residual 5 with several candidate cables: the best-ranked one is named only when its drop
 /// score (windowed estimate below its level, in its own mean absolute deviations) exceeds
@@ -395,6 +415,8 @@ pub(crate) struct Detector {
     geo_count: u32,
     /// Consecutive nominal-flight cycles with inconsistent length rates and no cable named.
     undecided_cycles: u32,
+    /// Consecutive cycles with inconsistent length rates.
+    geo_run: u32,
 }
 
 impl Default for Detector {
@@ -415,6 +437,7 @@ impl Default for Detector {
             geo_mean_m_s: [0.0; MAX_CABLES],
             geo_count: 0,
             undecided_cycles: 0,
+            geo_run: 0,
         }
     }
 }
@@ -458,6 +481,7 @@ impl Detector {
         self.votes = [0; MAX_CABLES];
         self.geo_count = 0;
         self.undecided_cycles = 0;
+        self.geo_run = 0;
         self.geo_dev_m_s = [0.0; MAX_CABLES];
         self.geo_mean_m_s = [0.0; MAX_CABLES];
         for w in &mut self.windows {
@@ -660,7 +684,8 @@ impl Detector {
                     if !(lo.is_finite() && w.count[k] >= WINDOW_WARMUP) {
                         continue;
                     }
-                    admits_slack |= lo < thr;
+                    // a cable that was slack already (level at its threshold) is not cut
+                    admits_slack |= lo < thr && w.mean_n[k] > 2.0 * thr;
                     score = score.max((w.mean_n[k] - win_est[i][k]) / w.dev_n[k].max(1e-9));
                 }
                 if admits_slack {
@@ -674,11 +699,28 @@ impl Detector {
                 }
             }
         }
+        self.geo_run = if geo_inconsistent {
+            self.geo_run.saturating_add(1)
+        } else {
+            0
+        };
+        // a cut is a step of the cable's estimate and a persistent ramp of the rates; a noise
+        // excursion of the rates alone (a nominal plant's encoder noise) is neither
+        let persistent = self.geo_run >= GEO_PERSIST_CYCLES;
         let geo_vote = match n_candidates {
-            1 => Some(best.0),
-            2.. if best.1 > GEO_RANK_MIN_SCORE && best.1 > GEO_RANK_RATIO * second => Some(best.0),
+            1 if persistent && best.1 > GEO_MIN_DROP_SCORE => Some(best.0),
+            2.. if persistent
+                && best.1 > GEO_RANK_MIN_SCORE
+                && best.1 > GEO_RANK_RATIO * second =>
+            {
+                Some(best.0)
+            }
             _ => None,
         };
+        // statistics are frozen while the rates are inconsistent, for at most
+        // GEO_FREEZE_MAX_CYCLES: a longer inconsistency is a bias of the plant (learned), not
+        // a cut (named by then, or reported undecided)
+        let frozen = geo_inconsistent && self.geo_run <= GEO_FREEZE_MAX_CYCLES;
         // the rates stay inconsistent and no cable can be named: say so (alarm)
         self.undecided_cycles = if geo_inconsistent && geo_applies && geo_vote.is_none() {
             self.undecided_cycles.saturating_add(1)
@@ -686,7 +728,7 @@ impl Detector {
             0
         };
         // nominal mean and deviation of the rate residuals (not while they are inconsistent)
-        if !geo_inconsistent && accel_ok {
+        if !frozen && accel_ok {
             self.geo_count = self.geo_count.saturating_add(1);
             let (a_mean, a_dev) = if self.geo_count > 100 {
                 (GEO_MEAN_WEIGHT, GEO_DEV_WEIGHT)
@@ -833,7 +875,7 @@ impl Detector {
                 if !self.has_ref {
                     self.ref_n[i] = t;
                     self.dev_n[i] = 0.1 * t.abs();
-                } else if self.votes[i] == 0 && !geo_inconsistent && t.is_finite() {
+                } else if self.votes[i] == 0 && !frozen && t.is_finite() {
                     self.dev_n[i] += 0.01 * ((t - self.ref_n[i]).abs() - self.dev_n[i]);
                     self.ref_n[i] += 0.02 * (t - self.ref_n[i]);
                 }
@@ -841,7 +883,7 @@ impl Detector {
             self.has_ref = true;
         }
         for i in 0..n {
-            if self.votes[i] == 0 && !geo_inconsistent {
+            if self.votes[i] == 0 && !frozen {
                 self.windows[i].learn(&win_est[i]);
             }
         }
