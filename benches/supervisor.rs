@@ -616,7 +616,7 @@ fn linear_landing(c: &mut Criterion) {
             p += v * 1e-3;
         }
         for (label, snap) in [("step_braking", braking), ("step_landing_law", landing)] {
-            let (br, p, v) = snap.unwrap_or_else(|| panic!("{name}: no {label} snapshot"));
+            let (br, p, v) = snap.expect("a point-mass flow reaches every snapshot phase");
             group.bench_function(format!("{name}/{label}"), |b| {
                 b.iter_batched_ref(
                     || br.clone(),
