@@ -80,6 +80,13 @@ pub const FORCE_OBSERVER_TIME_CONSTANT_S: f64 = 0.3;
 /// a mass error of up to 20 % (the campaign draws +-10 %).
 pub const FORCE_OBSERVER_MAX_WEIGHTS: f64 = 0.2;
 
+/// The compensation of the unmodelled force lowers no cable's tension below its lower bound
+/// plus this many platform weights (a cable the planner already commands lower keeps the
+/// planner's tension): the plant's elastic cables and heavier winches overshoot the command.
+/// The same pad below the upper bound lost two more runs of the seed-14 campaign (24 vs 22
+/// of 52), so it is not applied there.
+pub const FORCE_OBSERVER_FLOOR_WEIGHTS: f64 = 0.1;
+
 /// Where the sector table of a landing branch comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableSource {
@@ -454,7 +461,14 @@ impl LinearBranch {
         for j in 0..k.min(dims) {
             let i = idx[j];
             if dtau[j].is_finite() && i < lo.len() && i < hi.len() {
-                tension_n[i] = (tension_n[i] + dtau[j]).clamp(lo[i], hi[i].max(lo[i]));
+                let hi_i = hi[i].max(lo[i]);
+                let mut t = (tension_n[i] + dtau[j]).clamp(lo[i], hi_i);
+                if dtau[j] < 0.0 {
+                    // the compensation does not unload a cable towards its lower bound
+                    let floor = (lo[i] + FORCE_OBSERVER_FLOOR_WEIGHTS * weight_n).min(hi_i);
+                    t = t.max(tension_n[i].min(floor));
+                }
+                tension_n[i] = t;
             }
         }
         self.observer_tau_prev = *tension_n;
@@ -602,5 +616,58 @@ impl LinearBranch {
             Some((lmin, _)) => -lmin,
             None => f64::NAN,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    /// The 2-DOF prototype after a cut of cable 0 with a platform 10 % heavier than the
+    /// robot file's (the campaign's mismatch): the branch's tensions drive a point mass
+    /// integrated here (Newton's law with ideal cables, the true mass). It must come to rest
+    /// at the safe point, and the observer's force must be the weight error `0.1 m g`
+    /// (the physical oracle: at rest the cables carry the true weight).
+    #[test]
+    fn landing_comes_to_rest_at_the_safe_point_with_a_heavier_platform() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../configs/robots/prototype_2dof.toml");
+        let robot = cdpr_model::Robot::from_toml_path(path).unwrap();
+        let mut b = LinearBranch::try_build(&robot, 0, None, &[[0.65, 0.85, 0.0]]).unwrap();
+        assert!(b.is_landing_branch());
+        let m_true = 1.1 * robot.mass_kg();
+        let g = robot.gravity_in_world_m_s2();
+        let mut p = Vector3::new(0.643, 0.768, 0.0);
+        let mut v = Vector3::new(-0.02, -0.21, 0.0);
+        let dt = 1e-3;
+        let mut tau = [0.0; MAX_CABLES];
+        let cables = robot.cables();
+        for _ in 0..8000 {
+            b.step(&p, &v, &mut tau).unwrap();
+            let mut f = g * m_true;
+            for (i, c) in cables.iter().enumerate() {
+                let t = tau[i];
+                if i == 0 {
+                    assert!(t.abs() < 1e-12, "the cut cable carries nothing");
+                    continue;
+                }
+                assert!(t >= c.tension_min_n - 1e-9 && t <= c.tension_max_n + 1e-9);
+                f += (c.anchor_in_world - p).try_normalize(1e-12).unwrap() * t;
+            }
+            v += f / m_true * dt;
+            v.z = 0.0;
+            p += v * dt;
+        }
+        let dist = (p - b.safe_point_m).norm();
+        assert!(v.norm() < 5e-3, "speed {:.4} m/s after 8 s", v.norm());
+        assert!(dist < 0.01, "{dist:.4} m from the safe point");
+        let expected = g * (m_true - robot.mass_kg());
+        let err = (b.observed_force_n() - expected).norm();
+        assert!(
+            err < 0.05,
+            "observed {:?} vs {expected:?}",
+            b.observed_force_n()
+        );
     }
 }
