@@ -12,6 +12,10 @@
 // chains over 3-4 zipped arrays would obscure the equations.
 #![allow(clippy::needless_range_loop)]
 
+// The wire frames' per-cable capacity is the kernel's: `cdpr-wire` is dependency-free (a drive
+// links it alone), so the two constants are tied here, where both crates meet, at compile time.
+const _: () = assert!(cdpr_wire::MAX_CABLES == cdpr_model::MAX_CABLES);
+
 pub mod daemon;
 pub mod drive;
 pub mod error;
