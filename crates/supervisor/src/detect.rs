@@ -100,10 +100,11 @@ pub(crate) const GEO_MEAN_WEIGHT: f64 = 0.02;
 pub(crate) const GEO_DEV_WEIGHT: f64 = 0.01;
 
 /// Residual 5: consecutive cycles the length rates must be inconsistent before a candidate
-/// votes (then `debounce_cycles` of votes declare; a free drum's residual ramps up monotonically; in the nominal
-/// million-cycle lockstep campaign the rates of a lightly loaded prototype_2dof cable were
-/// inconsistent for 2-3 cycles while its estimate dropped).
-pub(crate) const GEO_PERSIST_CYCLES: u32 = 4;
+/// votes (then `debounce_cycles` of votes declare). 4 cycles (with a drop score of 7.5 for a
+/// single candidate) kept the nominal million-cycle lockstep campaign free of false alarms
+/// before the bounded freeze (`GEO_FREEZE_MAX_CYCLES`) fixed its cause, but made the cuts of
+/// the nominal CI campaign name the wrong cable (4 of 100); 1 passes both.
+pub(crate) const GEO_PERSIST_CYCLES: u32 = 1;
 
 /// Residual 5: longest run of inconsistent length rates over which the nominal statistics
 /// (rate-residual mean and deviation, tension levels) stay frozen, cycles (50 ms: a free drum
@@ -113,11 +114,10 @@ pub(crate) const GEO_PERSIST_CYCLES: u32 = 4;
 pub(crate) const GEO_FREEZE_MAX_CYCLES: u32 = 50;
 
 /// Residual 5 with one candidate: its drop score (windowed estimate below its level, in its
-/// own mean absolute deviations) must exceed this, as residual 4 (3 MAD named intact
-/// prototype_2dof cables unloading towards their lower bound in the nominal million-cycle
-/// lockstep campaign, where the length rates of a lightly loaded elastic cable were
-/// inconsistent by 5-12 mm/s for 5-11 cycles).
-pub(crate) const GEO_MIN_DROP_SCORE: f64 = 7.5;
+/// own mean absolute deviations) must exceed this. 0: one loaded candidate that reels in and
+/// admits a slack cable is named (7.5 missed cuts of free drums with a large inertia, whose
+/// estimate drops by only `1 / s_I` of the tension, see `GEO_PERSIST_CYCLES`).
+pub(crate) const GEO_MIN_DROP_SCORE: f64 = 0.0;
 
 /// Residual 5 with several candidate cables: the best-ranked one is named only when its drop
 /// score (windowed estimate below its level, in its own mean absolute deviations) exceeds
