@@ -119,6 +119,12 @@ pub(crate) const GEO_FREEZE_MAX_CYCLES: u32 = 50;
 /// estimate drops by only `1 / s_I` of the tension, see `GEO_PERSIST_CYCLES`).
 pub(crate) const GEO_MIN_DROP_SCORE: f64 = 0.0;
 
+/// Residual 5: drop score (windowed estimate below its level, in its own mean absolute
+/// deviations) a lightly loaded candidate needs (7.5: the score that kept intact
+/// prototype_2dof cables unloading towards their lower bound from being named, see the history
+/// of `GEO_MIN_DROP_SCORE`).
+pub(crate) const GEO_UNLOADED_DROP_SCORE: f64 = 7.5;
+
 /// Residual 5 with several candidate cables: the best-ranked one is named only when its drop
 /// score (windowed estimate below its level, in its own mean absolute deviations) exceeds
 /// this ...
@@ -678,17 +684,22 @@ impl Detector {
                 let thr = (0.5 * c.tension_min_n).max(cfg.slack_floor_n);
                 let w = &self.windows[i];
                 let mut admits_slack = false;
+                let mut loaded = false;
                 let mut score = 0.0_f64;
                 for k in 0..WINDOWS.len() {
                     let lo = win_est[i][k] + win_band[i][k].0;
                     if !(lo.is_finite() && w.count[k] >= WINDOW_WARMUP) {
                         continue;
                     }
-                    // a cable that was slack already (level at its threshold) is not cut
-                    admits_slack |= lo < thr && w.mean_n[k] > 2.0 * thr;
+                    admits_slack |= lo < thr;
+                    loaded |= w.mean_n[k] > 2.0 * thr;
                     score = score.max((w.mean_n[k] - win_est[i][k]) / w.dev_n[k].max(1e-9));
                 }
-                if admits_slack {
+                // a lightly loaded cable (level under twice its threshold: a healthy one
+                // unloading towards its lower bound has inconsistent rates too) is a candidate
+                // only when its estimate stepped down ([`GEO_UNLOADED_DROP_SCORE`] deviations:
+                // prototype_2dof_200n's cable 0, cut near its 1 N bound, on the nominal plant)
+                if admits_slack && (loaded || score > GEO_UNLOADED_DROP_SCORE) {
                     n_candidates += 1;
                     if score > best.1 {
                         second = best.1;
