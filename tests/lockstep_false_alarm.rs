@@ -50,10 +50,16 @@ fn core_for(robot: &cdpr_model::Robot) -> (RobotParams, Supervisor) {
     let sup = Supervisor::new(
         robot,
         // the plant is the robot file (no mismatch): the guard declares no winch-model
-        // uncertainty (the mismatched plants are the randomized campaign's)
-        SupervisorConfig {
-            winch_uncertainty: supervisor::WinchUncertainty::NONE,
-            ..SupervisorConfig::default()
+        // uncertainty (the mismatched plants are the randomized campaign's).
+        // LOCKSTEP_FALSE_ALARM_DEFAULT_CONFIG=1 runs the daemon's default configuration
+        // instead (pending, see tests/pending/README.md)
+        if std::env::var_os("LOCKSTEP_FALSE_ALARM_DEFAULT_CONFIG").is_some() {
+            SupervisorConfig::default()
+        } else {
+            SupervisorConfig {
+                winch_uncertainty: supervisor::WinchUncertainty::NONE,
+                ..SupervisorConfig::default()
+            }
         },
         &safe,
         RecoveryPlanners::from_robot(robot),
