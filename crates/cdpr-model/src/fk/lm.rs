@@ -236,12 +236,7 @@ impl LmSolver {
             }
             if !improved {
                 // no descent possible: at a (local) minimum of the cost
-                let status = if lambda > 1e10 && rms(cost) > 1e-6 {
-                    FkStatus::NotConverged
-                } else {
-                    FkStatus::Solved
-                };
-                return report(status, it + 1, rms(cost));
+                return report(stalled_status(lambda, rms(cost)), it + 1, rms(cost));
             }
         }
         report(
@@ -361,12 +356,7 @@ impl LmSolver {
                 lambda *= 10.0;
             }
             if !improved {
-                let status = if lambda > 1e10 && rms(cost) > 1e-6 {
-                    FkStatus::NotConverged
-                } else {
-                    FkStatus::Solved
-                };
-                return done(x_out, &x, status, it + 1, cost);
+                return done(x_out, &x, stalled_status(lambda, rms(cost)), it + 1, cost);
             }
         }
         done(
@@ -523,6 +513,17 @@ fn cost_of(ik: &Kinematics, lengths_m: &[f64], active: u16) -> f64 {
         }
     }
     c
+}
+
+/// Status of an iteration that found no descent step (both the general and the point-mass
+/// paths): a residual left with the damping at its ceiling is not a solution (inconsistent
+/// lengths, a wrong basin), a zero residual is.
+fn stalled_status(lambda: f64, rms_m: f64) -> FkStatus {
+    if lambda > 1e10 && rms_m > 1e-6 {
+        FkStatus::NotConverged
+    } else {
+        FkStatus::Solved
+    }
 }
 
 #[cfg(test)]
