@@ -1,9 +1,9 @@
 //! SUP-REQ-012: the supervisor cycle allocates nothing after construction, on every branch
 //! (nominal, break cycle with ellipse planning, with the linear strategy (planar square: the
 //! per-cycle `recovery-linear` step and the readiness LPs; prototype, cut at 1.1 s: the
-//! break-cycle admission by prediction, braking and the landing law to the safe point),
-//! recovery, hold, invalid samples). The point-mass fallback is no longer exercised here: the
-//! shipped prototype cut is now recovered by the linear strategy.
+//! break-cycle admission by prediction, braking and the landing law to the safe point; the
+//! point-mass fallback: prototype, cut at 1.8 s, the linear flow refused by its prediction),
+//! recovery, hold, invalid samples).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
@@ -26,6 +26,7 @@ fn step_allocates_nothing_on_any_branch() {
         "stadium_camera_ellipse",
         "planar_square_linear",
         "prototype_2dof_break",
+        "prototype_2dof_late_break",
         "fault_nan_sample",
     ] {
         let p = format!(
@@ -88,7 +89,18 @@ fn step_allocates_nothing_on_any_branch() {
             );
         }
         assert_eq!(in_step, 0, "{name}: the cycle allocated");
-        if name != "fault_nan_sample" {
+        if name == "prototype_2dof_late_break" {
+            // the fallback's approach flies past the end of this short scenario
+            assert_eq!(
+                sup.plan().kind.name(),
+                "fallback",
+                "{name}: the fallback ran"
+            );
+            assert!(
+                modes.iter().any(|m| matches!(m, Mode::Recovery(_))),
+                "{name}: the break branch was exercised"
+            );
+        } else if name != "fault_nan_sample" {
             assert!(
                 modes.iter().any(|m| matches!(m, Mode::Hold(_))),
                 "{name}: the break branch was exercised"
