@@ -545,17 +545,14 @@ impl Supervisor {
         // the detector keeps the unwound ones
         let (mut fit_lengths, mut fit_rates) = (*lengths, *rates);
         if self.motion.is_rigid() {
-            // the interval the drive's samples span: the sequence-number difference times the
-            // period for a few lost samples (as the detector's drum acceleration: a drive whose
-            // host is late stamps its samples late, its drum still advanced one period per
-            // sample), else the timestamps
-            let period_s = self.cfg.cycle_ns as f64 * 1e-9;
-            let dseq = s.seq.saturating_sub(self.last_sample.seq);
-            let dt = if (1..=crate::detect::MAX_ACCEL_GAP).contains(&dseq) {
-                dseq as f64 * period_s
-            } else {
-                s.t_mono_ns.saturating_sub(self.last_sample.t_mono_ns) as f64 * 1e-9
-            };
+            // the interval the drive's samples span, as for the detector's drum acceleration
+            let dt = crate::detect::sample_interval_s(
+                self.last_sample.seq,
+                self.last_sample.t_mono_ns,
+                s.seq,
+                s.t_mono_ns,
+                self.cfg.cycle_ns as f64 * 1e-9,
+            );
             let dt = if self.has_estimate { dt } else { 0.0 };
             self.stretch
                 .update(&self.kernel.winches, &self.last_sample, s, dt, n);

@@ -45,6 +45,24 @@ use crate::params::{MAX_CABLES, MAX_DOF, RobotParams, SupervisorConfig};
 /// Largest sequence gap (periods) over which the finite-difference drum acceleration is used.
 pub(crate) const MAX_ACCEL_GAP: u64 = 4;
 
+/// Interval between two accepted samples, s: the sequence-number difference times the period
+/// `period_s` when at most [`MAX_ACCEL_GAP`] samples apart (a drive whose host is late stamps
+/// its samples late, its drum still advanced one period per sample), else the timestamps.
+pub(crate) fn sample_interval_s(
+    prev_seq: u64,
+    prev_t_ns: u64,
+    seq: u64,
+    t_ns: u64,
+    period_s: f64,
+) -> f64 {
+    let dseq = seq.saturating_sub(prev_seq);
+    if (1..=MAX_ACCEL_GAP).contains(&dseq) {
+        dseq as f64 * period_s
+    } else {
+        t_ns.saturating_sub(prev_t_ns) as f64 * 1e-9
+    }
+}
+
 /// Lengths (samples) of the windows over which the winch-model tension is averaged
 /// (residual 4 of the module docs). The longest bounds the declaration delay of a cut seen
 /// only by it (its mean falls below `slack_fraction` of the level `1 - slack_fraction` of
@@ -551,9 +569,8 @@ impl Detector {
         // inside the gap is seen on the next sample), else the timestamps; trusted only when
         // about one to MAX_ACCEL_GAP periods (no scheduling hiccup of the drive host).
         let period = cfg.cycle_ns as f64 * 1e-9;
-        let dseq = s.seq.saturating_sub(self.prev_seq);
-        let dt = if self.has_prev && (1..=MAX_ACCEL_GAP).contains(&dseq) {
-            dseq as f64 * period
+        let dt = if self.has_prev {
+            sample_interval_s(self.prev_seq, self.prev_t_ns, s.seq, s.t_mono_ns, period)
         } else {
             (s.t_mono_ns.saturating_sub(self.prev_t_ns)) as f64 * 1e-9
         };
