@@ -37,6 +37,12 @@ fn every_robot_file_loads_and_is_sane() {
         }
         let bx = r.collision_box();
         for c in r.cables() {
+            if let Some(t) = c.counterweight_tension_n(g) {
+                // a counterweight: a constant tension m3 |g| (both limits), no winch
+                assert!(t > 0.0 && c.tension_min_n == t && c.tension_max_n == t);
+                assert!(c.encoder_counts_per_rev == 0 && c.axial_stiffness_n > 0.0);
+                continue;
+            }
             assert!(0.0 <= c.tension_min_n && c.tension_min_n < c.tension_max_n);
             assert!(c.drum_radius_m > 0.0 && c.drum_radius_m < 1.0);
             assert!(c.winch_inertia_kg_m2 > 0.0 && c.axial_stiffness_n > 0.0);

@@ -53,6 +53,9 @@ pub struct NominalController {
     kp: f64,
     kd: f64,
     w: [CableCtl; MAX_CABLES],
+    /// Counterweight cables (bit i): no motor; while not in `skip` their constant tension
+    /// `m3 |g|` is a known external force of the distribution (`cdpr_model::tension`).
+    counterweight: u16,
 }
 
 /// Output of one controller evaluation.
@@ -105,6 +108,7 @@ impl NominalController {
             kp: omega * omega,
             kd: 2.0 * zeta * omega,
             w,
+            counterweight: robot.counterweight_mask(),
         }
     }
 
@@ -159,7 +163,8 @@ impl NominalController {
         let (tau, u, _) = self.distribute(&pv, &f, skip);
         let mut torque = [0.0; MAX_CABLES];
         for i in 0..self.n {
-            if skip[i] {
+            // counterweights: no motor (their constant force is in the distribution)
+            if skip[i] || self.counterweight & (1 << i) != 0 {
                 continue;
             }
             let w = &self.w[i];
@@ -242,6 +247,9 @@ impl NominalController {
         for i in 0..n {
             if skip[i] {
                 tau[i] = 0.0;
+                continue;
+            }
+            if self.counterweight & (1 << i) != 0 {
                 continue;
             }
             let w = &self.w[i];

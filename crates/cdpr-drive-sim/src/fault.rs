@@ -62,6 +62,16 @@ pub enum FaultKind {
         /// 0-based cable index.
         cable: usize,
     },
+    /// The electromagnet holding counterweight cable `cable` lets go (the thesis's break of
+    /// the prototype's third cable, ch. 7): the cable detaches, tension 0 from now on. The
+    /// drive commanded it, so it knows: its controller stops counting the counterweight's
+    /// force, and the event is announced with the first sample after it
+    /// ([`crate::truth::GroundTruth::cuts`], for `Supervisor::declare_external_fault`).
+    /// Only for a `kind = "counterweight"` cable.
+    ReleaseCounterweight {
+        /// 0-based cable index (a counterweight cable).
+        cable: usize,
+    },
     /// From now on only `factor` of cable `cable`'s motor torque reaches its drum (a slipping
     /// transmission: partial tension loss, `tau r = factor T` at rest; 1 stops the slip).
     SlipCable {
@@ -161,6 +171,7 @@ pub(crate) fn parse_fault(f: &RawFault, k: usize) -> Result<Fault, SimError> {
     };
     let kind = match f.kind.as_str() {
         "cut_cable" => FaultKind::CutCable { cable: cable()? },
+        "release_counterweight" => FaultKind::ReleaseCounterweight { cable: cable()? },
         "bad_value" => {
             let sf = match f.field.as_deref() {
                 Some("angle_rad") => SampleField::Angle,
@@ -262,7 +273,7 @@ pub(crate) fn parse_fault(f: &RawFault, k: usize) -> Result<Fault, SimError> {
             return Err(invalid(
                 field("kind"),
                 format!(
-                    "unknown fault kind {other:?} (cut_cable, slip_cable, torque_bias, bad_value, stall, drop, duplicate, reorder, bit_flip, wrong_config_hash, new_session, restart, exit)"
+                    "unknown fault kind {other:?} (cut_cable, release_counterweight, slip_cable, torque_bias, bad_value, stall, drop, duplicate, reorder, bit_flip, wrong_config_hash, new_session, restart, exit)"
                 ),
             ));
         }

@@ -55,8 +55,14 @@ impl DriveSim {
             self.next_fault += 1;
             let p = &mut self.faults;
             match f.kind {
-                FaultKind::CutCable { cable } => {
+                FaultKind::CutCable { cable } | FaultKind::ReleaseCounterweight { cable } => {
                     self.plant.cut_cable(cable);
+                    if matches!(f.kind, FaultKind::ReleaseCounterweight { .. }) {
+                        // the drive released it: its controller no longer counts its force
+                        if let Some(r) = self.released.get_mut(cable) {
+                            *r = true;
+                        }
+                    }
                     if self.truth.cuts.len() < self.truth.cuts.capacity() {
                         self.truth.cuts.push(CutEvent {
                             cable,

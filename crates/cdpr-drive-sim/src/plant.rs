@@ -90,6 +90,9 @@ pub struct Plant {
     coulomb_nm: [f64; MAX_CABLES],
     /// Constant motor torque bias reaching each drum, N m (0: none; fault `torque_bias`).
     bias_nm: [f64; MAX_CABLES],
+    /// Counterweight cables (no motor: `cdpr_model::sim` holds their weight as the drum
+    /// torque; their reported motor torque is 0).
+    counterweight: [bool; MAX_CABLES],
     st: PlantState,
 }
 
@@ -261,6 +264,7 @@ impl Plant {
             drum_torque: [0.0; MAX_CABLES],
             coulomb_nm: [0.0; MAX_CABLES],
             bias_nm: [0.0; MAX_CABLES],
+            counterweight: [false; MAX_CABLES],
             st: PlantState {
                 t_s: 0.0,
                 position_in_world_m,
@@ -295,6 +299,12 @@ impl Plant {
         }
         p.drum_torque[..n].copy_from_slice(&p.sim.torques_nm()[..n]);
         p.st.motor_torque_nm[..n].copy_from_slice(&p.sim.torques_nm()[..n]);
+        for (i, c) in robot.cables().iter().take(n).enumerate() {
+            if c.is_counterweight() {
+                p.counterweight[i] = true;
+                p.st.motor_torque_nm[i] = 0.0;
+            }
+        }
         p.refresh();
         Ok(p)
     }
@@ -360,11 +370,12 @@ impl Plant {
         }
         let k = ((dt_s / self.sim.dt_s()).round() as usize).max(1);
         for i in 0..self.n {
-            self.st.motor_torque_nm[i] = if self.st.braked || !torque_nm[i].is_finite() {
-                0.0
-            } else {
-                torque_nm[i]
-            };
+            self.st.motor_torque_nm[i] =
+                if self.st.braked || !torque_nm[i].is_finite() || self.counterweight[i] {
+                    0.0
+                } else {
+                    torque_nm[i]
+                };
         }
         for _ in 0..k {
             for i in 0..self.n {

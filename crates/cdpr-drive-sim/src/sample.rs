@@ -83,6 +83,14 @@ impl DriveSim {
             out.header.flags |= FLAG_TENSION_MEASURED;
         }
         for i in 0..self.n {
+            if self.counterweight[i] {
+                // no encoder, no motor: the slot says "nothing measured"
+                out.angle_rad[i] = 0.0;
+                out.rate_rad_s[i] = 0.0;
+                out.tension_n[i] = f64::NAN;
+                out.torque_nm[i] = 0.0;
+                continue;
+            }
             let q = self.rad_per_count[i];
             let noisy = st.beta_rad[i] + enc.angle_noise_counts * q * gauss(&mut self.rng);
             out.angle_rad[i] = (noisy / q).round() * q;

@@ -407,10 +407,12 @@ impl Scenario {
         Ok(self)
     }
 
-    /// The first cable-cut fault, if any: `(cable, at_s)`.
+    /// The first cable-cut fault (or counterweight release), if any: `(cable, at_s)`.
     pub fn first_cut(&self) -> Option<(usize, f64)> {
         self.faults.iter().find_map(|f| match f.kind {
-            FaultKind::CutCable { cable } => Some((cable, f.at_s)),
+            FaultKind::CutCable { cable } | FaultKind::ReleaseCounterweight { cable } => {
+                Some((cable, f.at_s))
+            }
             _ => None,
         })
     }

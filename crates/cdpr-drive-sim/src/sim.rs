@@ -77,6 +77,12 @@ pub struct DriveSim {
     pub(crate) sensor: SensorMismatch,
     /// Plant state before the last step (the one-sample sensor delay reads it).
     pub(crate) prev_state: PlantState,
+    /// Counterweight cables the drive has released (`FaultKind::ReleaseCounterweight`):
+    /// its controller leaves their force out from then on.
+    pub(crate) released: [bool; MAX_CABLES],
+    /// Counterweight cables (no encoder: their sample slot carries angle 0, rate 0,
+    /// torque 0 and tension NaN, "not measured").
+    pub(crate) counterweight: [bool; MAX_CABLES],
 }
 
 /// The sample-side effects of a [`Mismatch`].
@@ -123,8 +129,33 @@ fn check_scenario(robot: &Robot, s: &Scenario) -> Result<(), SimError> {
         }
     }
     for (k, f) in s.faults.iter().enumerate() {
+        if let FaultKind::ReleaseCounterweight { cable } = f.kind
+            && !robot
+                .cables()
+                .get(cable)
+                .is_some_and(|c| c.is_counterweight())
+        {
+            return Err(invalid(
+                format!("faults[{k}].cable"),
+                format!("release_counterweight: cable {cable} is not a counterweight cable"),
+            ));
+        }
+        if let FaultKind::CutCable { cable }
+        | FaultKind::SlipCable { cable, .. }
+        | FaultKind::TorqueBias { cable, .. } = f.kind
+            && robot
+                .cables()
+                .get(cable)
+                .is_some_and(|c| c.is_counterweight())
+        {
+            return Err(invalid(
+                format!("faults[{k}].kind"),
+                format!("cable {cable} is a counterweight (no winch): use release_counterweight"),
+            ));
+        }
         let cable = match f.kind {
             FaultKind::CutCable { cable }
+            | FaultKind::ReleaseCounterweight { cable }
             | FaultKind::SlipCable { cable, .. }
             | FaultKind::TorqueBias { cable, .. }
             | FaultKind::BadValue { cable, .. } => Some(cable),
@@ -271,6 +302,10 @@ impl DriveSim {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let session_id = nonzero(rng.random::<u64>());
         let truth = GroundTruth::new(scenario, robot, seed, session_id, plant.state());
+        let mut counterweight = [false; MAX_CABLES];
+        for (i, c) in robot.cables().iter().take(n).enumerate() {
+            counterweight[i] = c.is_counterweight();
+        }
         Ok(Self {
             scenario: scenario.clone(),
             n,
@@ -299,6 +334,8 @@ impl DriveSim {
                 rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6d69_736d_6174_6368),
             },
             prev_state,
+            released: [false; MAX_CABLES],
+            counterweight,
         })
     }
 
@@ -420,7 +457,8 @@ impl DriveSim {
                         t + dt,
                     ),
                 };
-                let skip = [false; MAX_CABLES];
+                // a released counterweight carries nothing (the drive released it)
+                let skip = self.released;
                 let out = if self.rigid {
                     self.ctrl
                         .compute_rigid(&r, &st.pose, &st.twist, &st.beta_rate_rad_s, &skip)

@@ -49,7 +49,7 @@ pub mod tension;
 pub mod winch;
 
 pub use error::{ConfigError, ModelError};
-pub use robot::{Cable, CollisionBox, MotionType, NamedPoint, Robot};
+pub use robot::{Cable, CableKind, CollisionBox, MotionType, NamedPoint, Robot};
 
 /// Maximum number of cables of any robot (fixed capacity of all buffers).
 pub const MAX_CABLES: usize = 12;

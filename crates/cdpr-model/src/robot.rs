@@ -75,10 +75,45 @@ impl MotionType {
     }
 }
 
-/// One cable with its winch. Cables are numbered from 0 in config order.
+/// What holds a cable's far end (TOML key `kind`, default `"winch"`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum CableKind {
+    /// A motorised winch with an encoder: the drive commands its torque and reports its angle.
+    Winch,
+    /// A constant-tension cable: a mass hanging over a free pulley at the anchor (the thesis
+    /// prototype's third cable, ch. 7: `m3 = 0.513 kg` held up by an electromagnet whose release
+    /// simulates the break). No winch, no encoder, no command: the drive reports no angle for
+    /// it and its release (the electromagnet) detaches it. Its static tension is
+    /// `mass_kg |g|` along the cable (direction following the cable, thesis 6.34-6.35); in
+    /// motion the hanging mass rises by the cable's length change, so the tension is
+    /// `mass_kg (|g| + L_dd)` (`cdpr_model::sim`). In the validated [`Cable`] it reads as a
+    /// winch with a drum of radius 1 m, inertia `mass_kg` kg m^2 (the mass at r = 1 m), no
+    /// damping, no encoder (`encoder_counts_per_rev = 0`) and both tension limits equal to
+    /// `mass_kg |g|`: a known constant, never a decision variable.
+    Counterweight {
+        /// The hanging mass, kg (> 0).
+        mass_kg: f64,
+    },
+}
+
+impl CableKind {
+    /// The TOML spelling.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Self::Winch => "winch",
+            Self::Counterweight { .. } => "counterweight",
+        }
+    }
+}
+
+/// One cable with its winch (or its counterweight, [`CableKind::Counterweight`]). Cables are
+/// numbered from 0 in config order.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct Cable {
+    /// What holds the far end: a winch (default) or a counterweight.
+    pub kind: CableKind,
     /// Label from the file (or `"cable<i>"`).
     pub name: String,
     /// Anchor A_i (pulley exit point) in world, m. z = 0 for planar robots.
@@ -101,6 +136,21 @@ pub struct Cable {
     pub axial_stiffness_n: f64,
     /// Axial damping per unit strain rate, N s (simulator).
     pub axial_damping_n_s: f64,
+}
+
+impl Cable {
+    /// True for a constant-tension counterweight cable (no winch, no encoder, no command).
+    pub fn is_counterweight(&self) -> bool {
+        matches!(self.kind, CableKind::Counterweight { .. })
+    }
+    /// The constant tension of a counterweight cable at rest, `m3 |g|`, N (`gravity_m_s2` =
+    /// `|g|`); `None` for a winch.
+    pub fn counterweight_tension_n(&self, gravity_m_s2: f64) -> Option<f64> {
+        match self.kind {
+            CableKind::Counterweight { mass_kg } => Some(mass_kg * gravity_m_s2),
+            CableKind::Winch => None,
+        }
+    }
 }
 
 /// Axis-aligned collision-free box in world (workspace bounds incl. the floor), m.
@@ -229,6 +279,20 @@ impl Robot {
     pub fn home_pose(&self) -> &[f64] {
         &self.home_pose
     }
+    /// Bit mask of the counterweight cables (bit i = cable i, [`CableKind::Counterweight`]);
+    /// 0 for robots whose cables are all winches.
+    pub fn counterweight_mask(&self) -> u16 {
+        self.cables
+            .iter()
+            .enumerate()
+            .take(16)
+            .filter(|(_, c)| c.is_counterweight())
+            .fold(0u16, |m, (i, _)| m | (1u16 << i))
+    }
+    /// Number of winch cables (those with an encoder and a command).
+    pub fn n_winches(&self) -> usize {
+        self.cables.iter().filter(|c| !c.is_counterweight()).count()
+    }
     /// Stable 64-bit hash of the validated description: the first 8 bytes
     /// (little endian) of SHA-256 over a canonical binary serialisation.
     pub fn config_hash(&self) -> u64 {
@@ -280,6 +344,16 @@ impl Robot {
         }
         for p in &self.safe_points {
             put_str(&mut h, &p.name);
+        }
+        // counterweights only when present: robots of winches alone keep their hash
+        if self.cables.iter().any(Cable::is_counterweight) {
+            h.update(b"counterweights");
+            for (i, c) in self.cables.iter().enumerate() {
+                if let CableKind::Counterweight { mass_kg } = c.kind {
+                    h.update((i as u64).to_le_bytes());
+                    h.update(mass_kg.to_le_bytes());
+                }
+            }
         }
         let d = h.finalize();
         let mut b = [0u8; 8];

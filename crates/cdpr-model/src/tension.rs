@@ -502,6 +502,11 @@ pub fn distribute_tensions(
 /// [`distribute_tensions`] over the cables in `active` (bit mask) only: the others carry
 /// nothing (`tau_out[i] = 0`, e.g. a cable known to be cut). Allocation free.
 ///
+/// A counterweight cable ([`crate::CableKind::Counterweight`]) in `active` is not a decision
+/// variable: its constant tension (`tension_max_n = m3 |g|`) is written to `tau_out` and its
+/// wrench `S_i m3 |g|` moved to the known side (`S_w tau_w = w - S_i m3 |g|` over the
+/// winches). Robots without counterweights take exactly the path they took before.
+///
 /// # Errors
 /// [`ModelError`] when `w` or `tau_out` has the wrong length or `w` is not finite.
 pub fn distribute_tensions_over(
@@ -521,7 +526,25 @@ pub fn distribute_tensions_over(
         hi[i] = c.tension_max_n;
     }
     let mut dist = TensionDistributor::new(n, m)?;
-    let r = dist.distribute_slice(ik.structure_slice(), &lo[..m], &hi[..m], w, active, tau_out)?;
+    let cw = robot.counterweight_mask() & active;
+    if cw == 0 {
+        let r =
+            dist.distribute_slice(ik.structure_slice(), &lo[..m], &hi[..m], w, active, tau_out)?;
+        return Ok(r.status);
+    }
+    // counterweights: a known constant wrench, the winches take the rest
+    let s = ik.structure_slice();
+    let mut wk = [0.0; MAX_DOF];
+    wk[..n].copy_from_slice(w);
+    for i in (0..m).filter(|i| cw & (1 << i) != 0) {
+        for (k, v) in wk.iter_mut().enumerate().take(n) {
+            *v -= s[i * n + k] * hi[i];
+        }
+    }
+    let r = dist.distribute_slice(s, &lo[..m], &hi[..m], &wk[..n], active & !cw, tau_out)?;
+    for i in (0..m).filter(|i| cw & (1 << i) != 0) {
+        tau_out[i] = hi[i];
+    }
     Ok(r.status)
 }
 
@@ -586,7 +609,8 @@ pub fn static_equilibrium(
             let grad: f64 = (0..n).map(|k| s[i * n + k] * e[k]).sum();
             let at_lo = tau[i] <= cab[i].tension_min_n && grad > 0.0;
             let at_hi = tau[i] >= cab[i].tension_max_n && grad < 0.0;
-            if (at_lo || at_hi) && grad.abs() > best {
+            // a counterweight's tension is a constant, never a blocking limit
+            if (at_lo || at_hi) && !cab[i].is_counterweight() && grad.abs() > best {
                 best = grad.abs();
                 blocking = Some((i, at_lo));
             }

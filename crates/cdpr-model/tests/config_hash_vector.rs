@@ -77,10 +77,22 @@ fn documented_canonical_bytes(t: &Table) -> Vec<u8> {
     nums.extend(t["home_pose"].as_array().unwrap().iter().map(num));
     nums.extend(vec3(&bx["min_corner_in_world_m"], dim));
     nums.extend(vec3(&bx["max_corner_in_world_m"], dim));
-    for c in cables {
+    let g = vec3(&plat["gravity_in_world_m_s2"], dim);
+    let g_norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    let mut counterweights: Vec<(u64, f64)> = Vec::new();
+    for (i, c) in cables.iter().enumerate() {
         let c = c.as_table().unwrap();
         nums.extend(vec3(&c["anchor_in_world_m"], dim));
         nums.extend(vec3(&c["attachment_in_platform_m"], dim));
+        if c.get("kind").and_then(Value::as_str) == Some("counterweight") {
+            // the derived winch values: m3 |g| twice, drum 1 m, inertia m3, damping 0, 0 counts
+            let m3 = num(&c["counterweight_mass_kg"]);
+            nums.extend([m3 * g_norm, m3 * g_norm, 1.0, m3, 0.0, 0.0]);
+            nums.push(num(&c["axial_stiffness_n"]));
+            nums.push(num(&c["axial_damping_n_s"]));
+            counterweights.push((i as u64, m3));
+            continue;
+        }
         for k in [
             "tension_min_n",
             "tension_max_n",
@@ -114,6 +126,13 @@ fn documented_canonical_bytes(t: &Table) -> Vec<u8> {
     }
     for p in spts {
         put_str(&mut out, p["name"].as_str().unwrap());
+    }
+    if !counterweights.is_empty() {
+        out.extend_from_slice(b"counterweights");
+        for (i, m3) in counterweights {
+            out.extend_from_slice(&i.to_le_bytes());
+            out.extend_from_slice(&m3.to_le_bytes());
+        }
     }
     out
 }

@@ -54,29 +54,42 @@ pub struct RawBox {
     pub max_corner_in_world_m: Vec<f64>,
 }
 
-/// One `[[cables]]` entry.
+/// One `[[cables]]` entry. The winch keys are required for `kind = "winch"` (the default)
+/// and not allowed for `kind = "counterweight"` (checked with the field path in validation).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawCable {
     /// Optional label.
     #[serde(default)]
     pub name: Option<String>,
+    /// `"winch"` (default) or `"counterweight"`.
+    #[serde(default)]
+    pub kind: Option<String>,
+    /// Counterweight only: the hanging mass, kg.
+    #[serde(default)]
+    pub counterweight_mass_kg: Option<f64>,
     /// Anchor (pulley exit point) in world, m.
     pub anchor_in_world_m: Vec<f64>,
     /// Attachment point in the platform frame, m.
     pub attachment_in_platform_m: Vec<f64>,
-    /// Minimum admissible tension, N.
-    pub tension_min_n: f64,
-    /// Maximum admissible tension, N.
-    pub tension_max_n: f64,
+    /// Minimum admissible tension, N (winch).
+    #[serde(default)]
+    pub tension_min_n: Option<f64>,
+    /// Maximum admissible tension, N (winch).
+    #[serde(default)]
+    pub tension_max_n: Option<f64>,
     /// Winch drum radius, m.
-    pub drum_radius_m: f64,
+    #[serde(default)]
+    pub drum_radius_m: Option<f64>,
     /// Winch rotational inertia (motor + drum), kg m^2.
-    pub winch_inertia_kg_m2: f64,
+    #[serde(default)]
+    pub winch_inertia_kg_m2: Option<f64>,
     /// Winch viscous damping, N m s/rad.
-    pub winch_damping_nm_s_per_rad: f64,
+    #[serde(default)]
+    pub winch_damping_nm_s_per_rad: Option<f64>,
     /// Encoder resolution, counts per drum revolution.
-    pub encoder_counts_per_rev: i64,
+    #[serde(default)]
+    pub encoder_counts_per_rev: Option<i64>,
     /// Axial stiffness E*A of the cable, N.
     pub axial_stiffness_n: f64,
     /// Axial damping per unit strain rate, N s.

@@ -50,16 +50,20 @@ const BOX: &[Key] = &[
     req("min_corner_in_world_m", Kind::NumArray),
     req("max_corner_in_world_m", Kind::NumArray),
 ];
+/// The winch keys are optional here: required for winch cables and refused for counterweight
+/// cables by the validation (`config::validate`), with the same field paths.
 const CABLE: &[Key] = &[
     opt("name", Kind::Str),
+    opt("kind", Kind::Str),
+    opt("counterweight_mass_kg", Kind::Num),
     req("anchor_in_world_m", Kind::NumArray),
     req("attachment_in_platform_m", Kind::NumArray),
-    req("tension_min_n", Kind::Num),
-    req("tension_max_n", Kind::Num),
-    req("drum_radius_m", Kind::Num),
-    req("winch_inertia_kg_m2", Kind::Num),
-    req("winch_damping_nm_s_per_rad", Kind::Num),
-    req("encoder_counts_per_rev", Kind::Int),
+    opt("tension_min_n", Kind::Num),
+    opt("tension_max_n", Kind::Num),
+    opt("drum_radius_m", Kind::Num),
+    opt("winch_inertia_kg_m2", Kind::Num),
+    opt("winch_damping_nm_s_per_rad", Kind::Num),
+    opt("encoder_counts_per_rev", Kind::Int),
     req("axial_stiffness_n", Kind::Num),
     req("axial_damping_n_s", Kind::Num),
 ];

@@ -4,7 +4,7 @@
 use super::raw::{RawCable, RawRobot};
 use crate::MAX_CABLES;
 use crate::error::ConfigError;
-use crate::robot::{Cable, CollisionBox, MotionType, NamedPoint, Robot};
+use crate::robot::{Cable, CableKind, CollisionBox, MotionType, NamedPoint, Robot};
 use nalgebra::{Matrix3, Vector3};
 
 /// Anchors closer than this (m) count as coincident.
@@ -60,7 +60,20 @@ fn point(path: String, v: &[f64], dim: usize) -> Result<Vector3<f64>, ConfigErro
     Ok(out)
 }
 
-fn cable(i: usize, c: &RawCable, dim: usize, rigid: bool) -> Result<Cable, ConfigError> {
+/// A winch key of a `[[cables]]` entry: required for a winch (`MissingField`).
+fn winch_key<T: Copy>(i: usize, key: &str, v: Option<T>) -> Result<T, ConfigError> {
+    v.ok_or_else(|| ConfigError::MissingField {
+        path: format!("cables[{i}].{key}"),
+    })
+}
+
+fn cable(
+    i: usize,
+    c: &RawCable,
+    dim: usize,
+    rigid: bool,
+    gravity_m_s2: f64,
+) -> Result<Cable, ConfigError> {
     let p = |k: &str| format!("cables[{i}].{k}");
     let anchor = point(p("anchor_in_world_m"), &c.anchor_in_world_m, dim)?;
     let attach = point(
@@ -74,8 +87,74 @@ fn cable(i: usize, c: &RawCable, dim: usize, rigid: bool) -> Result<Cable, Confi
             rule: "must be zero for a point mass",
         });
     }
-    let tmin = non_negative(p("tension_min_n"), c.tension_min_n)?;
-    let tmax = positive(p("tension_max_n"), c.tension_max_n)?;
+    let name = c.name.clone().unwrap_or_else(|| format!("cable{i}"));
+    let axial_stiffness_n = positive(p("axial_stiffness_n"), c.axial_stiffness_n)?;
+    let axial_damping_n_s = non_negative(p("axial_damping_n_s"), c.axial_damping_n_s)?;
+    match c.kind.as_deref() {
+        None | Some("winch") => {
+            if c.counterweight_mass_kg.is_some() {
+                return Err(ConfigError::UnknownField {
+                    path: p("counterweight_mass_kg"),
+                });
+            }
+        }
+        Some("counterweight") => {
+            // no winch, no encoder, no tension limits: the tension is m3 |g|
+            let winch_keys = [
+                ("tension_min_n", c.tension_min_n.is_some()),
+                ("tension_max_n", c.tension_max_n.is_some()),
+                ("drum_radius_m", c.drum_radius_m.is_some()),
+                ("winch_inertia_kg_m2", c.winch_inertia_kg_m2.is_some()),
+                (
+                    "winch_damping_nm_s_per_rad",
+                    c.winch_damping_nm_s_per_rad.is_some(),
+                ),
+                ("encoder_counts_per_rev", c.encoder_counts_per_rev.is_some()),
+            ];
+            if let Some((k, _)) = winch_keys.iter().find(|(_, set)| *set) {
+                return Err(ConfigError::UnknownField { path: p(k) });
+            }
+            let mass_kg = positive(
+                p("counterweight_mass_kg"),
+                winch_key(i, "counterweight_mass_kg", c.counterweight_mass_kg)?,
+            )?;
+            if gravity_m_s2.is_nan() || gravity_m_s2 <= 0.0 {
+                return Err(ConfigError::OutOfRange {
+                    path: p("kind"),
+                    rule: "a counterweight needs gravity (platform.gravity_in_world_m_s2 != 0)",
+                });
+            }
+            let t = mass_kg * gravity_m_s2;
+            return Ok(Cable {
+                kind: CableKind::Counterweight { mass_kg },
+                name,
+                anchor_in_world: anchor,
+                attachment_in_platform: attach,
+                tension_min_n: t,
+                tension_max_n: t,
+                drum_radius_m: 1.0,
+                winch_inertia_kg_m2: mass_kg,
+                winch_damping_nm_s_per_rad: 0.0,
+                encoder_counts_per_rev: 0,
+                axial_stiffness_n,
+                axial_damping_n_s,
+            });
+        }
+        Some(_) => {
+            return Err(ConfigError::OutOfRange {
+                path: p("kind"),
+                rule: "must be \"winch\" or \"counterweight\"",
+            });
+        }
+    }
+    let tmin = non_negative(
+        p("tension_min_n"),
+        winch_key(i, "tension_min_n", c.tension_min_n)?,
+    )?;
+    let tmax = positive(
+        p("tension_max_n"),
+        winch_key(i, "tension_max_n", c.tension_max_n)?,
+    )?;
     if tmin >= tmax {
         return Err(ConfigError::TensionLimits {
             path: p("tension_max_n"),
@@ -83,28 +162,43 @@ fn cable(i: usize, c: &RawCable, dim: usize, rigid: bool) -> Result<Cable, Confi
             max_n: tmax,
         });
     }
-    let counts = u32::try_from(c.encoder_counts_per_rev)
-        .ok()
-        .filter(|n| *n > 0)
-        .ok_or(ConfigError::OutOfRange {
-            path: p("encoder_counts_per_rev"),
-            rule: "must be an integer in 1..=4294967295",
-        })?;
+    let counts = u32::try_from(winch_key(
+        i,
+        "encoder_counts_per_rev",
+        c.encoder_counts_per_rev,
+    )?)
+    .ok()
+    .filter(|n| *n > 0)
+    .ok_or(ConfigError::OutOfRange {
+        path: p("encoder_counts_per_rev"),
+        rule: "must be an integer in 1..=4294967295",
+    })?;
     Ok(Cable {
-        name: c.name.clone().unwrap_or_else(|| format!("cable{i}")),
+        kind: CableKind::Winch,
+        name,
         anchor_in_world: anchor,
         attachment_in_platform: attach,
         tension_min_n: tmin,
         tension_max_n: tmax,
-        drum_radius_m: positive(p("drum_radius_m"), c.drum_radius_m)?,
-        winch_inertia_kg_m2: positive(p("winch_inertia_kg_m2"), c.winch_inertia_kg_m2)?,
+        drum_radius_m: positive(
+            p("drum_radius_m"),
+            winch_key(i, "drum_radius_m", c.drum_radius_m)?,
+        )?,
+        winch_inertia_kg_m2: positive(
+            p("winch_inertia_kg_m2"),
+            winch_key(i, "winch_inertia_kg_m2", c.winch_inertia_kg_m2)?,
+        )?,
         winch_damping_nm_s_per_rad: non_negative(
             p("winch_damping_nm_s_per_rad"),
-            c.winch_damping_nm_s_per_rad,
+            winch_key(
+                i,
+                "winch_damping_nm_s_per_rad",
+                c.winch_damping_nm_s_per_rad,
+            )?,
         )?,
         encoder_counts_per_rev: counts,
-        axial_stiffness_n: positive(p("axial_stiffness_n"), c.axial_stiffness_n)?,
-        axial_damping_n_s: non_negative(p("axial_damping_n_s"), c.axial_damping_n_s)?,
+        axial_stiffness_n,
+        axial_damping_n_s,
     })
 }
 
@@ -200,7 +294,7 @@ impl TryFrom<RawRobot> for Robot {
         }
         let mut cables = Vec::with_capacity(n);
         for (i, c) in raw.cables.iter().enumerate() {
-            let c = cable(i, c, dim, motion.is_rigid())?;
+            let c = cable(i, c, dim, motion.is_rigid(), gravity.norm())?;
             for (j, prev) in cables.iter().enumerate() {
                 let prev: &Cable = prev;
                 if (prev.anchor_in_world - c.anchor_in_world).norm() < ANCHOR_EPS_M {

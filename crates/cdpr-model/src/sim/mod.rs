@@ -18,6 +18,23 @@
 //!   = sum r_i x tau_i u_i` (world frame), orientation as a unit quaternion.
 //!
 //! A broken cable's winch keeps receiving its torque: `T = I beta_dd + C beta_dot`.
+//!
+//! Counterweight cables ([`crate::CableKind::Counterweight`], the thesis prototype's third
+//! cable): a mass `m3` hangs from the cable's far end over a free, massless pulley at the
+//! anchor. With `h` the mass's descent, the hanging part of the cable shortens by `h` when the
+//! platform side lengthens, so (inextensible) `h_dd = -L_dd` and the mass obeys
+//! `m3 h_dd = m3 |g| - tau`, i.e. `tau = m3 (|g| + L_dd)`: the tension is `m3 |g|` at rest and
+//! adds the counterweight's inertia `m3` along the cable in motion. For the platform (point
+//! mass) this is `(m I + m3 u u^T) a = sum_winches tau_i u_i + m g + m3 (|g| + |v_perp|^2 / L) u`
+//! (`L_dd = -u.a + |v_perp|^2 / L`, `v_perp` the velocity across the cable). The simulator
+//! integrates it as a winch of drum radius 1 m (`beta` = the mass's descent `h`, m), inertia
+//! `m3` (kg m^2 at r = 1 m), no damping and the constant motor torque `m3 |g|` (N m at 1 m):
+//! its winch equation `m3 beta_dd = m3 |g| - f` is the mass's equation above with the cable's
+//! elasticity kept (`f` the drum-side force). [`Simulator::set_torques`] leaves that torque
+//! alone (no command reaches a counterweight); [`Simulator::cut_cable`] releases it (the
+//! electromagnet: tension 0 from then on). The pulley's friction and inertia and the mass
+//! reaching the pulley or the floor are not modelled. [`Simulator::energy_j`] counts the
+//! mass's potential energy `-m3 |g| h`.
 
 use crate::MAX_CABLES;
 use crate::error::{ModelError, check_slice};
@@ -92,13 +109,26 @@ pub struct Simulator {
     ldot: [f64; MAX_CABLES],
     ideal: bool,
     ideal_tension: [f64; MAX_CABLES],
+    /// Counterweight cables: the hanging mass's weight `m3 |g|`, N (its constant drum torque
+    /// at r = 1 m); 0 for winches.
+    counterweight_n: [f64; MAX_CABLES],
+}
+
+/// Static tension, N, of an elastic counterweight cable (axial stiffness `axial_stiffness_n`,
+/// EA, N) holding a hanging weight `weight_n` (N) at rest: the drum-side force
+/// `tau (1 + tau / (2 EA))` ([`static_drum_force_n`]) equals the weight, so
+/// `tau = EA (sqrt(1 + 2 W / EA) - 1)` (within `W^2 / (2 EA)` of `W`).
+pub fn counterweight_static_tension_n(weight_n: f64, axial_stiffness_n: f64) -> f64 {
+    axial_stiffness_n * ((1.0 + 2.0 * weight_n / axial_stiffness_n).sqrt() - 1.0)
 }
 
 impl Simulator {
     /// Start at pose `x0` with twist `xi0` (lengths dof) and cables pre-stretched so
     /// that their tensions at `x0` equal `initial_tensions_n` (length m, >= 0). Winch
     /// angles start at 0, winch rates at `J xi0`; the torques start as the holding
-    /// torques `r_i f_i` (`= r_i tau_i (1 + strain / 2)`, see the module docs).
+    /// torques `r_i f_i` (`= r_i tau_i (1 + strain / 2)`, see the module docs). A
+    /// counterweight cable starts at its static tension under its weight
+    /// ([`counterweight_static_tension_n`]) whatever `initial_tensions_n` says for it.
     pub fn new(
         robot: &Robot,
         x0: &[f64],
@@ -139,7 +169,16 @@ impl Simulator {
         let mut initial_lengths = [0.0; MAX_CABLES];
         let mut torque = [0.0; MAX_CABLES];
         let mut x: State = [0.0; NS];
+        let mut counterweight_n = [0.0; MAX_CABLES];
+        let g = robot.gravity_in_world_m_s2().norm();
         for (i, c) in robot.cables().iter().enumerate() {
+            let tau0 = match c.counterweight_tension_n(g) {
+                Some(w) => {
+                    counterweight_n[i] = w;
+                    counterweight_static_tension_n(w, c.axial_stiffness_n)
+                }
+                None => initial_tensions_n[i],
+            };
             cables[i] = CableParams {
                 anchor: c.anchor_in_world,
                 attach: c.attachment_in_platform,
@@ -150,12 +189,16 @@ impl Simulator {
             let l = ik.lengths_m()[i];
             initial_lengths[i] = l;
             // tau = EA (L - Lu) / Lu  =>  Lu = L / (1 + tau / EA)
-            rest[i] = l / (1.0 + initial_tensions_n[i] / c.axial_stiffness_n);
+            rest[i] = l / (1.0 + tau0 / c.axial_stiffness_n);
             // holding torque: r_i f_i with the exact drum-side force (module docs)
             let e = l - rest[i];
-            torque[i] = cables[i].winch.holding_torque_nm(
-                initial_tensions_n[i] + c.axial_stiffness_n * e * e / (2.0 * rest[i] * rest[i]),
-            );
+            torque[i] = if counterweight_n[i] > 0.0 {
+                counterweight_n[i]
+            } else {
+                cables[i].winch.holding_torque_nm(
+                    tau0 + c.axial_stiffness_n * e * e / (2.0 * rest[i] * rest[i]),
+                )
+            };
             x[BD + i] = (0..n).map(|k| jac.j(i, k) * xi0[k]).sum();
         }
         let rot = ik.rotation();
@@ -185,16 +228,24 @@ impl Simulator {
             ldot: [0.0; MAX_CABLES],
             ideal: false,
             ideal_tension: [0.0; MAX_CABLES],
+            counterweight_n,
         };
         sim.refresh_outputs();
         Ok(sim)
     }
 
     /// Set the motor torques T_i (N m, length m), held over the following steps.
-    /// Positive torque winds the cable in. Real-time safe.
+    /// Positive torque winds the cable in. A counterweight cable keeps its weight as its
+    /// torque (its entry is ignored). Real-time safe.
     pub fn set_torques(&mut self, torques_nm: &[f64]) -> Result<(), ModelError> {
         check_slice("torques_nm", torques_nm, self.m)?;
-        self.torque[..self.m].copy_from_slice(torques_nm);
+        for i in 0..self.m {
+            self.torque[i] = if self.counterweight_n[i] > 0.0 {
+                self.counterweight_n[i]
+            } else {
+                torques_nm[i]
+            };
+        }
         Ok(())
     }
 
@@ -227,7 +278,8 @@ impl Simulator {
     }
 
     /// Cut cable i now: it carries zero tension from here on; its winch runs free
-    /// under its motor torque.
+    /// under its motor torque. For a counterweight cable this is the release (the
+    /// electromagnet lets go): the mass falls away and the cable carries nothing.
     pub fn cut_cable(&mut self, i: usize) -> Result<(), ModelError> {
         if i >= self.m {
             return Err(ModelError::CableIndex {
@@ -353,7 +405,9 @@ impl Simulator {
     }
 
     /// Total mechanical energy, J: platform and winch kinetic energy, gravity
-    /// potential (`-m g . p`) and cable strain energy (`EA e^2 / (2 L_u)`).
+    /// potential (`-m g . p`), cable strain energy (`EA e^2 / (2 L_u)`) and, for
+    /// counterweight cables, the hanging mass's kinetic energy (its winch term) and potential
+    /// energy `-m3 |g| h` (`h = beta`, its descent).
     pub fn energy_j(&self) -> f64 {
         let x = &self.x;
         let v = Vector3::new(x[V], x[V + 1], x[V + 2]);
@@ -366,6 +420,7 @@ impl Simulator {
         for i in 0..self.m {
             let c = &self.cables[i];
             e += 0.5 * c.winch.inertia_kg_m2 * x[BD + i] * x[BD + i];
+            e -= self.counterweight_n[i] * x[B + i];
             if !self.broken[i] {
                 let lu = self.unwound(x, i);
                 let s = self.length[i] - lu;
