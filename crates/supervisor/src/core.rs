@@ -171,6 +171,10 @@ pub struct Supervisor {
     /// A pending external fault declaration `(cable, at_seq)`, see
     /// [`Supervisor::declare_external_fault`].
     external_fault: Option<(usize, u64)>,
+    /// Counterweight cables (`cdpr_model::CableKind::Counterweight`): no encoder, so they are
+    /// left out of the pose fit and the detector; their release is announced by the drive
+    /// ([`Supervisor::declare_external_fault`]) and takes the break branch of that cable.
+    unmeasured: CableMask,
 }
 
 impl Supervisor {
@@ -264,6 +268,7 @@ impl Supervisor {
             model_twist: [0.0; MAX_DOF],
             model_valid: false,
             external_fault: None,
+            unmeasured: model.counterweight_mask(),
         };
         sup.search_hold_poses();
         Ok(sup)
@@ -536,10 +541,11 @@ impl Supervisor {
             // L_dot = -r beta_dot (2.2b)
             rates[i] = -self.kernel.winches[i].drum_radius_m * s.rate_rad_s[i];
         }
-        let mut trusted = full_mask(n) & !self.broken;
+        // counterweight cables have no encoder: never in the fit
+        let mut trusted = full_mask(n) & !self.broken & !self.unmeasured;
         if (trusted.count_ones() as usize) < dof {
             // fewer trusted cables than DOF (second break): use every cable rather than none
-            trusted = full_mask(n);
+            trusted = full_mask(n) & !self.unmeasured;
         }
         // rigid bodies: the pose is fitted to the geometric (stretched) lengths and rates;
         // the detector keeps the unwound ones
@@ -866,7 +872,8 @@ impl Supervisor {
                 lengths_m: &lengths,
                 length_rate_m_s: &rates,
                 pose: &self.pose,
-                broken: self.broken,
+                // counterweights (no encoder) are not watched; their release is announced
+                broken: self.broken | self.unmeasured,
                 expected_n: matches!(self.mode, Mode::Recovery(_) | Mode::Hold(_))
                     .then_some(&self.last_command.tension_n),
                 // (the detector shortens it when the winch reel-in confirms a second break)

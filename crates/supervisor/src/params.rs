@@ -114,10 +114,11 @@ impl RobotParams {
             let checks: [(&'static str, f64, bool); 5] = [
                 ("drum_radius_m", c.drum_radius_m, c.drum_radius_m > 0.0),
                 ("tension_min_n", c.tension_min_n, c.tension_min_n >= 0.0),
+                // equal limits: a constant tension (a counterweight cable, `cdpr_model`)
                 (
                     "tension_max_n",
                     c.tension_max_n,
-                    c.tension_max_n > c.tension_min_n,
+                    c.tension_max_n >= c.tension_min_n,
                 ),
                 (
                     "winch_inertia_kg_m2",

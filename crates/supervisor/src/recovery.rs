@@ -53,9 +53,11 @@ impl RecoveryPlanners {
     /// failure is the core's degraded bound (`cfg.degraded_margin`). Start-up only: allocates.
     pub(crate) fn from_robot_with(robot: &cdpr_model::Robot, cfg: &SupervisorConfig) -> Self {
         let mut s = Self::default();
+        // over the winches: a counterweight's limits are its constant tension, not a bound
         let cap = robot
             .cables()
             .iter()
+            .filter(|c| !c.is_counterweight())
             .map(|c| c.tension_max_n - cfg.degraded_margin * (c.tension_max_n - c.tension_min_n))
             .fold(f64::INFINITY, f64::min);
         let cap = cap.is_finite().then_some(cap);
