@@ -867,10 +867,19 @@ impl Supervisor {
 
         // (3) detect
         if let (Some(s), true) = (&accepted, self.has_estimate) {
+            // rigid bodies: each cable's axial compliance `L / EA` at its unwound length, m/N
+            let mut compliance = [0.0; MAX_CABLES];
+            for (i, c) in compliance.iter_mut().enumerate().take(self.robot.n_cables) {
+                let ea = self.axial_stiffness_n[i];
+                if ea.is_finite() && ea > 0.0 {
+                    *c = lengths[i] / ea;
+                }
+            }
             let d = DetectInput {
                 sample: s,
                 lengths_m: &lengths,
                 length_rate_m_s: &rates,
+                compliance_m_per_n: self.motion.is_rigid().then_some(&compliance),
                 pose: &self.pose,
                 // counterweights (no encoder) are not watched; their release is announced
                 broken: self.broken | self.unmeasured,

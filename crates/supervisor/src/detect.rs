@@ -157,6 +157,25 @@ pub(crate) const GEO_RANK_RATIO: f64 = 2.0;
 /// the ~10 ms in which residual 5 names a free drum once it is the only candidate.
 pub(crate) const UNDECIDED_ALARM_CYCLES: u32 = 20;
 
+/// Residual 5 of rigid bodies: the plant's axial stiffness of a cable lies in
+/// `[EA_SCALE_MIN, EA_SCALE_MAX]` times the robot file's (the randomized campaign's default
+/// mismatch range, `cdpr_drive_sim::MismatchRanges::ea_scale`; Dyneema's effective rope
+/// modulus varies about that much with load history and braid), so its true stretch rate is
+/// `L tau_dot / (s EA)` for some `s` in that range: between `1 / EA_SCALE_MAX` and
+/// `1 / EA_SCALE_MIN` of the nominal one.
+pub(crate) const EA_SCALE_MIN: f64 = 0.5;
+
+/// See [`EA_SCALE_MIN`].
+pub(crate) const EA_SCALE_MAX: f64 = 2.0;
+
+/// Residual 5 of rigid bodies: a single-fault hypothesis "cable `j` alone" must explain at
+/// least this fraction of the parity vector's energy (`e_j^2 / (P_jj |e|^2)`, the squared
+/// cosine between the parity vector `e = P L_dot` and cable `j`'s fault direction `P e_j`).
+/// 8 cables on 6 DOF leave a 2-D parity space, in which the fault directions of several
+/// cables of a symmetric frame are nearly collinear: those it cannot tell apart (the winch
+/// band decides), the others it rules out. 0.5: the hypothesis explains more than the rest.
+pub(crate) const RIGID_EXPLAINED_MIN: f64 = 0.5;
+
 /// Ring slots (a power of two above [`MAX_WINDOW`], indexed with a mask).
 const RING: usize = 32;
 const RING_MASK: usize = RING - 1;
@@ -415,6 +434,105 @@ fn reel_in_deficit_m(
     Some(predicted_m - d.lengths_m[i])
 }
 
+/// Residual 5 of rigid bodies, per cycle (allocation-free): the parity projector
+/// `P = I - S^T (S S^T)^-1 S` of the active cables' structure matrix `S` (dof x n, at the
+/// pose estimate), and with it, per active cable `j`,
+/// - the deleted length-rate residual of the stretch-corrected rates
+///   `f_j = (P (L_u_dot + c s))_j / P_jj`, m/s (`L_u_dot` the unwound rates `-r beta_dot`,
+///   `s` the nominal stretch rates `L tau_dot / EA` of `DetectInput::stretch_rate_m_s`, `c`
+///   the midpoint of the stretch-rate factor `1 / EA scale` over `[EA_SCALE_MIN,
+///   EA_SCALE_MAX]`): the reel-in of cable `j` beyond what the other cables' geometry
+///   allows, if `j` alone is faulty (the residual of the twist fitted to the others), and
+/// - its stretch band `b_j = h sum_k |P_jk| |s_k| / P_jj`, m/s, `h` the half-width of that
+///   factor: the largest part of `f_j` the EA uncertainty can make with every cable intact
+///   (`f_j` is linear in the stretch rates; each enters with `|P_jk| / P_jj`).
+///
+/// `fraction[j] = e_j^2 / (P_jj |e|^2)` (see [`RIGID_EXPLAINED_MIN`]). Returns `false` when
+/// `S S^T` is singular (the residuals are then left NaN).
+#[allow(clippy::too_many_arguments)]
+fn rigid_parity(
+    kernel: &Kernel,
+    active: CableMask,
+    n: usize,
+    dof: usize,
+    unwound_rate_m_s: &[f64; MAX_CABLES],
+    stretch_rate_m_s: &[f64; MAX_CABLES],
+    residual_m_s: &mut [f64; MAX_CABLES],
+    band_m_s: &mut [f64; MAX_CABLES],
+    fraction: &mut [f64; MAX_CABLES],
+) -> bool {
+    use nalgebra::{SMatrix, SVector};
+    let inv_lo = 1.0 / EA_SCALE_MAX;
+    let inv_hi = 1.0 / EA_SCALE_MIN;
+    let mid = 0.5 * (inv_lo + inv_hi);
+    let half = 0.5 * (inv_hi - inv_lo);
+    let mut g = SMatrix::<f64, MAX_DOF, MAX_DOF>::identity();
+    for a in 0..dof {
+        for b in 0..dof {
+            g[(a, b)] = 0.0;
+        }
+    }
+    for k in (0..n).filter(|k| in_mask(active, *k)) {
+        let c = kernel.kin.structure_column(k);
+        for a in 0..dof {
+            for b in 0..dof {
+                g[(a, b)] += c[a] * c[b];
+            }
+        }
+    }
+    let Some(chol) = g.cholesky() else {
+        return false;
+    };
+    // x_k = (S S^T)^-1 s_k
+    let mut x = [[0.0; MAX_DOF]; MAX_CABLES];
+    for k in (0..n).filter(|k| in_mask(active, *k)) {
+        let c = kernel.kin.structure_column(k);
+        let mut v = SVector::<f64, MAX_DOF>::zeros();
+        for a in 0..dof {
+            v[a] = c[a];
+        }
+        let sol = chol.solve(&v);
+        for a in 0..dof {
+            x[k][a] = sol[a];
+        }
+    }
+    let mut e = [0.0; MAX_CABLES];
+    let mut pjj = [0.0; MAX_CABLES];
+    let mut e2 = 0.0;
+    for j in (0..n).filter(|j| in_mask(active, *j)) {
+        let cj = kernel.kin.structure_column(j);
+        let (mut ej, mut bj) = (0.0, 0.0);
+        for k in (0..n).filter(|k| in_mask(active, *k)) {
+            let pjk = f64::from(u8::from(j == k)) - (0..dof).map(|a| cj[a] * x[k][a]).sum::<f64>();
+            if j == k {
+                pjj[j] = pjk;
+            }
+            ej += pjk * (unwound_rate_m_s[k] + mid * stretch_rate_m_s[k]);
+            bj += pjk.abs() * stretch_rate_m_s[k].abs();
+        }
+        e[j] = ej;
+        e2 += ej * ej;
+        band_m_s[j] = half * bj;
+    }
+    for j in (0..n).filter(|j| in_mask(active, *j)) {
+        // a cable whose fault the others' geometry cannot see (P_jj ~ 0) has no residual
+        if pjj[j] > 1e-6 {
+            residual_m_s[j] = e[j] / pjj[j];
+            band_m_s[j] /= pjj[j];
+            fraction[j] = if e2 > 0.0 {
+                e[j] * e[j] / (pjj[j] * e2)
+            } else {
+                0.0
+            };
+        } else {
+            residual_m_s[j] = f64::NAN;
+            band_m_s[j] = f64::NAN;
+            fraction[j] = 0.0;
+        }
+    }
+    true
+}
+
 /// Detector state (debounce counters, previous rates).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Detector {
@@ -474,6 +592,11 @@ pub(crate) struct DetectInput<'a> {
     pub lengths_m: &'a [f64; MAX_CABLES],
     /// Measured length rates, m/s.
     pub length_rate_m_s: &'a [f64; MAX_CABLES],
+    /// Rigid bodies: each cable's axial compliance `L / EA` at its unwound length and the
+    /// robot file's EA, m/N; `None` for point masses (inextensible in the guard's model).
+    /// Residual 5 of rigid bodies corrects the length rates by the stretch rates
+    /// `L tau_dot / EA` and tolerates their EA uncertainty ([`rigid_parity`]).
+    pub compliance_m_per_n: Option<&'a [f64; MAX_CABLES]>,
     /// Current pose estimate (first dof entries; the kernel's estimate kinematics is at it).
     pub pose: &'a [f64; MAX_DOF],
     /// Cables already known broken (excluded from voting).
@@ -666,14 +789,55 @@ impl Detector {
         // torque reels in faster than the platform moves, and the winch model with a larger
         // plant inertia reads most of that torque as tension (its upper bound stays high),
         // but not its lower bound. Several candidates: no vote (cannot tell which).
+        // Rigid bodies (elastic cables): the residuals of the stretch-corrected rates, each
+        // with the band the EA uncertainty allows on top of its nominal noise
+        // ([`rigid_parity`]); the residuals of the module's rates above are replaced.
+        let mut stretch_band = [0.0; MAX_CABLES];
+        let mut explained = [1.0; MAX_CABLES];
+        let rigid_rates = match d.compliance_m_per_n {
+            Some(cm) if robot.motion.is_rigid() => {
+                // tension rate per cable: the mean over the last 8 samples against the mean
+                // over the last 16 (centres 8 samples apart), N/s; its encoder-rate noise is
+                // about `sqrt(2) sigma_rate I / (r 8 dt) / (4 dt)` (75 N/s at 0.01 rad/s on
+                // ipanema_2, 5 mm/s of stretch rate), the one-sample estimate's differences
+                // are 30 times noisier. It lags by about 8 ms: the nominal flight's tension
+                // rates change slowly, and the cut cable's reel-in grows faster
+                let mut sr = [0.0; MAX_CABLES];
+                for i in 0..n {
+                    let (m8, m16) = (win_est[i][1], win_est[i][2]);
+                    let rate = (m8 - m16) / (0.25 * dur[2]);
+                    sr[i] = if rate.is_finite() { cm[i] * rate } else { 0.0 };
+                }
+                let mut r = [f64::NAN; MAX_CABLES];
+                let ok = rigid_parity(
+                    kernel,
+                    active,
+                    n,
+                    dof,
+                    d.length_rate_m_s,
+                    &sr,
+                    &mut r,
+                    &mut stretch_band,
+                    &mut explained,
+                );
+                if ok {
+                    res.rate_residual_m_s[..n].copy_from_slice(&r[..n]);
+                }
+                ok
+            }
+            _ => false,
+        };
         let mut geo_sig = 0.0_f64;
         let mut geo_dev = [0.0; MAX_CABLES];
+        let mut geo_z = [0.0; MAX_CABLES];
         for i in 0..n {
             let r = res.rate_residual_m_s[i];
             if in_mask(active, i) && r.is_finite() && self.geo_count >= WINDOW_WARMUP {
                 geo_dev[i] = r - self.geo_mean_m_s[i];
-                let z =
-                    geo_dev[i].abs() / (self.geo_dev_m_s[i] * GEO_SIGMA_FACTOR).max(GEO_FLOOR_M_S);
+                let z = geo_dev[i].abs()
+                    / ((self.geo_dev_m_s[i] * GEO_SIGMA_FACTOR).max(GEO_FLOOR_M_S)
+                        + stretch_band[i]);
+                geo_z[i] = z;
                 geo_sig = geo_sig.max(z);
             }
         }
@@ -685,16 +849,21 @@ impl Detector {
         let mut best = (usize::MAX, 0.0_f64);
         let mut second = 0.0_f64;
         let mut n_candidates = 0;
-        // Rigid bodies are left out: the stretch rates of their elastic cables under fast
-        // tension changes (L / EA dT/dt, a few cm/s on ipanema_8) make the unwound-length
-        // rates inconsistent with no cable cut (residual 5 named healthy cables in nominal
-        // flight on ipanema_2 and ipanema_8, also with stretch-corrected rates); their cuts are
-        // isolated by the leave-one-out fit (8 cables, redundancy 2) and the winch-model
-        // estimates.
-        let geo_applies = d.expected_n.is_none() && !robot.motion.is_rigid();
+        // Rigid bodies: the stretch rates of their elastic cables under fast tension changes
+        // (L / EA dT/dt, a few cm/s on ipanema_8) make the unwound-length rates inconsistent
+        // with no cable cut (residual 5 on the unwound rates named healthy cables in nominal
+        // flight on ipanema_2 and ipanema_8): the rates are corrected by the nominal stretch
+        // rates and each residual tolerates the band of the EA uncertainty (`rigid_parity`);
+        // a candidate must also explain the parity vector ([`RIGID_EXPLAINED_MIN`]).
+        let geo_applies = d.expected_n.is_none() && (!robot.motion.is_rigid() || rigid_rates);
         if geo_inconsistent && geo_applies {
             for i in 0..n {
                 if !in_mask(active, i) || geo_dev[i] >= 0.0 {
+                    continue;
+                }
+                // rigid: the hypothesis "cable i alone" explains the parity vector, and its
+                // own residual is outside its noise and stretch band
+                if rigid_rates && (explained[i] < RIGID_EXPLAINED_MIN || geo_z[i] <= 1.0) {
                     continue;
                 }
                 let c = &robot.cables[i];
