@@ -4,7 +4,7 @@
 //! Plus a property test: random line- and byte-level mutations of the shipped robots never
 //! make the parser panic, and whatever it accepts satisfies the documented invariants.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
-#![allow(clippy::needless_range_loop)]
+#![allow(clippy::needless_range_loop, clippy::float_cmp)]
 
 use cdpr_model::{ConfigError, Robot};
 use proptest::prelude::*;
@@ -64,11 +64,19 @@ fn check_valid(r: &Robot) {
         assert!(b.min_in_world[k] < b.max_in_world[k], "empty box axis {k}");
     }
     for (i, c) in r.cables().iter().enumerate() {
-        assert!(c.tension_min_n >= 0.0 && c.tension_min_n < c.tension_max_n);
-        assert!(c.tension_max_n.is_finite());
-        assert!(c.drum_radius_m > 0.0 && c.drum_radius_m.is_finite());
-        assert!(c.winch_inertia_kg_m2 > 0.0 && c.winch_damping_nm_s_per_rad >= 0.0);
-        assert!(c.encoder_counts_per_rev >= 1);
+        if let cdpr_model::CableKind::Counterweight { mass_kg } = c.kind {
+            // a counterweight: both limits its constant tension m3 |g| > 0, no encoder
+            let t = mass_kg * r.gravity_in_world_m_s2().norm();
+            assert!(mass_kg > 0.0 && mass_kg.is_finite() && t > 0.0);
+            assert!(c.tension_min_n == t && c.tension_max_n == t);
+            assert!(c.encoder_counts_per_rev == 0);
+        } else {
+            assert!(c.tension_min_n >= 0.0 && c.tension_min_n < c.tension_max_n);
+            assert!(c.tension_max_n.is_finite());
+            assert!(c.drum_radius_m > 0.0 && c.drum_radius_m.is_finite());
+            assert!(c.winch_inertia_kg_m2 > 0.0 && c.winch_damping_nm_s_per_rad >= 0.0);
+            assert!(c.encoder_counts_per_rev >= 1);
+        }
         assert!(c.anchor_in_world.iter().all(|v| v.is_finite()));
         for other in &r.cables()[..i] {
             assert!((other.anchor_in_world - c.anchor_in_world).norm() > 0.0);
