@@ -1097,6 +1097,120 @@ impl Detector {
 mod tests {
     use super::*;
 
+    /// Residual 5 of rigid bodies against independent oracles on `ipanema_2` (8 cables, 6
+    /// DOF) at an off-centre position (identity orientation, where the rotation-vector rate is
+    /// the angular velocity): geometric length rates of a random twist by central differences
+    /// of the cable lengths (`Kinematics::update`, no structure matrix); (1) a reel-in fault
+    /// `delta` on cable `j` alone: `rigid_parity`'s residual of `j` is `delta`, it explains the
+    /// whole parity vector, and every cable's residual is the one of the twist fitted to the
+    /// other cables (`twist_from_length_rates`); (2) intact cables stretching at
+    /// `L tau_dot / (s EA)` with `s` drawn in `[EA_SCALE_MIN, EA_SCALE_MAX]` and the nominal
+    /// stretch rates given: every residual lies inside its stretch band.
+    #[test]
+    fn rigid_parity_isolates_a_reel_in_and_bounds_the_stretch_rates() {
+        #![allow(clippy::unwrap_used)]
+        use cdpr_model::kinematics::Kinematics;
+        let robot = cdpr_model::Robot::from_toml_path(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../configs/robots/ipanema_2.toml"
+        ))
+        .unwrap();
+        let n = robot.n_cables();
+        let mut kernel = Kernel::new(&robot).unwrap();
+        let pose = [0.12, -0.08, 1.62, 0.0, 0.0, 0.0];
+        kernel.kin.update(&pose).unwrap();
+        let mut fd = Kinematics::new(&robot);
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let active = full_mask(n);
+        for trial in 0..20 {
+            let mut xi = [0.0; 6];
+            for (k, x) in xi.iter_mut().enumerate() {
+                *x = (u() - 0.5) * if k < 3 { 2.0 } else { 1.0 };
+            }
+            // geometric length rates by central differences
+            let h = 1e-6;
+            let mut lg = [0.0; MAX_CABLES];
+            let (mut xp, mut xm) = (pose, pose);
+            for k in 0..6 {
+                xp[k] += h * xi[k];
+                xm[k] -= h * xi[k];
+            }
+            fd.update(&xp).unwrap();
+            let lp: Vec<f64> = fd.lengths_m().to_vec();
+            fd.update(&xm).unwrap();
+            for i in 0..n {
+                lg[i] = (lp[i] - fd.lengths_m()[i]) / (2.0 * h);
+            }
+            // (1) a reel-in of cable j, no stretch
+            let j = trial % n;
+            let delta = -0.05 - 0.1 * u();
+            let mut lu = lg;
+            lu[j] += delta;
+            let zero = [0.0; MAX_CABLES];
+            let (mut r, mut band, mut frac) =
+                ([0.0; MAX_CABLES], [0.0; MAX_CABLES], [0.0; MAX_CABLES]);
+            assert!(rigid_parity(
+                &kernel, active, n, 6, &lu, &zero, &mut r, &mut band, &mut frac
+            ));
+            assert!(
+                (r[j] - delta).abs() < 1e-6,
+                "trial {trial}: {} vs {delta}",
+                r[j]
+            );
+            assert!(
+                (frac[j] - 1.0).abs() < 1e-6,
+                "trial {trial}: fraction {}",
+                frac[j]
+            );
+            for i in 0..n {
+                let mut tw = [0.0; MAX_DOF];
+                let ok = twist_from_length_rates(
+                    &kernel.kin,
+                    &lu[..n],
+                    active & !(1u16 << i),
+                    &mut tw[..6],
+                );
+                assert!(matches!(ok, Ok(true)));
+                let col = kernel.kin.structure_column(i);
+                let loo = lu[i] + (0..6).map(|k| col[k] * tw[k]).sum::<f64>();
+                assert!(
+                    (r[i] - loo).abs() < 1e-6,
+                    "trial {trial} cable {i}: {} vs {loo}",
+                    r[i]
+                );
+                assert!(frac[i] <= 1.0 + 1e-9);
+            }
+            // (2) intact cables, stretch rates with an EA inside the declared range
+            let mut s_nom = [0.0; MAX_CABLES];
+            let mut lu = lg;
+            for i in 0..n {
+                let compliance = 3.0 / 40_000.0;
+                s_nom[i] = compliance * (u() - 0.5) * 4000.0;
+                let scale = EA_SCALE_MIN + u() * (EA_SCALE_MAX - EA_SCALE_MIN);
+                // the geometric length is the unwound one plus the stretch
+                lu[i] = lg[i] - s_nom[i] / scale;
+            }
+            assert!(rigid_parity(
+                &kernel, active, n, 6, &lu, &s_nom, &mut r, &mut band, &mut frac
+            ));
+            for i in 0..n {
+                assert!(
+                    r[i].abs() <= band[i] + 1e-9,
+                    "trial {trial} cable {i}: {} band {}",
+                    r[i],
+                    band[i]
+                );
+                assert!(band[i] > 0.0);
+            }
+        }
+    }
+
     /// A drum under piecewise-constant motor torque `T` and constant cable tension `tau`,
     /// integrated exactly over each period: `I w' + C w = T - r tau` gives
     /// `w1 = w_ss + (w0 - w_ss) exp(-C dt / I)`, `w_ss = (T - r tau) / C`.
