@@ -20,6 +20,24 @@
 //!    estimate has ~38 N of noise at 0.002 rad/s of rate noise, as much as a lightly loaded
 //!    cable carries, while the 16-sample mean has ~2.4 N. See `docs/detection.md`.
 //!
+//! 5. length-rate consistency in nominal flight (a free drum spun up by the drive's torque reels
+//!    in faster than the other cables' geometry allows): the residual of each cable against
+//!    the twist fitted to the others, named only when exactly one candidate's winch band
+//!    admits a slack cable (or one ranks clearly first), else reported undecided (alarm).
+//!    Rigid bodies (elastic cables) take the residuals of the stretch-corrected rates
+//!    `L_u_dot + c L tau_dot / EA` (`tau_dot` from the windowed winch estimates: the 8-sample
+//!    mean against the 16-sample one) through the parity projector `P = I - S^T (S S^T)^-1 S`,
+//!    `f_j = (P L_dot)_j / P_jj`, each tolerating the stretch band
+//!    `h sum_k |P_jk| |L_k tau_dot_k / EA_k| / P_jj` on top of `GEO_SIGMA_FACTOR` of its own
+//!    nominal mean absolute deviation (floor `GEO_FLOOR_M_S`): `c`, `h` are the midpoint and
+//!    half-width of `1 / s` over the declared EA scale range `s` in [`EA_SCALE_MIN`,
+//!    `EA_SCALE_MAX`] (the band bounds the residual of any intact plant in that range, unit
+//!    test `rigid_parity_isolates_a_reel_in_and_bounds_the_stretch_rates`; the deviation
+//!    covers the encoder, torque and tension-rate noise as measured in flight). A rigid
+//!    candidate must also be outside its own band and explain the parity vector
+//!    ([`RIGID_EXPLAINED_MIN`]): with 8 cables on 6 DOF the parity space is 2-D and cables
+//!    whose fault directions are collinear there are told apart by the winch band alone.
+//!
 //! A cable votes when its tension estimate (or measurement) is below
 //! `max(slack_fraction * tension_min_n, slack_floor_n)`, or when it is the unique consistent
 //! leave-one-out exclusion while the full fit is inconsistent. `debounce_cycles` consecutive votes
