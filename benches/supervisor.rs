@@ -582,6 +582,18 @@ fn linear_landing(c: &mut Criterion) {
         group.bench_function(format!("{name}/admit_break_cycle"), |b| {
             b.iter(|| black_box(branch.admit(black_box(&p_f), black_box(&v_f)).is_ok()))
         });
+        // the reference the admission is tested against (one planner step per prediction
+        // step, the admission before the jumps along the straight line)
+        assert!(branch.admit_full_prediction(&p_f, &v_f).is_ok(), "{name}: reference");
+        group.bench_function(format!("{name}/admit_full_prediction"), |b| {
+            b.iter(|| {
+                black_box(
+                    branch
+                        .admit_full_prediction(black_box(&p_f), black_box(&v_f))
+                        .is_ok(),
+                )
+            })
+        });
         // snapshots along the flow
         branch.reset();
         let n = robot.n_cables();

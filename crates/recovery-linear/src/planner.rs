@@ -331,6 +331,20 @@ impl LinearRecovery {
         &self.settings
     }
 
+    /// The straight line the next [`Self::step`] continues, if any: `Some(true)` for the
+    /// braking from the failure instant on (test D of 7.1: a braking force existed then,
+    /// it steers once none is left), `Some(false)` for the straight line entered later
+    /// (it steers again outside the residual workspace when it misses the safe point),
+    /// `None` in the other phases (steering, hold, landing). Allocation-free.
+    #[must_use]
+    pub fn straight_line_mode(&self) -> Option<bool> {
+        match self.mode {
+            Mode::Brake => Some(true),
+            Mode::Straight => Some(false),
+            _ => None,
+        }
+    }
+
     /// Restarts the recovery (next step is the failure instant).
     pub fn reset(&mut self) {
         self.mode = Mode::Start;

@@ -58,6 +58,16 @@ pub const PREDICT_STEP_S: f64 = 0.0025;
 /// Longest predicted flight from the failure state to rest ([`LinearBranch::admit`]), s.
 pub const PREDICT_HORIZON_S: f64 = 3.0;
 
+/// Longest straight segment of free braking the break-cycle admission jumps along between
+/// two planner steps ([`LinearBranch::admit`]), as a fraction of the collision box's largest
+/// side (prototype: 1.1 cm).
+pub const PREDICT_JUMP_MAX_FRACTION: f64 = 0.025;
+
+/// Margin of the admission's jumps to a change of the straight line's regime, as a fraction
+/// of the WEC's width `lambda_max - lambda_min`: a jump goes on while the commanded force
+/// is this far from the bound it crosses and the bounds this far from 0.
+const JUMP_FORCE_MARGIN: f64 = 0.01;
+
 /// Least predicted clearance to the collision box's walls of an admitted flow, as a fraction
 /// of the box's largest side (prototype: 3.2 cm): the point-mass prediction ignores the
 /// drive's tension lag and the cables' elasticity, and on the prototype flows predicted to pass
@@ -156,6 +166,15 @@ pub struct LinearBranch {
     landing_branch: bool,
     /// Least predicted clearance to the box's walls of an admitted flow, m.
     admit_clearance_m: f64,
+    /// Longest free-braking segment the admission jumps along, m.
+    jump_max_m: f64,
+    /// Planner steps of the last prediction.
+    prediction_steps: usize,
+    /// WEC evaluations of the last prediction's jump checks.
+    prediction_lps: usize,
+    /// The last WEC bounds ahead on a line of the prediction: point (m), unit direction,
+    /// `lambda_min`, `lambda_max` (N).
+    jump_far: Option<(Vector3<f64>, Vector3<f64>, f64, f64)>,
     /// Landing branches: the estimated unmodelled force on the platform, world, N.
     observed_force_n: Vector3<f64>,
     /// Velocity estimate of the previous cycle, m/s (`None` on the failure cycle).
@@ -334,6 +353,13 @@ impl LinearBranch {
                 * (0..if planar { 2 } else { 3 })
                     .map(|d| bx.max_in_world[d] - bx.min_in_world[d])
                     .fold(0.0, f64::max),
+            jump_max_m: PREDICT_JUMP_MAX_FRACTION
+                * (0..if planar { 2 } else { 3 })
+                    .map(|d| bx.max_in_world[d] - bx.min_in_world[d])
+                    .fold(0.0, f64::max),
+            prediction_steps: 0,
+            prediction_lps: 0,
+            jump_far: None,
             observed_force_n: Vector3::zeros(),
             observer_v_prev: None,
             observer_tau_prev: [0.0; MAX_CABLES],
@@ -503,14 +529,54 @@ impl LinearBranch {
     /// closer than [`ADMIT_CLEARANCE_FRACTION`] of the box's largest side to its walls, else
     /// the reason; a landing branch also refuses a flow faster than [`ADMIT_SPEED_MAX_M_S`].
     /// The prediction's unit vectors are built here from the robot's anchors, not by the
-    /// planner. Allocation-free; at most `PREDICT_HORIZON_S / PREDICT_STEP_S` planner steps
-    /// (measured: 0.14 ms on the prototype, 0.38 ms on the cube, BENCHMARKS.md "Issue 16").
+    /// planner. Allocation-free.
+    ///
+    /// The same prediction as [`Self::admit_full_prediction`] (the reference: one planner
+    /// step per prediction step), except where the flow brakes freely: on the straight line
+    /// with the commanded force `lambda = -m |v| / T_b` strictly inside the WEC along the
+    /// velocity (not clamped, inside the residual workspace) and the tensions exerting
+    /// exactly that force, every later step of the reference until one of its end points is
+    /// the closed form of its own integration (`v_{k+j} = q^j v_k` with `q = 1 - dt / T_b`,
+    /// a straight segment), and the prediction jumps along it by up to
+    /// [`PREDICT_JUMP_MAX_FRACTION`] of the box's largest side (to the step where the speed
+    /// falls below the rest speed at most), then steps the planner there again. The box
+    /// clearance of a straight segment is least at an end point and the speed falls on it,
+    /// so the checks at the end points are the reference's; what the jump does not see is a
+    /// clamp of the force (the WEC narrowing) strictly between two checked points
+    /// `PREDICT_JUMP_MAX_FRACTION` apart with free braking at both (the agreement over
+    /// random failure states is tested against the reference in `tests/admit_agreement.rs`).
     pub fn admit(
         &mut self,
         p_f: &Vector3<f64>,
         v_f: &Vector3<f64>,
     ) -> Result<Admission, LinearRefusal> {
+        self.predict(p_f, v_f, true)
+    }
+
+    /// The reference of [`Self::admit`]: the same prediction with one planner step per
+    /// prediction step of [`PREDICT_STEP_S`] all the way (up to 1200 planner steps; about
+    /// 0.25 ms on the planar square, BENCHMARKS.md "Issue 13"). Not used by the core; kept
+    /// as the oracle of the admission's tests. Allocation-free.
+    pub fn admit_full_prediction(
+        &mut self,
+        p_f: &Vector3<f64>,
+        v_f: &Vector3<f64>,
+    ) -> Result<Admission, LinearRefusal> {
+        self.predict(p_f, v_f, false)
+    }
+
+    /// The prediction of [`Self::admit`] (`jump`: along freely braking straight segments)
+    /// or of [`Self::admit_full_prediction`] (`!jump`).
+    fn predict(
+        &mut self,
+        p_f: &Vector3<f64>,
+        v_f: &Vector3<f64>,
+        jump: bool,
+    ) -> Result<Admission, LinearRefusal> {
         self.predictor.reset();
+        self.prediction_steps = 0;
+        self.prediction_lps = 0;
+        self.jump_far = None;
         let (mut p, mut v) = (*p_f, *v_f);
         if self.planar {
             p.z = 0.0;
@@ -520,7 +586,8 @@ impl LinearBranch {
         let mut clearance = f64::INFINITY;
         let mut tau = [0.0; MAX_CABLES];
         let steps = (PREDICT_HORIZON_S / PREDICT_STEP_S).ceil() as usize;
-        for k in 0..steps {
+        let mut k = 0;
+        while k < steps {
             for d in 0..dims {
                 clearance = clearance
                     .min(p[d] - self.box_min_m[d])
@@ -529,10 +596,12 @@ impl LinearBranch {
             if clearance < self.admit_clearance_m {
                 return Err(LinearRefusal::LeavesBox);
             }
-            if self.landing_branch && v.norm() > ADMIT_SPEED_MAX_M_S {
+            let speed = v.norm();
+            if self.landing_branch && speed > ADMIT_SPEED_MAX_M_S {
                 return Err(LinearRefusal::TooFast);
             }
             let s = self.state(&p, &v);
+            self.prediction_steps += 1;
             let phase = self
                 .predictor
                 .step(&s, &mut tau[..self.n_cables])
@@ -557,10 +626,197 @@ impl LinearBranch {
             if self.planar {
                 a.z = 0.0;
             }
+            let v_before = v;
             v += a * PREDICT_STEP_S;
             p += v * PREDICT_STEP_S;
+            k += 1;
+            if jump && phase == Phase::StraightLine && k + 1 < steps {
+                let m = self.straight_line_jump(&mut p, &mut v, &v_before, &a, steps - 1 - k);
+                k += m;
+            }
         }
         Err(LinearRefusal::NoRestWithinHorizon)
+    }
+
+    /// After a straight-line step of the prediction at the velocity `v_prev` (m/s) that gave
+    /// the acceleration `a` (m/s^2) and moved the point mass to `(p, v)`: integrates the
+    /// reference's next steps in one dimension along the line (the force stays along the
+    /// velocity: `s' = lambda / m`, `lambda = clamp(-m s / T_b, lambda_min(x),
+    /// lambda_max(x))`) with the WEC bounds interpolated linearly between the step's point
+    /// and one WEC evaluation [`PREDICT_JUMP_MAX_FRACTION`] of the box ahead, as long as
+    /// every step stays in the step's regime (free, or the same bound binding; inside or
+    /// outside the residual workspace; the planner's steering and rest conditions not
+    /// reached) with a margin, and one step short of where it would not. Moves `(p, v)`
+    /// along and returns the number of reference steps skipped (at most `max_steps`; 0: no
+    /// jump). The box clearance along the straight segment is least at its end points,
+    /// where the prediction checks it.
+    fn straight_line_jump(
+        &mut self,
+        p: &mut Vector3<f64>,
+        v: &mut Vector3<f64>,
+        v_prev: &Vector3<f64>,
+        a: &Vector3<f64>,
+        max_steps: usize,
+    ) -> usize {
+        let set = *self.predictor.settings();
+        let (tb, rest, vt_star) = (
+            set.brake_time_constant_s,
+            set.rest_speed_m_s,
+            set.v_t_threshold_m_s,
+        );
+        let speed_prev = v_prev.norm();
+        if speed_prev < rest || tb <= 0.0 {
+            return 0;
+        }
+        let r = *self.predictor.report();
+        let (lmin0, lmax0, cmd) = (r.lambda_min_n, r.lambda_max_n, r.lambda_cmd_n);
+        if !(lmin0.is_finite() && lmax0.is_finite() && cmd.is_finite()) {
+            return 0;
+        }
+        let d = v_prev / speed_prev;
+        // the tensions exerted the commanded force along the line and nothing across it
+        let expected = d * (cmd / self.mass_kg);
+        if (a - expected).norm() > 1e-6 * (1.0 + expected.norm()) {
+            return 0;
+        }
+        let Some(brake_mode) = self.predictor.straight_line_mode() else {
+            return 0;
+        };
+        let m_kg = self.mass_kg;
+        let regime = |lmin: f64, lmax: f64, s: f64| -> Option<(i8, bool)> {
+            // (binding bound: -1 lower, 0 none, 1 upper; inside), None within the margin
+            let margin = JUMP_FORCE_MARGIN * (lmax - lmin).abs() + 1e-9;
+            let target = -m_kg * s / tb;
+            let bound = if target < lmin - margin {
+                -1
+            } else if target > lmax + margin {
+                1
+            } else if target > lmin + margin && target < lmax - margin {
+                0
+            } else {
+                return None;
+            };
+            let inside = if lmin < -margin && lmax > margin {
+                true
+            } else if lmin > margin || lmax < -margin {
+                false
+            } else {
+                return None;
+            };
+            Some((bound, inside))
+        };
+        let sp = if self.planar {
+            Vector3::new(self.safe_point_m.x, self.safe_point_m.y, 0.0)
+        } else {
+            self.safe_point_m
+        };
+        // the planner's straight line outside the workspace steers again when
+        // |v_t| > 10 v_t* or v_r < 0 (here with a margin)
+        let aims_at_safe_point = |q: &Vector3<f64>, vv: &Vector3<f64>| -> bool {
+            match (sp - q).try_normalize(1e-9) {
+                Some(rr) => {
+                    let v_r = rr.dot(vv);
+                    v_r > 0.0 && (vv - rr * v_r).norm() < 0.9 * 10.0 * vt_star
+                }
+                None => false,
+            }
+        };
+        let Some(r0) = regime(lmin0, lmax0, speed_prev) else {
+            return 0;
+        };
+        // the state after the step, with the step's own bounds: no jump when it leaves the
+        // regime already (no WEC evaluated ahead)
+        let s_now = v.norm();
+        if s_now < rest * (1.0 + 1e-6)
+            || regime(lmin0, lmax0, s_now) != Some(r0)
+            || (!brake_mode && !r0.1 && !aims_at_safe_point(p, v))
+        {
+            return 0;
+        }
+        // the WEC along the line at a point ahead of the step's point: the last one of this
+        // line while it is still ahead by a tenth of the jump length, else a new one a jump
+        // length ahead
+        let p_prev = *p - *v * PREDICT_STEP_S; // the step's point
+        let ahead = self
+            .jump_far
+            .filter(|(q, dq, _, _)| *dq == d && (q - p_prev).dot(&d) > 0.1 * self.jump_max_m);
+        let (p_far, lmin1, lmax1) = match ahead {
+            Some((q, _, lo, hi)) => (q, lo, hi),
+            None => {
+                let q = p_prev + d * self.jump_max_m;
+                let s_far = self.state(&q, v);
+                self.prediction_lps += 1;
+                let Some((lo, hi)) = self.predictor.wec_along(&s_far, &[d.x, d.y, d.z]) else {
+                    self.jump_far = None;
+                    return 0;
+                };
+                self.jump_far = Some((q, d, lo, hi));
+                (q, lo, hi)
+            }
+        };
+        let len = (p_far - p_prev).dot(&d);
+        // 1-D state along the line from the step's point: x (m), s (m/s)
+        let mut x = (*p - p_prev).dot(&d);
+        let mut s = v.dot(&d);
+        // (x, s, steps) of the last state whose step stayed in the regime, and of the state
+        // after it
+        let mut prev_ok: Option<(f64, f64, usize)> = None;
+        let mut last = (x, s, 0usize);
+        let mut beyond = false;
+        for j in 0..max_steps {
+            // the state at the top of reference step k + j: does it stay in the regime?
+            let t = x / len;
+            if !(0.0..=1.0).contains(&t) {
+                beyond = true; // past the interpolated stretch: not a change of regime
+                break;
+            }
+            if s < rest * (1.0 + 1e-6) || (self.landing_branch && s > ADMIT_SPEED_MAX_M_S) {
+                break;
+            }
+            let lmin = lmin0 + (lmin1 - lmin0) * t;
+            let lmax = lmax0 + (lmax1 - lmax0) * t;
+            if regime(lmin, lmax, s) != Some(r0) {
+                break;
+            }
+            if brake_mode && lmin >= -JUMP_FORCE_MARGIN * (lmax - lmin).abs() {
+                break; // the initial braking steers once no braking force is left
+            }
+            if !brake_mode && !r0.1 && !aims_at_safe_point(&(p_prev + d * x), &(d * s)) {
+                break; // the straight line outside the workspace steers when it misses it
+            }
+            // one reference step along the line
+            prev_ok = Some(last);
+            let lambda = (-m_kg * s / tb).clamp(lmin, lmax);
+            s += lambda / m_kg * PREDICT_STEP_S;
+            x += s * PREDICT_STEP_S;
+            last = (x, s, j + 1);
+        }
+        // up to the last state in the regime's interpolated stretch, else one step short of
+        // the first state out of the regime
+        let end = if beyond || last.2 == max_steps {
+            Some(last)
+        } else {
+            prev_ok
+        };
+        let Some((xe, se, n)) = end else {
+            return 0;
+        };
+        if n == 0 {
+            return 0;
+        }
+        *p = p_prev + d * xe;
+        *v = d * se;
+        if self.planar {
+            p.z = 0.0;
+            v.z = 0.0;
+        }
+        n
+    }
+
+    /// Planner steps and extra WEC evaluations (jump checks) of the last prediction
+    /// ([`Self::admit`] or [`Self::admit_full_prediction`]), for the tests and benches.
+    pub fn prediction_work(&self) -> (usize, usize) {
+        (self.prediction_steps, self.prediction_lps)
     }
 
     /// `true` while the landing has not ended: a table is attached and the landing is not
