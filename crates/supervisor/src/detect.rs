@@ -867,6 +867,11 @@ impl Detector {
         let mut best = (usize::MAX, 0.0_f64);
         let mut second = 0.0_f64;
         let mut n_candidates = 0;
+        // point masses: the best candidate was loaded, and a slack intact cable competes
+        // for the explanation (see below)
+        let mut best_loaded = false;
+        let mut blocked = false;
+        let point_mass = !robot.motion.is_rigid();
         // Rigid bodies: the stretch rates of their elastic cables under fast tension changes
         // (L / EA dT/dt, a few cm/s on ipanema_8) make the unwound-length rates inconsistent
         // with no cable cut (residual 5 on the unwound rates named healthy cables in nominal
@@ -876,7 +881,9 @@ impl Detector {
         let geo_applies = d.expected_n.is_none() && (!robot.motion.is_rigid() || rigid_rates);
         if geo_inconsistent && geo_applies {
             for i in 0..n {
-                if !in_mask(active, i) || geo_dev[i] >= 0.0 {
+                // point masses: a cable that does not reel in is looked at too (it may be a
+                // slack intact cable, below)
+                if !in_mask(active, i) || (geo_dev[i] >= 0.0 && !point_mass) {
                     continue;
                 }
                 // rigid: the hypothesis "cable i alone" explains the parity vector, and its
@@ -903,11 +910,32 @@ impl Detector {
                 // unloading towards its lower bound has inconsistent rates too) is a candidate
                 // only when its estimate stepped down ([`GEO_UNLOADED_DROP_SCORE`] deviations:
                 // prototype_2dof_200n's cable 0, cut near its 1 N bound, on the nominal plant)
-                if admits_slack && (loaded || score > GEO_UNLOADED_DROP_SCORE) {
+                let reels_in = geo_dev[i] < 0.0;
+                if point_mass && !loaded && !reels_in {
+                    // Point masses: a cable that was slack in nominal flight (level under
+                    // twice its threshold) and does not reel in: a slack intact cable, whose
+                    // unwound length is not its geometric length, makes the rates
+                    // inconsistent on its own (and again when it is taken up), and with
+                    // n = dof + 1 cables the one parity relation spreads that residual over
+                    // every cable, so a loaded cable whose tension really changes with the
+                    // load redistribution looks like a candidate (the default-config false
+                    // break of prototype_2dof cable 2 at seq 5203 in
+                    // tests/lockstep_false_alarm.rs: cable 0 re-tensioned from 0 N, cable 2
+                    // unloaded from 2.0 to 1.1 N). The geometry cannot tell them apart: no
+                    // cable is named (undecided).
+                    n_candidates += 1;
+                    blocked = true;
+                } else if admits_slack
+                    && reels_in
+                    && (loaded || point_mass || score > GEO_UNLOADED_DROP_SCORE)
+                {
+                    // (point masses: a lightly loaded candidate that reels in is ranked with
+                    // the others, named only by its drop score, below)
                     n_candidates += 1;
                     if score > best.1 {
                         second = best.1;
                         best = (i, score);
+                        best_loaded = loaded;
                     } else {
                         second = second.max(score);
                     }
@@ -921,10 +949,22 @@ impl Detector {
         };
         // a cut is a step of the cable's estimate and a persistent ramp of the rates; a noise
         // excursion of the rates alone (a nominal plant's encoder noise) is neither
-        let persistent = self.geo_run >= GEO_PERSIST_CYCLES;
+        // Point masses: once the detector has reported that it cannot decide
+        // (UNDECIDED_ALARM_CYCLES of inconsistency), residual 5 names no cable until the rates
+        // are consistent again: its levels are frozen while the load redistributes, so a
+        // later drop score measures the redistribution, not a cut (a free drum is named
+        // within ~10 cycles or not at all)
+        let persistent = self.geo_run >= GEO_PERSIST_CYCLES
+            && !(point_mass && self.undecided_cycles >= UNDECIDED_ALARM_CYCLES);
         let geo_vote = match n_candidates {
-            1 if persistent && best.1 > GEO_MIN_DROP_SCORE => Some(best.0),
+            1 if persistent
+                && best.1 > GEO_MIN_DROP_SCORE
+                && (best_loaded || !point_mass || best.1 > GEO_UNLOADED_DROP_SCORE) =>
+            {
+                Some(best.0)
+            }
             2.. if persistent
+                && !blocked
                 && best.1 > GEO_RANK_MIN_SCORE
                 && best.1 > GEO_RANK_RATIO * second =>
             {
