@@ -11,6 +11,8 @@
 //! Three robots (`stadium_camera`, `planar_square_4_ch4`, `prototype_2dof`) at two peak
 //! speeds each fly back and forth through the collision box (rest-to-rest quintic segments
 //! between `home +- d`) for 170 s of simulated time with the core armed and in `Monitor`.
+//! The guard runs the daemon's default `SupervisorConfig` (its declared winch-model
+//! uncertainty included), as shipped.
 //! Every run must end its nominal part without a break event and without leaving `Monitor`,
 //! on a command that is finite in every cycle. As a positive control the run then cuts one
 //! cable mid-segment: the core must name it within 5 cycles (the campaign would pass
@@ -49,18 +51,10 @@ fn core_for(robot: &cdpr_model::Robot) -> (RobotParams, Supervisor) {
     let (params, safe) = supervisor::model::params_from_robot(robot).unwrap();
     let sup = Supervisor::new(
         robot,
-        // the plant is the robot file (no mismatch): the guard declares no winch-model
-        // uncertainty (the mismatched plants are the randomized campaign's).
-        // LOCKSTEP_FALSE_ALARM_DEFAULT_CONFIG=1 runs the daemon's default configuration
-        // instead (pending, see tests/pending/README.md)
-        if std::env::var_os("LOCKSTEP_FALSE_ALARM_DEFAULT_CONFIG").is_some() {
-            SupervisorConfig::default()
-        } else {
-            SupervisorConfig {
-                winch_uncertainty: supervisor::WinchUncertainty::NONE,
-                ..SupervisorConfig::default()
-            }
-        },
+        // the daemon's default configuration (the shipped one, with its declared winch-model
+        // uncertainty, `WinchUncertainty::default()`), although the plant is the robot file:
+        // the guard does not know that its plant is nominal
+        SupervisorConfig::default(),
         &safe,
         RecoveryPlanners::from_robot(robot),
     )
