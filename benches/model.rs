@@ -188,6 +188,26 @@ fn benches(c: &mut Criterion) {
                 black_box(lm.solve(&cases[k].0, all, &cases[k].1, &mut out).unwrap())
             })
         });
+        // the core's per-cycle estimate since issue 13's re-measure: the pose-only solve
+        // with the warm-start damping 1e-6 (supervisor kin.rs WARM_INITIAL_LAMBDA)
+        let mut lm = LmSolver::with_options(
+            &r,
+            LmOptions {
+                max_iterations: 4,
+                step_tolerance: 1e-10,
+                initial_lambda: 1e-6,
+                ..LmOptions::default()
+            },
+        );
+        g.bench_function(format!("{name}/warm_start_1mm_pose_only"), |b| {
+            b.iter(|| {
+                k = (k + 1) % POSES;
+                black_box(
+                    lm.solve_pose_only(&cases[k].0, all, &cases[k].1, &mut out)
+                        .unwrap(),
+                )
+            })
+        });
     }
     g.finish();
 

@@ -355,18 +355,21 @@ fn bench(c: &mut Criterion) {
         g.lengths(&s, &mut lengths[..m]);
         let mut x0 = [0.0; 6];
         g.pose_at(k0 - 1, &mut x0[..dof]);
+        // the core's per-cycle options (kin.rs: WARM_ITERATIONS, WARM_INITIAL_LAMBDA) and
+        // its pose-only solve
         let mut lm = LmSolver::with_options(
             g.model(),
             LmOptions {
                 max_iterations: 4,
                 step_tolerance: 1e-10,
+                initial_lambda: 1e-6,
                 ..LmOptions::default()
             },
         );
         let mut x = [0.0; 6];
         group.bench_function(format!("{name}/baseline_fk_ls"), |b| {
             b.iter(|| {
-                black_box(lm.solve(
+                black_box(lm.solve_pose_only(
                     black_box(&lengths[..m]),
                     full_mask(m),
                     &x0[..dof],
@@ -584,7 +587,10 @@ fn linear_landing(c: &mut Criterion) {
         });
         // the reference the admission is tested against (one planner step per prediction
         // step, the admission before the jumps along the straight line)
-        assert!(branch.admit_full_prediction(&p_f, &v_f).is_ok(), "{name}: reference");
+        assert!(
+            branch.admit_full_prediction(&p_f, &v_f).is_ok(),
+            "{name}: reference"
+        );
         group.bench_function(format!("{name}/admit_full_prediction"), |b| {
             b.iter(|| {
                 black_box(

@@ -37,6 +37,12 @@ pub(crate) fn in_mask(mask: CableMask, i: usize) -> bool {
 /// Iterations of the per-cycle least-squares solves warm-started from the last estimate
 /// (converged in 2-3 from there; the step tolerance ends them earlier).
 pub(crate) const WARM_ITERATIONS: usize = 4;
+/// Initial damping of the warm-started per-cycle estimate (at most [`WARM_ITERATIONS`]):
+/// from the last estimate (about 1 mm away at 1 kHz) the LM default 1e-3 took one more
+/// iteration than Gauss-Newton (3 against 2 to the step tolerance on the prototypes, the
+/// planar square, the stadium and the cube; the pose within 1e-10 m either way); the
+/// cold start keeps the default, and the damping still grows tenfold on a rejected step.
+pub(crate) const WARM_INITIAL_LAMBDA: f64 = 1e-6;
 /// Iterations of the cold-start solve (no estimate yet, from the collision-box centre).
 pub(crate) const COLD_ITERATIONS: usize = 40;
 /// Iterations of the detector's fits (full set, leave-one-out, reel-in deficit), warm-started
@@ -106,7 +112,13 @@ impl Kernel {
             kin: home.clone(),
             kin_plan: home,
             jac: Jacobian::new(robot),
-            lm: LmSolver::with_options(robot, lm_options(WARM_ITERATIONS)),
+            lm: LmSolver::with_options(
+                robot,
+                LmOptions {
+                    initial_lambda: WARM_INITIAL_LAMBDA,
+                    ..lm_options(WARM_ITERATIONS)
+                },
+            ),
             lm_check: LmSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
             loo: LeaveOneOutSolver::with_options(robot, lm_options(CHECK_ITERATIONS)),
             dist: TensionDistributor::new(dof, n_cables)?,
@@ -164,13 +176,20 @@ impl Kernel {
             }
         }
         let mut opts = self.lm.options();
-        if opts.max_iterations != max_iterations {
+        let lambda = if max_iterations <= WARM_ITERATIONS {
+            WARM_INITIAL_LAMBDA
+        } else {
+            LmOptions::default().initial_lambda
+        };
+        if opts.max_iterations != max_iterations || opts.initial_lambda != lambda {
             opts.max_iterations = max_iterations;
+            opts.initial_lambda = lambda;
             self.lm.set_options(opts);
         }
-        if let Ok(rep) = self
-            .lm
-            .solve(&lengths_m[..m], mask, &x0[..n], &mut out.pose[..n])
+        // the pose alone: the estimate never reads the solver's kinematics
+        if let Ok(rep) =
+            self.lm
+                .solve_pose_only(&lengths_m[..m], mask, &x0[..n], &mut out.pose[..n])
         {
             out.rms_residual_m = rep.residual_rms_m;
             out.ok =

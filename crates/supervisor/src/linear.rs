@@ -14,7 +14,8 @@
 //!
 //! Break cycle ([`LinearBranch::admit`]): the linear flow is predicted from the failure state
 //! on a point mass under the remaining cables' tensions and the weight (the planner's own
-//! tensions, coarse steps of [`PREDICT_STEP_S`], at most [`PREDICT_HORIZON_S`]); the branch is
+//! tensions, coarse steps of [`PREDICT_STEP_S`], at most [`PREDICT_HORIZON_S`], the straight
+//! line integrated along the line between planner steps); the branch is
 //! refused (a status, logged per strategy) when the prediction leaves the collision box or does
 //! not come to rest inside it, and the chain goes on to the fallback and its alarm.
 //!
@@ -532,19 +533,19 @@ impl LinearBranch {
     /// planner. Allocation-free.
     ///
     /// The same prediction as [`Self::admit_full_prediction`] (the reference: one planner
-    /// step per prediction step), except where the flow brakes freely: on the straight line
-    /// with the commanded force `lambda = -m |v| / T_b` strictly inside the WEC along the
-    /// velocity (not clamped, inside the residual workspace) and the tensions exerting
-    /// exactly that force, every later step of the reference until one of its end points is
-    /// the closed form of its own integration (`v_{k+j} = q^j v_k` with `q = 1 - dt / T_b`,
-    /// a straight segment), and the prediction jumps along it by up to
-    /// [`PREDICT_JUMP_MAX_FRACTION`] of the box's largest side (to the step where the speed
-    /// falls below the rest speed at most), then steps the planner there again. The box
-    /// clearance of a straight segment is least at an end point and the speed falls on it,
-    /// so the checks at the end points are the reference's; what the jump does not see is a
-    /// clamp of the force (the WEC narrowing) strictly between two checked points
-    /// `PREDICT_JUMP_MAX_FRACTION` apart with free braking at both (the agreement over
-    /// random failure states is tested against the reference in `tests/admit_agreement.rs`).
+    /// step per prediction step) except on the straight line: there the force stays along
+    /// the velocity (`lambda = clamp(-m |v| / T_b, lambda_min, lambda_max)` of the WEC along
+    /// it), the flow is one-dimensional, and the prediction integrates the reference's own
+    /// steps along the line with the WEC bounds interpolated linearly between the planner
+    /// step's point and one WEC evaluation [`PREDICT_JUMP_MAX_FRACTION`] of the box ahead,
+    /// as long as the regime stays (free or the same bound binding, inside or outside the
+    /// residual workspace, the planner's steering and rest conditions not met, with a
+    /// margin), then steps the planner again one step short of a change. The box clearance
+    /// of a straight segment is least at an end point, where it is checked; what the jump
+    /// does not see exactly is the WEC between the two points it interpolates. Measured
+    /// against the reference over 4600 random failure states (the supervisor crate's
+    /// `tests/admit_agreement.rs`): the same decision in all but 3, at the landing speed
+    /// limit; 3.6-6.5x fewer planner steps.
     pub fn admit(
         &mut self,
         p_f: &Vector3<f64>,

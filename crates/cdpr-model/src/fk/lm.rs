@@ -128,7 +128,32 @@ impl LmSolver {
         Ok(report)
     }
 
-    /// [`Self::solve`] with the inputs checked, leaving [`Self::kinematics`] at the solution
+    /// [`Self::solve`] for callers that need the pose alone (a per-cycle estimate): the same
+    /// iteration, checks, status and pose, but for point masses (the fixed-size path)
+    /// [`Self::kinematics`] is not updated at the solution (it stays at an earlier iterate;
+    /// rigid bodies: at the solution, as with `solve`). Real-time safe.
+    pub fn solve_pose_only(
+        &mut self,
+        lengths_m: &[f64],
+        active: u16,
+        x0: &[f64],
+        x_out: &mut [f64],
+    ) -> Result<LmReport, ModelError> {
+        let n = self.ik[self.cur].dof();
+        let m = self.ik[self.cur].n_cables();
+        check_slice("lengths_m", lengths_m, m)?;
+        check_slice("x0", x0, n)?;
+        if x_out.len() != n {
+            return Err(ModelError::SizeMismatch {
+                input: "x_out",
+                found: x_out.len(),
+                required: n,
+            });
+        }
+        Ok(self.solve_pose(lengths_m, active, x0, x_out).0)
+    }
+
+    /// [`Self::solve`] with the inputs already checked, leaving [`Self::kinematics`] at the solution
     /// only when the second value is `true` (the general path); the fixed-size point-mass
     /// path leaves it at an earlier pose (for callers that need the pose alone).
     pub(crate) fn solve_pose(
@@ -546,7 +571,7 @@ mod tests {
     /// the same pose within 1e-9 of the box size where both solved, and the kinematics at the
     /// solution; over seeded poses, warm starts from 0.1 mm to 0.3 m away, cable subsets (incl.
     /// too few cables), iteration caps and a corrupted length (a cost the iteration cannot
-    /// zero).
+    /// zero). [`LmSolver::solve_pose_only`] returns the same pose and report as `solve`.
     #[test]
     fn point_mass_fast_path_matches_the_general_iteration() {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
@@ -604,6 +629,22 @@ mod tests {
                 let (mut xf, mut xg) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
                 let rf = fast.solve(&l[..m], active, &x0[..n], &mut xf[..n]).unwrap();
                 let rg = general.solve_general(&l[..m], active, &x0[..n], &mut xg[..n]);
+                // the pose-only solve: the same pose, bit for bit, and the same report
+                let mut pose_only = LmSolver::with_options(&r, opts);
+                let mut xp = [0.0; MAX_DOF];
+                let rp = pose_only
+                    .solve_pose_only(&l[..m], active, &x0[..n], &mut xp[..n])
+                    .unwrap();
+                assert_eq!(
+                    xp.map(f64::to_bits),
+                    xf.map(f64::to_bits),
+                    "{name} trial {trial}: pose-only"
+                );
+                assert_eq!(
+                    (rp.status, rp.iterations, rp.residual_rms_m.to_bits()),
+                    (rf.status, rf.iterations, rf.residual_rms_m.to_bits()),
+                    "{name} trial {trial}: pose-only report"
+                );
                 assert_eq!(rf.status, rg.status, "{name} trial {trial}");
                 // consistent lengths: the same steps (with a corrupted one the end, where no
                 // step lowers the cost at rounding level, may come a few iterations apart)
