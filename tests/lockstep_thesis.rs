@@ -34,6 +34,8 @@ const ARM_CYCLE: u64 = 10;
 const HOLD_CYCLES: u64 = 300;
 /// Largest distance of the true rest point from the safe point, m.
 const SAFE_POINT_TOLERANCE_M: f64 = 0.01;
+/// Detection latency bound without the drive's announcement, cycles (lockstep_linear's bound).
+const MAX_UNANNOUNCED_DELAY_CYCLES: u64 = 10;
 /// Simulated time after the release at which a run ends anyway, s.
 const MAX_AFTER_RELEASE_S: f64 = 8.0;
 
@@ -51,6 +53,11 @@ struct Outcome {
     release_p: [f64; 3],
     release_v: [f64; 3],
     release_seq: u64,
+    /// First time after the release the true speed is below 1 cm/s (where braking ends, the
+    /// thesis's "steady position"), s after the release.
+    brake_end_s: f64,
+    /// True position there, m.
+    brake_end_p: [f64; 3],
     detected: Option<(usize, u64)>,
     early: Option<(usize, u64)>,
     second: Option<usize>,
@@ -69,7 +76,7 @@ struct Outcome {
     safe_point_m: [f64; 3],
 }
 
-fn run(name: &'static str, seed: u64) -> Outcome {
+fn run(name: &'static str, seed: u64, announce: bool) -> Outcome {
     let sc =
         Scenario::from_toml_path(root().join(format!("configs/scenarios/{name}.toml"))).unwrap();
     let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
@@ -94,6 +101,8 @@ fn run(name: &'static str, seed: u64) -> Outcome {
         release_p: [0.0; 3],
         release_v: [0.0; 3],
         release_seq: 0,
+        brake_end_s: f64::NAN,
+        brake_end_p: [0.0; 3],
         detected: None,
         early: None,
         second: None,
@@ -119,6 +128,12 @@ fn run(name: &'static str, seed: u64) -> Outcome {
         assert_eq!(rep.publish, Publish::Send, "no stream fault is scheduled");
         let truth = sim.truth();
         let released = !truth.cuts.is_empty();
+        if released && !announced && !announce {
+            announced = true;
+            o.release_seq = truth.cuts[0].first_seq_after;
+            o.release_p = truth.position_in_world_m;
+            o.release_v = truth.velocity_in_world_m_s;
+        }
         if released && !announced {
             // the drive released the electromagnet: its announcement reaches the core with
             // the first sample after the release
@@ -162,6 +177,10 @@ fn run(name: &'static str, seed: u64) -> Outcome {
         let f = encode_command(&out.command, 7, k + 1, now, params.config_hash);
         if released {
             let truth = sim.truth();
+            if o.brake_end_s.is_nan() && norm(truth.velocity_in_world_m_s) < 0.01 {
+                o.brake_end_s = (s.seq - o.release_seq) as f64 * 1e-3;
+                o.brake_end_p = truth.position_in_world_m;
+            }
             for d in 0..2 {
                 let q = truth.position_in_world_m[d];
                 o.min_box_clearance_m = o
@@ -200,8 +219,9 @@ fn run(name: &'static str, seed: u64) -> Outcome {
     o
 }
 
-#[test]
-fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
+/// Runs the four tests (announced or not) and checks them; the printed table is the
+/// BENCHMARKS.md one. `max_delay` bounds the cycles from the release to the declaration.
+fn check_all(announce: bool, max_delay: u64) {
     let names = [
         "thesis_test_a",
         "thesis_test_b",
@@ -216,7 +236,7 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
                 // the supervisor core and its planners overflow a test thread's 2 MiB stack
                 std::thread::Builder::new()
                     .stack_size(64 << 20)
-                    .spawn_scoped(scope, move || run(name, 1700 + i as u64))
+                    .spawn_scoped(scope, move || run(name, 1700 + i as u64, announce))
                     .unwrap()
             })
             .collect();
@@ -224,9 +244,9 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
     });
     let cfg = SupervisorConfig::default();
     println!(
-        "\n| test | release x m | v m/s | detected (cable, delay cycles) | strategy | first command A1, A2 N | time to rest s | distance to SP m | min tension margin N | max commanded N | max true N | min box clearance m | end |"
+        "\nrelease announced by the drive: {announce}\n| test | release x m | v m/s | detected (cable, delay cycles) | strategy | first command A1, A2 N | braking ends s (at x m) | time to rest s | distance to SP m | min tension margin N | max commanded N | max true N | min box clearance m | end |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut failures = Vec::new();
     for o in &outcomes {
         let dist =
@@ -236,7 +256,7 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
             _ => f64::NAN,
         };
         println!(
-            "| {} | ({:.3}, {:.3}) | ({:.3}, {:.3}) | {:?} | {} ({}) | {:.2}, {:.2} | {:.3} | {:.4} | {:.2} | {:.2} | {:.2} | {:.3} | {:?} |",
+            "| {} | ({:.3}, {:.3}) | ({:.3}, {:.3}) | {:?} | {} ({}) | {:.2}, {:.2} | {:.3} ({:.3}, {:.3}) | {:.3} | {:.4} | {:.2} | {:.2} | {:.2} | {:.3} | {:?} |",
             o.name,
             o.release_p[0],
             o.release_p[1],
@@ -247,6 +267,9 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
             o.linear_answer,
             o.first_tau_n[0],
             o.first_tau_n[1],
+            o.brake_end_s,
+            o.brake_end_p[0],
+            o.brake_end_p[1],
             rest_s,
             dist,
             o.min_margin_n,
@@ -256,7 +279,9 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
             o.final_mode
         );
         let ok = o.early.is_none()
-            && o.detected == Some((2, o.release_seq))
+            && o.detected.is_some_and(|(c, s)| {
+                c == 2 && s >= o.release_seq && s - o.release_seq <= max_delay
+            })
             && o.second.is_none()
             && o.plan == PlanKind::Linear
             && !o.fallback_alarm
@@ -270,4 +295,103 @@ fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
         }
     }
     assert!(failures.is_empty(), "failed:\n{}", failures.join("\n"));
+}
+
+/// The drive announces the release (the thesis's electromagnet is commanded): the core takes
+/// A3's break branch on the first sample after it.
+#[test]
+fn thesis_tests_a_to_d_release_the_counterweight_and_land_at_the_safe_point() {
+    check_all(true, 0);
+}
+
+/// Without the drive's announcement: the detector names a winch cable whose tension stepped
+/// down when the counterweight's pull vanished, and the core's force-balance check
+/// (`supervisor::counterweight`) re-assigns the vote to the release of A3 (within
+/// [`MAX_UNANNOUNCED_DELAY_CYCLES`]); the same recovery follows.
+#[test]
+fn without_the_announcement_the_release_is_told_from_a_winch_break() {
+    check_all(false, MAX_UNANNOUNCED_DELAY_CYCLES);
+}
+
+/// Drives `name` with the given faults (no announcement) and returns the first break the core
+/// declared, as (cable, cycles after the first fault's sample), and whether any came before it.
+fn first_declaration(
+    name: &str,
+    faults: Vec<cdpr_drive_sim::Fault>,
+    seed: u64,
+) -> Option<(usize, i64)> {
+    let sc =
+        Scenario::from_toml_path(root().join(format!("configs/scenarios/{name}.toml"))).unwrap();
+    let robot = cdpr_model::Robot::from_toml_path(&sc.robot_path).unwrap();
+    let mut sc = sc.clone();
+    let fault_s = faults.first().map(|f| f.at_s);
+    sc.faults = faults;
+    let (params, safe) = supervisor::model::params_from_robot(&robot).unwrap();
+    let planners = RecoveryPlanners::from_robot(&robot);
+    let mut sup = Supervisor::new(&robot, SupervisorConfig::default(), &safe, planners).unwrap();
+    let mut sim = DriveSim::new(&robot, &sc, seed).unwrap();
+    let mut out = CycleOutput::default();
+    let mut frame = EncoderSample::ZERO;
+    let mut cmd: Option<TensionCommand> = None;
+    let mut k = 0u64;
+    let fault_seq = fault_s.map(|t| (t * 1e3).round() as i64);
+    loop {
+        let rep = sim.step(cmd.as_ref(), &mut frame);
+        let (s, chk) = decode_sample(&frame);
+        let mut input = CycleInput::with_sample(s);
+        if let Some((_, ck)) = input.sample.as_mut() {
+            *ck = chk;
+        }
+        if k == ARM_CYCLE {
+            input.request = OperatorRequest::Arm;
+        }
+        let now = (rep.t_s * 1e9) as u64 + 200_000;
+        sup.step(&input, now, &mut out);
+        if let Some(b) = out.events.break_detected {
+            return Some((b, s.seq as i64 - fault_seq.unwrap_or(0)));
+        }
+        cmd = Some(encode_command(
+            &out.command,
+            7,
+            k + 1,
+            now,
+            params.config_hash,
+        ));
+        k += 1;
+        if rep.done {
+            return None;
+        }
+    }
+}
+
+/// The release check stays quiet in nominal flight with the counterweight hanging (the four
+/// flights, no fault, 5 s each): no break is declared. A cut of A1 or A2 mid-flight on this
+/// robot is printed, not asserted: with two measured winches for two DOF the detector has no
+/// redundancy and names few of them, and the release check takes some for a release (a known
+/// limit, BENCHMARKS.md issue 16; the thesis's tests break only A3).
+#[test]
+fn no_release_is_declared_in_nominal_flight_and_winch_cuts_are_reported() {
+    for (i, name) in [
+        "thesis_test_a",
+        "thesis_test_b",
+        "thesis_test_c",
+        "thesis_test_d",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let d = first_declaration(name, Vec::new(), 1800 + i as u64);
+        assert_eq!(d, None, "{name}: nominal flight");
+        let sc = Scenario::from_toml_path(root().join(format!("configs/scenarios/{name}.toml")))
+            .unwrap();
+        let at_s = sc.faults[0].at_s;
+        for cable in [0, 1] {
+            let cut = vec![cdpr_drive_sim::Fault {
+                at_s,
+                kind: cdpr_drive_sim::FaultKind::CutCable { cable },
+            }];
+            let d = first_declaration(name, cut, 1900 + i as u64);
+            println!("{name}: cut of winch {cable} declared as {d:?}");
+        }
+    }
 }

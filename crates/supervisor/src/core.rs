@@ -175,6 +175,8 @@ pub struct Supervisor {
     /// left out of the pose fit and the detector; their release is announced by the drive
     /// ([`Supervisor::declare_external_fault`]) and takes the break branch of that cable.
     unmeasured: CableMask,
+    /// Counterweight release vs winch cut on a detector vote (`crate::counterweight`).
+    release_observer: crate::counterweight::ReleaseObserver,
 }
 
 impl Supervisor {
@@ -269,6 +271,7 @@ impl Supervisor {
             model_valid: false,
             external_fault: None,
             unmeasured: model.counterweight_mask(),
+            release_observer: crate::counterweight::ReleaseObserver::default(),
         };
         sup.search_hold_poses();
         Ok(sup)
@@ -900,6 +903,48 @@ impl Supervisor {
                 &d,
                 &mut out.residuals,
             );
+            // counterweights still hanging: a vote for a winch cable is checked against
+            // their release by the platform's force balance (`crate::counterweight`)
+            let hanging = self.unmeasured & !self.broken;
+            if hanging != 0 && !self.motion.is_rigid() {
+                let n = self.robot.n_cables;
+                let u = self.kernel.kin.unit_vectors();
+                let mut lo = [0.0; MAX_CABLES];
+                for (k, l) in lo.iter_mut().enumerate().take(n) {
+                    *l = self.robot.cables[k].tension_min_n;
+                }
+                self.release_observer.update(
+                    &self.v,
+                    &out.residuals.tension_est_n,
+                    u,
+                    full_mask(n) & !self.broken & !self.unmeasured,
+                    &lo,
+                    self.robot.mass_kg,
+                    &Vector3::from(self.robot.gravity_in_world_m_s2),
+                    self.cfg.cycle_ns as f64 * 1e-9,
+                );
+                let mut t = [0.0; MAX_CABLES];
+                let mut l = [0.0; MAX_CABLES];
+                for k in 0..n {
+                    let c = &self.robot.cables[k];
+                    t[k] = c.tension_max_n;
+                    l[k] = (Vector3::from(c.anchor_eff_in_world_m) - self.p).norm();
+                }
+                let g = Vector3::from(self.robot.gravity_in_world_m_s2).norm();
+                let persistent = self
+                    .release_observer
+                    .persistent_release(hanging, &t, u, &l, g);
+                match found {
+                    // a winch vote the release explains better
+                    Some(i) if !in_mask(self.unmeasured, i) => {
+                        if let Some(k) = self.release_observer.released(hanging, &t, u, &l, g) {
+                            found = Some(k);
+                        }
+                    }
+                    None if self.mode == Mode::Monitor => found = persistent,
+                    _ => {}
+                }
+            }
             // an external declaration due on this sample supersedes the detector's vote
             if let Some((i, at_seq)) = self.external_fault
                 && s.seq >= at_seq

@@ -24,6 +24,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod core;
+pub(crate) mod counterweight;
 pub(crate) mod detect;
 pub mod error;
 pub mod exec;
