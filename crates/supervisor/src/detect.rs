@@ -452,38 +452,18 @@ fn reel_in_deficit_m(
     Some(predicted_m - d.lengths_m[i])
 }
 
-/// Residual 5 of rigid bodies, per cycle (allocation-free): the parity projector
-/// `P = I - S^T (S S^T)^-1 S` of the active cables' structure matrix `S` (dof x n, at the
-/// pose estimate), and with it, per active cable `j`,
-/// - the deleted length-rate residual of the stretch-corrected rates
-///   `f_j = (P (L_u_dot + c s))_j / P_jj`, m/s (`L_u_dot` the unwound rates `-r beta_dot`,
-///   `s` the nominal stretch rates `L tau_dot / EA` of `DetectInput::stretch_rate_m_s`, `c`
-///   the midpoint of the stretch-rate factor `1 / EA scale` over `[EA_SCALE_MIN,
-///   EA_SCALE_MAX]`): the reel-in of cable `j` beyond what the other cables' geometry
-///   allows, if `j` alone is faulty (the residual of the twist fitted to the others), and
-/// - its stretch band `b_j = h sum_k |P_jk| |s_k| / P_jj`, m/s, `h` the half-width of that
-///   factor: the largest part of `f_j` the EA uncertainty can make with every cable intact
-///   (`f_j` is linear in the stretch rates; each enters with `|P_jk| / P_jj`).
-///
-/// `fraction[j] = e_j^2 / (P_jj |e|^2)` (see [`RIGID_EXPLAINED_MIN`]). Returns `false` when
-/// `S S^T` is singular (the residuals are then left NaN).
-#[allow(clippy::too_many_arguments)]
-fn rigid_parity(
+/// Parity projector `P = I - S^T (S S^T)^-1 S` of the active cables' structure matrix `S`
+/// (dof x n, the kernel's estimate kinematics) into `p` (active rows and columns; the others
+/// are left as they are). `false` when `S S^T` is singular. Allocation-free (fixed-size
+/// Cholesky of at most 6 x 6).
+fn parity_projector(
     kernel: &Kernel,
     active: CableMask,
     n: usize,
     dof: usize,
-    unwound_rate_m_s: &[f64; MAX_CABLES],
-    stretch_rate_m_s: &[f64; MAX_CABLES],
-    residual_m_s: &mut [f64; MAX_CABLES],
-    band_m_s: &mut [f64; MAX_CABLES],
-    fraction: &mut [f64; MAX_CABLES],
+    p: &mut [[f64; MAX_CABLES]; MAX_CABLES],
 ) -> bool {
     use nalgebra::{SMatrix, SVector};
-    let inv_lo = 1.0 / EA_SCALE_MAX;
-    let inv_hi = 1.0 / EA_SCALE_MIN;
-    let mid = 0.5 * (inv_lo + inv_hi);
-    let half = 0.5 * (inv_hi - inv_lo);
     let mut g = SMatrix::<f64, MAX_DOF, MAX_DOF>::identity();
     for a in 0..dof {
         for b in 0..dof {
@@ -514,17 +494,92 @@ fn rigid_parity(
             x[k][a] = sol[a];
         }
     }
+    for j in (0..n).filter(|j| in_mask(active, *j)) {
+        let cj = kernel.kin.structure_column(j);
+        for k in (0..n).filter(|k| in_mask(active, *k)) {
+            p[j][k] = f64::from(u8::from(j == k)) - (0..dof).map(|a| cj[a] * x[k][a]).sum::<f64>();
+        }
+    }
+    true
+}
+
+/// Rigid bodies: the leave-one-out fit residuals (residual 3) linearized at the pose
+/// estimate, m: with `r = L - L(x)` the measured minus the estimate's lengths and `e = P r`
+/// (`P` of [`parity_projector`] over `active`), the least-squares fit without cable `k` leaves
+/// the residual sum of squares `|e|^2 - e_k^2 / P_kk` (the rank-one downdate of the
+/// fit), so its RMS over the other active cables is `sqrt((|e|^2 - e_k^2 / P_kk) / (m - 1))`.
+/// It differs from the refitted (Levenberg-Marquardt) one by the second-order term of the
+/// length function, about `dx^2 / L` for the pose offset `dx` of the fit without `k` (3e-5 m
+/// at 1 cm on 3-m cables, 0.3 mm at 3 cm; unit test: within 0.1 mm + 10 %, against the 5 mm
+/// threshold of residual 3; the full fit's 2 cm stays refitted), and costs one 8 x 8 product instead
+/// of 8 iterative fits (about half of the nominal cycle of `ipanema_2`).
+fn linearized_leave_one_out(
+    kernel: &Kernel,
+    p: &[[f64; MAX_CABLES]; MAX_CABLES],
+    active: CableMask,
+    n: usize,
+    lengths_m: &[f64; MAX_CABLES],
+    fit_rms_m: &mut [f64; MAX_CABLES],
+) {
+    *fit_rms_m = [f64::NAN; MAX_CABLES];
+    let model = kernel.kin.lengths_m();
+    let m_active = active.count_ones() as usize;
+    if m_active < 2 {
+        return;
+    }
+    let mut e = [0.0; MAX_CABLES];
+    let mut e2 = 0.0;
+    for j in (0..n).filter(|j| in_mask(active, *j)) {
+        e[j] = (0..n)
+            .filter(|k| in_mask(active, *k))
+            .map(|k| p[j][k] * (lengths_m[k] - model[k]))
+            .sum::<f64>();
+        e2 += e[j] * e[j];
+    }
+    for k in (0..n).filter(|k| in_mask(active, *k)) {
+        if p[k][k] > 1e-6 {
+            let ss = (e2 - e[k] * e[k] / p[k][k]).max(0.0);
+            fit_rms_m[k] = (ss / (m_active - 1) as f64).sqrt();
+        }
+    }
+}
+
+/// Residual 5 of rigid bodies, per cycle (allocation-free), from the parity projector `P`
+/// of [`parity_projector`]: per active cable `j`,
+/// - the deleted length-rate residual of the stretch-corrected rates
+///   `f_j = (P (L_u_dot + c s))_j / P_jj`, m/s (`L_u_dot` the unwound rates `-r beta_dot`,
+///   `s` the nominal stretch rates `L tau_dot / EA` from `DetectInput::compliance_m_per_n`, `c`
+///   the midpoint of the stretch-rate factor `1 / EA scale` over `[EA_SCALE_MIN,
+///   EA_SCALE_MAX]`): the reel-in of cable `j` beyond what the other cables' geometry
+///   allows, if `j` alone is faulty (the residual of the twist fitted to the others), and
+/// - its stretch band `b_j = h sum_k |P_jk| |s_k| / P_jj`, m/s, `h` the half-width of that
+///   factor: the largest part of `f_j` the EA uncertainty can make with every cable intact
+///   (`f_j` is linear in the stretch rates; each enters with `|P_jk| / P_jj`).
+///
+/// `fraction[j] = e_j^2 / (P_jj |e|^2)` (see [`RIGID_EXPLAINED_MIN`]).
+#[allow(clippy::too_many_arguments)]
+fn rigid_parity(
+    p: &[[f64; MAX_CABLES]; MAX_CABLES],
+    active: CableMask,
+    n: usize,
+    unwound_rate_m_s: &[f64; MAX_CABLES],
+    stretch_rate_m_s: &[f64; MAX_CABLES],
+    residual_m_s: &mut [f64; MAX_CABLES],
+    band_m_s: &mut [f64; MAX_CABLES],
+    fraction: &mut [f64; MAX_CABLES],
+) {
+    let inv_lo = 1.0 / EA_SCALE_MAX;
+    let inv_hi = 1.0 / EA_SCALE_MIN;
+    let mid = 0.5 * (inv_lo + inv_hi);
+    let half = 0.5 * (inv_hi - inv_lo);
     let mut e = [0.0; MAX_CABLES];
     let mut pjj = [0.0; MAX_CABLES];
     let mut e2 = 0.0;
     for j in (0..n).filter(|j| in_mask(active, *j)) {
-        let cj = kernel.kin.structure_column(j);
         let (mut ej, mut bj) = (0.0, 0.0);
+        pjj[j] = p[j][j];
         for k in (0..n).filter(|k| in_mask(active, *k)) {
-            let pjk = f64::from(u8::from(j == k)) - (0..dof).map(|a| cj[a] * x[k][a]).sum::<f64>();
-            if j == k {
-                pjj[j] = pjk;
-            }
+            let pjk = p[j][k];
             ej += pjk * (unwound_rate_m_s[k] + mid * stretch_rate_m_s[k]);
             bj += pjk.abs() * stretch_rate_m_s[k].abs();
         }
@@ -548,7 +603,6 @@ fn rigid_parity(
             fraction[j] = 0.0;
         }
     }
-    true
 }
 
 /// Detector state (debounce counters, previous rates).
@@ -742,7 +796,14 @@ impl Detector {
         let dof = kernel.dof();
         let redundancy = (active.count_ones() as usize).saturating_sub(dof);
         let mut loo_fit_m = [f64::NAN; MAX_CABLES];
-        if redundancy >= 2 {
+        // rigid bodies: the parity projector of the active cables at the estimate (residuals
+        // 3 linearized and 5)
+        let mut proj = [[0.0; MAX_CABLES]; MAX_CABLES];
+        let proj_ok =
+            robot.motion.is_rigid() && parity_projector(kernel, active, n, dof, &mut proj);
+        if redundancy >= 2 && proj_ok {
+            linearized_leave_one_out(kernel, &proj, active, n, d.lengths_m, &mut loo_fit_m);
+        } else if redundancy >= 2 {
             kernel.leave_one_out(d.lengths_m, active, d.pose, &mut loo_fit_m);
         }
         let mut best_loo = (usize::MAX, f64::INFINITY, 0usize);
@@ -813,7 +874,7 @@ impl Detector {
         let mut stretch_band = [0.0; MAX_CABLES];
         let mut explained = [1.0; MAX_CABLES];
         let rigid_rates = match d.compliance_m_per_n {
-            Some(cm) if robot.motion.is_rigid() => {
+            Some(cm) if proj_ok => {
                 // tension rate per cable: the mean over the last 8 samples against the mean
                 // over the last 16 (centres 8 samples apart), N/s; its encoder-rate noise is
                 // about `sqrt(2) sigma_rate I / (r 8 dt) / (4 dt)` (75 N/s at 0.01 rad/s on
@@ -827,21 +888,18 @@ impl Detector {
                     sr[i] = if rate.is_finite() { cm[i] * rate } else { 0.0 };
                 }
                 let mut r = [f64::NAN; MAX_CABLES];
-                let ok = rigid_parity(
-                    kernel,
+                rigid_parity(
+                    &proj,
                     active,
                     n,
-                    dof,
                     d.length_rate_m_s,
                     &sr,
                     &mut r,
                     &mut stretch_band,
                     &mut explained,
                 );
-                if ok {
-                    res.rate_residual_m_s[..n].copy_from_slice(&r[..n]);
-                }
-                ok
+                res.rate_residual_m_s[..n].copy_from_slice(&r[..n]);
+                true
             }
             _ => false,
         };
@@ -1155,6 +1213,74 @@ impl Detector {
 mod tests {
     use super::*;
 
+    /// The linearized leave-one-out fits of rigid bodies against the refitted ones
+    /// (Levenberg-Marquardt, `Kernel::leave_one_out`) on `ipanema_2`: lengths of a pose
+    /// plus up to 6 mm of per-cable offsets (the unwound lengths miss the elastic stretch
+    /// by about that much) and a 3 cm corruption of one cable, linearized at the 8-cable
+    /// fit: every fit RMS within 0.1 mm + 10 % of the refitted one (the fits without a
+    /// cable move the pose by up to a few cm here: second order `dx^2 / L`), and the fit without the
+    /// corrupted cable is under residual 3's 5 mm (fits without a cable whose parity direction
+    /// is collinear with the corrupted one's may be too: lengths cannot tell those apart).
+    #[test]
+    fn linearized_leave_one_out_matches_the_refitted_one() {
+        #![allow(clippy::unwrap_used)]
+        use cdpr_model::kinematics::Kinematics;
+        let robot = cdpr_model::Robot::from_toml_path(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../configs/robots/ipanema_2.toml"
+        ))
+        .unwrap();
+        let n = robot.n_cables();
+        let mut kernel = Kernel::new(&robot).unwrap();
+        let mut truth = Kinematics::new(&robot);
+        let active = full_mask(n);
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..16 {
+            let pose = [
+                0.4 * (u() - 0.5),
+                0.4 * (u() - 0.5),
+                1.5 + 0.4 * (u() - 0.5),
+                0.3 * (u() - 0.5),
+                0.3 * (u() - 0.5),
+                0.3 * (u() - 0.5),
+            ];
+            truth.update(&pose).unwrap();
+            let mut lengths = [0.0; MAX_CABLES];
+            for i in 0..n {
+                lengths[i] = truth.lengths_m()[i] + 0.006 * u();
+            }
+            let bad = trial % n;
+            lengths[bad] += 0.03;
+            // the estimate: the 8-cable fit, the kernel's kinematics at it
+            let fit = kernel.estimate_pose(&lengths, active, &pose, 20);
+            assert!(fit.ok);
+            kernel.kin.update(&fit.pose[..6]).unwrap();
+            let mut proj = [[0.0; MAX_CABLES]; MAX_CABLES];
+            assert!(parity_projector(&kernel, active, n, 6, &mut proj));
+            let mut lin = [0.0; MAX_CABLES];
+            linearized_leave_one_out(&kernel, &proj, active, n, &lengths, &mut lin);
+            let mut lm = [0.0; MAX_CABLES];
+            kernel.leave_one_out(&lengths, active, &fit.pose, &mut lm);
+            for i in 0..n {
+                assert!(
+                    (lin[i] - lm[i]).abs() < 1e-4 + 0.1 * lm[i],
+                    "trial {trial} cable {i}: linearized {} refitted {}",
+                    lin[i],
+                    lm[i]
+                );
+                if i == bad {
+                    assert!(lin[i] < 0.005, "trial {trial} cable {i}: {}", lin[i]);
+                }
+            }
+        }
+    }
+
     /// Residual 5 of rigid bodies against independent oracles on `ipanema_2` (8 cables, 6
     /// DOF) at an off-centre position (identity orientation, where the rotation-vector rate is
     /// the angular velocity): geometric length rates of a random twist by central differences
@@ -1186,6 +1312,8 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let active = full_mask(n);
+        let mut proj = [[0.0; MAX_CABLES]; MAX_CABLES];
+        assert!(parity_projector(&kernel, active, n, 6, &mut proj));
         for trial in 0..20 {
             let mut xi = [0.0; 6];
             for (k, x) in xi.iter_mut().enumerate() {
@@ -1213,9 +1341,7 @@ mod tests {
             let zero = [0.0; MAX_CABLES];
             let (mut r, mut band, mut frac) =
                 ([0.0; MAX_CABLES], [0.0; MAX_CABLES], [0.0; MAX_CABLES]);
-            assert!(rigid_parity(
-                &kernel, active, n, 6, &lu, &zero, &mut r, &mut band, &mut frac
-            ));
+            rigid_parity(&proj, active, n, &lu, &zero, &mut r, &mut band, &mut frac);
             assert!(
                 (r[j] - delta).abs() < 1e-6,
                 "trial {trial}: {} vs {delta}",
@@ -1254,9 +1380,7 @@ mod tests {
                 // the geometric length is the unwound one plus the stretch
                 lu[i] = lg[i] - s_nom[i] / scale;
             }
-            assert!(rigid_parity(
-                &kernel, active, n, 6, &lu, &s_nom, &mut r, &mut band, &mut frac
-            ));
+            rigid_parity(&proj, active, n, &lu, &s_nom, &mut r, &mut band, &mut frac);
             for i in 0..n {
                 assert!(
                     r[i].abs() <= band[i] + 1e-9,
