@@ -11,6 +11,12 @@ fuzz_target!(|data: &[u8]| {
             assert!(r.n_cables() >= r.dof() && r.n_cables() <= cdpr_model::MAX_CABLES);
             assert!(r.mass_kg().is_finite() && r.mass_kg() > 0.0);
             for c in r.cables() {
+                if c.is_counterweight() {
+                    // a counterweight: its constant tension m3 |g| in both limits, no encoder
+                    assert!(c.tension_min_n > 0.0 && c.tension_min_n == c.tension_max_n);
+                    assert!(c.tension_max_n.is_finite() && c.encoder_counts_per_rev == 0);
+                    continue;
+                }
                 assert!(c.tension_min_n >= 0.0 && c.tension_min_n < c.tension_max_n);
                 assert!(c.tension_max_n.is_finite());
                 assert!(c.drum_radius_m.is_finite() && c.drum_radius_m > 0.0);
