@@ -107,6 +107,13 @@ fn bad_counterweight_entries_are_typed_errors_with_their_field_path() {
             "cables[2].counterweight_mass_kg",
         ),
         (
+            base.replace(
+                "counterweight_mass_kg = 0.513",
+                "counterweight_mass_kg = 1e308",
+            ),
+            "cables[2].counterweight_mass_kg",
+        ),
+        (
             base.replace("kind = \"counterweight\"", "kind = \"Counterweight\""),
             "cables[2].kind",
         ),

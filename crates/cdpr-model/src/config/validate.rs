@@ -125,6 +125,12 @@ fn cable(
                 });
             }
             let t = mass_kg * gravity_m_s2;
+            if !(t.is_finite() && t > 0.0) {
+                return Err(ConfigError::OutOfRange {
+                    path: p("counterweight_mass_kg"),
+                    rule: "the tension m3 |g| must be finite and > 0",
+                });
+            }
             return Ok(Cable {
                 kind: CableKind::Counterweight { mass_kg },
                 name,
