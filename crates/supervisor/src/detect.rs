@@ -954,6 +954,11 @@ impl Detector {
                 let w = &self.windows[i];
                 let mut admits_slack = false;
                 let mut loaded = false;
+                // some window's level is below twice the threshold by more than
+                // WINDOW_SIGMA_FACTOR of its deviations: slack in nominal flight, not only
+                // a level read low by the winch-model bias (stadium_camera, tension_min 0:
+                // an intact taut cable's level can read -50 N with deviations of 20 N)
+                let mut slack_level = false;
                 let mut score = 0.0_f64;
                 for k in 0..WINDOWS.len() {
                     let lo = win_est[i][k] + win_band[i][k].0;
@@ -962,6 +967,7 @@ impl Detector {
                     }
                     admits_slack |= lo < thr;
                     loaded |= w.mean_n[k] > 2.0 * thr;
+                    slack_level |= w.mean_n[k] + WINDOW_SIGMA_FACTOR * w.dev_n[k] < 2.0 * thr;
                     score = score.max((w.mean_n[k] - win_est[i][k]) / w.dev_n[k].max(1e-9));
                 }
                 // a lightly loaded cable (level under twice its threshold: a healthy one
@@ -969,7 +975,7 @@ impl Detector {
                 // only when its estimate stepped down ([`GEO_UNLOADED_DROP_SCORE`] deviations:
                 // prototype_2dof_200n's cable 0, cut near its 1 N bound, on the nominal plant)
                 let reels_in = geo_dev[i] < 0.0;
-                if point_mass && !loaded && !reels_in {
+                if point_mass && !loaded && slack_level && !reels_in {
                     // Point masses: a cable that was slack in nominal flight (level under
                     // twice its threshold) and does not reel in: a slack intact cable, whose
                     // unwound length is not its geometric length, makes the rates
