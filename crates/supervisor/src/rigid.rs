@@ -436,6 +436,22 @@ fn pattern_search(
 /// random 6-DOF designs; the cable-drum transient after a cut lasts 20-50 ms).
 pub(crate) const STRETCH_FILTER_TIME_S: f64 = 0.003;
 
+/// Time constant of the second low-pass stage, on the rate of the filtered tensions of
+/// [`StretchEstimate`], s (the rate was the filter state's one-period difference quotient).
+/// On a plant whose samples come one period late (the campaign's one-sample sensor delay:
+/// angles and rates of the cycle before, the motor torque of the last step) or whose winch
+/// inertia is larger than the file's (x[1, 6]), the one-sample winch-model tension
+/// `(T - I beta_dd) / r` follows each step of the commanded motor torque by up to `dT / r`
+/// (hundreds of N for a step between the tension bounds), and its one-period rate through
+/// the stretch-rate correction `L tau_dot / EA` put metres per second into the length rates
+/// the twist is fitted to: the brake-and-hold command fed back into its own twist estimate
+/// within one cycle, chattered between the tension bounds every cycle and diverged
+/// (`tests/rigid_mismatch_recovery.rs`, oracle cuts of `ipanema_2` with the sensor delay only:
+/// 12 of 12 in `SafeStop` with tensions of kN, none with this stage; 10 ms on the tensions
+/// as well removed it too but put the nominal lockstep grid's pose estimate 14 mm / 77 mrad
+/// off after a cut, against 6 mm / 32 mrad with this stage alone).
+pub(crate) const STRETCH_RATE_FILTER_TIME_S: f64 = 0.01;
+
 /// Dead band of the tension rate in the stretch-rate correction of [`StretchEstimate`], N/s:
 /// rates below it are taken as zero and larger ones are reduced by it (soft threshold). The
 /// rate of a tension estimated from one sample's drum acceleration is noisy (about 0.35 N
@@ -458,7 +474,8 @@ pub(crate) struct StretchEstimate {
     /// Filtered drum-side cable force per cable, N (`Winch::mean_tension_n` over each sample
     /// interval: the motor torque is known, the drum acceleration from the rate change).
     pub(crate) tension_n: [f64; MAX_CABLES],
-    /// Its rate of change, N/s (from the filter's state).
+    /// Its rate of change, N/s (the filtered state's difference quotient, low-passed again with
+    /// [`STRETCH_RATE_FILTER_TIME_S`]).
     pub(crate) tension_rate_n_s: [f64; MAX_CABLES],
     /// `false` until the first interval is seen.
     pub(crate) valid: bool,
@@ -492,6 +509,7 @@ impl StretchEstimate {
             return;
         }
         let alpha = (dt_s / STRETCH_FILTER_TIME_S.max(dt_s)).min(1.0);
+        let alpha_rate = (dt_s / STRETCH_RATE_FILTER_TIME_S.max(dt_s)).min(1.0);
         for i in 0..n.min(MAX_CABLES) {
             let w = &winches[i];
             let f = w
@@ -507,7 +525,8 @@ impl StretchEstimate {
             }
             if self.valid {
                 let next = self.tension_n[i] + alpha * (f - self.tension_n[i]);
-                self.tension_rate_n_s[i] = (next - self.tension_n[i]) / dt_s;
+                let raw = (next - self.tension_n[i]) / dt_s;
+                self.tension_rate_n_s[i] += alpha_rate * (raw - self.tension_rate_n_s[i]);
                 self.tension_n[i] = next;
             } else {
                 self.tension_n[i] = f;
