@@ -2,8 +2,9 @@
 //! (nominal, break cycle with ellipse planning, with the linear strategy (planar square: the
 //! per-cycle `recovery-linear` step and the readiness LPs; prototype, cut at 1.1 s: the
 //! break-cycle admission by prediction, braking and the landing law to the safe point; the
-//! point-mass fallback: prototype, cut at 1.8 s, the linear flow refused by its prediction),
-//! recovery, hold, invalid samples).
+//! point-mass fallback: prototype, cut at 1.8 s, the linear flow refused by its prediction;
+//! the prototype as built, `thesis_test_a`: the counterweight's release found by the force
+//! balance, then the linear flow), recovery, hold, invalid samples).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cdpr_drive_sim::{DriveSim, Publish, Scenario};
@@ -27,6 +28,7 @@ fn step_allocates_nothing_on_any_branch() {
         "planar_square_linear",
         "prototype_2dof_break",
         "prototype_2dof_late_break",
+        "thesis_test_a",
         "fault_nan_sample",
     ] {
         let p = format!(
