@@ -928,7 +928,6 @@ impl Detector {
         // point masses: the best candidate was loaded, and a slack intact cable competes
         // for the explanation (see below)
         let mut best_loaded = false;
-        let mut blocked = false;
         let point_mass = !robot.motion.is_rigid();
         // Rigid bodies: the stretch rates of their elastic cables under fast tension changes
         // (L / EA dT/dt, a few cm/s on ipanema_8) make the unwound-length rates inconsistent
@@ -985,10 +984,13 @@ impl Detector {
                     // load redistribution looks like a candidate (the default-config false
                     // break of prototype_2dof cable 2 at seq 5203 in
                     // tests/lockstep_false_alarm.rs: cable 0 re-tensioned from 0 N, cable 2
-                    // unloaded from 2.0 to 1.1 N). The geometry cannot tell them apart: no
-                    // cable is named (undecided).
+                    // unloaded from 2.0 to 1.1 N). The geometry cannot tell them apart: the
+                    // slack cable counts as a candidate with a drop score of 0 (it did not
+                    // drop), so the other is named only by the rank rule (a drop of
+                    // GEO_RANK_MIN_SCORE deviations, a cut's step), else undecided. (Blocking
+                    // outright left prototype_2dof_200n cuts, with cable 0 on its 1 N bound at
+                    // home, undecided or named late: 38 against 41 of 52 right, seed 14.)
                     n_candidates += 1;
-                    blocked = true;
                 } else if admits_slack
                     && reels_in
                     && (loaded || point_mass || score > GEO_UNLOADED_DROP_SCORE)
@@ -1028,7 +1030,6 @@ impl Detector {
                 Some(best.0)
             }
             2.. if persistent
-                && !blocked
                 && best.1 > GEO_RANK_MIN_SCORE
                 && best.1 > GEO_RANK_RATIO * second =>
             {
