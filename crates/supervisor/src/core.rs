@@ -175,6 +175,8 @@ pub struct Supervisor {
     /// left out of the pose fit and the detector; their release is announced by the drive
     /// ([`Supervisor::declare_external_fault`]) and takes the break branch of that cable.
     unmeasured: CableMask,
+    /// Actuator faults that are not cuts (`crate::actuator`).
+    actuator: crate::actuator::ActuatorMonitor,
     /// Counterweight release vs winch cut on a detector vote (`crate::counterweight`).
     release_observer: crate::counterweight::ReleaseObserver,
 }
@@ -223,6 +225,8 @@ impl Supervisor {
             *dst = Vector3::from(*src);
         }
         let degraded = Bounds::from_robot(&robot, cfg.degraded_margin);
+        let actuator =
+            crate::actuator::ActuatorMonitor::new(&robot, model.motion(), &kernel.winches);
         let mut sup = Self {
             bounds: Bounds::from_robot(&robot, 0.0),
             degraded,
@@ -271,6 +275,7 @@ impl Supervisor {
             model_valid: false,
             external_fault: None,
             unmeasured: model.counterweight_mask(),
+            actuator,
             release_observer: crate::counterweight::ReleaseObserver::default(),
         };
         sup.search_hold_poses();
@@ -424,6 +429,7 @@ impl Supervisor {
                 if !self.hold_latched && self.has_estimate && self.cycles_since_valid == 0 =>
             {
                 self.detector.reset_history();
+                self.actuator.reset();
                 self.set_mode(Mode::Monitor, ev);
             }
             (OperatorRequest::Disarm, Mode::Monitor) => self.set_mode(Mode::Disarmed, ev),
@@ -442,6 +448,7 @@ impl Supervisor {
                 // an explicit arm after a latched hold clears the latch only when no cable is broken
                 self.hold_latched = false;
                 self.detector.reset_history();
+                self.actuator.reset();
                 self.set_mode(Mode::Monitor, ev);
             }
             _ => {}
@@ -981,6 +988,15 @@ impl Supervisor {
             out.residuals.n_cables = self.robot.n_cables;
         }
 
+        // actuator faults that are not cuts: Monitor only, never on a break cycle
+        if let (Some(s), true, Mode::Monitor, None) =
+            (&accepted, self.has_estimate, self.mode, ev.break_detected)
+        {
+            let period_s = self.cfg.cycle_ns as f64 * 1e-9;
+            self.actuator
+                .step(&self.kernel, &self.robot, s, &self.twist, period_s);
+        }
+
         // rest detection ends the recovery
         if let Mode::Recovery(i) = self.mode {
             self.detect_rest(i, now_ns, accepted.is_some(), &mut ev);
@@ -1028,7 +1044,9 @@ impl Supervisor {
         out.status.alarm = self.plan.kind == PlanKind::Fallback
             || self.mode == Mode::SafeStop
             || (self.mode == Mode::Monitor && out.status.readiness.warn_unrecoverable)
-            || (self.mode == Mode::Monitor && self.detector.undecided());
+            || (self.mode == Mode::Monitor && self.detector.undecided())
+            || (self.mode == Mode::Monitor && self.actuator.alarm());
+        out.status.actuator_fault = self.actuator.fault();
         out.status.samples_stale = stale;
         out.estimate.fresh = accepted.is_some();
         out.estimate.position_m = self.p.into();

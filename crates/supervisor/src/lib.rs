@@ -23,6 +23,7 @@
 // chains over 3-4 zipped arrays would obscure the equations.
 #![allow(clippy::needless_range_loop)]
 
+pub mod actuator;
 pub mod core;
 pub(crate) mod counterweight;
 pub(crate) mod detect;
@@ -40,6 +41,7 @@ pub mod recovery;
 pub(crate) mod rigid;
 pub mod validate;
 
+pub use crate::actuator::{ActuatorFault, ActuatorFaultClass};
 pub use crate::core::{StepStatus, Supervisor};
 pub use error::SupervisorError;
 pub use frame::{CycleInput, FrameCheck, OperatorRequest, Sample};

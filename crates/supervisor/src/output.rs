@@ -192,6 +192,9 @@ pub struct Status {
     /// The stale-sample watchdog has expired: no valid sample for more than
     /// `stale_cycles` periods (the wire's `ALARM_STALE_SAMPLES`).
     pub samples_stale: bool,
+    /// Declared actuator fault that is not a cut (loss of effectiveness or torque bias,
+    /// `crate::actuator`): the guard stays in `Monitor` with the alarm raised.
+    pub actuator_fault: Option<crate::actuator::ActuatorFault>,
 }
 
 /// Platform state estimate.

@@ -24,9 +24,13 @@
 //! alarms per armed hour (declarations before the fault; the exposure is the armed time before
 //! the fault or the first declaration); the smallest tension margin; time to rest.
 //!
-//! The guard declares one fault class only (a broken cable): a declaration naming the faulted
-//! cable of an effectiveness or bias fault counts as "right cable", its class is a cut. The
-//! oracle declares every fault class as a broken cable too.
+//! The guard declares a broken cable (the break detector) or an actuator fault that is not a
+//! cut (`supervisor::actuator`: loss of effectiveness or torque bias, the drive keeps
+//! control). "Right cable" counts the first declaration after the fault naming the faulted
+//! cable, whoever made it; "right cable and class" also needs its class: a cut declared by the
+//! break detector, an effectiveness or bias fault named by the actuator monitor, which then
+//! decides that class (its delay is to the class decision). The oracle declares every fault
+//! class as a broken cable.
 
 pub mod run;
 pub mod stats;
@@ -204,6 +208,10 @@ pub struct ClassSummary {
     pub wrong_cable: Rate,
     /// Declaration delay of the right-cable runs, ms: p50, p99, max.
     pub delay_ms: [Option<f64>; 3],
+    /// Declared with the right cable and class (guard and oracle; fault runs).
+    pub right_class: Rate,
+    /// Delay to the class of the right-class runs, ms: p50, p99, max.
+    pub class_delay_ms: [Option<f64>; 3],
     /// Smallest tension margin over the runs, N, and the median of the per-run minima.
     pub min_margin_n: [Option<f64>; 2],
     /// Time to rest, s: p50, max.
@@ -312,6 +320,11 @@ fn summarize(results: &[RunResult], class: FaultClass, method: Method) -> ClassS
     let count = |f: &dyn Fn(&run::Outcome) -> bool| rs.iter().filter(|o| f(o)).count() as u64;
     let fault = class != FaultClass::None;
     let delays: Vec<f64> = rs.iter().filter_map(|o| o.delay_ms).collect();
+    let class_delays: Vec<f64> = rs
+        .iter()
+        .filter(|o| o.right_class)
+        .filter_map(|o| o.class_delay_ms)
+        .collect();
     let margins: Vec<f64> = rs
         .iter()
         .map(|o| o.min_margin_n)
@@ -342,6 +355,15 @@ fn summarize(results: &[RunResult], class: FaultClass, method: Method) -> ClassS
             percentile(&delays, 0.5),
             percentile(&delays, 0.99),
             percentile(&delays, 1.0),
+        ],
+        right_class: Rate::new(
+            count(&|o| o.right_class),
+            if guard && fault { n } else { 0 },
+        ),
+        class_delay_ms: [
+            percentile(&class_delays, 0.5),
+            percentile(&class_delays, 0.99),
+            percentile(&class_delays, 1.0),
         ],
         min_margin_n: [
             margins.iter().copied().reduce(f64::min),
@@ -616,12 +638,12 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 pub fn table(rep: &Report) -> String {
     let mut s = String::new();
     s.push_str(
-        "| fault | method | runs | platform lost (95 % CI) | lost: box / slack / over / moving | < 1 mN > 20 ms | right cable named (95 % CI) | wrong cable | delay p50 / p99 / max, ms | min margin (all / p50), N | time to rest p50 / max, s |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| fault | method | runs | platform lost (95 % CI) | lost: box / slack / over / moving | < 1 mN > 20 ms | right cable named (95 % CI) | wrong cable | delay p50 / p99 / max, ms | right cable and class (95 % CI) | class delay p50 / p99 / max, ms | min margin (all / p50), N | time to rest p50 / max, s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in &rep.summary {
         let lc = c.lost_causes;
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} / {} / {} / {} | {} | {} | {} | {} / {} / {} | {} / {} | {} / {} |\n",
+            "| {} | {} | {} | {} | {} / {} / {} / {} | {} | {} | {} | {} / {} / {} | {} | {} / {} / {} | {} / {} | {} / {} |\n",
             c.class.name(),
             c.method,
             c.runs,
@@ -636,6 +658,10 @@ pub fn table(rep: &Report) -> String {
             opt(c.delay_ms[0], 0),
             opt(c.delay_ms[1], 0),
             opt(c.delay_ms[2], 0),
+            c.right_class.cell(),
+            opt(c.class_delay_ms[0], 0),
+            opt(c.class_delay_ms[1], 0),
+            opt(c.class_delay_ms[2], 0),
             opt(c.min_margin_n[0], 2),
             opt(c.min_margin_n[1], 2),
             opt(c.time_to_rest_s[0], 2),

@@ -376,6 +376,20 @@ pub struct Outcome {
     pub alarm: bool,
     /// Sequence number of the first sample after the fault.
     pub onset_seq: Option<u64>,
+    /// Who made the first declaration: `"break"` (the break detector) or `"actuator"` (the
+    /// actuator-fault monitor, `supervisor::actuator`).
+    pub declared_by: Option<&'static str>,
+    /// First actuator fault named by the guard: `(cable, seq)`.
+    pub actuator_named: Option<(usize, u64)>,
+    /// Its class once decided: `(class, seq, estimated factor, estimated bias N m)`.
+    pub actuator_class: Option<(&'static str, u64, f64, f64)>,
+    /// The first declaration after the onset names the faulted cable with the fault's class
+    /// (cut: declared by the break detector; effectiveness / bias: named by the actuator
+    /// monitor, which later decides that class).
+    pub right_class: bool,
+    /// Delay to the class (cut: the declaration; effectiveness / bias: the class decision),
+    /// ms, counted as `delay_ms`.
+    pub class_delay_ms: Option<f64>,
 }
 
 /// One run: its draws and every method's outcome.
@@ -883,8 +897,24 @@ pub fn fly(
                 armed_at_s = Some(rep.t_s);
             }
             mon.out.alarm |= out.status.alarm;
+            let mut first: Option<(usize, &'static str)> = None;
             if let (Some(i), None) = (out.events.break_detected, mon.out.declared) {
+                first = Some((i, "break"));
+            }
+            if let Some(f) = out.status.actuator_fault {
+                if mon.out.actuator_named.is_none() {
+                    mon.out.actuator_named = Some((f.cable, s.seq));
+                    if mon.out.declared.is_none() && first.is_none() {
+                        first = Some((f.cable, "actuator"));
+                    }
+                }
+                if let (Some(c), None) = (f.classified_seq, mon.out.actuator_class) {
+                    mon.out.actuator_class = Some((f.class.name(), c, f.factor, f.bias_nm));
+                }
+            }
+            if let Some((i, by)) = first {
                 mon.out.declared = Some((i, s.seq, rep.t_s));
+                mon.out.declared_by = Some(by);
                 match onset_seq {
                     Some(o) if s.seq >= o => {
                         if Some(i) == d.cable {
@@ -921,6 +951,25 @@ pub fn fly(
         .at_s
         .unwrap_or_else(|| d.waypoints.last().map_or(0.0, |w| w.0));
     mon.out.onset_seq = onset_seq;
+    if mon.out.right_cable {
+        match d.class {
+            FaultClass::Cut => {
+                mon.out.right_class = mon.out.declared_by == Some("break");
+                mon.out.class_delay_ms = mon.out.delay_ms;
+            }
+            FaultClass::Effectiveness | FaultClass::Bias => {
+                if let (Some("actuator"), Some((c, seq, _, _)), Some(o)) =
+                    (mon.out.declared_by, mon.out.actuator_class, onset_seq)
+                {
+                    mon.out.right_class = c == d.class.name();
+                    if mon.out.right_class {
+                        mon.out.class_delay_ms = Some((seq + 1 - o) as f64 * period * 1e3);
+                    }
+                }
+            }
+            FaultClass::None => {}
+        }
+    }
     Ok(mon.finish(end_s, from, period))
 }
 

@@ -19,9 +19,10 @@ use supervisor::output::{
 };
 use supervisor::params::MAX_CABLES;
 use supervisor::validate::Rejection;
+use supervisor::{ActuatorFault, ActuatorFaultClass};
 
 /// Version of this encoding, the first two bytes of every encoded record.
-pub const ENCODING_VERSION: u16 = 3;
+pub const ENCODING_VERSION: u16 = 4;
 
 const SAMPLE_BYTES: usize = 5 * 8 + 4 * 8 * MAX_CABLES;
 const INPUT_BYTES: usize = 1 + SAMPLE_BYTES + 1 + 1 + 1;
@@ -29,7 +30,10 @@ const MODE_BYTES: usize = 1 + 8;
 const OPT_USIZE_BYTES: usize = 1 + 8;
 const COMMAND_BYTES: usize = 1 + 8 + 8 + 2 * 8 * MAX_CABLES;
 const READINESS_BYTES: usize = 8 + MAX_CABLES + 2 * 8 * MAX_CABLES + 1;
-const STATUS_BYTES: usize = MODE_BYTES + OPT_USIZE_BYTES + 1 + READINESS_BYTES + 1 + 1;
+/// Present flag, cable, class, factor, bias, declared seq, classified seq (optional).
+const ACTUATOR_FAULT_BYTES: usize = 1 + 8 + 1 + 8 + 8 + 8 + 1 + 8;
+const STATUS_BYTES: usize =
+    MODE_BYTES + OPT_USIZE_BYTES + 1 + READINESS_BYTES + 1 + 1 + ACTUATOR_FAULT_BYTES;
 const ESTIMATE_BYTES: usize = 1 + 4 * 3 * 8 + 8;
 const RESIDUALS_BYTES: usize = 8 + 3 * 8 * MAX_CABLES + 4 * MAX_CABLES;
 const REJECTION_BYTES: usize = 1 + 1 + 8;
@@ -256,6 +260,7 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
         readiness,
         alarm,
         samples_stale,
+        actuator_fault,
     } = status;
     w.mode(*mode);
     w.opt_us(*detected_cable);
@@ -276,6 +281,19 @@ fn encode_output(w: &mut Out<'_>, o: &CycleOutput) {
     w.b(*warn_unrecoverable);
     w.b(*alarm);
     w.b(*samples_stale);
+    let af = actuator_fault.unwrap_or_default();
+    w.b(actuator_fault.is_some());
+    w.us(af.cable);
+    w.u8(match af.class {
+        ActuatorFaultClass::Undecided => 0,
+        ActuatorFaultClass::Effectiveness => 1,
+        ActuatorFaultClass::Bias => 2,
+    });
+    w.f(af.factor);
+    w.f(af.bias_nm);
+    w.u64(af.declared_seq);
+    w.b(af.classified_seq.is_some());
+    w.u64(af.classified_seq.unwrap_or(0));
     let Estimate {
         fresh,
         position_m,
@@ -578,6 +596,28 @@ fn decode_output(r: &mut In<'_>) -> R<CycleOutput> {
         readiness,
         alarm: r.b("status.alarm")?,
         samples_stale: r.b("status.samples_stale")?,
+        actuator_fault: {
+            let some = r.b("status.actuator_fault")?;
+            let cable = r.us();
+            let class = match r.code("status.actuator_fault.class", 2)? {
+                0 => ActuatorFaultClass::Undecided,
+                1 => ActuatorFaultClass::Effectiveness,
+                _ => ActuatorFaultClass::Bias,
+            };
+            let factor = r.f();
+            let bias_nm = r.f();
+            let declared_seq = r.u64();
+            let classified = r.b("status.actuator_fault.classified_seq")?;
+            let c = r.u64();
+            some.then_some(ActuatorFault {
+                cable,
+                class,
+                factor,
+                bias_nm,
+                declared_seq,
+                classified_seq: classified.then_some(c),
+            })
+        },
     };
     let estimate = Estimate {
         fresh: r.b("estimate.fresh")?,
