@@ -15,9 +15,10 @@
 //! Asserted (16 draws): every command after the cut keeps the healthy tensions inside the
 //! robot file's bounds; every run ends in `Hold` at rest (true speed and angular rate below
 //! the core's rest thresholds).
-//! Before the stretch-rate filter (`STRETCH_RATE_FILTER_TIME_S` in `supervisor::rigid`) 9
-//! of the first 12 draws ended in `SafeStop` with the plant pulling kN (the command
-//! chattered between the bounds and diverged). Not asserted, printed: the campaign's
+//! Before the stretch-rate filter (`STRETCH_RATE_FILTER_TIME_S` in `supervisor::rigid`)
+//! none of the first 12 draws passed: 7 ended in `SafeStop` with the plant pulling kN (the
+//! command chattered between the bounds and diverged), 5 still in `Recovery` (4 of them
+//! moving). Not asserted, printed: the campaign's
 //! endpoints (box, slack and over-limit > 20 ms), still lost in most draws (see
 //! BENCHMARKS.md, issue 14, "Rigid recovery on mismatched plants").
 //!
