@@ -545,7 +545,7 @@ impl LinearBranch {
     /// does not see exactly is the WEC between the two points it interpolates. Measured
     /// against the reference over 4600 random failure states (the supervisor crate's
     /// `tests/admit_agreement.rs`): the same decision in all but 3, at the landing speed
-    /// limit; 3.6-6.5x fewer planner steps.
+    /// limit; 4.2-6.5x fewer planner steps.
     pub fn admit(
         &mut self,
         p_f: &Vector3<f64>,
