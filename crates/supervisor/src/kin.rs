@@ -181,7 +181,10 @@ impl Kernel {
         } else {
             LmOptions::default().initial_lambda
         };
-        if opts.max_iterations != max_iterations || opts.initial_lambda != lambda {
+        // both values are set only here, from these constants: exact comparison is the intent
+        if opts.max_iterations != max_iterations
+            || opts.initial_lambda.to_bits() != lambda.to_bits()
+        {
             opts.max_iterations = max_iterations;
             opts.initial_lambda = lambda;
             self.lm.set_options(opts);
