@@ -200,10 +200,7 @@ mod tests {
             Vector3::new(0.865, 1.13, 0.0),
             Vector3::new(0.035, 0.87, 0.0),
         ];
-        let u: Vec<Vector3<f64>> = anchors
-            .iter()
-            .map(|a| (a - p) / (a - p).norm())
-            .collect();
+        let u: Vec<Vector3<f64>> = anchors.iter().map(|a| (a - p) / (a - p).norm()).collect();
         let t3 = 0.513 * 9.81;
         // static tensions of the winches with the counterweight: Cramer by hand
         let b = -g * m - u[2] * t3;
