@@ -126,6 +126,24 @@ fn record(rng: &mut ChaCha8Rng) -> CycleRecord {
     o.status.readiness.warn_unrecoverable = rng.random();
     o.status.alarm = rng.random();
     o.status.samples_stale = rng.random();
+    o.status.actuator_fault = if rng.random_bool(0.5) {
+        let classes = [
+            supervisor::ActuatorFaultClass::Undecided,
+            supervisor::ActuatorFaultClass::Effectiveness,
+            supervisor::ActuatorFaultClass::Bias,
+        ];
+        let classified = rng.random_bool(0.5);
+        Some(supervisor::ActuatorFault {
+            cable: rng.random_range(0..MAX_CABLES),
+            class: classes[rng.random_range(0..3)],
+            factor: rng.random(),
+            bias_nm: rng.random::<f64>() - 0.5,
+            declared_seq: rng.random(),
+            classified_seq: classified.then_some(rng.random()),
+        })
+    } else {
+        None
+    };
     o.estimate.fresh = rng.random();
     o.estimate.position_m = fs(rng);
     o.estimate.velocity_m_s = fs(rng);
@@ -224,6 +242,9 @@ fn same_bits(a: &CycleRecord, b: &CycleRecord) -> bool {
         put(&o.command.torque_nm);
         put(&o.status.readiness.hold_margin);
         put(&o.status.readiness.vf_max_m_s);
+        if let Some(a) = &o.status.actuator_fault {
+            put(&[a.factor, a.bias_nm]);
+        }
         put(&o.estimate.position_m);
         put(&o.estimate.velocity_m_s);
         put(&o.estimate.orientation_rad);
@@ -249,6 +270,10 @@ fn same_bits(a: &CycleRecord, b: &CycleRecord) -> bool {
         o.command.torque_nm = [0.0; MAX_CABLES];
         o.status.readiness.hold_margin = [0.0; MAX_CABLES];
         o.status.readiness.vf_max_m_s = [0.0; MAX_CABLES];
+        if let Some(a) = &mut o.status.actuator_fault {
+            a.factor = 0.0;
+            a.bias_nm = 0.0;
+        }
         o.estimate.position_m = [0.0; 3];
         o.estimate.velocity_m_s = [0.0; 3];
         o.estimate.orientation_rad = [0.0; 3];
@@ -297,14 +322,16 @@ fn encoded_size_is_the_field_sum() {
     let sample = 5 * 8 + 4 * 8 * m;
     let input = 1 + sample + 3;
     let command = 1 + 8 + 8 + 2 * 8 * m;
-    let status = 9 + 9 + 1 + (8 + m + 2 * 8 * m + 1) + 1 + 1;
+    // (+ the actuator fault: present flag, cable, class tag, factor, bias, declared seq,
+    // classified-seq flag and value)
+    let status = 9 + 9 + 1 + (8 + m + 2 * 8 * m + 1) + 1 + 1 + (1 + 8 + 1 + 8 + 8 + 8 + 1 + 8);
     let estimate = 1 + 4 * 3 * 8 + 8;
     let residuals = 8 + 3 * 8 * m + 4 * m;
     let events = 1 + 9 + 9 + 1 + 10 + 4;
     let counters = 11 * 8;
     let total = 2 + 8 + input + command + status + estimate + residuals + events + counters + 24;
     assert_eq!(CYCLE_RECORD_BYTES, total);
-    assert_eq!(total, 1476);
+    assert_eq!(total, 1519);
 }
 
 #[test]
