@@ -175,9 +175,9 @@ fn run(index: u32, robot_toml: &str, robot: &cdpr_model::Robot, trace: bool) -> 
             }
             if trace
                 && (if st.t_s - cut_s < 0.1 {
-                    k % 2 == 0
+                    k.is_multiple_of(2)
                 } else {
-                    k % 50 == 0
+                    k.is_multiple_of(50)
                 })
             {
                 let tt: Vec<String> = (0..n).map(|i| format!("{:.0}", st.tension_n[i])).collect();
