@@ -152,6 +152,33 @@ impl Robot {
         self.inner.cables().iter().map(|c| c.name.clone()).collect()
     }
 
+    /// What holds each cable's far end, in config order: `"winch"` or `"counterweight"` (a
+    /// constant-tension hanging mass: no winch, no encoder; its entry of a tension command is
+    /// ignored by `simulate`).
+    #[getter]
+    fn cable_kinds(&self) -> Vec<&'static str> {
+        self.inner
+            .cables()
+            .iter()
+            .map(|c| c.kind.as_str())
+            .collect()
+    }
+
+    /// The hanging mass of each counterweight cable, kg, keyed by cable index (winch cables
+    /// are absent).
+    #[getter]
+    fn counterweight_masses_kg(&self) -> std::collections::BTreeMap<usize, f64> {
+        self.inner
+            .cables()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| match c.kind {
+                cdpr_model::CableKind::Counterweight { mass_kg } => Some((i, mass_kg)),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// Collision box (min corner, max corner) in world, m, each shape (3,).
     #[getter]
     fn collision_box<'py>(
@@ -312,7 +339,9 @@ impl Robot {
     /// step `dt`) from `pose`, `twist` for `duration` s. Once per `control_period` the
     /// commanded tensions (N, shape (m,)) come from `controller(t, pose, twist)` if given, else
     /// the constant `tensions`, else the initial (static-equilibrium) tensions; they are turned
-    /// into motor torques by the winch model. `cut_cables` are cut at t = 0. Returns a dict of
+    /// into motor torques by the winch model; a counterweight cable's entry is replaced by its
+    /// constant tension m3 |g| (it has no winch). `cut_cables` are cut at t = 0 (a counterweight
+    /// cut is its release). Returns a dict of
     /// arrays, one row per control cycle: t (k,), pose (k, dof), twist (k, dof), tension (true
     /// tensions, (k, m)), commanded ((k, m)).
     #[pyo3(signature = (pose, twist, duration, controller = None, tensions = None, dt = 1e-4, control_period = 1e-3, cut_cables = None, initial_tensions = None))]

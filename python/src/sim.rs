@@ -132,6 +132,12 @@ pub(crate) fn closed_loop(
     let mut xdd = vec![0.0; n];
     let mut torque = vec![0.0; m];
     let mut tr = Trace::default();
+    let g_norm = robot.gravity_in_world_m_s2().norm();
+    let cw_tension_n: Vec<Option<f64>> = robot
+        .cables()
+        .iter()
+        .map(|c| c.counterweight_tension_n(g_norm))
+        .collect();
     for k in 0..=cycles {
         let t = sim.time_s();
         sim.pose(&mut x).map_err(|e| model_err(&e))?;
@@ -153,6 +159,9 @@ pub(crate) fn closed_loop(
         for (c, v) in tau.iter_mut().enumerate() {
             if sim.is_broken(c) || !v.is_finite() {
                 *v = 0.0;
+            } else if let Some(weight_n) = cw_tension_n[c] {
+                // a counterweight cannot be commanded: its known constant tension
+                *v = weight_n;
             }
         }
         tr.commanded.extend_from_slice(&tau);

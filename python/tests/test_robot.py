@@ -27,10 +27,17 @@ def test_accessors_match_toml(name: str) -> None:
     a = np.array([list(c["anchor_in_world_m"]) + [0.0] * (3 - len(c["anchor_in_world_m"])) for c in cables])
     assert r.anchors_in_world.shape == (len(cables), 3)
     np.testing.assert_array_equal(r.anchors_in_world, a)
-    np.testing.assert_array_equal(r.tension_min, [c["tension_min_n"] for c in cables])
-    np.testing.assert_array_equal(r.tension_max, [c["tension_max_n"] for c in cables])
     g = list(raw["platform"]["gravity_in_world_m_s2"])
     np.testing.assert_array_equal(r.gravity, g + [0.0] * (3 - len(g)))
+    # a counterweight cable's two limits are its constant tension m3 |g|
+    g_norm = float(np.linalg.norm(g))
+    kinds = [c.get("kind", "winch") for c in cables]
+    assert r.cable_kinds == kinds
+    lo = [c["counterweight_mass_kg"] * g_norm if k == "counterweight" else c["tension_min_n"] for c, k in zip(cables, kinds)]
+    hi = [c["counterweight_mass_kg"] * g_norm if k == "counterweight" else c["tension_max_n"] for c, k in zip(cables, kinds)]
+    np.testing.assert_allclose(r.tension_min, lo, rtol=1e-15)
+    np.testing.assert_allclose(r.tension_max, hi, rtol=1e-15)
+    assert r.counterweight_masses_kg == {i: c["counterweight_mass_kg"] for i, (c, k) in enumerate(zip(cables, kinds)) if k == "counterweight"}
 
 
 def random_pose(r: cg.Robot, rng: np.random.Generator) -> np.ndarray:
@@ -114,6 +121,39 @@ def test_simulate_hold_and_free_fall() -> None:
     expected = x0 + np.outer(t, [1.0, 0.0, 0.0]) + 0.5 * np.outer(t**2, r.gravity)
     np.testing.assert_allclose(fall["pose"], expected, atol=1e-9)
     assert np.all(fall["tension"] == 0.0)
+
+
+def test_simulate_counterweight_hold_and_release() -> None:
+    """The thesis prototype as built: A3 a hanging mass m3 (constant tension m3 |g| at rest,
+    its command entry ignored). Held at home by the static tensions; cutting A3 (the release)
+    leaves the two winches' constant commands pulling against the weight alone, so the
+    platform starts with the acceleration (S_w tau_w + m g) / m, the counterweight's force gone.
+    """
+    name = "prototype_2dof_counterweight"
+    raw = tomllib.loads(Path(config(name)).read_text())
+    r = cg.Robot.from_toml(config(name))
+    assert r.cable_kinds == ["winch", "winch", "counterweight"]
+    m3 = raw["cables"][2]["counterweight_mass_kg"]
+    g = np.array(raw["platform"]["gravity_in_world_m_s2"], dtype=float)
+    x0 = r.home_pose
+    hold = r.simulate(x0, np.zeros(2), 0.5)
+    assert np.max(np.abs(hold["pose"] - x0)) < 1e-3
+    # the counterweight pulls with m3 |g| along its cable (the hanging mass at rest)
+    np.testing.assert_allclose(hold["tension"][-1][2], m3 * np.linalg.norm(g), rtol=2e-3)
+    # static balance by hand: S tau + m g = 0 with the measured tensions
+    u = r.anchors_in_world[:, :2] - x0
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    np.testing.assert_allclose(u.T @ hold["tension"][-1] + r.mass_kg * g, 0.0, atol=2e-3 * r.mass_kg * 9.81)
+    # commanding A3 does nothing: the same run with another entry for it
+    other = r.simulate(x0, np.zeros(2), 0.5, tensions=np.append(hold["commanded"][0][:2], 50.0))
+    np.testing.assert_allclose(other["pose"], hold["pose"], atol=1e-12)
+    # the release: the winches' static tensions against the weight alone
+    rel = r.simulate(x0, np.zeros(2), 0.02, cut_cables=[2], tensions=hold["commanded"][0])
+    t_w = hold["tension"][-1][:2]
+    a0 = (u[:2].T @ t_w + r.mass_kg * g) / r.mass_kg
+    k = 5  # 5 ms: before the pose moves the cable directions appreciably
+    np.testing.assert_allclose(rel["pose"][k] - x0, 0.5 * a0 * rel["t"][k] ** 2, rtol=0.1, atol=1e-7)
+    assert np.all(rel["tension"][1:, 2] == 0.0)
 
 
 def test_simulate_python_controller() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import struct
 import sys
 import zlib
@@ -352,20 +353,33 @@ def canonical_bytes(robot: dict[str, Any]) -> bytes:
     nums += [float(x) for x in home]
     nums += _vec(box, "min_corner_in_world_m", dim, "collision_box.")
     nums += _vec(box, "max_corner_in_world_m", dim, "collision_box.")
+    gravity = _vec(plat, "gravity_in_world_m_s2", dim, "platform.")
+    g_norm = math.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2])
+    counterweights: list[tuple[int, float]] = []
     for k, c in enumerate(cables):
         w = f"cables[{k}]."
         nums += _vec(c, "anchor_in_world_m", dim, w)
         nums += _vec(c, "attachment_in_platform_m", dim, w)
-        for key in (
-            "tension_min_n",
-            "tension_max_n",
-            "drum_radius_m",
-            "winch_inertia_kg_m2",
-            "winch_damping_nm_s_per_rad",
-            "encoder_counts_per_rev",
-            "axial_stiffness_n",
-            "axial_damping_n_s",
-        ):
+        kind = c.get("kind", "winch")
+        if kind == "counterweight":
+            # docs/ipc.md item 7: the derived winch numbers of a constant-tension cable
+            m3 = _num(c, "counterweight_mass_kg", w)
+            counterweights.append((k, m3))
+            t = m3 * g_norm
+            nums += [t, t, 1.0, m3, 0.0, 0.0]
+        elif kind == "winch":
+            for key in (
+                "tension_min_n",
+                "tension_max_n",
+                "drum_radius_m",
+                "winch_inertia_kg_m2",
+                "winch_damping_nm_s_per_rad",
+                "encoder_counts_per_rev",
+            ):
+                nums.append(_num(c, key, w))
+        else:
+            raise ConfigHashError(f"{w}kind: {kind!r}")
+        for key in ("axial_stiffness_n", "axial_damping_n_s"):
             nums.append(_num(c, key, w))
     for k, p in enumerate(spts):
         nums += _vec(p, "position_in_world_m", dim, f"safe_points[{k}].")
@@ -379,6 +393,10 @@ def canonical_bytes(robot: dict[str, Any]) -> bytes:
         out += put_str(str(c.get("name", f"cable{k}")))
     for p in spts:
         out += put_str(str(p["name"]))
+    if counterweights:
+        out += b"counterweights"
+        for k, m3 in counterweights:
+            out += struct.pack("<Q", k) + struct.pack("<d", m3)
     return bytes(out)
 
 
