@@ -99,6 +99,22 @@ impl LmSolver {
         self.options = options;
     }
 
+    /// The lengths, warm start and output of [`Self::solve`] / [`Self::solve_pose_only`]
+    /// have the robot's sizes.
+    fn check_io(&self, lengths_m: &[f64], x0: &[f64], x_out: &[f64]) -> Result<(), ModelError> {
+        let n = self.ik[self.cur].dof();
+        check_slice("lengths_m", lengths_m, self.ik[self.cur].n_cables())?;
+        check_slice("x0", x0, n)?;
+        if x_out.len() != n {
+            return Err(ModelError::SizeMismatch {
+                input: "x_out",
+                found: x_out.len(),
+                required: n,
+            });
+        }
+        Ok(())
+    }
+
     /// Solve for the pose from `lengths_m` (length m) using the cables whose
     /// bit is set in `active` (bit i = cable i), starting from `x0` (warm
     /// start, length dof). Writes the pose into `x_out`. Real-time safe.
@@ -109,17 +125,7 @@ impl LmSolver {
         x0: &[f64],
         x_out: &mut [f64],
     ) -> Result<LmReport, ModelError> {
-        let n = self.ik[self.cur].dof();
-        let m = self.ik[self.cur].n_cables();
-        check_slice("lengths_m", lengths_m, m)?;
-        check_slice("x0", x0, n)?;
-        if x_out.len() != n {
-            return Err(ModelError::SizeMismatch {
-                input: "x_out",
-                found: x_out.len(),
-                required: n,
-            });
-        }
+        self.check_io(lengths_m, x0, x_out)?;
         let (report, synced) = self.solve_pose(lengths_m, active, x0, x_out);
         if !synced {
             // the kinematics at the solution (the fixed-size path evaluates only what it needs)
@@ -139,17 +145,7 @@ impl LmSolver {
         x0: &[f64],
         x_out: &mut [f64],
     ) -> Result<LmReport, ModelError> {
-        let n = self.ik[self.cur].dof();
-        let m = self.ik[self.cur].n_cables();
-        check_slice("lengths_m", lengths_m, m)?;
-        check_slice("x0", x0, n)?;
-        if x_out.len() != n {
-            return Err(ModelError::SizeMismatch {
-                input: "x_out",
-                found: x_out.len(),
-                required: n,
-            });
-        }
+        self.check_io(lengths_m, x0, x_out)?;
         Ok(self.solve_pose(lengths_m, active, x0, x_out).0)
     }
 
