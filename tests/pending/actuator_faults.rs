@@ -1,3 +1,7 @@
+//! PENDING (belongs in crates/cdpr-guard/tests/, next to counting_alloc): fails today, the
+//! monitor is off (`supervisor::actuator::ENABLED`), and with it on the torque bias is not
+//! named (see tests/pending/README.md).
+//!
 //! Actuator faults that are not cuts (`supervisor::actuator`), against the drive simulator as
 //! the oracle: a mismatched plant (`cdpr_drive_sim::Mismatch` drawn from the default ranges)
 //! flies the prototype's scenario flight, the simulator injects a loss of effectiveness
@@ -5,13 +9,13 @@
 //! lockstep (encoders and reported motor torques only) must name the faulted cable soon after
 //! the onset, stay in `Monitor` with the alarm raised, decide the injected class and estimate
 //! its size; a fault-free flight of the same plant names nothing. The per-cycle step, the
-//! actuator monitor included, allocates nothing. The torque-bias case fails today (not named,
-//! even at 30 % of the static torque on this plant): it is kept in
-//! `tests/pending/actuator_faults_bias.rs`.
+//! actuator monitor included, allocates nothing.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use cdpr_drive_sim::{DriveSim, Fault, FaultKind, Mismatch, MismatchRanges, Publish, Scenario};
 use cdpr_guard::wire::{decode_sample, encode_command};
+use cdpr_model::kinematics::Kinematics;
+use cdpr_model::tension::static_equilibrium;
 use cdpr_wire::{EncoderSample, TensionCommand};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -118,6 +122,18 @@ fn fly(kind: Option<FaultKind>, mismatch_seed: u64) -> Flight {
     f
 }
 
+/// Static motor torque of cable `i` at home on the nominal robot, N m.
+fn static_torque_nm(i: usize) -> f64 {
+    let p = format!(
+        "{}/../../configs/robots/prototype_2dof.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let robot = cdpr_model::Robot::from_toml_path(p).unwrap();
+    let mut ik = Kinematics::new(&robot);
+    let eq = static_equilibrium(&robot, &mut ik, &robot.home_pose()[..robot.dof()]).unwrap();
+    robot.cables()[i].drum_radius_m * eq.tension_n[i]
+}
+
 fn named_soon(f: &Flight, cable: usize) -> ActuatorFault {
     let (a, seq) = f.first.expect("an actuator fault was named");
     let onset = f.onset_seq.unwrap();
@@ -149,6 +165,25 @@ fn loss_of_effectiveness_is_named_classified_and_sized() {
     assert_eq!(a.class, ActuatorFaultClass::Effectiveness, "{a:?}");
     assert!((a.factor - k).abs() < 0.15, "factor {} vs {k}", a.factor);
     assert!(a.classified_seq.is_some());
+}
+
+#[test]
+fn positive_torque_bias_is_named_classified_and_sized() {
+    let b = 0.25 * static_torque_nm(0);
+    let f = fly(
+        Some(FaultKind::TorqueBias {
+            cable: 0,
+            bias_nm: b,
+        }),
+        3,
+    );
+    let a = named_soon(&f, 0);
+    assert_eq!(a.class, ActuatorFaultClass::Bias, "{a:?}");
+    assert!(
+        (a.bias_nm - b).abs() < 0.35 * b.abs(),
+        "bias {} vs {b} N m",
+        a.bias_nm
+    );
 }
 
 #[test]
